@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.25)
+
+project(fbrl
+  VERSION 0.1.0
+  DESCRIPTION "Bayesian reinforcement learning in factored POMDPs (FBA-POMDP)"
+  LANGUAGES CXX)
+
+# Options. Each one is read only through target_* commands below; nothing global.
+option(FBRL_BUILD_TESTS "Build the GoogleTest suites and register them with CTest" ON)
+option(FBRL_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks in bench/micro" ON)
+option(FBRL_BUILD_APPS "Build the fbrl command-line front end (needs CLI11 and nlohmann-json)" ON)
+option(FBRL_WITH_TBB "Use oneTBB for parallel runs, chains and particle batches" ON)
+option(FBRL_SANITIZE "Instrument every fbrl target with AddressSanitizer and UBSan" OFF)
+option(FBRL_WERROR "Treat compiler warnings as errors" OFF)
+option(FBRL_FUZZ "Build libFuzzer targets for the file readers (needs clang)" OFF)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(FbrlHelpers)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED CONFIG)
+find_package(Boost 1.74 REQUIRED CONFIG)
+if(FBRL_WITH_TBB)
+  find_package(TBB REQUIRED CONFIG)
+endif()
+
+add_subdirectory(bn)
+add_subdirectory(inference)
+add_subdirectory(domains)
+add_subdirectory(planning)
+
+if(FBRL_BUILD_APPS)
+  find_package(CLI11 REQUIRED CONFIG)
+  find_package(nlohmann_json 3 REQUIRED CONFIG)
+  add_subdirectory(apps)
+endif()
+
+if(FBRL_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED CONFIG)
+  add_subdirectory(tests)
+endif()
+
+if(FBRL_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED CONFIG)
+  add_subdirectory(bench/micro)
+endif()
+
+if(FBRL_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
+
+fbrl_install_package()
+fbrl_print_summary()

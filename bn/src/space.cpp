@@ -1,0 +1,3 @@
+#include "fbrl/bn/random.hpp"
+
+namespace fbrl::bn {}

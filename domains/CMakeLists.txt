@@ -1,0 +1,4 @@
+fbrl_add_module(domains
+  SOURCES
+    src/domains.cpp
+  DEPENDS fbrl::bn)

@@ -1,0 +1,54 @@
+// The run-time seams between an experiment and what it runs: an environment that is stepped for
+// real, and an agent that acts in it and learns from what it sees.
+//
+// Both speak in flat indices (action 0..A-1, observation index of the domain's observation space)
+// so that any domain can be paired with any agent at run time. Inside, agents are templates over
+// their models; virtual dispatch happens only here, once per real step.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+
+#include "fbrl/bn/random.hpp"
+
+namespace fbrl::planning {
+
+/// What one real step of the environment returned.
+struct EnvironmentStep {
+  std::int64_t observation = 0;  ///< flat observation index
+  double reward = 0.0;
+  bool terminal = false;
+};
+
+/// The true world an agent acts in: reset at the start of every episode, then stepped.
+class Environment {
+ public:
+  virtual ~Environment() = default;
+  /// Draws the start state of a new episode.
+  virtual void reset(bn::Rng& rng) = 0;
+  virtual EnvironmentStep step(int action, bn::Rng& rng) = 0;
+  [[nodiscard]] virtual int num_actions() const = 0;
+  [[nodiscard]] virtual double discount() const = 0;
+};
+
+/// Statistics an agent reports about its own work (for the experiment logs).
+struct AgentStats {
+  std::int64_t reinvigorations = 0;  ///< belief rebuilds from the history, since construction
+  std::int64_t belief_failures = 0;  ///< updates in which every particle had weight zero
+};
+
+/// A planning agent: belief + planner + options. The model belief carries over between episodes.
+class Agent {
+ public:
+  virtual ~Agent() = default;
+  /// Chooses the next action at the current belief.
+  virtual int act(bn::Rng& rng) = 0;
+  /// Takes in the real outcome of `action`; `terminal` is true on the episode's last step.
+  virtual void observe(int action, std::int64_t observation, double reward, bool terminal,
+                       bn::Rng& rng) = 0;
+  /// Starts a new episode: the state belief resets to the start distribution.
+  virtual void end_episode(bn::Rng& rng) = 0;
+  [[nodiscard]] virtual AgentStats stats() const = 0;
+};
+
+}  // namespace fbrl::planning

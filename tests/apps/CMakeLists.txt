@@ -1,0 +1,1 @@
+# Command-line tests run the installed-in-tree fbrl binary.

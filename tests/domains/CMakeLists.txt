@@ -1,0 +1,4 @@
+fbrl_add_test(fbrl_domains_tests
+  SOURCES
+    domains_smoke_test.cpp
+  DEPENDS fbrl::domains)
