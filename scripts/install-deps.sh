@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Installs what fbrl needs from Debian 12's packages. Idempotent: when every package is already
+# installed it does nothing (and needs no network). Run as root.
+set -euo pipefail
+
+packages=(
+  cmake ninja-build g++ git
+  libeigen3-dev libboost-dev libtbb-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libcli11-dev nlohmann-json3-dev
+  gnuplot-nox
+)
+if [[ "${1:-}" == "--dev" ]]; then
+  # Tools of the CI: formatting check and the clang build of the fuzzers.
+  packages+=(clang clang-format libclang-rt-14-dev)
+fi
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "fbrl: installing ${missing[*]}" >&2
+  if [[ $(id -u) -ne 0 ]]; then
+    echo "fbrl: missing packages and not root: run as root or install: ${missing[*]}" >&2
+    exit 1
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
