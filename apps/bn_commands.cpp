@@ -1,7 +1,286 @@
+// `fbrl bn score|sample|mcmc`: the Bayes-net layer on the command line.
+//
+//   fbrl bn score  --data D.csv --structure S --score bdeu|k2|bde [--ess X] [--prior N.bif]
+//   [--json] fbrl bn sample --network N.bif --rows K --seed X [--output F.csv] fbrl bn mcmc --data
+//   D.csv --score bdeu|k2|bde [--ess X] [--prior N.bif] --iterations K
+//                  --burn-in B --seed X [--max-parents M] [--reverse-probability P] [--json]
+//
+// S is a BIF file or a plain-text parent list (`child: parent1 parent2`). Every failure is an
+// fbrl::Error (caught in main: one line on stderr, exit code 2).
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "commands.hpp"
+#include "fbrl/bn/bn.hpp"
 
 namespace fbrl::apps {
+namespace {
 
-void add_bn_commands(CLI::App& app) { app.add_subcommand("bn", "Bayes-net tools")->require_subcommand(1); }
+using namespace fbrl::bn;
+
+struct ScoreOptions {
+  std::string data;
+  std::string structure;
+  std::string score = "bdeu";
+  double ess = 1.0;
+  std::string prior;
+  bool json = false;
+};
+
+struct SampleOptions {
+  std::string network;
+  std::int64_t rows = 0;
+  std::uint64_t seed = 1;
+  std::string output;
+};
+
+struct McmcOptions {
+  std::string data;
+  std::string score = "bdeu";
+  double ess = 1.0;
+  std::string prior;
+  std::int64_t iterations = 10000;
+  std::int64_t burn_in = 1000;
+  std::uint64_t seed = 1;
+  int max_parents = -1;
+  double reverse_probability = 0.2;
+  bool json = false;
+};
+
+// Is the text a BIF file (first word network/variable/probability)? Otherwise a parent list.
+bool looks_like_bif(const std::string& path, const std::string& text) {
+  std::string lower = path;
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (lower.size() >= 4 && lower.compare(lower.size() - 4, 4, ".bif") == 0) return true;
+  std::size_t i = 0;
+  while (i < text.size()) {
+    if (std::isspace(static_cast<unsigned char>(text[i]))) {
+      ++i;
+    } else if (text.compare(i, 2, "//") == 0) {
+      while (i < text.size() && text[i] != '\n') ++i;
+    } else if (text.compare(i, 2, "/*") == 0) {
+      const auto end = text.find("*/", i + 2);
+      i = end == std::string::npos ? text.size() : end + 2;
+    } else {
+      break;
+    }
+  }
+  for (const char* word : {"network", "variable", "probability"}) {
+    const std::string w(word);
+    if (text.compare(i, w.size(), w) == 0) return true;
+  }
+  return false;
+}
+
+PriorCounts make_prior(const std::string& kind, double ess, const BayesNet* prior_net) {
+  if (kind == "bdeu") return PriorCounts::bdeu(ess);
+  if (kind == "k2") return PriorCounts::k2();
+  if (prior_net == nullptr) {
+    throw InvalidArgument("--score bde needs a prior network (--prior N.bif, or a BIF structure)");
+  }
+  return PriorCounts::bde(prior_net->network, ess);
+}
+
+std::string format(double v) {
+  if (v == -HUGE_VAL) return "-inf";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6f", v);
+  return buf;
+}
+
+nlohmann::ordered_json json_number(double v) {
+  if (std::isfinite(v)) return v;
+  return nullptr;  // JSON has no infinity: an impossible structure scores null
+}
+
+void run_score(const ScoreOptions& o) {
+  const std::string text = read_text_file(o.structure);
+  std::optional<BayesNet> structure_net;
+  std::optional<BayesNet> prior_net;
+  if (!o.prior.empty()) prior_net = read_bif(o.prior);
+  if (looks_like_bif(o.structure, text)) structure_net = parse_bif(text, o.structure);
+  const BayesNet* schema_net = prior_net ? &*prior_net : structure_net ? &*structure_net : nullptr;
+  const Dataset data = read_csv(o.data, schema_net != nullptr ? &schema_net->space : nullptr);
+  TwoSliceStructure s;
+  if (structure_net) {
+    if (!(structure_net->space == data.space)) {
+      // Only reachable with --prior: the structure's variables must match the data's.
+      throw InvalidArgument("the structure's variables or states differ from the prior network's");
+    }
+    s = structure_net->network.structure();
+  } else {
+    s = parse_parent_list(text, data.space, o.structure);
+  }
+  const BayesNet* bde_net = prior_net ? &*prior_net : structure_net ? &*structure_net : nullptr;
+  BDScore score(data, make_prior(o.score, o.ess, bde_net));
+  const auto families = score.families(s);
+  double total = 0.0;
+  for (double f : families) total += f;
+  if (o.json) {
+    nlohmann::ordered_json j;
+    j["score"] = json_number(total);
+    j["families"] = nlohmann::ordered_json::object();
+    for (int c = 0; c < s.num_outputs(); ++c) {
+      j["families"][data.space.variable(c).name] = json_number(families[c]);
+    }
+    std::cout << j.dump(2) << '\n';
+    return;
+  }
+  std::cout << "score " << format(total) << '\n';
+  for (int c = 0; c < s.num_outputs(); ++c) {
+    std::cout << "  " << data.space.variable(c).name << " |";
+    for (int p : s.parents(c)) std::cout << ' ' << data.space.variable(p).name;
+    std::cout << "  " << format(families[c]) << '\n';
+  }
+}
+
+void run_sample(const SampleOptions& o) {
+  if (o.rows < 0) throw InvalidArgument("--rows must be >= 0");
+  const BayesNet net = read_bif(o.network);
+  Rng rng(o.seed);
+  Dataset data(net.space);
+  std::vector<int> values(net.space.num_variables());
+  data.values.reserve(static_cast<std::size_t>(o.rows) * values.size());
+  for (std::int64_t r = 0; r < o.rows; ++r) {
+    net.network.sample_outputs(values, rng);
+    data.values.insert(data.values.end(), values.begin(), values.end());
+  }
+  if (o.output.empty()) {
+    write_csv(std::cout, data);
+    std::cout.flush();
+    return;
+  }
+  std::ofstream out(o.output);
+  if (!out) throw InvalidArgument("cannot write file '" + o.output + "'");
+  write_csv(out, data);
+  if (!out) throw InvalidArgument("error writing file '" + o.output + "'");
+}
+
+void run_mcmc(const McmcOptions& o) {
+  if (o.iterations < 0 || o.burn_in < 0) {
+    throw InvalidArgument("--iterations and --burn-in must be >= 0");
+  }
+  std::optional<BayesNet> prior_net;
+  if (!o.prior.empty()) prior_net = read_bif(o.prior);
+  const Dataset data = read_csv(o.data, prior_net ? &prior_net->space : nullptr);
+  const int n = data.num_columns();
+  BDScore score(data, make_prior(o.score, o.ess, prior_net ? &*prior_net : nullptr));
+  StructurePrior prior(0, n);
+  if (o.max_parents >= 0) prior.set_max_in_degree(o.max_parents);
+  TwoSliceStructure start(
+      {}, std::vector<int>(data.space.cardinalities().begin(), data.space.cardinalities().end()));
+  StructureMcmcOptions options;
+  options.iterations = o.iterations;
+  options.burn_in = o.burn_in;
+  options.reverse_probability = o.reverse_probability;
+  Rng rng(o.seed);
+  const auto result = run_structure_mcmc(score, prior, start, options, rng);
+  struct EdgeProb {
+    int from, to;
+    double p;
+  };
+  std::vector<EdgeProb> edges;
+  for (int c = 0; c < n; ++c) {
+    for (int p = 0; p < n; ++p) {
+      if (p != c) edges.push_back({p, c, result.edge(p, c)});
+    }
+  }
+  std::stable_sort(edges.begin(), edges.end(),
+                   [](const EdgeProb& a, const EdgeProb& b) { return a.p > b.p; });
+  const double best_score = score.total(result.best);
+  const auto& names = data.space;
+  if (o.json) {
+    nlohmann::ordered_json j;
+    j["iterations"] = o.iterations;
+    j["burn_in"] = o.burn_in;
+    j["acceptance_rate"] = result.acceptance_rate();
+    j["edges"] = nlohmann::ordered_json::array();
+    for (const auto& e : edges) {
+      j["edges"].push_back({{"from", names.variable(e.from).name},
+                            {"to", names.variable(e.to).name},
+                            {"probability", e.p}});
+    }
+    nlohmann::ordered_json parents = nlohmann::ordered_json::object();
+    for (int c = 0; c < n; ++c) {
+      auto list = nlohmann::ordered_json::array();
+      for (int p : result.best.parents(c)) list.push_back(names.variable(p).name);
+      parents[names.variable(c).name] = list;
+    }
+    j["best"] = {{"score", json_number(best_score)},
+                 {"log_posterior", json_number(result.best_log_posterior)},
+                 {"parents", parents}};
+    std::cout << j.dump(2) << '\n';
+    return;
+  }
+  std::cout << "# structure MCMC: " << o.iterations << " iterations after " << o.burn_in
+            << " burn-in, acceptance rate " << format(result.acceptance_rate()) << '\n';
+  std::cout << "# posterior edge probabilities (from -> to), edges with probability > 0\n";
+  for (const auto& e : edges) {
+    if (e.p <= 0.0) continue;
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4f", e.p);
+    std::cout << buf << "  " << names.variable(e.from).name << " -> " << names.variable(e.to).name
+              << '\n';
+  }
+  std::cout << "# best structure found: score " << format(best_score) << '\n';
+  std::cout << to_parent_list(result.best, names);
+}
+
+}  // namespace
+
+void add_bn_commands(CLI::App& app) {
+  CLI::App* bn = app.add_subcommand("bn", "Bayes-net tools: score, sample, structure MCMC");
+  bn->require_subcommand(1);
+
+  auto score_opts = std::make_shared<ScoreOptions>();
+  CLI::App* score = bn->add_subcommand("score", "BD score of a structure on a CSV dataset");
+  score->add_option("--data", score_opts->data, "CSV dataset (header = variable names)")
+      ->required();
+  score
+      ->add_option("--structure", score_opts->structure,
+                   "BIF network or parent list ('child: parent1 parent2' per line)")
+      ->required();
+  score->add_option("--score", score_opts->score, "prior counts: bdeu, k2 or bde")
+      ->check(CLI::IsMember({"bdeu", "k2", "bde"}));
+  score->add_option("--ess", score_opts->ess, "equivalent sample size (bdeu, bde)");
+  score->add_option("--prior", score_opts->prior,
+                    "BIF prior network for bde (default: the structure, if BIF)");
+  score->add_flag("--json", score_opts->json, "print {\"score\": ..., \"families\": {...}}");
+  score->callback([score_opts] { run_score(*score_opts); });
+
+  auto sample_opts = std::make_shared<SampleOptions>();
+  CLI::App* sample = bn->add_subcommand("sample", "sample a CSV dataset from a BIF network");
+  sample->add_option("--network", sample_opts->network, "BIF network")->required();
+  sample->add_option("--rows", sample_opts->rows, "number of rows")->required();
+  sample->add_option("--seed", sample_opts->seed, "random seed");
+  sample->add_option("--output", sample_opts->output, "CSV file to write (default: stdout)");
+  sample->callback([sample_opts] { run_sample(*sample_opts); });
+
+  auto mcmc_opts = std::make_shared<McmcOptions>();
+  CLI::App* mcmc = bn->add_subcommand("mcmc", "structure MCMC: posterior edge probabilities");
+  mcmc->add_option("--data", mcmc_opts->data, "CSV dataset")->required();
+  mcmc->add_option("--score", mcmc_opts->score, "prior counts: bdeu, k2 or bde")
+      ->check(CLI::IsMember({"bdeu", "k2", "bde"}));
+  mcmc->add_option("--ess", mcmc_opts->ess, "equivalent sample size (bdeu, bde)");
+  mcmc->add_option("--prior", mcmc_opts->prior, "BIF prior network (bde)");
+  mcmc->add_option("--iterations", mcmc_opts->iterations, "iterations after burn-in");
+  mcmc->add_option("--burn-in", mcmc_opts->burn_in, "iterations discarded first");
+  mcmc->add_option("--seed", mcmc_opts->seed, "random seed");
+  mcmc->add_option("--max-parents", mcmc_opts->max_parents, "maximum parents per node");
+  mcmc->add_option("--reverse-probability", mcmc_opts->reverse_probability,
+                   "chance of an edge-reversal proposal per iteration")
+      ->check(CLI::Range(0.0, 1.0));
+  mcmc->add_flag("--json", mcmc_opts->json, "print the result as JSON");
+  mcmc->callback([mcmc_opts] { run_mcmc(*mcmc_opts); });
+}
 
 }  // namespace fbrl::apps

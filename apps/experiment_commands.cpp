@@ -1,7 +1,340 @@
+// `fbrl run | merge | plot | reproduce`: the command-line face of the experiment runner
+// (apps/experiment/). Every row of the parameter table (experiment/params.cpp) is a flag of `run`
+// and `reproduce`. Bad input is thrown as fbrl::InvalidArgument before any work starts, and
+// main() turns it into one line on stderr and exit code 2. An interrupted run (SIGINT, SIGTERM)
+// keeps every finished run and exits with 130.
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "commands.hpp"
+#include "experiment/params.hpp"
+#include "experiment/plot.hpp"
+#include "experiment/presets.hpp"
+#include "experiment/registry.hpp"
+#include "experiment/reproduce.hpp"
+#include "experiment/runner.hpp"
+#include "fbrl/bn/error.hpp"
 
 namespace fbrl::apps {
+namespace {
 
-void add_experiment_commands(CLI::App& app) { (void)app; }
+namespace ex = experiment;
+namespace fs = std::filesystem;
+
+std::string capitalised(std::string_view s) {
+  std::string out(s);
+  if (!out.empty() && out[0] >= 'a' && out[0] <= 'z') out[0] = static_cast<char>(out[0] - 32);
+  return out;
+}
+
+std::string names(std::span<const ex::RegistryEntry> entries) {
+  std::string out;
+  for (const auto& e : entries) out += (out.empty() ? "" : ", ") + std::string(e.name);
+  return out;
+}
+
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::string item;
+  for (char c : text) {
+    if (c == ',') {
+      if (!item.empty()) out.push_back(item);
+      item.clear();
+    } else {
+      item += c;
+    }
+  }
+  if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+// The flags of the parameter table on one sub-command; collect() returns those given.
+struct ParamFlags {
+  std::map<std::string, std::string> values;
+  std::vector<std::pair<std::string, CLI::Option*>> options;
+
+  void add_to(CLI::App* sub) {
+    for (const auto& spec : ex::param_specs()) {
+      std::string help(spec.help);
+      if (!spec.choices.empty()) {
+        help += " {";
+        for (std::size_t i = 0; i < spec.choices.size(); ++i)
+          help += (i ? "|" : "") + std::string(spec.choices[i]);
+        help += "}";
+      }
+      if (std::holds_alternative<bool ex::Params::*>(spec.member)) help += " {true|false}";
+      if (!spec.domains.empty()) {
+        help += " [";
+        for (std::size_t i = 0; i < spec.domains.size(); ++i)
+          help += (i ? ", " : "") + std::string(spec.domains[i]);
+        help += "]";
+      }
+      const std::string name(spec.name);
+      // Defaults that depend on the domain are described in the help text instead.
+      if (name != "horizon" && name != "exploration" && name != "search_depth" &&
+          name != "tiger_features" && name != "runs" && name != "episodes")
+        help += " (default " + ex::value_text(ex::Params{}, spec) + ")";
+      auto* opt = sub->add_option(ex::flag_of(spec), values[name], help);
+      opt->group(capitalised(spec.group) + " parameters");
+      opt->type_name(std::visit(
+          [](auto member) -> std::string {
+            using T = std::remove_cvref_t<decltype(ex::Params{}.*member)>;
+            if constexpr (std::is_same_v<T, bool>) return "BOOL";
+            else if constexpr (std::is_same_v<T, double>) return "NUM";
+            else if constexpr (std::is_same_v<T, std::string>) return "TEXT";
+            else return "INT";
+          },
+          spec.member));
+      options.emplace_back(name, opt);
+    }
+  }
+
+  [[nodiscard]] ex::Overrides collect() const {
+    ex::Overrides out;
+    for (const auto& [name, opt] : options)
+      if (opt->count() > 0) out[name] = values.at(name);
+    return out;
+  }
+};
+
+// The options every running command shares.
+struct ExecutionFlags {
+  int threads = 0;
+  std::string shard;
+  std::int64_t run_limit = 0;
+  bool quiet = false;
+
+  void add_to(CLI::App* sub) {
+    sub->add_option("--threads", threads, "worker threads (default 0: every core)")
+        ->group("Execution");
+    sub->add_option("--shard", shard,
+                    "run only shard i of N (1-based: the runs with index % N == i - 1); default "
+                    "from SLURM_ARRAY_TASK_ID/MIN/COUNT when set")
+        ->group("Execution");
+    sub->add_option("--run-limit", run_limit,
+                    "start at most this many runs now, then stop (resume later); 0: no limit")
+        ->group("Execution");
+    sub->add_flag("--quiet", quiet, "no progress line on stderr")->group("Execution");
+  }
+
+  [[nodiscard]] std::optional<ex::Shard> shard_option() const {
+    if (!shard.empty()) return ex::parse_shard(shard);
+    return ex::shard_from_slurm();
+  }
+
+  [[nodiscard]] ex::ExecutionOptions options() const {
+    if (threads < 0) throw InvalidArgument("--threads must be >= 0 (0: every core)");
+    if (run_limit < 0) throw InvalidArgument("--run-limit must be >= 0 (0: no limit)");
+    ex::ExecutionOptions o;
+    o.threads = threads;
+    o.run_limit = run_limit;
+    o.progress = !quiet;
+    return o;
+  }
+};
+
+// What an incomplete batch says before it exits.
+void report_stop(const ex::BatchOutcome& outcome, const std::string& resume_hint) {
+  if (outcome.interrupted) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "fbrl: interrupted: every finished run is kept; continue with %s\n",
+                 resume_hint.c_str());
+    std::exit(130);
+  }
+  if (outcome.limited)
+    std::fprintf(stderr, "fbrl: stopped at --run-limit; continue with %s\n", resume_hint.c_str());
+}
+
+struct RunCommand {
+  std::string domain;
+  std::string agent;
+  std::string out;
+  bool resume = false;
+  ParamFlags params;
+  ExecutionFlags execution;
+
+  void add_to(CLI::App& app) {
+    auto* sub = app.add_subcommand(
+        "run", "Run an agent on a domain: runs x episodes, in parallel, resumable");
+    sub->add_option("--domain", domain,
+                    "domain: " + names(ex::domain_entries()) + ", or a .pomdp file");
+    sub->add_option("--agent", agent, "agent: " + names(ex::agent_entries()));
+    sub->add_option("--out", out, "output folder (config.json, episodes.jsonl, summary.csv, runs/)")
+        ->required();
+    sub->add_flag("--resume", resume,
+                  "continue the experiment in --out, skipping its finished runs (flags not given "
+                  "are taken from its config.json)");
+    params.add_to(sub);
+    execution.add_to(sub);
+    sub->callback([this] { execute(); });
+  }
+
+  void execute() {
+    ex::Overrides overrides = params.collect();
+    std::optional<ex::Shard> shard = execution.shard_option();
+    const fs::path dir(out);
+    if (resume && fs::exists(dir / "config.json")) {
+      // Start from the stored experiment; the flags given must agree with it (checked later).
+      const ex::StoredConfig stored = ex::read_config(dir);
+      if (domain.empty()) domain = stored.params.domain;
+      if (agent.empty()) agent = stored.params.agent;
+      ex::Overrides merged = ex::overrides_from_json(stored.json["experiment"]);
+      for (const auto& [k, v] : overrides) merged[k] = v;
+      overrides = std::move(merged);
+      if (!shard) shard = stored.shard;
+    }
+    if (domain.empty()) throw InvalidArgument("run: missing --domain");
+    if (agent.empty()) throw InvalidArgument("run: missing --agent");
+    if (overrides.count("runs") == 0) throw InvalidArgument("run: missing --runs");
+    if (overrides.count("episodes") == 0) throw InvalidArgument("run: missing --episodes");
+    ex::ExperimentSpec spec;
+    spec.params = ex::resolve_params(domain, agent, overrides, ex::Applicability::kStrict);
+    spec.out = dir;
+    spec.shard = shard.value_or(ex::Shard{});
+    ex::ExecutionOptions options = execution.options();
+    options.resume = resume;
+    const ex::BatchOutcome outcome = ex::run_experiments({spec}, options);
+    std::printf("%s\n", outcome.experiments.front().closing_line.c_str());
+    std::fflush(stdout);
+    report_stop(outcome, "fbrl run --resume --out " + out);
+  }
+};
+
+struct MergeCommand {
+  std::vector<std::string> inputs;
+  std::string out;
+
+  void add_to(CLI::App& app) {
+    auto* sub = app.add_subcommand("merge", "Join the shards of one experiment into one folder");
+    sub->add_option("inputs", inputs, "experiment folders (shards) to join")->required();
+    sub->add_option("--out", out, "output folder (must not hold an experiment yet)")->required();
+    sub->callback([this] { execute(); });
+  }
+
+  void execute() {
+    std::vector<fs::path> dirs(inputs.begin(), inputs.end());
+    const ex::ExperimentOutcome e = ex::merge_experiments(dirs, out);
+    if (!e.complete())
+      std::fprintf(stderr,
+                   "fbrl: warning: %lld of %lld runs are missing; finish them with fbrl run "
+                   "--resume --out %s\n",
+                   static_cast<long long>(e.runs_in_shard - e.runs_finished),
+                   static_cast<long long>(e.runs_in_shard), out.c_str());
+    std::printf("%s\n", e.closing_line.c_str());
+  }
+};
+
+struct PlotCommand {
+  std::vector<std::string> inputs;
+  std::string out;
+  std::int64_t moving_average = 1;
+  std::string title;
+
+  void add_to(CLI::App& app) {
+    auto* sub = app.add_subcommand(
+        "plot", "Learning curves (PNG via gnuplot) and a first/last-10% table");
+    sub->add_option("inputs", inputs,
+                    "experiment folders, or folders above them (searched for config.json)")
+        ->required();
+    sub->add_option("--out", out, "the PNG to write (table: same name .txt, script: .gp)")
+        ->required();
+    sub->add_option("--moving-average", moving_average,
+                    "average each run over a trailing window of W episodes (default 1: none)");
+    sub->add_option("--title", title, "figure title");
+    sub->callback([this] { execute(); });
+  }
+
+  void execute() {
+    ex::PlotOptions options;
+    options.inputs.assign(inputs.begin(), inputs.end());
+    options.out = out;
+    options.moving_average = moving_average;
+    options.title = title;
+    const ex::PlotOutcome outcome = ex::plot_learning_curves(options);
+    std::printf("%s", outcome.table.c_str());
+    std::fprintf(stderr, "fbrl: wrote %s and %s\n", outcome.png.string().c_str(),
+                 outcome.table_file.string().c_str());
+  }
+};
+
+struct ReproduceCommand {
+  std::string figure = "1";
+  std::string preset = "quick";
+  std::string out;
+  std::string domains;
+  std::string agents;
+  std::int64_t moving_average = 1;
+  ParamFlags params;
+  ExecutionFlags execution;
+
+  void add_to(CLI::App& app) {
+    auto* sub = app.add_subcommand(
+        "reproduce",
+        "Run every experiment of a paper figure, then plot it (resumable, shardable)");
+    std::string figures;
+    for (const auto& p : ex::figure_presets())
+      figures += (figures.empty() ? "" : ", ") + p.figure + "/" + p.preset;
+    sub->add_option("--figure", figure, "figure to reproduce (default 1; known figure/preset: " +
+                                            figures + ")");
+    sub->add_option("--preset", preset, "quick (minutes) or paper (full scale); default quick");
+    sub->add_option("--out", out, "output folder (default results/figure<F>-<preset>)");
+    sub->add_option("--domains", domains, "only these domains of the figure (comma-separated)");
+    sub->add_option("--agents", agents, "only these agents (comma-separated)");
+    sub->add_option("--moving-average", moving_average,
+                    "moving average of the plotted curves in episodes (default 1: none)");
+    params.add_to(sub);
+    execution.add_to(sub);
+    sub->callback([this] { execute(); });
+  }
+
+  void execute() {
+    ex::ReproduceOptions options;
+    options.figure = figure;
+    options.preset = preset;
+    options.out = out.empty() ? fs::path("results") / ("figure" + figure + "-" + preset) : fs::path(out);
+    options.overrides = params.collect();
+    options.domains = split_list(domains);
+    options.agents = split_list(agents);
+    options.shard = execution.shard_option();
+    options.execution = execution.options();
+    options.moving_average = moving_average;
+    const ex::ReproduceOutcome outcome = ex::reproduce(options);
+    for (const auto& e : outcome.batch.experiments) std::printf("%s\n", e.closing_line.c_str());
+    std::fflush(stdout);
+    std::string hint = "fbrl reproduce --figure " + figure + " --preset " + preset + " --out " +
+                       options.out.string();
+    if (options.shard) hint += " --shard " + options.shard->text();
+    report_stop(outcome.batch, hint);
+    if (outcome.plot) {
+      std::printf("\n%s", outcome.plot->table.c_str());
+      std::fprintf(stderr, "fbrl: wrote %s and %s\n", outcome.plot->png.string().c_str(),
+                   outcome.plot->table_file.string().c_str());
+    } else if (options.shard) {
+      std::fprintf(stderr,
+                   "fbrl: shard %s done; when every shard is done, run the same command without "
+                   "--shard to gather them and draw the figure\n",
+                   options.shard->text().c_str());
+    }
+  }
+};
+
+}  // namespace
+
+void add_experiment_commands(CLI::App& app) {
+  // The commands live as long as the application (main() parses once, then exits).
+  static RunCommand run;
+  static MergeCommand merge;
+  static PlotCommand plot;
+  static ReproduceCommand reproduce;
+  run.add_to(app);
+  merge.add_to(app);
+  plot.add_to(app);
+  reproduce.add_to(app);
+}
 
 }  // namespace fbrl::apps

@@ -1,4 +1,13 @@
 fbrl_add_module(domains
   SOURCES
-    src/domains.cpp
+    src/factored_domain.cpp
+    src/tiger.cpp
+    src/collision_avoidance.cpp
+    src/gridworld.cpp
+    src/tabular.cpp
+    src/conformance.cpp
+    src/presets.cpp
+    src/simulator.cpp
+    src/flat_pomdp.cpp
+    src/pomdp_reader.cpp
   DEPENDS fbrl::bn)

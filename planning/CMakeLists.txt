@@ -1,4 +1,7 @@
 fbrl_add_module(planning
   SOURCES
-    src/planning.cpp
+    src/tabular_counts.cpp
+    src/factored_model.cpp
+    src/fba_pomcp.cpp
+    src/agents.cpp
   DEPENDS fbrl::inference fbrl::bn)

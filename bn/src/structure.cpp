@@ -55,9 +55,8 @@ void TwoSliceStructure::rebuild(std::vector<std::vector<int>> lists) {
     std::int64_t product = 1;
     for (int p : ps) {
       if (p < 0 || p >= n) {
-        throw InvalidArgument("parent id " + std::to_string(p) + " of output " +
-                              std::to_string(j) + " is not a node (0.." + std::to_string(n - 1) +
-                              ")");
+        throw InvalidArgument("parent id " + std::to_string(p) + " of output " + std::to_string(j) +
+                              " is not a node (0.." + std::to_string(n - 1) + ")");
       }
       if (p == num_inputs_ + j) {
         throw InvalidArgument("output " + std::to_string(j) + " cannot be its own parent");

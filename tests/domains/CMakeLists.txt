@@ -1,4 +1,14 @@
 fbrl_add_test(fbrl_domains_tests
   SOURCES
     domains_smoke_test.cpp
-  DEPENDS fbrl::domains)
+    factored_domain_test.cpp
+    tiger_test.cpp
+    collision_avoidance_test.cpp
+    gridworld_test.cpp
+    prior_counts_test.cpp
+    tabular_test.cpp
+    conformance_test.cpp
+    planning_integration_test.cpp
+    flat_pomdp_test.cpp
+    pomdp_reader_test.cpp
+  DEPENDS fbrl::domains fbrl::planning)

@@ -1,4 +1,11 @@
 fbrl_add_test(fbrl_inference_tests
   SOURCES
-    inference_smoke_test.cpp
+    alloc_counter.cpp
+    log_math_test.cpp
+    resampling_test.cpp
+    particle_filter_test.cpp
+    rejection_sampling_test.cpp
+    forward_backward_test.cpp
+    metropolis_hastings_test.cpp
+    bayes_adaptive_test.cpp
   DEPENDS fbrl::inference)

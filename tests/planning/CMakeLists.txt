@@ -1,4 +1,11 @@
 fbrl_add_test(fbrl_planning_tests
   SOURCES
     planning_smoke_test.cpp
-  DEPENDS fbrl::planning)
+    pomcp_test.cpp
+    ba_pomcp_test.cpp
+    ba_memory_test.cpp
+    ba_filter_test.cpp
+    own_model_example_test.cpp
+    fba_pomcp_test.cpp
+    agents_test.cpp
+  DEPENDS fbrl::planning fbrl::domains)

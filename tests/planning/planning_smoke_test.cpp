@@ -4,5 +4,6 @@
 #include "fbrl_test.hpp"
 
 TEST(PlanningSmoke, DerivedSeedsDiffer) {
-  EXPECT_NE(fbrl::bn::derive_seed(fbrl::testing::seed(), 0), fbrl::bn::derive_seed(fbrl::testing::seed(), 1));
+  EXPECT_NE(fbrl::bn::derive_seed(fbrl::testing::seed(), 0),
+            fbrl::bn::derive_seed(fbrl::testing::seed(), 1));
 }

@@ -21,7 +21,8 @@ namespace fbrl::bn {
 }
 
 /// The seed of task `index` under root seed `root` (e.g. run i of an experiment seeded S).
-[[nodiscard]] constexpr std::uint64_t derive_seed(std::uint64_t root, std::uint64_t index) noexcept {
+[[nodiscard]] constexpr std::uint64_t derive_seed(std::uint64_t root,
+                                                  std::uint64_t index) noexcept {
   return splitmix64(splitmix64(root) ^ splitmix64(index + 0x632be59bd9b4e019ULL));
 }
 

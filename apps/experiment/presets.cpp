@@ -1,0 +1,63 @@
+#include "presets.hpp"
+
+#include "fbrl/bn/error.hpp"
+
+namespace fbrl::apps::experiment {
+namespace {
+
+const std::vector<std::string> kFigure1Agents = {"fba-pomcp", "knows-structure",
+                                                 "no-reinvigoration", "ba-pomcp"};
+
+std::vector<FigurePreset> make_presets() {
+  return {
+      // The paper's Figure 1 at full scale: the episodes of the paper, 30 runs, 1000 simulations
+      // and 1000 particles, reinvigoration below log-likelihood -10, UCB constant = the domain's
+      // reward range (the default). Meant for a cluster: `--shard i/N`.
+      {"1",
+       "paper",
+       "the paper's Figure 1 at full scale",
+       {{"runs", "30"}, {"simulations", "1000"}, {"particles", "1000"}, {"threshold", "-10"}},
+       {{"collision-avoidance", kFigure1Agents, {{"episodes", "500"}}},
+        {"gridworld", kFigure1Agents, {{"episodes", "500"}}},
+        {"factored-tiger", kFigure1Agents, {{"episodes", "400"}}}}},
+      // Scaled down to finish in about 10 minutes on 2 cores. PROVISIONAL: to be tuned once the
+      // agents exist (time one experiment, then scale runs and episodes).
+      {"1",
+       "quick",
+       "Figure 1 scaled down (about 10 minutes on 2 cores)",
+       {{"runs", "8"}, {"simulations", "100"}, {"particles", "100"}, {"threshold", "-10"}},
+       {{"collision-avoidance", kFigure1Agents, {{"episodes", "100"}}},
+        {"gridworld", kFigure1Agents, {{"episodes", "200"}}},
+        {"factored-tiger", kFigure1Agents, {{"episodes", "100"}}}}},
+      // The runner's own pipeline on the built-in test models (seconds).
+      {"selftest",
+       "quick",
+       "the runner's pipeline on the built-in coin domain",
+       {{"runs", "4"}},
+       {{"coin", {"random", "bayes-coin"}, {{"episodes", "30"}}}}},
+      {"selftest",
+       "paper",
+       "the runner's pipeline on the built-in coin domain, more runs",
+       {{"runs", "30"}},
+       {{"coin", {"random", "bayes-coin"}, {{"episodes", "200"}}}}},
+  };
+}
+
+}  // namespace
+
+std::span<const FigurePreset> figure_presets() {
+  static const std::vector<FigurePreset> presets = make_presets();
+  return presets;
+}
+
+const FigurePreset& find_figure_preset(std::string_view figure, std::string_view preset) {
+  std::string known;
+  for (const auto& p : figure_presets()) {
+    if (p.figure == figure && p.preset == preset) return p;
+    known += (known.empty() ? "" : ", ") + ("--figure " + p.figure + " --preset " + p.preset);
+  }
+  throw InvalidArgument("no preset for --figure " + std::string(figure) + " --preset " +
+                        std::string(preset) + " (known: " + known + ")");
+}
+
+}  // namespace fbrl::apps::experiment

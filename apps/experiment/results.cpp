@@ -1,0 +1,328 @@
+#include "results.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <array>
+#include <atomic>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "fbrl/bn/error.hpp"
+#include "registry.hpp"
+
+#ifndef FBRL_VERSION_STRING
+#define FBRL_VERSION_STRING "unknown"
+#endif
+#ifndef FBRL_GIT_REVISION
+#define FBRL_GIT_REVISION "unknown"
+#endif
+
+namespace fbrl::apps::experiment {
+namespace {
+
+constexpr const char* kFormat = "fbrl-experiment-1";
+
+std::string errno_text() { return std::strerror(errno); }
+
+}  // namespace
+
+std::string Shard::text() const { return std::to_string(index) + "/" + std::to_string(count); }
+
+Shard parse_shard(std::string_view text) {
+  const auto slash = text.find('/');
+  auto bad = [&]() -> Shard {
+    throw InvalidArgument("--shard: expected i/N with 1 <= i <= N, got '" + std::string(text) +
+                          "'");
+  };
+  if (slash == std::string_view::npos) return bad();
+  Shard s;
+  const auto a = text.substr(0, slash);
+  const auto b = text.substr(slash + 1);
+  auto r1 = std::from_chars(a.data(), a.data() + a.size(), s.index);
+  auto r2 = std::from_chars(b.data(), b.data() + b.size(), s.count);
+  if (r1.ec != std::errc() || r1.ptr != a.data() + a.size() || r2.ec != std::errc() ||
+      r2.ptr != b.data() + b.size() || a.empty() || b.empty() || s.count < 1 || s.index < 1 ||
+      s.index > s.count)
+    return bad();
+  return s;
+}
+
+std::string fbrl_version() { return FBRL_VERSION_STRING; }
+std::string git_revision() { return FBRL_GIT_REVISION; }
+
+std::string number_text(double x) {
+  if (std::isnan(x)) return "nan";
+  std::array<char, 64> buf{};
+  auto [end, ec] = std::to_chars(buf.data(), buf.data() + buf.size(), x);
+  (void)ec;
+  return std::string(buf.data(), end);
+}
+
+void write_file_atomically(const fs::path& path, std::string_view content, bool sync) {
+  static std::atomic<std::uint64_t> counter{0};
+  const fs::path tmp = path.string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+                       std::to_string(counter.fetch_add(1));
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw Error("cannot write '" + tmp.string() + "': " + errno_text());
+  const char* data = content.data();
+  std::size_t left = content.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, data, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const std::string why = errno_text();
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      throw Error("cannot write '" + tmp.string() + "': " + why);
+    }
+    data += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  if ((sync && ::fsync(fd) != 0) || ::close(fd) != 0) {
+    const std::string why = errno_text();
+    ::unlink(tmp.c_str());
+    throw Error("cannot write '" + tmp.string() + "': " + why);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = errno_text();
+    ::unlink(tmp.c_str());
+    throw Error("cannot rename '" + tmp.string() + "' to '" + path.string() + "': " + why);
+  }
+}
+
+std::string read_text_file(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error("cannot read '" + path.string() + "'");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+fs::path runs_dir(const fs::path& dir) { return dir / "runs"; }
+
+fs::path run_file(const fs::path& dir, std::int64_t run) {
+  char name[48];
+  std::snprintf(name, sizeof name, "run-%06lld.jsonl", static_cast<long long>(run));
+  return runs_dir(dir) / name;
+}
+
+std::string run_to_jsonl(const Params& params, const RunResult& run) {
+  std::string out;
+  for (std::size_t e = 0; e < run.episodes.size(); ++e) {
+    const auto& ep = run.episodes[e];
+    nlohmann::ordered_json j;
+    j["run"] = run.run;
+    j["episode"] = static_cast<std::int64_t>(e);
+    j["domain"] = params.domain;
+    j["agent"] = params.agent;
+    j["return"] = ep.ret;
+    j["steps"] = ep.steps;
+    j["seconds_per_step"] = ep.seconds_per_step;
+    j["reinvigorations"] = ep.reinvigorations;
+    j["belief_failures"] = ep.belief_failures;
+    out += j.dump();
+    out += '\n';
+  }
+  return out;
+}
+
+RunResult run_from_jsonl(std::string_view text, const Params& params, std::int64_t run,
+                         const std::string& source) {
+  RunResult r;
+  r.run = run;
+  int line_no = 0;
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    const auto end = text.find('\n', pos);
+    if (end == std::string_view::npos) throw ParseError(source, line_no + 1, "missing newline");
+    const auto line = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_no;
+    nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) throw ParseError(source, line_no, "not a JSON object");
+    auto need = [&](const char* key) -> const nlohmann::json& {
+      auto it = j.find(key);
+      if (it == j.end()) throw ParseError(source, line_no, std::string("missing '") + key + "'");
+      return *it;
+    };
+    auto integer = [&](const char* key) {
+      const auto& v = need(key);
+      if (!v.is_number_integer()) throw ParseError(source, line_no, std::string("'") + key + "' is not an integer");
+      return v.get<std::int64_t>();
+    };
+    auto number = [&](const char* key) {
+      const auto& v = need(key);
+      if (!v.is_number()) throw ParseError(source, line_no, std::string("'") + key + "' is not a number");
+      return v.get<double>();
+    };
+    if (integer("run") != run) throw ParseError(source, line_no, "belongs to another run");
+    if (integer("episode") != static_cast<std::int64_t>(r.episodes.size()))
+      throw ParseError(source, line_no, "episodes out of order");
+    if (need("domain") != params.domain || need("agent") != params.agent)
+      throw ParseError(source, line_no, "belongs to another domain or agent");
+    EpisodeResult ep;
+    ep.ret = number("return");
+    ep.steps = integer("steps");
+    ep.seconds_per_step = number("seconds_per_step");
+    ep.reinvigorations = integer("reinvigorations");
+    ep.belief_failures = integer("belief_failures");
+    r.episodes.push_back(ep);
+  }
+  if (static_cast<std::int64_t>(r.episodes.size()) != params.episodes)
+    throw ParseError(source, 0,
+                     "has " + std::to_string(r.episodes.size()) + " episodes, expected " +
+                         std::to_string(params.episodes));
+  return r;
+}
+
+LoadedRuns load_runs(const fs::path& dir, const Params& params) {
+  LoadedRuns out;
+  const fs::path rd = runs_dir(dir);
+  std::error_code ec;
+  if (!fs::is_directory(rd, ec)) return out;
+  for (const auto& entry : fs::directory_iterator(rd)) {
+    const std::string name = entry.path().filename().string();
+    if (name.find(".tmp-") != std::string::npos) {  // left by a killed process
+      fs::remove(entry.path(), ec);
+      continue;
+    }
+    long long index = -1;
+    char tail[8] = {};
+    if (std::sscanf(name.c_str(), "run-%lld.%7s", &index, tail) != 2 ||
+        std::string(tail) != "jsonl")
+      continue;
+    if (index < 0 || index >= params.runs) {
+      out.problems.push_back(entry.path().string() + ": run index outside 0.." +
+                             std::to_string(params.runs - 1));
+      continue;
+    }
+    try {
+      out.runs[index] = run_from_jsonl(read_text_file(entry.path()), params, index,
+                                       entry.path().string());
+    } catch (const Error& e) {
+      out.problems.push_back(e.what());
+    }
+  }
+  return out;
+}
+
+std::string episodes_jsonl(const Params& params, const RunMap& runs) {
+  std::string out;
+  for (const auto& [index, run] : runs) out += run_to_jsonl(params, run);
+  return out;
+}
+
+std::string summary_csv(const Params& params, const RunMap& runs) {
+  std::string out = "episode,runs,mean,std_error,ci95_low,ci95_high,mean_steps,mean_reinvigorations\n";
+  std::vector<double> returns;
+  returns.reserve(runs.size());
+  for (std::int64_t e = 0; e < params.episodes; ++e) {
+    returns.clear();
+    double steps = 0.0;
+    double reinv = 0.0;
+    for (const auto& [index, run] : runs) {
+      const auto& ep = run.episodes[static_cast<std::size_t>(e)];
+      returns.push_back(ep.ret);
+      steps += static_cast<double>(ep.steps);
+      reinv += static_cast<double>(ep.reinvigorations);
+    }
+    const Interval ci = t_interval(returns);
+    const double n = static_cast<double>(returns.size());
+    out += std::to_string(e) + "," + std::to_string(ci.n) + "," + number_text(ci.mean) + "," +
+           number_text(ci.std_error) + "," + number_text(ci.low) + "," + number_text(ci.high) +
+           "," + number_text(returns.empty() ? std::nan("") : steps / n) + "," +
+           number_text(returns.empty() ? std::nan("") : reinv / n) + "\n";
+  }
+  return out;
+}
+
+void write_aggregates(const fs::path& dir, const Params& params, const RunMap& runs) {
+  write_file_atomically(dir / "episodes.jsonl", episodes_jsonl(params, runs));
+  write_file_atomically(dir / "summary.csv", summary_csv(params, runs));
+}
+
+Interval overall_return(const RunMap& runs) {
+  std::vector<double> means;
+  for (const auto& [index, run] : runs) {
+    double sum = 0.0;
+    for (const auto& ep : run.episodes) sum += ep.ret;
+    means.push_back(run.episodes.empty() ? 0.0 : sum / static_cast<double>(run.episodes.size()));
+  }
+  return t_interval(means);
+}
+
+std::string closing_line(const Params& params, const RunMap& runs, std::int64_t runs_expected) {
+  const Interval ci = overall_return(runs);
+  char buf[512];
+  const std::string runs_text =
+      static_cast<std::int64_t>(runs.size()) == runs_expected
+          ? std::to_string(runs.size())
+          : std::to_string(runs.size()) + " of " + std::to_string(runs_expected);
+  if (runs.size() >= 2) {
+    std::snprintf(buf, sizeof buf,
+                  "%s / %s: mean return %.6g, 95%% CI [%.6g, %.6g] (Student t over %s runs of "
+                  "%lld episodes)",
+                  params.domain.c_str(), params.agent.c_str(), ci.mean, ci.low, ci.high,
+                  runs_text.c_str(), static_cast<long long>(params.episodes));
+  } else {
+    std::snprintf(buf, sizeof buf,
+                  "%s / %s: mean return %.6g, 95%% CI undefined (%s runs of %lld episodes)",
+                  params.domain.c_str(), params.agent.c_str(), ci.mean, runs_text.c_str(),
+                  static_cast<long long>(params.episodes));
+  }
+  return buf;
+}
+
+nlohmann::ordered_json make_config(const Params& params, const Shard& shard,
+                                   nlohmann::ordered_json execution) {
+  nlohmann::ordered_json j;
+  j["format"] = kFormat;
+  j["fbrl_version"] = fbrl_version();
+  j["git_revision"] = git_revision();
+  j["experiment"] = to_json(params);
+  j["shard"] = shard.text();
+  j["summary_interval"] = kIntervalName;
+  j["execution"] = std::move(execution);
+  return j;
+}
+
+StoredConfig read_config(const fs::path& dir) {
+  const fs::path path = dir / "config.json";
+  const std::string text = read_text_file(path);
+  StoredConfig c;
+  c.json = nlohmann::ordered_json::parse(text, nullptr, false);
+  if (c.json.is_discarded() || !c.json.is_object())
+    throw ParseError(path.string(), 0, "not a JSON object");
+  if (c.json.value("format", "") != kFormat)
+    throw ParseError(path.string(), 0, std::string("not an fbrl experiment (format ") + kFormat + ")");
+  if (!c.json.contains("experiment") || !c.json.contains("shard") || !c.json["shard"].is_string())
+    throw ParseError(path.string(), 0, "missing 'experiment' or 'shard'");
+  try {
+    c.params = params_from_json(c.json["experiment"]);
+    validate(c.params);
+    c.shard = parse_shard(c.json["shard"].get<std::string>());
+  } catch (const Error& e) {
+    throw ParseError(path.string(), 0, e.what());
+  }
+  return c;
+}
+
+std::string first_difference(const nlohmann::ordered_json& here,
+                             const nlohmann::ordered_json& there) {
+  for (const auto& [key, value] : here.items()) {
+    if (!there.contains(key)) return "'" + key + "' (" + value.dump() + " here, missing there)";
+    if (there[key] != value)
+      return "'" + key + "' (" + value.dump() + " here, " + there[key].dump() + " there)";
+  }
+  for (const auto& [key, value] : there.items())
+    if (!here.contains(key)) return "'" + key + "' (missing here, " + value.dump() + " there)";
+  return "";
+}
+
+}  // namespace fbrl::apps::experiment

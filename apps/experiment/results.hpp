@@ -1,0 +1,122 @@
+// The files of an experiment folder, written atomically (a temporary file renamed into place), so
+// a reader or an interrupted run never sees half a file:
+//
+//   config.json          the fully resolved experiment, the shard, fbrl's version and git revision
+//   runs/run-<i>.jsonl   one file per finished run (i zero-padded to 6 digits): its episode lines
+//   episodes.jsonl       every finished run's lines, by run then episode
+//   summary.csv          per episode index: runs, mean return, standard error, 95% t interval,
+//                        mean steps, mean reinvigorations
+//
+// runs/ is the record: episodes.jsonl and summary.csv are regenerated from it, so a resumed or a
+// merged experiment writes the same bytes as an uninterrupted one (timing fields aside).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "params.hpp"
+#include "stats.hpp"
+
+namespace fbrl::apps::experiment {
+
+namespace fs = std::filesystem;
+
+/// What one episode of a run produced.
+struct EpisodeResult {
+  double ret = 0.0;                  ///< discounted return
+  std::int64_t steps = 0;            ///< real steps taken
+  double seconds_per_step = 0.0;     ///< wall time of the episode / steps (act + step + observe)
+  std::int64_t reinvigorations = 0;  ///< reinvigorations during this episode
+  std::int64_t belief_failures = 0;  ///< all-zero-weight belief updates during this episode
+};
+
+/// One finished run: its episodes in order.
+struct RunResult {
+  std::int64_t run = 0;
+  std::vector<EpisodeResult> episodes;
+};
+
+using RunMap = std::map<std::int64_t, RunResult>;
+
+/// A deterministic subset of the runs: run r belongs to shard i of N iff r % N == i - 1.
+struct Shard {
+  std::int64_t index = 1;  ///< 1-based
+  std::int64_t count = 1;
+  [[nodiscard]] bool contains(std::int64_t run) const { return run % count == index - 1; }
+  [[nodiscard]] std::string text() const;  ///< "i/N"
+  friend bool operator==(const Shard&, const Shard&) = default;
+};
+
+/// Parses "i/N" with 1 <= i <= N; throws fbrl::InvalidArgument otherwise.
+[[nodiscard]] Shard parse_shard(std::string_view text);
+
+/// fbrl's version and the git revision it was configured from ("unknown" without git).
+[[nodiscard]] std::string fbrl_version();
+[[nodiscard]] std::string git_revision();
+
+/// Writes `content` to a temporary file beside `path`, then renames it onto `path` (atomic on
+/// POSIX file systems). With `sync`, the data reach the disk before the rename. Throws
+/// fbrl::Error naming the path on failure.
+void write_file_atomically(const fs::path& path, std::string_view content, bool sync = false);
+/// The whole file; throws fbrl::Error naming the path if it cannot be read.
+[[nodiscard]] std::string read_text_file(const fs::path& path);
+
+[[nodiscard]] fs::path runs_dir(const fs::path& dir);
+[[nodiscard]] fs::path run_file(const fs::path& dir, std::int64_t run);
+
+/// The episode lines of a run: {"run", "episode", "domain", "agent", "return", "steps",
+/// "seconds_per_step", "reinvigorations", "belief_failures"}, run and episode from 0.
+[[nodiscard]] std::string run_to_jsonl(const Params& params, const RunResult& run);
+/// Parses a run file; checks the run index, episode order and count, domain and agent against
+/// `params`. Throws fbrl::ParseError(source, line, what).
+[[nodiscard]] RunResult run_from_jsonl(std::string_view text, const Params& params,
+                                       std::int64_t run, const std::string& source);
+
+/// The finished runs under dir/runs/ (files that do not parse or do not match are listed in
+/// `problems` and left out, so they are computed again).
+struct LoadedRuns {
+  RunMap runs;
+  std::vector<std::string> problems;
+};
+[[nodiscard]] LoadedRuns load_runs(const fs::path& dir, const Params& params);
+
+[[nodiscard]] std::string episodes_jsonl(const Params& params, const RunMap& runs);
+[[nodiscard]] std::string summary_csv(const Params& params, const RunMap& runs);
+/// Regenerates episodes.jsonl and summary.csv of `dir` from `runs`.
+void write_aggregates(const fs::path& dir, const Params& params, const RunMap& runs);
+
+/// Each run's mean return over its episodes, then the mean and 95% t interval over runs.
+[[nodiscard]] Interval overall_return(const RunMap& runs);
+/// "<domain> / <agent>: mean return ... (95% CI ..., Student t over n runs of E episodes)".
+[[nodiscard]] std::string closing_line(const Params& params, const RunMap& runs,
+                                       std::int64_t runs_expected);
+
+/// config.json of an experiment: format, version, revision, "experiment" (to_json(params)),
+/// "shard", and `execution` (threads etc., informative only).
+[[nodiscard]] nlohmann::ordered_json make_config(const Params& params, const Shard& shard,
+                                                 nlohmann::ordered_json execution);
+
+/// A config.json read back.
+struct StoredConfig {
+  nlohmann::ordered_json json;
+  Params params;
+  Shard shard;
+};
+/// Reads and checks dir/config.json; throws fbrl::Error naming the file if it is malformed.
+[[nodiscard]] StoredConfig read_config(const fs::path& dir);
+
+/// The first experiment parameter that differs between two to_json() objects, as
+/// "'key' (a here, b there)", or "" when they are equal.
+[[nodiscard]] std::string first_difference(const nlohmann::ordered_json& here,
+                                           const nlohmann::ordered_json& there);
+
+/// A number as the shortest text that reads back to it ("nan" for NaN).
+[[nodiscard]] std::string number_text(double x);
+
+}  // namespace fbrl::apps::experiment

@@ -1,0 +1,538 @@
+#include "runner.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <charconv>
+#include <chrono>
+#include <condition_variable>
+#include <csignal>
+#include <cstdio>
+#include <exception>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "fbrl/bn/error.hpp"
+#include "fbrl/bn/random.hpp"
+#include "registry.hpp"
+
+#if FBRL_HAVE_TBB
+#include <tbb/info.h>
+#include <tbb/task_arena.h>
+#include <tbb/task_group.h>
+#endif
+
+namespace fbrl::apps::experiment {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::string duration_text(double s) {
+  if (!(s >= 0) || s > 1e8) return "?";
+  const auto total = static_cast<long long>(s + 0.5);
+  char buf[64];
+  if (total >= 3600)
+    std::snprintf(buf, sizeof buf, "%lldh%02lldm", total / 3600, (total / 60) % 60);
+  else if (total >= 60)
+    std::snprintf(buf, sizeof buf, "%lldm%02llds", total / 60, total % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%.1fs", s);
+  return buf;
+}
+
+// --- signals: the first SIGINT/SIGTERM asks for a clean stop, the second one kills ------------
+std::atomic<int> g_signal{0};
+static_assert(std::atomic<int>::is_always_lock_free);
+
+extern "C" void on_stop_signal(int sig) {
+  if (g_signal.load() != 0) {
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+    return;
+  }
+  g_signal.store(sig);
+}
+
+class SignalGuard {
+ public:
+  SignalGuard() {
+    g_signal.store(0);
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~SignalGuard() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  SignalGuard(const SignalGuard&) = delete;
+  SignalGuard& operator=(const SignalGuard&) = delete;
+
+ private:
+  struct sigaction old_int_ {};
+  struct sigaction old_term_ {};
+};
+
+// --- progress on stderr ------------------------------------------------------------------------
+class Progress {
+ public:
+  Progress(bool enabled, double interval, std::int64_t runs, std::int64_t episodes,
+           std::int64_t resumed)
+      : enabled_(enabled), tty_(::isatty(STDERR_FILENO) == 1), total_runs_(runs),
+        total_episodes_(episodes), resumed_(resumed) {
+    interval_ = interval > 0 ? interval : (tty_ ? 0.5 : 10.0);
+    if (enabled_ && total_runs_ > 0) thread_ = std::thread([this] { loop(); });
+  }
+  ~Progress() { finish(); }
+  Progress(const Progress&) = delete;
+  Progress& operator=(const Progress&) = delete;
+
+  void episode_done() { episodes_.fetch_add(1, std::memory_order_relaxed); }
+  void run_done() { runs_.fetch_add(1, std::memory_order_relaxed); }
+
+  void finish() {
+    {
+      std::lock_guard lock(mutex_);
+      if (finished_) return;
+      finished_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+    if (!enabled_) return;
+    const double s = seconds_since(start_);
+    char buf[256];
+    if (total_runs_ == 0) {
+      std::snprintf(buf, sizeof buf, "fbrl: nothing to run (%lld runs already finished)",
+                    static_cast<long long>(resumed_));
+    } else {
+      std::snprintf(buf, sizeof buf, "fbrl: %lld/%lld runs finished in %s (%.3g episodes/s)",
+                    static_cast<long long>(runs_.load()), static_cast<long long>(total_runs_),
+                    duration_text(s).c_str(), s > 0 ? static_cast<double>(episodes_.load()) / s : 0.0);
+    }
+    std::fprintf(stderr, tty_ ? "\r%s\033[K\n" : "%s\n", buf);
+    std::fflush(stderr);
+  }
+
+ private:
+  void loop() {
+    std::unique_lock lock(mutex_);
+    while (!cv_.wait_for(lock, std::chrono::duration<double>(interval_), [&] { return finished_; })) {
+      const double s = seconds_since(start_);
+      const auto eps = static_cast<double>(episodes_.load(std::memory_order_relaxed));
+      const double rate = s > 0 ? eps / s : 0.0;
+      const double left = static_cast<double>(total_episodes_) - eps;
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "fbrl: %lld/%lld runs done, %.3g episodes/s, ETA %s",
+                    static_cast<long long>(runs_.load(std::memory_order_relaxed)),
+                    static_cast<long long>(total_runs_), rate,
+                    rate > 0 ? duration_text(left / rate).c_str() : "?");
+      std::fprintf(stderr, tty_ ? "\r%s\033[K" : "%s\n", buf);
+      std::fflush(stderr);
+    }
+  }
+
+  bool enabled_;
+  bool tty_;
+  double interval_ = 10.0;
+  std::int64_t total_runs_;
+  std::int64_t total_episodes_;
+  std::int64_t resumed_;
+  std::atomic<std::int64_t> runs_{0};
+  std::atomic<std::int64_t> episodes_{0};
+  Clock::time_point start_ = Clock::now();
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool finished_ = false;
+  std::thread thread_;
+};
+
+void warn(const std::string& what) {
+  std::fprintf(stderr, "fbrl: warning: %s\n", what.c_str());
+  std::fflush(stderr);
+}
+
+bool holds_experiment(const fs::path& dir) {
+  std::error_code ec;
+  if (fs::exists(dir / "config.json", ec)) return true;
+  const fs::path rd = runs_dir(dir);
+  return fs::is_directory(rd, ec) && !fs::is_empty(rd, ec);
+}
+
+int default_threads() {
+#if FBRL_HAVE_TBB
+  return std::max(1, tbb::info::default_concurrency());
+#else
+  return std::max(1u, std::thread::hardware_concurrency());
+#endif
+}
+
+}  // namespace
+
+// --- one experiment inside a batch ---------------------------------------------------------------
+struct Job {
+  ExperimentSpec spec;
+  std::vector<std::int64_t> todo;
+  RunMap runs;
+  std::int64_t runs_in_shard = 0;
+  std::int64_t resumed = 0;
+  std::mutex mutex;
+  Clock::time_point last_write = Clock::now();
+  double last_write_seconds = 0.0;
+
+  // Writes the run's file (durably), then keeps the values read back from that text, so that a
+  // resumed experiment computes its summary from exactly the same numbers.
+  void finish(const RunResult& result) {
+    const Params& p = spec.params;
+    const std::string text = run_to_jsonl(p, result);
+    const fs::path path = run_file(spec.out, result.run);
+    write_file_atomically(path, text, /*sync=*/true);
+    RunResult stored = run_from_jsonl(text, p, result.run, path.string());
+    std::lock_guard lock(mutex);
+    runs[result.run] = std::move(stored);
+    // Regenerate the aggregates after each run, unless that costs more than ~5% of the time.
+    if (seconds_since(last_write) >= 20.0 * last_write_seconds) write_aggregates_locked();
+  }
+
+  void write_aggregates_locked() {
+    const auto t0 = Clock::now();
+    write_aggregates(spec.out, spec.params, runs);
+    last_write = Clock::now();
+    last_write_seconds = seconds_since(t0);
+  }
+};
+
+class Batch {
+ public:
+  std::vector<std::unique_ptr<Job>> jobs;
+  ExecutionOptions options;
+};
+
+std::optional<Shard> shard_from_slurm(const std::function<const char*(const char*)>& getenv) {
+  const char* id = getenv("SLURM_ARRAY_TASK_ID");
+  const char* count = getenv("SLURM_ARRAY_TASK_COUNT");
+  if (id == nullptr || count == nullptr || *id == '\0' || *count == '\0') return std::nullopt;
+  const char* min = getenv("SLURM_ARRAY_TASK_MIN");
+  auto number = [](const char* name, const char* text) {
+    long long v = 0;
+    const std::string_view s(text);
+    auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc() || ptr != s.data() + s.size())
+      throw InvalidArgument(std::string(name) + "='" + text + "' is not an integer");
+    return static_cast<std::int64_t>(v);
+  };
+  Shard s;
+  const std::int64_t lo = (min != nullptr && *min != '\0') ? number("SLURM_ARRAY_TASK_MIN", min) : 0;
+  s.index = number("SLURM_ARRAY_TASK_ID", id) - lo + 1;
+  s.count = number("SLURM_ARRAY_TASK_COUNT", count);
+  if (s.count < 1 || s.index < 1 || s.index > s.count)
+    throw InvalidArgument("the Slurm array variables give shard " + s.text() +
+                          " (need 1 <= i <= N; use an array without a step, or pass --shard)");
+  return s;
+}
+
+void check_writable_folder(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    throw InvalidArgument("cannot write to the output folder '" + dir.string() + "': " +
+                          (ec ? ec.message() : std::string("not a directory")));
+  const fs::path probe = dir / ".fbrl-write-test";
+  try {
+    write_file_atomically(probe, "");
+  } catch (const Error& e) {
+    throw InvalidArgument("cannot write to the output folder '" + dir.string() + "'");
+  }
+  fs::remove(probe, ec);
+}
+
+std::optional<RunResult> play_run(const Params& params, std::int64_t run,
+                                  const std::function<bool()>& stop,
+                                  const std::function<void()>& on_episode) {
+  const std::uint64_t run_seed = bn::derive_seed(params.seed, static_cast<std::uint64_t>(run));
+  bn::Rng env_rng(bn::derive_seed(run_seed, 0));
+  bn::Rng agent_rng(bn::derive_seed(run_seed, 1));
+  auto env = make_environment(params.domain, params);
+  auto agent = make_agent(params.agent, params.domain, params);
+  const double gamma = env->discount();
+  const int num_actions = env->num_actions();
+  RunResult result;
+  result.run = run;
+  result.episodes.reserve(static_cast<std::size_t>(params.episodes));
+  planning::AgentStats before = agent->stats();
+  for (std::int64_t e = 0; e < params.episodes; ++e) {
+    const auto t0 = Clock::now();
+    env->reset(env_rng);
+    EpisodeResult ep;
+    double weight = 1.0;
+    while (ep.steps < params.horizon) {
+      if (stop && stop()) return std::nullopt;
+      const int action = agent->act(agent_rng);
+      if (action < 0 || action >= num_actions)
+        throw Error("agent '" + params.agent + "' chose action " + std::to_string(action) +
+                    " outside 0.." + std::to_string(num_actions - 1));
+      const planning::EnvironmentStep step = env->step(action, env_rng);
+      ep.ret += weight * step.reward;
+      weight *= gamma;
+      ++ep.steps;
+      agent->observe(action, step.observation, step.reward, step.terminal, agent_rng);
+      if (step.terminal) break;
+    }
+    agent->end_episode(agent_rng);
+    const planning::AgentStats after = agent->stats();
+    ep.reinvigorations = after.reinvigorations - before.reinvigorations;
+    ep.belief_failures = after.belief_failures - before.belief_failures;
+    before = after;
+    ep.seconds_per_step = ep.steps > 0 ? seconds_since(t0) / static_cast<double>(ep.steps) : 0.0;
+    result.episodes.push_back(ep);
+    if (on_episode) on_episode();
+  }
+  return result;
+}
+
+std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const ExecutionOptions& options) {
+  auto batch = std::make_unique<Batch>();
+  batch->options = options;
+  if (options.threads < 0) throw InvalidArgument("--threads must be >= 0 (0: every core)");
+  if (options.run_limit < 0) throw InvalidArgument("--run-limit must be >= 0 (0: no limit)");
+  // 1. Everything that needs no file system: parameters and the registry.
+  std::set<std::string> outs;
+  for (const auto& spec : specs) {
+    validate(spec.params);
+    if (spec.shard.count < 1 || spec.shard.index < 1 || spec.shard.index > spec.shard.count)
+      throw InvalidArgument("bad shard " + spec.shard.text());
+    const std::string key = fs::weakly_canonical(spec.out).string();
+    if (!outs.insert(key).second)
+      throw InvalidArgument("two experiments share the output folder '" + spec.out.string() + "'");
+    auto env = make_environment(spec.params.domain, spec.params);
+    auto agent = make_agent(spec.params.agent, spec.params.domain, spec.params);
+  }
+  // 2. The folders: consistent with --resume, writable; what they already hold.
+  for (auto& spec : specs) {
+    auto job = std::make_unique<Job>();
+    const fs::path& out = spec.out;
+    const auto here = to_json(spec.params);
+    if (holds_experiment(out)) {
+      if (!options.resume)
+        throw InvalidArgument("the output folder '" + out.string() +
+                              "' already holds an experiment: pass --resume to continue it, or "
+                              "choose another --out");
+      if (fs::exists(out / "config.json")) {
+        const StoredConfig stored = read_config(out);
+        const std::string diff = first_difference(here, stored.json["experiment"]);
+        if (!diff.empty())
+          throw InvalidArgument("cannot resume '" + out.string() +
+                                "': it holds a different experiment, parameter " + diff);
+        if (!(stored.shard == spec.shard))
+          throw InvalidArgument("cannot resume '" + out.string() + "': it holds shard " +
+                                stored.shard.text() + ", not " + spec.shard.text());
+      }
+    }
+    check_writable_folder(out);
+    std::error_code ec;
+    fs::create_directories(runs_dir(out), ec);
+    if (ec) throw InvalidArgument("cannot create '" + runs_dir(out).string() + "': " + ec.message());
+    LoadedRuns loaded = load_runs(out, spec.params);
+    for (const auto& problem : loaded.problems) warn("ignoring " + problem + " (it will be run again)");
+    for (auto& [index, run] : loaded.runs)
+      if (spec.shard.contains(index)) job->runs.emplace(index, std::move(run));
+    for (const auto& dir : spec.import_from) {
+      if (!fs::exists(dir / "config.json")) continue;
+      const StoredConfig other = read_config(dir);
+      const std::string diff = first_difference(here, other.json["experiment"]);
+      if (!diff.empty())
+        throw InvalidArgument("cannot gather the runs of '" + dir.string() +
+                              "': it holds a different experiment, parameter " + diff);
+      LoadedRuns theirs = load_runs(dir, spec.params);
+      for (const auto& problem : theirs.problems) warn("ignoring " + problem);
+      for (auto& [index, run] : theirs.runs) {
+        if (!spec.shard.contains(index) || job->runs.count(index) != 0) continue;
+        write_file_atomically(run_file(out, index), run_to_jsonl(spec.params, run), true);
+        job->runs.emplace(index, std::move(run));
+      }
+    }
+    job->resumed = static_cast<std::int64_t>(job->runs.size());
+    for (std::int64_t r = 0; r < spec.params.runs; ++r) {
+      if (!spec.shard.contains(r)) continue;
+      ++job->runs_in_shard;
+      if (job->runs.count(r) == 0) job->todo.push_back(r);
+    }
+    job->spec = std::move(spec);
+    batch->jobs.push_back(std::move(job));
+  }
+  return batch;
+}
+
+BatchOutcome execute(Batch& batch) {
+  const ExecutionOptions& options = batch.options;
+  const auto t0 = Clock::now();
+  const int threads = options.threads > 0 ? options.threads : default_threads();
+  for (auto& job : batch.jobs) {
+    nlohmann::ordered_json execution;
+    execution["command"] = options.command;
+    execution["threads"] = threads;
+    write_file_atomically(job->spec.out / "config.json",
+                          make_config(job->spec.params, job->spec.shard, execution).dump(2) + "\n",
+                          true);
+  }
+  // The runs left, experiment by experiment, in run order.
+  std::vector<std::pair<Job*, std::int64_t>> tasks;
+  std::int64_t resumed = 0;
+  for (auto& job : batch.jobs) {
+    resumed += job->resumed;
+    for (auto r : job->todo) tasks.emplace_back(job.get(), r);
+  }
+  BatchOutcome outcome;
+  if (options.run_limit > 0 && static_cast<std::int64_t>(tasks.size()) > options.run_limit) {
+    tasks.resize(static_cast<std::size_t>(options.run_limit));
+    outcome.limited = true;
+  }
+  std::int64_t total_episodes = 0;
+  for (const auto& [job, r] : tasks) total_episodes += job->spec.params.episodes;
+
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  {
+    SignalGuard signals;
+    Progress progress(options.progress, options.progress_interval,
+                      static_cast<std::int64_t>(tasks.size()), total_episodes, resumed);
+    const std::function<bool()> stop = [&] {
+      return failed.load(std::memory_order_relaxed) || g_signal.load(std::memory_order_relaxed) != 0;
+    };
+    const std::function<void()> on_episode = [&] { progress.episode_done(); };
+    auto worker = [&] {
+      for (;;) {
+        if (stop()) return;
+        const std::size_t k = next.fetch_add(1);
+        if (k >= tasks.size()) return;
+        auto [job, run] = tasks[k];
+        try {
+          auto result = play_run(job->spec.params, run, stop, on_episode);
+          if (!result) return;
+          job->finish(*result);
+          progress.run_done();
+        } catch (...) {
+          std::lock_guard lock(error_mutex);
+          if (!error) error = std::current_exception();
+          failed.store(true);
+          return;
+        }
+      }
+    };
+    const int workers = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), std::max<std::size_t>(tasks.size(), 1)));
+#if FBRL_HAVE_TBB
+    tbb::task_arena arena(threads);
+    arena.execute([&] {
+      tbb::task_group group;
+      for (int w = 0; w < workers; ++w) group.run(worker);
+      group.wait();
+    });
+#else
+    std::vector<std::thread> pool;
+    for (int w = 1; w < workers; ++w) pool.emplace_back(worker);
+    worker();
+    for (auto& t : pool) t.join();
+#endif
+    progress.finish();
+  }
+  outcome.interrupted = g_signal.load() != 0;
+  // The aggregates of every experiment, complete or not.
+  for (auto& job : batch.jobs) {
+    std::lock_guard lock(job->mutex);
+    job->write_aggregates_locked();
+    ExperimentOutcome e;
+    e.params = job->spec.params;
+    e.out = job->spec.out;
+    e.shard = job->spec.shard;
+    e.runs_in_shard = job->runs_in_shard;
+    e.runs_finished = static_cast<std::int64_t>(job->runs.size());
+    e.runs_resumed = job->resumed;
+    e.overall = overall_return(job->runs);
+    e.closing_line = closing_line(e.params, job->runs, e.runs_in_shard);
+    outcome.experiments.push_back(std::move(e));
+  }
+  if (error) std::rethrow_exception(error);
+  outcome.seconds = seconds_since(t0);
+  return outcome;
+}
+
+BatchOutcome run_experiments(std::vector<ExperimentSpec> specs, const ExecutionOptions& options) {
+  auto batch = prepare(std::move(specs), options);
+  return execute(*batch);
+}
+
+ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const fs::path& out) {
+  if (inputs.empty()) throw InvalidArgument("merge: no input folders");
+  std::vector<StoredConfig> configs;
+  for (const auto& dir : inputs) {
+    if (!fs::exists(dir / "config.json"))
+      throw InvalidArgument("merge: '" + dir.string() + "' is not an experiment folder (no config.json)");
+    configs.push_back(read_config(dir));
+  }
+  const auto& first = configs.front();
+  std::error_code ec;
+  for (std::size_t k = 1; k < configs.size(); ++k) {
+    const std::string diff =
+        first_difference(first.json["experiment"], configs[k].json["experiment"]);
+    if (!diff.empty())
+      throw InvalidArgument("merge: '" + inputs[0].string() + "' and '" + inputs[k].string() +
+                            "' hold different experiments, parameter " + diff);
+    if (configs[k].json.value("git_revision", "") != first.json.value("git_revision", ""))
+      warn("'" + inputs[k].string() + "' was made by fbrl " +
+           configs[k].json.value("git_revision", "?") + ", '" + inputs[0].string() + "' by " +
+           first.json.value("git_revision", "?"));
+  }
+  const auto out_key = fs::weakly_canonical(out);
+  for (const auto& dir : inputs)
+    if (fs::weakly_canonical(dir) == out_key)
+      throw InvalidArgument("merge: --out '" + out.string() + "' is one of the inputs");
+  if (holds_experiment(out))
+    throw InvalidArgument("merge: the output folder '" + out.string() +
+                          "' already holds an experiment");
+  const Params& params = first.params;
+  RunMap runs;
+  std::map<std::int64_t, std::size_t> owner;
+  for (std::size_t k = 0; k < inputs.size(); ++k) {
+    LoadedRuns loaded = load_runs(inputs[k], params);
+    if (!loaded.problems.empty())
+      throw InvalidArgument("merge: " + loaded.problems.front());
+    for (auto& [index, run] : loaded.runs) {
+      auto [it, fresh] = owner.emplace(index, k);
+      if (!fresh)
+        throw InvalidArgument("merge: run " + std::to_string(index) + " is in both '" +
+                              inputs[it->second].string() + "' and '" + inputs[k].string() + "'");
+      runs.emplace(index, std::move(run));
+    }
+  }
+  check_writable_folder(out);
+  fs::create_directories(runs_dir(out), ec);
+  nlohmann::ordered_json execution;
+  execution["command"] = "merge";
+  nlohmann::ordered_json from = nlohmann::ordered_json::array();
+  for (const auto& dir : inputs) from.push_back(dir.string());
+  execution["merged_from"] = from;
+  for (const auto& [index, run] : runs)
+    write_file_atomically(run_file(out, index), run_to_jsonl(params, run), true);
+  write_file_atomically(out / "config.json",
+                        make_config(params, Shard{}, execution).dump(2) + "\n", true);
+  write_aggregates(out, params, runs);
+  ExperimentOutcome e;
+  e.params = params;
+  e.out = out;
+  e.runs_in_shard = params.runs;
+  e.runs_finished = static_cast<std::int64_t>(runs.size());
+  e.overall = overall_return(runs);
+  e.closing_line = closing_line(params, runs, params.runs);
+  return e;
+}
+
+}  // namespace fbrl::apps::experiment

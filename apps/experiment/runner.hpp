@@ -1,0 +1,108 @@
+// The experiment runner: runs of (domain, agent) in parallel, written as they finish, resumable,
+// splittable into shards and mergeable.
+//
+// A run is independent of every other: run i seeds its engines from bn::derive_seed(seed, i) (one
+// stream for the environment, one for the agent), starts a fresh agent from the prior, and plays
+// `episodes` episodes (the environment resets every episode, the agent's model belief carries
+// over). So the results depend on (parameters, seed) only, not on the number of threads, the
+// order in which runs finish, or how the runs are split into shards.
+//
+// Every check that can fail (parameters, the registry constructing the environment and the agent,
+// the output folder, a resumed folder's configuration) happens in prepare(), before any run
+// starts. SIGINT/SIGTERM during execute() stop it cleanly: runs in progress are dropped, finished
+// runs are kept (a second signal kills at once).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "params.hpp"
+#include "results.hpp"
+#include "stats.hpp"
+
+namespace fbrl::apps::experiment {
+
+/// The shard of a Slurm array task: i = SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN + 1 and N =
+/// SLURM_ARRAY_TASK_COUNT, or nullopt when they are not set. `getenv` is a parameter for tests.
+[[nodiscard]] std::optional<Shard> shard_from_slurm(
+    const std::function<const char*(const char*)>& getenv = [](const char* n) {
+      return std::getenv(n);
+    });
+
+/// How to execute (none of this changes the results).
+struct ExecutionOptions {
+  int threads = 0;              ///< worker threads; 0 = every core
+  bool resume = false;          ///< continue a folder that already holds this experiment
+  std::int64_t run_limit = 0;   ///< start at most this many runs in this invocation (0: all)
+  bool progress = true;         ///< progress line on stderr
+  double progress_interval = 0; ///< seconds between lines (0: 0.5 on a terminal, 10 otherwise)
+  std::string command = "run";  ///< recorded in config.json
+};
+
+/// One experiment to run: the resolved parameters, its folder and its shard.
+struct ExperimentSpec {
+  Params params;
+  fs::path out;
+  Shard shard;
+  /// Other folders whose finished runs of the same experiment are copied in first (used by
+  /// `fbrl reproduce` to gather its shards).
+  std::vector<fs::path> import_from;
+};
+
+/// The state of an experiment after execute().
+struct ExperimentOutcome {
+  Params params;
+  fs::path out;
+  Shard shard;
+  std::int64_t runs_in_shard = 0;   ///< runs this shard owns
+  std::int64_t runs_finished = 0;   ///< of those, finished (before or in this invocation)
+  std::int64_t runs_resumed = 0;    ///< found finished at the start
+  Interval overall;                 ///< overall_return() of the finished runs
+  std::string closing_line;
+  [[nodiscard]] bool complete() const { return runs_finished == runs_in_shard; }
+};
+
+struct BatchOutcome {
+  std::vector<ExperimentOutcome> experiments;
+  bool interrupted = false;  ///< stopped by a signal
+  bool limited = false;      ///< stopped by run_limit with runs left
+  double seconds = 0.0;
+};
+
+class Batch;
+
+/// Checks every experiment (registry construction, output folder writable and consistent with
+/// --resume) and loads what a resumed folder already holds. Throws fbrl::InvalidArgument (or
+/// fbrl::Error) before any run starts; creates the output folders.
+[[nodiscard]] std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs,
+                                             const ExecutionOptions& options);
+
+/// Writes config.json, runs what is left in parallel, writing each run as it finishes, and the
+/// aggregates at the end.
+BatchOutcome execute(Batch& batch);
+
+/// prepare() then execute().
+BatchOutcome run_experiments(std::vector<ExperimentSpec> specs, const ExecutionOptions& options);
+
+/// One run of an experiment, as the workers play it (exposed for tests). `stop` is polled between
+/// steps; nullopt if it was set. `on_episode` is called after each episode.
+[[nodiscard]] std::optional<RunResult> play_run(const Params& params, std::int64_t run,
+                                                const std::function<bool()>& stop = {},
+                                                const std::function<void()>& on_episode = {});
+
+/// Joins the folders of several shards (or partial runs) of one experiment into `out`: the
+/// experiments must agree in every parameter, and no run may be in two inputs. Writes the same
+/// files as an unsharded run of the runs found; `out` must not already hold an experiment.
+[[nodiscard]] ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs,
+                                                  const fs::path& out);
+
+/// Creates `dir` (and parents) and checks that a file can be created in it; throws
+/// fbrl::InvalidArgument("cannot write to the output folder ...") otherwise.
+void check_writable_folder(const fs::path& dir);
+
+}  // namespace fbrl::apps::experiment

@@ -1,0 +1,112 @@
+// The tabular (flat) prior of a factored domain, for BA-POMCP.
+//
+// BA-POMCP ignores the factorization: it keeps Dirichlet counts over flat states. Its prior is
+// the domain's factored prior under the TRUE structure, flattened:
+//
+//   transition counts  N(s, a, s') = C_T(s, a) * prod_i P_prior(s'_i | parents)
+//   observation counts N(a, s', o) = C_O(a, s') * prod_k P_prior(o_k | parents)
+//
+// where P_prior is the expected CPT of the prior counts (prior_counts under true_structure) and
+// the row total C_T (C_O) is the smallest row total among the next-state (observation) nodes at
+// that configuration. So a row in which some node is learned gets that node's total C (e.g.
+// Collision Avoidance: 10 x (0.9, 0.05, 0.05) over the three reachable s'), and a row made only
+// of known nodes gets the large known count (e.g. Tiger's listen transitions: 10^4 on s' = s).
+//
+// Most s' have zero count, so both tables are stored as sparse rows (CSR): row r lists its
+// non-zero columns in increasing order with their counts and the row total.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "fbrl/domains/factored_domain.hpp"
+
+namespace fbrl::domains {
+
+/// Sparse rows of non-negative counts (compressed sparse rows, columns ascending in a row).
+struct SparseCounts {
+  std::int64_t num_columns = 0;
+  std::vector<std::int64_t> row_begin{0};  ///< row r is entries [row_begin[r], row_begin[r+1])
+  std::vector<std::int64_t> column;
+  std::vector<double> count;
+  std::vector<double> row_total;
+
+  [[nodiscard]] std::int64_t num_rows() const {
+    return static_cast<std::int64_t>(row_begin.size()) - 1;
+  }
+  [[nodiscard]] std::int64_t num_entries() const {
+    return static_cast<std::int64_t>(column.size());
+  }
+  [[nodiscard]] std::span<const std::int64_t> columns(std::int64_t row) const {
+    return std::span<const std::int64_t>(column).subspan(
+        static_cast<std::size_t>(row_begin[row]),
+        static_cast<std::size_t>(row_begin[row + 1] - row_begin[row]));
+  }
+  [[nodiscard]] std::span<const double> counts(std::int64_t row) const {
+    return std::span<const double>(count).subspan(
+        static_cast<std::size_t>(row_begin[row]),
+        static_cast<std::size_t>(row_begin[row + 1] - row_begin[row]));
+  }
+  /// The count of (row, col); 0 when the entry is absent. Binary search.
+  [[nodiscard]] double at(std::int64_t row, std::int64_t col) const;
+  /// Writes row `row` densely into `dense` (size num_columns): zeros, then the stored counts.
+  void scatter(std::int64_t row, std::span<double> dense) const;
+  /// Appends a row (columns must be ascending and < num_columns, counts >= 0; InvalidArgument).
+  void push_row(std::span<const std::int64_t> cols, std::span<const double> counts);
+};
+
+/// A flat BA-POMDP prior.
+struct TabularPrior {
+  std::int64_t num_states = 0;
+  int num_actions = 0;
+  std::int64_t num_observations = 0;
+  /// Row s * num_actions + a, column s'.
+  SparseCounts transitions;
+  /// Row a * num_states + s', column o.
+  SparseCounts observations;
+  /// The start distribution over flat states (dense, sums to 1).
+  std::vector<double> start;
+
+  [[nodiscard]] std::int64_t transition_row(std::int64_t s, int a) const {
+    return s * num_actions + a;
+  }
+  [[nodiscard]] std::int64_t observation_row(int a, std::int64_t s_next) const {
+    return a * num_states + s_next;
+  }
+};
+
+struct TabularPriorOptions {
+  /// Refuse domains whose flat model would have more entries than this (InvalidArgument).
+  std::int64_t max_entries = 50'000'000;
+};
+
+/// The known reward and terminal functions of a factored domain on FLAT state indices, as
+/// BA-POMCP's KnownRewardTerminal wants them: reward(s, a, s') and terminal(s, a, s'). Decodes
+/// into a stack buffer, so calls allocate nothing and are thread-safe. Copies what it needs from
+/// the domain (it does not keep a reference). InvalidArgument when the domain has more than
+/// kMaxFeatures state features.
+class FlatRewardTerminal {
+ public:
+  static constexpr int kMaxFeatures = 64;
+  explicit FlatRewardTerminal(const FactoredDomain& domain);
+  [[nodiscard]] double reward(std::int64_t s, int a, std::int64_t s_next) const;
+  [[nodiscard]] bool terminal(std::int64_t s, int a, std::int64_t s_next) const;
+
+ private:
+  bn::FactoredSpace space_;
+  RewardFunction reward_;
+  TerminalFunction terminal_;
+};
+
+/// Flattens the domain's prior under its true structure (see the file comment). Throws
+/// InvalidArgument when |S| or |O| does not fit, or the result exceeds options.max_entries.
+[[nodiscard]] TabularPrior make_tabular_prior(const FactoredDomain& domain,
+                                              const TabularPriorOptions& options = {});
+
+/// The flat true model in the same sparse layout (counts are probabilities, totals 1): handy for
+/// tests and for planners that need the flat truth.
+[[nodiscard]] TabularPrior make_tabular_truth(const FactoredDomain& domain,
+                                              const TabularPriorOptions& options = {});
+
+}  // namespace fbrl::domains

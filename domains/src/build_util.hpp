@@ -1,0 +1,51 @@
+// Helpers the domain factories share (not installed).
+#pragma once
+
+#include <algorithm>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "fbrl/bn/error.hpp"
+#include "fbrl/bn/network.hpp"
+
+namespace fbrl::domains::detail {
+
+/// Fills the table of output `output` row by row: row_fn(parent_values, row) receives the values
+/// of the output's parents (in the structure's sorted parent order) and writes the probabilities.
+template <class RowFn>
+void fill_table(bn::Network& net, int output, RowFn&& row_fn) {
+  const bn::TwoSliceStructure& st = net.structure();
+  const std::span<const int> parents = st.parents(output);
+  std::vector<int> pv(parents.size(), 0);
+  std::vector<double> row(static_cast<std::size_t>(st.cardinality(st.output_node(output))), 0.0);
+  const int configs = st.num_parent_configs(output);
+  for (int c = 0; c < configs; ++c) {
+    int rest = c;
+    for (int k = static_cast<int>(parents.size()) - 1; k >= 0; --k) {
+      const int card = st.cardinality(parents[k]);
+      pv[k] = rest % card;
+      rest /= card;
+    }
+    std::fill(row.begin(), row.end(), 0.0);
+    row_fn(std::span<const int>(pv), std::span<double>(row));
+    net.table(output).set_row(c, row);
+  }
+}
+
+/// A row putting all mass on `value`.
+inline void point_mass(std::span<double> row, int value) {
+  std::fill(row.begin(), row.end(), 0.0);
+  row[value] = 1.0;
+}
+
+/// A uniform row.
+inline void uniform(std::span<double> row) {
+  std::fill(row.begin(), row.end(), 1.0 / static_cast<double>(row.size()));
+}
+
+inline void require(bool ok, const std::string& what) {
+  if (!ok) throw InvalidArgument(what);
+}
+
+}  // namespace fbrl::domains::detail

@@ -1,0 +1,62 @@
+// The HMM of a 2-slice Bayes net: SparseKernel transitions and emission rows read from a
+// fbrl::bn::Network, without any |S| x |S| table.
+//
+// Layout of the network (the paper's form, generalised to intra-slice edges):
+//   inputs  0..F-1     the state features at t (cardinalities c_0..c_{F-1});
+//   outputs 0..F-1     the same features at t+1 (same cardinalities);
+//   outputs F..O-1     observation features (at t+1).
+// Next-state outputs may have parents among the inputs and among the next-state outputs (the
+// graph is acyclic); observation outputs among the next-state and the other observation outputs.
+// An observation output with an input parent makes the evidence depend on (s, s'), which an
+// emission row cannot express: build_kernel/fill_emission throw fbrl::InvalidArgument then (fold
+// the observation into a kernel per (action, observation) instead).
+//
+// Probabilities are the network's expected CPTs (count / row total; a row of total 0 is
+// uniform), so the same code serves counts, expected models and sampled CPTs (a table of
+// probabilities). The successors of s are enumerated as the product of each next-state node's
+// nonzero support (FactoredSuccessorEnumerator), in the network's topological order.
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include "fbrl/bn/network.hpp"
+#include "fbrl/inference/forward_backward.hpp"
+
+namespace fbrl::inference {
+
+/// Workspace that turns networks over a fixed factored state space into kernels and emissions.
+/// Allocation-free after the first call for a given network shape. Not thread-safe.
+class NetworkHmmBuilder {
+ public:
+  NetworkHmmBuilder() = default;
+  /// The state space: feature cardinalities, feature 0 most significant. Throws
+  /// fbrl::InvalidArgument for bad cardinalities or more than 2^31 - 1 states.
+  explicit NetworkHmmBuilder(std::span<const int> state_cardinalities);
+
+  [[nodiscard]] std::int32_t num_states() const noexcept { return enumerator_.num_states(); }
+  [[nodiscard]] int num_features() const noexcept { return enumerator_.num_features(); }
+
+  /// kernel(s, s') = prod over next-state outputs of the expected CPT entry. Throws
+  /// fbrl::InvalidArgument when the network does not have the layout above.
+  void build_kernel(const fbrl::bn::Network& network, SparseKernel& kernel);
+
+  /// out[s'] = prod over observation outputs of the expected probability of `observation`
+  /// (values of outputs F..O-1) given s'. out has num_states() entries.
+  void fill_emission(const fbrl::bn::Network& network, std::span<const int> observation,
+                     std::span<double> out);
+
+ private:
+  void check_layout(const fbrl::bn::Network& network, bool need_observations) const;
+  void prepare_order(const fbrl::bn::Network& network);
+
+  std::vector<int> cards_;
+  FactoredSuccessorEnumerator enumerator_;
+  std::vector<int> order_;       // next-state outputs in topological order
+  std::vector<int> values_;      // a full node assignment of the network
+  std::vector<int> current_;     // decoded current state
+  std::vector<double> scratch_;  // one expected-CPT row per state feature
+  std::vector<std::size_t> scratch_offset_;
+};
+
+}  // namespace fbrl::inference

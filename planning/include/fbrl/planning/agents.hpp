@@ -1,0 +1,655 @@
+// The planning agents: belief + planner + options behind the run-time planning::Agent seam.
+//
+// Every agent here is POMCP (pomcp.hpp) over some generative model, searching from a particle
+// belief that is updated by importance sampling after each real step:
+//
+//   agent                 model POMCP simulates          belief (particles)
+//   FactoredBayesAgent    FbaModel (FBA-POMCP-step)       BayesAdaptiveBelief: (s, G, chi), IS,
+//                                                         optional MH-within-Gibbs reinvigoration
+//   TabularBayesAgent     BaPomdp (BA-POMCP-step)         (flat s, tabular counts), IS
+//   KnownModelAgent       FactoredModel (true dynamics)   factored states, IS with the true
+//                                                         observation likelihood
+//   FlatKnownModelAgent   a flat POMDP (e.g. a .pomdp)    flat states, IS
+//
+// The four agents of the paper's Figure 1 are configurations (make_agent_by_name):
+//
+//   "fba-pomcp"          FactoredBayesAgent, graphs from the structure prior, reinvigoration
+//                        when the log-likelihood since the last one falls below `threshold`
+//   "no-reinvigoration"  the same, never reinvigorating
+//   "knows-structure"    FactoredBayesAgent with the true structure (same prior counts), IS only
+//   "ba-pomcp"           TabularBayesAgent with the domain's flat (tabular) prior
+//   "pomcp"              KnownModelAgent: POMCP on the true model (a reference; learns nothing)
+//
+// # Protocol
+//
+// Agents are constructed seed-free; the engines come with the calls. The belief is built from
+// the prior lazily, by the first act/observe/end_episode, with that call's engine. Per real step:
+// `act(rng)` searches (depth = min(planner.max_depth, horizon - steps taken in this episode) when
+// a horizon is set) and returns the action; `observe(action, observation, reward, terminal, rng)`
+// updates the belief (the observation is the flat index of the observation features, feature 0
+// most significant) and moves the search tree to the real (action, observation) when tree reuse
+// is on. `end_episode(rng)` redraws the STATE of every particle from the start distribution; the
+// model belief (graphs, counts, weights) carries over, and the search tree is cleared.
+//
+// # When every particle has weight zero
+//
+// An observation impossible under every particle (particle depletion; it needs a zero
+// probability somewhere, e.g. a structural zero of the prior) is counted in
+// AgentStats::belief_failures. Then:
+//   * with reinvigoration (fba-pomcp): the log-likelihood trigger fires (it is -inf) and the
+//     belief is rebuilt from the whole history by MH-within-Gibbs; if no chain finds a model
+//     that explains the history, the particles stay as below;
+//   * otherwise: the particles are kept as propagated, with uniform weights and their counts
+//     untouched by the impossible step (the inference filter's documented behaviour). The
+//     observation is thereby ignored for one step, and everything learned so far is kept.
+//     Resetting to the prior instead would erase hundreds of episodes of learning because of
+//     one depletion event, and would turn "no reinvigoration" into an accidental restart
+//     mechanism the paper does not have.
+//
+// # Threading
+//
+// One agent per run and per thread: an agent is not thread-safe. Reinvigoration may run its
+// chains in parallel internally (ReinvigorationOptions::parallel).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "fbrl/bn/error.hpp"
+#include "fbrl/bn/random.hpp"
+#include "fbrl/bn/space.hpp"
+#include "fbrl/inference/bayes_adaptive.hpp"
+#include "fbrl/inference/dbn_hmm.hpp"
+#include "fbrl/inference/particle_filter.hpp"
+#include "fbrl/inference/reinvigoration.hpp"
+#include "fbrl/planning/agent.hpp"
+#include "fbrl/planning/ba_pomcp.hpp"
+#include "fbrl/planning/factored_model.hpp"
+#include "fbrl/planning/fba_pomcp.hpp"
+#include "fbrl/planning/model.hpp"
+#include "fbrl/planning/pomcp.hpp"
+#include "fbrl/planning/tabular_counts.hpp"
+
+namespace fbrl::planning {
+
+/// The settings shared by every agent (seed-free: engines are passed to act/observe).
+struct AgentOptions {
+  /// Particles of the belief (>= 1). The paper's preset: 1000 (a quick preset: 100).
+  std::size_t particles = 1000;
+  /// The search: UCB constant (the paper: the domain's reward range), depth limit, simulations
+  /// per real step (1000), optional time limit, tree reuse, node cap. See pomcp.hpp.
+  PomcpOptions planner{};
+  /// Maximum steps of an episode (0 = none). With a horizon the search depth at step t of an
+  /// episode is min(planner.max_depth, horizon - t), at least 1.
+  int horizon = 0;
+  /// Resampling of the importance-sampling filters (scheme, every step or below an ESS
+  /// fraction).
+  inference::ParticleFilterOptions filter{};
+  /// Weigh particles also by the observed reward and terminal flag (indicators of the known
+  /// functions). Off in the paper.
+  bool condition_on_reward = false;
+  /// Reinvigoration trigger: the log-likelihood accumulated since the last reinvigoration falls
+  /// below this (FactoredBayesAgent with reinvigoration only).
+  double threshold = -10.0;
+  /// The MH-within-Gibbs chains (FactoredBayesAgent with reinvigoration only).
+  inference::ReinvigorationOptions reinvigoration{};
+  /// What simulations do with the counts (Bayes-adaptive agents; see fba_pomcp.hpp). BA-POMCP
+  /// supports incremental and frozen.
+  FbaCounts counts = FbaCounts::incremental;
+};
+
+/// Throws fbrl::InvalidArgument on particles == 0, a negative horizon or a NaN threshold (the
+/// planner options are checked by Pomcp).
+void validate(const AgentOptions& options);
+
+namespace detail {
+/// The search depth at step `step` of an episode (see AgentOptions::horizon).
+[[nodiscard]] inline int search_depth(const AgentOptions& options, int step) noexcept {
+  int depth = options.planner.max_depth;
+  if (options.horizon > 0) depth = std::min(depth, options.horizon - step);
+  return std::max(depth, 1);
+}
+/// InvalidArgument unless 0 <= action < num_actions.
+void check_action(const char* agent, int action, int num_actions);
+}  // namespace detail
+
+// ---- FBA-POMCP --------------------------------------------------------------------------
+
+/// FBA-POMCP: POMCP over FbaModel from a BayesAdaptiveBelief (see the file comment).
+class FactoredBayesAgent final : public Agent {
+ public:
+  /// `prior_graphs`: PriorGraphs::sample draws each particle's graphs from the structure prior
+  /// (fba-pomcp, no-reinvigoration); PriorGraphs::required gives every particle the required
+  /// edges (knows-structure: the structure prior holds exactly the true edges). InvalidArgument
+  /// on bad options.
+  FactoredBayesAgent(std::shared_ptr<const inference::BayesAdaptiveModel> model,
+                     inference::RewardFn reward, inference::TerminalFn terminal, double discount,
+                     inference::PriorGraphs prior_graphs, bool reinvigorate,
+                     const AgentOptions& options);
+  FactoredBayesAgent(const FactoredBayesAgent&) = delete;
+  FactoredBayesAgent& operator=(const FactoredBayesAgent&) = delete;
+
+  int act(bn::Rng& rng) override;
+  void observe(int action, std::int64_t observation, double reward, bool terminal,
+               bn::Rng& rng) override;
+  void end_episode(bn::Rng& rng) override;
+  [[nodiscard]] AgentStats stats() const override { return stats_; }
+
+  /// Builds the prior belief now (otherwise the first call does it).
+  void initialize(bn::Rng& rng);
+  [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+  /// The belief (prior particles before initialization: empty).
+  [[nodiscard]] const inference::BayesAdaptiveBelief& belief() const noexcept { return belief_; }
+  [[nodiscard]] const FbaModel& model() const noexcept { return model_; }
+  [[nodiscard]] const AgentOptions& options() const noexcept { return options_; }
+  /// The result of the last search (empty before the first act).
+  [[nodiscard]] const SearchResult& last_search() const noexcept { return last_; }
+
+ private:
+  AgentOptions options_;
+  FbaModel model_;
+  inference::BayesAdaptiveBelief belief_;
+  Pomcp<FbaModel> planner_;
+  std::int64_t num_observations_ = 1;
+  std::vector<int> observation_;
+  SearchResult last_;
+  AgentStats stats_;
+  int step_ = 0;
+  bool initialized_ = false;
+};
+
+// ---- BA-POMCP ---------------------------------------------------------------------------
+
+/// A real observation of a flat model with the optional evidence of its step.
+struct FlatPercept {
+  int observation = 0;
+  double reward = 0.0;
+  bool terminal = false;
+};
+
+/// The importance-sampling step of a BA particle, with optional reward/terminal evidence:
+/// s' ~ P_chi(. | s, a), weight = P_chi(o | a, s') (counts BEFORE the update) [x 1{known
+/// reward and terminal of (s, a, s') match}], and when the weight is positive chi += (s, a, s')
+/// and (a, s', o) with the real o (copy-on-write). s <- s'.
+template <KnownRewardTerminal Known>
+class BaPropagator {
+ public:
+  BaPropagator(const BaPomdp<Known>& model, bool use_evidence) noexcept
+      : model_(&model), use_evidence_(use_evidence) {}
+
+  double operator()(BaParticle& p, const int& action, const FlatPercept& percept,
+                    bn::Rng& rng) const {
+    TabularCounts& c = p.counts;
+    const int s = p.state;
+    const std::int64_t row = c.transition_row(s, action);
+    const int s_next = sample_from_counts(c.transitions().row_data(row), model_->num_states(),
+                                          c.transitions().total(row), rng);
+    double w = c.observation_probability(action, s_next, percept.observation);
+    if (w > 0.0 && use_evidence_) {
+      const bool match =
+          std::abs(static_cast<double>(model_->known().reward(s, action, s_next)) -
+                   percept.reward) <= 1e-9 &&
+          static_cast<bool>(model_->known().terminal(s, action, s_next)) == percept.terminal;
+      if (!match) w = 0.0;
+    }
+    if (w > 0.0) {
+      c.add_transition(s, action, s_next);
+      c.add_observation(action, s_next, percept.observation);
+    }
+    p.state = s_next;
+    return w;
+  }
+
+ private:
+  const BaPomdp<Known>* model_;
+  bool use_evidence_;
+};
+
+/// POMCP's root sampler over a filter of BA particles: a particle by weight, the State pointed
+/// at its counts. The filter must not change while a search uses it.
+template <class Filter>
+class BaFilterSampler {
+ public:
+  explicit BaFilterSampler(Filter& filter) noexcept : filter_(&filter) {}
+  template <class State>
+  void sample(State& out, bn::Rng& rng) const {
+    BaParticle& p = filter_->mutable_particles()[filter_->sample_index(rng)];
+    out.state = p.state;
+    out.counts = &p.counts;
+  }
+
+ private:
+  Filter* filter_;
+};
+
+/// The known reward and terminal functions of a factored model on FLAT state indices (decoded
+/// into a stack buffer: no allocation, thread-safe). KnownRewardTerminal for BA-POMCP.
+class FactoredFlatRewardTerminal {
+ public:
+  static constexpr int kMaxFeatures = 64;
+  /// InvalidArgument when the space has more than kMaxFeatures features or a function is null.
+  FactoredFlatRewardTerminal(bn::FactoredSpace space, inference::RewardFn reward,
+                             inference::TerminalFn terminal);
+  [[nodiscard]] double reward(int s, int a, int s_next) const;
+  [[nodiscard]] bool terminal(int s, int a, int s_next) const;
+
+ private:
+  bn::FactoredSpace space_;
+  inference::RewardFn reward_;
+  inference::TerminalFn terminal_;
+};
+
+/// BA-POMCP: POMCP over BaPomdp from an importance-sampling filter of BA particles whose counts
+/// share rows copy-on-write (see ba_pomcp.hpp and tabular_counts.hpp).
+template <KnownRewardTerminal Known>
+class TabularBayesAgent final : public Agent {
+ public:
+  using Filter = inference::ParticleFilter<BaParticle, BaPropagator<Known>>;
+
+  /// `prior`: the prior counts (every particle starts with them, shared); `start`: the start
+  /// distribution over flat states (|S| non-negative numbers, not all zero). options.counts
+  /// must be incremental or frozen. InvalidArgument otherwise.
+  TabularBayesAgent(TabularCounts prior, std::vector<double> start, Known known, double discount,
+                    const AgentOptions& options)
+      : options_(checked(options)),
+        model_(prior.num_states(), prior.num_actions(), prior.num_observations(), discount,
+               std::move(known),
+               BaOptions{.update_counts_in_simulation = options.counts == FbaCounts::incremental}),
+        prior_(std::move(prior)),
+        belief_(BaPropagator<Known>(model_, options.condition_on_reward), options.filter),
+        planner_(model_, options.planner) {
+    if (start.size() != static_cast<std::size_t>(model_.num_states())) {
+      throw InvalidArgument("TabularBayesAgent: a start distribution of " +
+                            std::to_string(start.size()) + " values for " +
+                            std::to_string(model_.num_states()) + " states");
+    }
+    double total = 0.0;
+    start_cumulative_.reserve(start.size());
+    for (double p : start) {
+      if (!(p >= 0.0) || !std::isfinite(p)) {
+        throw InvalidArgument("TabularBayesAgent: start probabilities must be finite and >= 0");
+      }
+      total += p;
+      start_cumulative_.push_back(total);
+    }
+    if (!(total > 0.0)) throw InvalidArgument("TabularBayesAgent: the start distribution is zero");
+  }
+  TabularBayesAgent(const TabularBayesAgent&) = delete;
+  TabularBayesAgent& operator=(const TabularBayesAgent&) = delete;
+
+  int act(bn::Rng& rng) override {
+    initialize_if_needed(rng);
+    BaFilterSampler<Filter> sampler(belief_);
+    last_ = planner_.search(sampler, rng, detail::search_depth(options_, step_));
+    return last_.action;
+  }
+
+  void observe(int action, std::int64_t observation, double reward, bool terminal,
+               bn::Rng& rng) override {
+    initialize_if_needed(rng);
+    detail::check_action("TabularBayesAgent", action, model_.num_actions());
+    if (observation < 0 || observation >= model_.num_observations()) {
+      throw InvalidArgument("TabularBayesAgent: observation " + std::to_string(observation) +
+                            " outside [0, " + std::to_string(model_.num_observations()) + ")");
+    }
+    const int o = static_cast<int>(observation);
+    const auto r = belief_.update(action, FlatPercept{o, reward, terminal}, rng);
+    if (!r.ok()) ++stats_.belief_failures;
+    planner_.advance(action, o);
+    ++step_;
+  }
+
+  void end_episode(bn::Rng& rng) override {
+    initialize_if_needed(rng);
+    for (BaParticle& p : belief_.mutable_particles()) p.state = draw_start(rng);
+    planner_.clear();
+    step_ = 0;
+  }
+
+  [[nodiscard]] AgentStats stats() const override { return stats_; }
+
+  /// Builds the prior belief now (otherwise the first call does it).
+  void initialize(bn::Rng& rng) {
+    belief_.initialize(
+        options_.particles,
+        [&](BaParticle& p, bn::Rng& r) {
+          p.counts = prior_;
+          p.state = draw_start(r);
+        },
+        rng);
+    initialized_ = true;
+    step_ = 0;
+  }
+  [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+  [[nodiscard]] const Filter& belief() const noexcept { return belief_; }
+  [[nodiscard]] const BaPomdp<Known>& model() const noexcept { return model_; }
+  [[nodiscard]] const SearchResult& last_search() const noexcept { return last_; }
+
+ private:
+  static const AgentOptions& checked(const AgentOptions& options) {
+    validate(options);
+    if (options.counts == FbaCounts::root_sample) {
+      throw InvalidArgument(
+          "TabularBayesAgent: counts mode 'root-sample' is not supported by BA-POMCP (use "
+          "incremental or frozen)");
+    }
+    return options;
+  }
+  void initialize_if_needed(bn::Rng& rng) {
+    if (!initialized_) initialize(rng);
+  }
+  int draw_start(bn::Rng& rng) const {
+    const double u = rng.uniform() * start_cumulative_.back();
+    const auto it = std::upper_bound(start_cumulative_.begin(), start_cumulative_.end(), u);
+    const auto i = static_cast<int>(it - start_cumulative_.begin());
+    return std::min(i, model_.num_states() - 1);
+  }
+
+  AgentOptions options_;
+  BaPomdp<Known> model_;
+  TabularCounts prior_;
+  Filter belief_;
+  Pomcp<BaPomdp<Known>> planner_;
+  std::vector<double> start_cumulative_;
+  SearchResult last_;
+  AgentStats stats_;
+  int step_ = 0;
+  bool initialized_ = false;
+};
+
+/// The TabularCounts of a flat prior. `TabularPrior` is duck-typed like
+/// fbrl::domains::TabularPrior: num_states, num_actions, num_observations, transitions and
+/// observations with scatter(row, dense span), transition_row(s, a), observation_row(a, s').
+/// InvalidArgument when a size does not fit in int.
+template <class TabularPrior>
+[[nodiscard]] TabularCounts tabular_counts_from(const TabularPrior& prior) {
+  const std::int64_t big = std::int64_t{1} << 30;
+  if (prior.num_states < 1 || prior.num_states > big || prior.num_observations < 1 ||
+      prior.num_observations > big || prior.num_actions < 1) {
+    throw InvalidArgument("tabular_counts_from: sizes out of range (" +
+                          std::to_string(prior.num_states) + " states, " +
+                          std::to_string(prior.num_actions) + " actions, " +
+                          std::to_string(prior.num_observations) + " observations)");
+  }
+  const int S = static_cast<int>(prior.num_states);
+  const int A = static_cast<int>(prior.num_actions);
+  const int O = static_cast<int>(prior.num_observations);
+  TabularCounts counts(S, A, O);
+  std::vector<double> trow(static_cast<std::size_t>(S));
+  std::vector<double> orow(static_cast<std::size_t>(O));
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < A; ++a) {
+      prior.transitions.scatter(prior.transition_row(s, a), trow);
+      counts.set_transition_row(s, a, trow);
+    }
+  }
+  for (int a = 0; a < A; ++a) {
+    for (int s = 0; s < S; ++s) {
+      prior.observations.scatter(prior.observation_row(a, s), orow);
+      counts.set_observation_row(a, s, orow);
+    }
+  }
+  return counts;
+}
+
+// ---- POMCP on a known model ------------------------------------------------------------
+
+/// POMCP on the true factored model, with a state particle belief (importance sampling with the
+/// true observation likelihood).
+class KnownModelAgent final : public Agent {
+ public:
+  /// InvalidArgument on a bad spec or bad options.
+  KnownModelAgent(FactoredModelSpec spec, const AgentOptions& options);
+  KnownModelAgent(const KnownModelAgent&) = delete;
+  KnownModelAgent& operator=(const KnownModelAgent&) = delete;
+
+  int act(bn::Rng& rng) override;
+  void observe(int action, std::int64_t observation, double reward, bool terminal,
+               bn::Rng& rng) override;
+  void end_episode(bn::Rng& rng) override;
+  [[nodiscard]] AgentStats stats() const override { return stats_; }
+
+  void initialize(bn::Rng& rng);
+  [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+  [[nodiscard]] const FactoredStateFilter& belief() const noexcept { return belief_; }
+  [[nodiscard]] const FactoredModel& model() const noexcept { return model_; }
+  [[nodiscard]] const SearchResult& last_search() const noexcept { return last_; }
+
+ private:
+  AgentOptions options_;
+  FactoredModel model_;
+  FactoredStateFilter belief_;
+  Pomcp<FactoredModel> planner_;
+  std::vector<int> observation_;
+  SearchResult last_;
+  AgentStats stats_;
+  int step_ = 0;
+  bool initialized_ = false;
+};
+
+/// A flat POMDP as a GenerativeModel. `Flat` is duck-typed like fbrl::domains::FlatPomdp:
+/// State/Action/Observation = int, step(int&, int, Rng&) returning {observation, reward,
+/// terminal}, num_actions(), num_states(), num_observations(), discount(), sample_start(rng),
+/// sample_next_state(s, a, rng), observation_probability(a, s', o), reward(s, a, s', o),
+/// terminal(s, a, s').
+template <class Flat>
+class FlatModel {
+ public:
+  using State = int;
+  using Action = int;
+  using Observation = int;
+  explicit FlatModel(std::shared_ptr<const Flat> flat) : flat_(std::move(flat)) {
+    if (!flat_) throw InvalidArgument("FlatModel: null model");
+  }
+  StepResult<int> step(int& s, int a, bn::Rng& rng) const {
+    const auto r = flat_->step(s, a, rng);
+    return {static_cast<int>(r.observation), static_cast<double>(r.reward),
+            static_cast<bool>(r.terminal)};
+  }
+  [[nodiscard]] int num_actions() const { return flat_->num_actions(); }
+  [[nodiscard]] double discount() const { return flat_->discount(); }
+  [[nodiscard]] const Flat& flat() const noexcept { return *flat_; }
+
+ private:
+  std::shared_ptr<const Flat> flat_;
+};
+
+/// The bootstrap step of a flat state particle: s' ~ T(. | s, a), weight O(o | a, s')
+/// [x 1{R(s, a, s', o) and terminal(s, a, s') match the percept}].
+template <class Flat>
+class FlatStatePropagator {
+ public:
+  FlatStatePropagator(const Flat& flat, bool use_evidence) noexcept
+      : flat_(&flat), use_evidence_(use_evidence) {}
+  double operator()(int& s, const int& action, const FlatPercept& percept, bn::Rng& rng) const {
+    const int s_next = flat_->sample_next_state(s, action, rng);
+    double w = flat_->observation_probability(action, s_next, percept.observation);
+    if (w > 0.0 && use_evidence_) {
+      const bool match =
+          std::abs(flat_->reward(s, action, s_next, percept.observation) - percept.reward) <=
+              1e-9 &&
+          flat_->terminal(s, action, s_next) == percept.terminal;
+      if (!match) w = 0.0;
+    }
+    s = s_next;
+    return w;
+  }
+
+ private:
+  const Flat* flat_;
+  bool use_evidence_;
+};
+
+/// POMCP on a known flat POMDP (e.g. read from a .pomdp file) with a flat state particle belief.
+template <class Flat>
+class FlatKnownModelAgent final : public Agent {
+ public:
+  using Filter = inference::ParticleFilter<int, FlatStatePropagator<Flat>>;
+
+  FlatKnownModelAgent(std::shared_ptr<const Flat> flat, const AgentOptions& options)
+      : options_(checked(options)),
+        model_(std::move(flat)),
+        belief_(FlatStatePropagator<Flat>(model_.flat(), options.condition_on_reward),
+                options.filter),
+        planner_(model_, options.planner) {}
+  FlatKnownModelAgent(const FlatKnownModelAgent&) = delete;
+  FlatKnownModelAgent& operator=(const FlatKnownModelAgent&) = delete;
+
+  int act(bn::Rng& rng) override {
+    initialize_if_needed(rng);
+    last_ = planner_.search(belief_, rng, detail::search_depth(options_, step_));
+    return last_.action;
+  }
+  void observe(int action, std::int64_t observation, double reward, bool terminal,
+               bn::Rng& rng) override {
+    initialize_if_needed(rng);
+    detail::check_action("FlatKnownModelAgent", action, model_.num_actions());
+    if (observation < 0 || observation >= model_.flat().num_observations()) {
+      throw InvalidArgument("FlatKnownModelAgent: observation " + std::to_string(observation) +
+                            " outside [0, " + std::to_string(model_.flat().num_observations()) +
+                            ")");
+    }
+    const int o = static_cast<int>(observation);
+    const auto r = belief_.update(action, FlatPercept{o, reward, terminal}, rng);
+    if (!r.ok()) ++stats_.belief_failures;
+    planner_.advance(action, o);
+    ++step_;
+  }
+  void end_episode(bn::Rng& rng) override {
+    initialize_if_needed(rng);
+    for (int& s : belief_.mutable_particles()) s = model_.flat().sample_start(rng);
+    belief_.set_uniform_weights();
+    belief_.reset_log_likelihood();
+    planner_.clear();
+    step_ = 0;
+  }
+  [[nodiscard]] AgentStats stats() const override { return stats_; }
+
+  void initialize(bn::Rng& rng) {
+    belief_.initialize(
+        options_.particles, [&](int& s, bn::Rng& r) { s = model_.flat().sample_start(r); }, rng);
+    initialized_ = true;
+    step_ = 0;
+  }
+  [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+  [[nodiscard]] const Filter& belief() const noexcept { return belief_; }
+  [[nodiscard]] const SearchResult& last_search() const noexcept { return last_; }
+
+ private:
+  static const AgentOptions& checked(const AgentOptions& options) {
+    validate(options);
+    return options;
+  }
+  void initialize_if_needed(bn::Rng& rng) {
+    if (!initialized_) initialize(rng);
+  }
+
+  AgentOptions options_;
+  FlatModel<Flat> model_;
+  Filter belief_;
+  Pomcp<FlatModel<Flat>> planner_;
+  SearchResult last_;
+  AgentStats stats_;
+  int step_ = 0;
+  bool initialized_ = false;
+};
+
+// ---- Factories --------------------------------------------------------------------------
+//
+// `Domain` is duck-typed like fbrl::domains::FactoredDomain (see bayes_adaptive_spec and
+// factored_model_spec); the agents copy what they need and do not refer to the domain later.
+
+/// A FactoredBayesAgent on `domain`'s prior.
+template <class Domain>
+[[nodiscard]] std::unique_ptr<FactoredBayesAgent> make_factored_bayes_agent(
+    const Domain& domain, StructureKnowledge knowledge, bool reinvigorate,
+    const AgentOptions& options) {
+  auto model = std::make_shared<const inference::BayesAdaptiveModel>(
+      bayes_adaptive_spec(domain, knowledge, options.condition_on_reward));
+  return std::make_unique<FactoredBayesAgent>(
+      std::move(model), domain.reward, domain.terminal, domain.discount,
+      knowledge == StructureKnowledge::true_structure ? inference::PriorGraphs::required
+                                                      : inference::PriorGraphs::sample,
+      reinvigorate, options);
+}
+
+/// "fba-pomcp": graphs from the structure prior, importance sampling, reinvigoration.
+template <class Domain>
+[[nodiscard]] std::unique_ptr<FactoredBayesAgent> make_fba_pomcp_agent(
+    const Domain& domain, const AgentOptions& options) {
+  return make_factored_bayes_agent(domain, StructureKnowledge::structure_prior, true, options);
+}
+
+/// "no-reinvigoration": the same without reinvigoration.
+template <class Domain>
+[[nodiscard]] std::unique_ptr<FactoredBayesAgent> make_no_reinvigoration_agent(
+    const Domain& domain, const AgentOptions& options) {
+  return make_factored_bayes_agent(domain, StructureKnowledge::structure_prior, false, options);
+}
+
+/// "knows-structure": the true structure, the same prior counts, importance sampling.
+template <class Domain>
+[[nodiscard]] std::unique_ptr<FactoredBayesAgent> make_knows_structure_agent(
+    const Domain& domain, const AgentOptions& options) {
+  return make_factored_bayes_agent(domain, StructureKnowledge::true_structure, false, options);
+}
+
+/// "ba-pomcp": tabular counts over flat states from `prior` (e.g.
+/// fbrl::domains::make_tabular_prior(domain)), importance sampling.
+template <class Domain, class TabularPrior>
+[[nodiscard]] std::unique_ptr<TabularBayesAgent<FactoredFlatRewardTerminal>> make_ba_pomcp_agent(
+    const Domain& domain, const TabularPrior& prior, const AgentOptions& options) {
+  if (prior.num_states != domain.state_space.size() || prior.num_actions != domain.num_actions ||
+      prior.num_observations != domain.observation_space.size()) {
+    throw InvalidArgument("make_ba_pomcp_agent: the tabular prior's sizes do not match the domain");
+  }
+  return std::make_unique<TabularBayesAgent<FactoredFlatRewardTerminal>>(
+      tabular_counts_from(prior), std::vector<double>(prior.start.begin(), prior.start.end()),
+      FactoredFlatRewardTerminal(domain.state_space, domain.reward, domain.terminal),
+      domain.discount, options);
+}
+
+/// "pomcp": POMCP on the true model of `domain`.
+template <class Domain>
+[[nodiscard]] std::unique_ptr<KnownModelAgent> make_known_model_agent(const Domain& domain,
+                                                                      const AgentOptions& options) {
+  return std::make_unique<KnownModelAgent>(factored_model_spec(domain), options);
+}
+
+/// POMCP on a known flat POMDP (e.g. fbrl::domains::read_pomdp(...)).
+template <class Flat>
+[[nodiscard]] std::unique_ptr<FlatKnownModelAgent<Flat>> make_flat_known_model_agent(
+    std::shared_ptr<const Flat> flat, const AgentOptions& options) {
+  return std::make_unique<FlatKnownModelAgent<Flat>>(std::move(flat), options);
+}
+
+/// The names make_agent_by_name accepts: "fba-pomcp", "no-reinvigoration", "knows-structure",
+/// "ba-pomcp", "pomcp".
+[[nodiscard]] std::span<const std::string_view> agent_names() noexcept;
+
+/// The agent called `name` on `domain`. `make_tabular_prior(domain)` is called only for
+/// "ba-pomcp" (pass e.g. `[](const auto& d) { return fbrl::domains::make_tabular_prior(d); }`;
+/// planning does not link the domains module). InvalidArgument for an unknown name.
+template <class Domain, class MakeTabularPrior>
+[[nodiscard]] std::unique_ptr<Agent> make_agent_by_name(std::string_view name,
+                                                        const Domain& domain,
+                                                        const AgentOptions& options,
+                                                        MakeTabularPrior&& make_tabular_prior) {
+  if (name == "fba-pomcp") return make_fba_pomcp_agent(domain, options);
+  if (name == "no-reinvigoration") return make_no_reinvigoration_agent(domain, options);
+  if (name == "knows-structure") return make_knows_structure_agent(domain, options);
+  if (name == "ba-pomcp") return make_ba_pomcp_agent(domain, make_tabular_prior(domain), options);
+  if (name == "pomcp") return make_known_model_agent(domain, options);
+  throw InvalidArgument("unknown agent '" + std::string(name) +
+                        "' (known: fba-pomcp, no-reinvigoration, knows-structure, ba-pomcp, "
+                        "pomcp)");
+}
+
+}  // namespace fbrl::planning

@@ -1,0 +1,227 @@
+// Tabular Dirichlet counts for Bayes-adaptive planning, shared between particles copy-on-write.
+//
+// A BA-POMDP particle carries its own counts: one row per (s, a) over next states s' (the
+// transition counts) and one row per (a, s') over observations o (the observation counts). A
+// belief of K particles would need K copies of those tables; after resampling most particles are
+// copies of a few ancestors, and one real step changes only two rows per particle. So the tables
+// are stored as a persistent array (the BA-POMCP paper's "linking states" idea):
+//
+//   CowRows -> Top (one per distinct table) -> Pages of 64 row pointers -> Rows of counts
+//
+// Copying a CowRows shares everything (one reference count). Writing a row through the public
+// API (add, set_row) first makes the path to it unique: it clones the Top if another CowRows
+// shares it (64-pointer pages, not the rows), the Page if shared, and the Row if shared; then it
+// writes. A real belief update therefore costs two row copies per particle, and unchanged rows
+// stay shared by every particle that descends from the same ancestor.
+//
+// Rows are reference counted with atomics and the uniqueness test uses acquire ordering, so
+// different particles may be updated on different threads at the same time (one particle per
+// thread at a time).
+//
+// # In-place simulation access
+//
+// BA-POMCP increments counts during a simulation and undoes the increments when it ends, without
+// copying anything. `mutable_row_for_simulation` gives that access: it writes through to the
+// stored row EVEN IF OTHER PARTICLES SHARE IT. That is sound only while (1) every write is
+// undone exactly before anyone else reads the row (BaPomdp restores the saved values at
+// end_simulation) and (2) nothing else reads or writes these counts meanwhile (the search and the
+// belief update never overlap, and one belief is searched by one planner at a time). Within one
+// table no two rows alias each other, so the in-place writes never leak between rows.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "fbrl/bn/random.hpp"
+
+namespace fbrl::planning {
+
+namespace detail {
+
+/// A row of counts with its cached total; the counts follow the header in the same allocation.
+struct CountRow {
+  std::atomic<std::int32_t> refs;
+  std::int32_t length;
+  double total;
+  [[nodiscard]] double* data() noexcept { return reinterpret_cast<double*>(this + 1); }
+  [[nodiscard]] const double* data() const noexcept {
+    return reinterpret_cast<const double*>(this + 1);
+  }
+};
+static_assert(sizeof(CountRow) % alignof(double) == 0);
+
+inline constexpr int kRowPageBits = 6;
+inline constexpr std::int64_t kRowPageSize = std::int64_t{1} << kRowPageBits;
+
+struct RowPage {
+  std::atomic<std::int32_t> refs;
+  CountRow* rows[kRowPageSize];
+};
+
+struct RowTop {
+  std::atomic<std::int32_t> refs;
+  std::int32_t row_length;
+  std::int64_t num_rows;
+  std::vector<RowPage*> pages;
+};
+
+}  // namespace detail
+
+/// What a set of CowRows tables occupies once shared parts are counted once.
+struct CountMemory {
+  std::size_t bytes = 0;        ///< distinct tops, pages and rows
+  std::size_t rows = 0;         ///< distinct rows
+  std::size_t pages = 0;        ///< distinct pages
+  std::size_t tables = 0;       ///< distinct tops
+  std::size_t dense_bytes = 0;  ///< ONE dense copy (counts + row totals) of one table/particle
+};
+
+/// A copy-on-write array of equally long count rows (see the header comment).
+class CowRows {
+ public:
+  CowRows() = default;
+  /// `num_rows` rows of `row_length` counts, every count `fill` (>= 0, finite). Every row is a
+  /// separate allocation (rows of one table never alias). Throws InvalidArgument on bad sizes.
+  CowRows(std::int64_t num_rows, int row_length, double fill = 0.0);
+  CowRows(const CowRows& other) noexcept;
+  CowRows(CowRows&& other) noexcept : top_(other.top_) { other.top_ = nullptr; }
+  CowRows& operator=(const CowRows& other) noexcept;
+  CowRows& operator=(CowRows&& other) noexcept;
+  ~CowRows();
+
+  [[nodiscard]] bool empty() const noexcept { return top_ == nullptr; }
+  [[nodiscard]] std::int64_t num_rows() const noexcept { return top_ ? top_->num_rows : 0; }
+  [[nodiscard]] int row_length() const noexcept { return top_ ? top_->row_length : 0; }
+
+  /// Counts of row r (no bounds check in release builds).
+  [[nodiscard]] const double* row_data(std::int64_t r) const noexcept { return row_ptr(r)->data(); }
+  [[nodiscard]] std::span<const double> row(std::int64_t r) const noexcept {
+    const detail::CountRow* p = row_ptr(r);
+    return {p->data(), static_cast<std::size_t>(p->length)};
+  }
+  [[nodiscard]] double count(std::int64_t r, int column) const noexcept {
+    return row_ptr(r)->data()[column];
+  }
+  [[nodiscard]] double total(std::int64_t r) const noexcept { return row_ptr(r)->total; }
+
+  /// Adds `amount` to count (r, column) and to the row total, cloning shared parts first.
+  void add(std::int64_t r, int column, double amount = 1.0);
+  /// Replaces row r (values >= 0 and finite; size row_length()), cloning shared parts first.
+  void set_row(std::int64_t r, std::span<const double> counts);
+
+  /// In-place access for simulations; see the header comment for when this is sound.
+  [[nodiscard]] double* mutable_row_for_simulation(std::int64_t r) const noexcept {
+    return row_ptr(r)->data();
+  }
+  [[nodiscard]] double& mutable_total_for_simulation(std::int64_t r) const noexcept {
+    return row_ptr(r)->total;
+  }
+
+  /// True when row r of this and `other` is the same stored row.
+  [[nodiscard]] bool shares_row(const CowRows& other, std::int64_t r) const noexcept {
+    return row_ptr(r) == other.row_ptr(r);
+  }
+
+  /// The memory of several tables, every shared part counted once.
+  [[nodiscard]] static CountMemory memory(std::span<const CowRows* const> tables);
+
+ private:
+  [[nodiscard]] detail::CountRow* row_ptr(std::int64_t r) const noexcept {
+    return top_->pages[static_cast<std::size_t>(r >> detail::kRowPageBits)]
+        ->rows[r & (detail::kRowPageSize - 1)];
+  }
+  // Makes the top, page and row on the path to r owned by this table alone; returns the row.
+  detail::CountRow* unique_row(std::int64_t r);
+
+  detail::RowTop* top_ = nullptr;
+};
+
+/// Draws an index from a row of counts in proportion to them (a row with total <= 0 is uniform).
+/// Never returns a zero cell of a row with a positive total.
+[[nodiscard]] inline int sample_from_counts(const double* counts, int length, double total,
+                                            bn::Rng& rng) noexcept {
+  if (!(total > 0.0)) return static_cast<int>(rng.below(static_cast<std::uint64_t>(length)));
+  const double target = rng.uniform() * total;
+  double cumulative = 0.0;
+  int last_positive = 0;
+  for (int i = 0; i < length; ++i) {
+    const double c = counts[i];
+    if (c > 0.0) {
+      cumulative += c;
+      if (target < cumulative) return i;
+      last_positive = i;
+    }
+  }
+  return last_positive;  // rounding: the target fell past the accumulated total
+}
+
+/// The counts of a tabular BA-POMDP: transition rows (s, a) over s' and observation rows (a, s')
+/// over o, both copy-on-write.
+class TabularCounts {
+ public:
+  TabularCounts() = default;
+  /// All counts `fill`. Throws InvalidArgument on non-positive sizes.
+  TabularCounts(int num_states, int num_actions, int num_observations, double fill = 0.0);
+
+  [[nodiscard]] int num_states() const noexcept { return num_states_; }
+  [[nodiscard]] int num_actions() const noexcept { return num_actions_; }
+  [[nodiscard]] int num_observations() const noexcept { return num_observations_; }
+
+  [[nodiscard]] std::int64_t transition_row(int s, int a) const noexcept {
+    return static_cast<std::int64_t>(s) * num_actions_ + a;
+  }
+  [[nodiscard]] std::int64_t observation_row(int a, int s_next) const noexcept {
+    return static_cast<std::int64_t>(a) * num_states_ + s_next;
+  }
+
+  [[nodiscard]] const CowRows& transitions() const noexcept { return transitions_; }
+  [[nodiscard]] const CowRows& observations() const noexcept { return observations_; }
+
+  [[nodiscard]] double transition_count(int s, int a, int s_next) const noexcept {
+    return transitions_.count(transition_row(s, a), s_next);
+  }
+  [[nodiscard]] double observation_count(int a, int s_next, int o) const noexcept {
+    return observations_.count(observation_row(a, s_next), o);
+  }
+  [[nodiscard]] double transition_total(int s, int a) const noexcept {
+    return transitions_.total(transition_row(s, a));
+  }
+  [[nodiscard]] double observation_total(int a, int s_next) const noexcept {
+    return observations_.total(observation_row(a, s_next));
+  }
+  /// Expected probabilities (count / row total; a row with total 0 is uniform).
+  [[nodiscard]] double transition_probability(int s, int a, int s_next) const noexcept;
+  [[nodiscard]] double observation_probability(int a, int s_next, int o) const noexcept;
+
+  void add_transition(int s, int a, int s_next, double amount = 1.0) {
+    transitions_.add(transition_row(s, a), s_next, amount);
+  }
+  void add_observation(int a, int s_next, int o, double amount = 1.0) {
+    observations_.add(observation_row(a, s_next), o, amount);
+  }
+  /// Replace one row (size num_states() / num_observations(); values >= 0, finite).
+  void set_transition_row(int s, int a, std::span<const double> counts) {
+    transitions_.set_row(transition_row(s, a), counts);
+  }
+  void set_observation_row(int a, int s_next, std::span<const double> counts) {
+    observations_.set_row(observation_row(a, s_next), counts);
+  }
+
+  /// Bytes of ONE dense copy of both tables (counts and row totals): the unit of the memory test.
+  [[nodiscard]] std::size_t dense_bytes() const noexcept;
+
+  /// Memory of many particles' counts, shared parts counted once.
+  [[nodiscard]] static CountMemory memory(std::span<const TabularCounts* const> counts);
+
+ private:
+  int num_states_ = 0;
+  int num_actions_ = 0;
+  int num_observations_ = 0;
+  CowRows transitions_;
+  CowRows observations_;
+};
+
+}  // namespace fbrl::planning

@@ -1,0 +1,91 @@
+// A small, self-contained Tiger problem: the example model of the planning module (its tests,
+// benchmarks and docs use it). The domains module has the full Tiger and Factored Tiger of the
+// experiments; this one exists so planning can be tested and read without them.
+//
+// Two doors, a tiger behind one. State 0 = tiger left, 1 = tiger right. Actions: 0 open left,
+// 1 open right, 2 listen. Observations: 0 hear left, 1 hear right.
+//   listen:  reward -1, state unchanged, hears the tiger's side with probability `accuracy`.
+//   open d:  reward +10 if the tiger is behind the other door, -100 if behind d; the observation
+//            is uniform. Continuing variant: the tiger is placed uniformly again. Episodic
+//            variant: the step is terminal.
+#pragma once
+
+#include <cstdint>
+
+#include "fbrl/bn/random.hpp"
+#include "fbrl/planning/model.hpp"
+
+namespace fbrl::planning::examples {
+
+class Tiger {
+ public:
+  using State = int;
+  using Action = int;
+  using Observation = int;
+
+  static constexpr int kOpenLeft = 0;
+  static constexpr int kOpenRight = 1;
+  static constexpr int kListen = 2;
+
+  explicit constexpr Tiger(double discount = 0.95, bool continuing = true,
+                           double accuracy = 0.85) noexcept
+      : discount_(discount), accuracy_(accuracy), continuing_(continuing) {}
+
+  [[nodiscard]] constexpr int num_actions() const noexcept { return 3; }
+  [[nodiscard]] constexpr int num_states() const noexcept { return 2; }
+  [[nodiscard]] constexpr int num_observations() const noexcept { return 2; }
+  [[nodiscard]] constexpr double discount() const noexcept { return discount_; }
+  [[nodiscard]] constexpr bool continuing() const noexcept { return continuing_; }
+  [[nodiscard]] constexpr double accuracy() const noexcept { return accuracy_; }
+
+  StepResult<int> step(int& s, int a, bn::Rng& rng) const noexcept {
+    if (a == kListen) {
+      const int heard = rng.uniform() < accuracy_ ? s : 1 - s;
+      return {heard, -1.0, false};
+    }
+    const double r = reward(s, a);
+    const int heard = static_cast<int>(rng.below(2));
+    if (continuing_) s = static_cast<int>(rng.below(2));
+    return {heard, r, !continuing_};
+  }
+
+  /// The same transition as step() without the observation (used by rollouts).
+  RolloutStepResult rollout_step(int& s, int a, bn::Rng& rng) const noexcept {
+    if (a == kListen) return {-1.0, false};
+    const double r = reward(s, a);
+    if (continuing_) s = static_cast<int>(rng.below(2));
+    return {r, !continuing_};
+  }
+
+  // The explicit model (for exact solvers and for building Bayes-adaptive priors).
+  [[nodiscard]] static constexpr double reward(int s, int a) noexcept {
+    if (a == kListen) return -1.0;
+    return a == s ? -100.0 : 10.0;
+  }
+  /// P(s' | s, a). Episodic opens are terminal; their s' is drawn as in the continuing variant.
+  [[nodiscard]] static constexpr double transition(int s, int a, int s_next) noexcept {
+    if (a == kListen) return s == s_next ? 1.0 : 0.0;
+    return 0.5;
+  }
+  /// P(o | a, s').
+  [[nodiscard]] constexpr double observation(int a, int s_next, int o) const noexcept {
+    if (a != kListen) return 0.5;
+    return o == s_next ? accuracy_ : 1.0 - accuracy_;
+  }
+  [[nodiscard]] constexpr bool terminal(int a) const noexcept {
+    return !continuing_ && a != kListen;
+  }
+
+ private:
+  double discount_;
+  double accuracy_;
+  bool continuing_;
+};
+
+/// A belief over the Tiger state: P(tiger right) = p_right. Root sampler for POMCP.
+struct TigerBelief {
+  double p_right = 0.5;
+  void sample(int& out, bn::Rng& rng) const noexcept { out = rng.uniform() < p_right ? 1 : 0; }
+};
+
+}  // namespace fbrl::planning::examples

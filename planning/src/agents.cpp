@@ -1,0 +1,205 @@
+#include "fbrl/planning/agents.hpp"
+
+#include <array>
+#include <cmath>
+#include <string>
+
+namespace fbrl::planning {
+
+void validate(const AgentOptions& options) {
+  if (options.particles == 0) throw InvalidArgument("AgentOptions.particles must be >= 1");
+  if (options.horizon < 0) {
+    throw InvalidArgument("AgentOptions.horizon must be >= 0 (0 = none), got " +
+                          std::to_string(options.horizon));
+  }
+  if (std::isnan(options.threshold)) throw InvalidArgument("AgentOptions.threshold is NaN");
+}
+
+namespace detail {
+void check_action(const char* agent, int action, int num_actions) {
+  if (action < 0 || action >= num_actions) {
+    throw InvalidArgument(std::string(agent) + ": action " + std::to_string(action) +
+                          " outside [0, " + std::to_string(num_actions) + ")");
+  }
+}
+}  // namespace detail
+
+namespace {
+
+const AgentOptions& checked(const AgentOptions& options) {
+  validate(options);
+  return options;
+}
+
+inference::BayesAdaptiveBeliefOptions belief_options(const AgentOptions& options,
+                                                     inference::PriorGraphs graphs,
+                                                     bool reinvigorate) {
+  inference::BayesAdaptiveBeliefOptions b;
+  b.num_particles = options.particles;
+  b.prior_graphs = graphs;
+  b.filter = options.filter;
+  b.reinvigorate = reinvigorate;
+  b.threshold = options.threshold;
+  b.reinvigoration = options.reinvigoration;
+  return b;
+}
+
+}  // namespace
+
+// ---- FactoredBayesAgent -------------------------------------------------------------------
+
+FactoredBayesAgent::FactoredBayesAgent(std::shared_ptr<const inference::BayesAdaptiveModel> model,
+                                       inference::RewardFn reward, inference::TerminalFn terminal,
+                                       double discount, inference::PriorGraphs prior_graphs,
+                                       bool reinvigorate, const AgentOptions& options)
+    : options_(checked(options)),
+      model_(model, std::move(reward), std::move(terminal), discount,
+             FbaOptions{.counts = options.counts}),
+      belief_(model, belief_options(options, prior_graphs, reinvigorate)),
+      planner_(model_, options.planner) {
+  num_observations_ = model->spec().observation_space.size();
+  observation_.assign(static_cast<std::size_t>(model->num_observation_features()), 0);
+}
+
+void FactoredBayesAgent::initialize(bn::Rng& rng) {
+  belief_.reset(rng);
+  planner_.clear();
+  initialized_ = true;
+  step_ = 0;
+}
+
+int FactoredBayesAgent::act(bn::Rng& rng) {
+  if (!initialized_) initialize(rng);
+  FbaRootSampler sampler(belief_.filter());
+  last_ = planner_.search(sampler, rng, detail::search_depth(options_, step_));
+  return last_.action;
+}
+
+void FactoredBayesAgent::observe(int action, std::int64_t observation, double reward,
+                                 bool terminal, bn::Rng& rng) {
+  if (!initialized_) initialize(rng);
+  detail::check_action("FactoredBayesAgent", action, model_.num_actions());
+  if (observation < 0 || observation >= num_observations_) {
+    throw InvalidArgument("FactoredBayesAgent: observation " + std::to_string(observation) +
+                          " outside [0, " + std::to_string(num_observations_) + ")");
+  }
+  belief_.model().spec().observation_space.decode(observation, observation_);
+  const inference::BeliefUpdateResult r =
+      belief_.update(action, inference::Percept{observation_, reward, terminal}, rng);
+  if (!r.filter.ok()) ++stats_.belief_failures;
+  stats_.reinvigorations = static_cast<std::int64_t>(belief_.num_reinvigorations());
+  if (r.reinvigorated) {
+    planner_.clear();  // the subtree's statistics were gathered under the old belief
+  } else {
+    planner_.advance(action, observation);
+  }
+  ++step_;
+}
+
+void FactoredBayesAgent::end_episode(bn::Rng& rng) {
+  if (!initialized_) initialize(rng);
+  belief_.begin_episode(rng);
+  planner_.clear();
+  step_ = 0;
+}
+
+// ---- FactoredFlatRewardTerminal -----------------------------------------------------------
+
+FactoredFlatRewardTerminal::FactoredFlatRewardTerminal(bn::FactoredSpace space,
+                                                       inference::RewardFn reward,
+                                                       inference::TerminalFn terminal)
+    : space_(std::move(space)), reward_(std::move(reward)), terminal_(std::move(terminal)) {
+  if (space_.num_variables() > kMaxFeatures) {
+    throw InvalidArgument("FactoredFlatRewardTerminal: " + std::to_string(space_.num_variables()) +
+                          " state features; at most " + std::to_string(kMaxFeatures));
+  }
+  if (!reward_ || !terminal_) {
+    throw InvalidArgument("FactoredFlatRewardTerminal: reward and terminal must be set");
+  }
+}
+
+double FactoredFlatRewardTerminal::reward(int s, int a, int s_next) const {
+  std::array<int, 2 * kMaxFeatures> buffer;
+  const auto n = static_cast<std::size_t>(space_.num_variables());
+  const std::span<int> cur(buffer.data(), n);
+  const std::span<int> next(buffer.data() + n, n);
+  space_.decode(s, cur);
+  space_.decode(s_next, next);
+  return reward_(cur, a, next);
+}
+
+bool FactoredFlatRewardTerminal::terminal(int s, int a, int s_next) const {
+  std::array<int, 2 * kMaxFeatures> buffer;
+  const auto n = static_cast<std::size_t>(space_.num_variables());
+  const std::span<int> cur(buffer.data(), n);
+  const std::span<int> next(buffer.data() + n, n);
+  space_.decode(s, cur);
+  space_.decode(s_next, next);
+  return terminal_(cur, a, next);
+}
+
+// ---- KnownModelAgent ----------------------------------------------------------------------
+
+KnownModelAgent::KnownModelAgent(FactoredModelSpec spec, const AgentOptions& options)
+    : options_(checked(options)),
+      model_(std::move(spec)),
+      belief_(FactoredStatePropagator(
+                  model_, options.condition_on_reward
+                              ? inference::reward_terminal_evidence(model_.spec().reward,
+                                                                    model_.spec().terminal)
+                              : inference::TransitionEvidenceFn{}),
+              options.filter),
+      planner_(model_, options.planner) {
+  observation_.assign(static_cast<std::size_t>(model_.num_observation_features()), 0);
+}
+
+void KnownModelAgent::initialize(bn::Rng& rng) {
+  belief_.initialize(
+      options_.particles,
+      [&](FactoredModel::State& x, bn::Rng& r) {
+        if (x.values.size() != static_cast<std::size_t>(model_.num_nodes())) {
+          x = model_.make_state();
+        }
+        model_.sample_start(x, r);
+      },
+      rng);
+  planner_.clear();
+  initialized_ = true;
+  step_ = 0;
+}
+
+int KnownModelAgent::act(bn::Rng& rng) {
+  if (!initialized_) initialize(rng);
+  last_ = planner_.search(belief_, rng, detail::search_depth(options_, step_));
+  return last_.action;
+}
+
+void KnownModelAgent::observe(int action, std::int64_t observation, double reward, bool terminal,
+                              bn::Rng& rng) {
+  if (!initialized_) initialize(rng);
+  detail::check_action("KnownModelAgent", action, model_.num_actions());
+  model_.decode_observation(observation, observation_);
+  const auto r = belief_.update(action, inference::Percept{observation_, reward, terminal}, rng);
+  if (!r.ok()) ++stats_.belief_failures;
+  planner_.advance(action, observation);
+  ++step_;
+}
+
+void KnownModelAgent::end_episode(bn::Rng& rng) {
+  if (!initialized_) initialize(rng);
+  for (FactoredModel::State& x : belief_.mutable_particles()) model_.sample_start(x, rng);
+  belief_.set_uniform_weights();
+  belief_.reset_log_likelihood();
+  planner_.clear();
+  step_ = 0;
+}
+
+// ---- Names --------------------------------------------------------------------------------
+
+std::span<const std::string_view> agent_names() noexcept {
+  static constexpr std::string_view kNames[] = {"fba-pomcp", "no-reinvigoration",
+                                                "knows-structure", "ba-pomcp", "pomcp"};
+  return kNames;
+}
+
+}  // namespace fbrl::planning

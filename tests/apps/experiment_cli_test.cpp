@@ -1,0 +1,181 @@
+// The experiment commands through the built `fbrl` binary: exit codes, the one-line errors, the
+// closing line, resuming from the command line, and a real SIGINT.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "experiment_test_support.hpp"
+
+extern char** environ;
+
+namespace fbrl::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int status = -1;
+  std::string out;
+  std::string err;
+};
+
+// Starts fbrl with `args`, stdout and stderr to files in `dir`; returns the pid.
+pid_t spawn_fbrl(const std::vector<std::string>& args, const fs::path& dir) {
+  std::vector<std::string> all = {FBRL_EXE};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  const std::string out = (dir / "stdout.txt").string();
+  const std::string err = (dir / "stderr.txt").string();
+  posix_spawn_file_actions_addopen(&actions, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  EXPECT_EQ(rc, 0) << "cannot start " << FBRL_EXE;
+  return pid;
+}
+
+Result wait_fbrl(pid_t pid, const fs::path& dir) {
+  Result r;
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+  }
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : 1000 + WTERMSIG(status);
+  r.out = slurp(dir / "stdout.txt");
+  r.err = slurp(dir / "stderr.txt");
+  return r;
+}
+
+Result fbrl(const std::vector<std::string>& args, const fs::path& dir) {
+  return wait_fbrl(spawn_fbrl(args, dir), dir);
+}
+
+std::vector<std::string> tiny(const fs::path& out) {
+  return {"run", "--domain", "coin", "--agent", "bayes-coin", "--runs", "2", "--episodes", "3",
+          "--quiet", "--out", out.string()};
+}
+
+TEST(ExperimentCli, RunWritesFilesAndOneClosingLine) {
+  TempDir tmp;
+  const Result r = fbrl(tiny(tmp / "out"), tmp.path());
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(count_lines(r.out), 1u) << r.out;
+  EXPECT_NE(r.out.find("coin / bayes-coin: mean return"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("95% CI ["), std::string::npos) << r.out;
+  EXPECT_EQ(count_lines(slurp(tmp / "out" / "episodes.jsonl")), 6u);
+  EXPECT_EQ(count_lines(slurp(tmp / "out" / "summary.csv")), 4u);
+}
+
+TEST(ExperimentCli, BadInputIsOneLineAndExitTwoBeforeAnyWork) {
+  TempDir tmp;
+  std::ofstream(tmp / "a-file") << "x";
+  const std::string out = (tmp / "never").string();
+  const std::vector<std::string> base = {"run", "--domain", "coin", "--agent", "random",
+                                         "--runs", "2", "--episodes", "2", "--out"};
+  auto with = [&](std::vector<std::string> extra, std::string dir = "") {
+    std::vector<std::string> args = base;
+    args.push_back(dir.empty() ? out : dir);
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  };
+  const std::vector<std::vector<std::string>> cases = {
+      with({"--particles", "-5"}),
+      with({"--discount", "0"}),
+      with({"--discount", "1.5"}),
+      with({"--threshold", "0"}),
+      with({"--threshold", "7"}),
+      with({"--no-such-option", "1"}),
+      with({"--shard", "3/2"}),
+      with({"--grid-size", "5"}),
+      with({"--threads", "-1"}),
+      with({}, (tmp / "a-file" / "sub").string()),
+      {"run", "--domain", "nowhere", "--agent", "random", "--runs", "1", "--episodes", "1",
+       "--out", out},
+      {"run", "--domain", "coin", "--agent", "nobody", "--runs", "1", "--episodes", "1", "--out",
+       out},
+      {"run", "--domain", "gridworld", "--agent", "fba-pomcp", "--runs", "1", "--episodes", "1",
+       "--out", out},
+      {"run", "--domain", "coin", "--agent", "random", "--episodes", "1", "--out", out},
+      {"merge", (tmp / "nothing").string(), "--out", out},
+      {"plot", (tmp / "nothing").string(), "--out", (tmp / "x.png").string()},
+      {"reproduce", "--figure", "7", "--out", out},
+  };
+  for (const auto& args : cases) {
+    std::string shown;
+    for (const auto& a : args) shown += " " + a;
+    const Result r = fbrl(args, tmp.path());
+    EXPECT_EQ(r.status, 2) << shown << "\n" << r.err;
+    EXPECT_EQ(count_lines(r.err), 1u) << shown << "\n" << r.err;
+    EXPECT_EQ(r.err.rfind("fbrl: error: ", 0), 0u) << shown << "\n" << r.err;
+    EXPECT_TRUE(r.out.empty()) << shown;
+    EXPECT_FALSE(fs::exists(out)) << shown;
+  }
+}
+
+TEST(ExperimentCli, ResumeFromTheCommandLine) {
+  TempDir tmp;
+  std::vector<std::string> args = tiny(tmp / "ref");
+  ASSERT_EQ(fbrl(args, tmp.path()).status, 0);
+  args = tiny(tmp / "out");
+  args.insert(args.end(), {"--run-limit", "1"});
+  Result r = fbrl(args, tmp.path());
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("1 of 2 runs"), std::string::npos) << r.out;
+  r = fbrl(tiny(tmp / "out"), tmp.path());  // without --resume: refused
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
+  r = fbrl({"run", "--resume", "--particles", "5", "--out", (tmp / "out").string()}, tmp.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("'particles'"), std::string::npos) << r.err;
+  r = fbrl({"run", "--resume", "--quiet", "--out", (tmp / "out").string()}, tmp.path());
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(slurp(tmp / "ref" / "summary.csv"), slurp(tmp / "out" / "summary.csv"));
+  EXPECT_EQ(without_timing(slurp(tmp / "ref" / "episodes.jsonl")),
+            without_timing(slurp(tmp / "out" / "episodes.jsonl")));
+}
+
+TEST(ExperimentCli, SigintKeepsFinishedRunsAndResumes) {
+  TempDir tmp;
+  const fs::path out = tmp / "long";
+  const pid_t pid = spawn_fbrl({"run", "--domain", "coin", "--agent", "random", "--runs",
+                                "1000000", "--episodes", "200", "--threads", "1", "--out",
+                                out.string()},
+                               tmp.path());
+  // Wait (up to a minute) until a run has finished, then interrupt.
+  for (int i = 0; i < 6000 && !fs::exists(out / "runs" / "run-000000.jsonl"); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_EQ(kill(pid, SIGINT), 0);
+  const Result r = wait_fbrl(pid, tmp.path());
+  EXPECT_EQ(r.status, 130) << r.err;
+  EXPECT_NE(r.err.find("interrupted"), std::string::npos) << r.err;
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(out / "runs")) {
+    EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
+    ++files;
+  }
+  EXPECT_GE(files, 1u);
+  EXPECT_EQ(count_lines(slurp(out / "episodes.jsonl")), files * 200);
+  const Result more =
+      fbrl({"run", "--resume", "--run-limit", "1", "--quiet", "--out", out.string()}, tmp.path());
+  EXPECT_EQ(more.status, 0) << more.err;
+  EXPECT_EQ(count_lines(slurp(out / "episodes.jsonl")), (files + 1) * 200);
+}
+
+}  // namespace
+}  // namespace fbrl::testing

@@ -1,0 +1,468 @@
+// The experiment runner's library: parameters, registry, statistics, outputs, determinism across
+// threads and shards, resume, merge, plot and reproduce. Runs use the built-in test models
+// (domain `coin`, agents `random` and `bayes-coin`), so they take milliseconds.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "experiment/params.hpp"
+#include "experiment/plot.hpp"
+#include "experiment/registry.hpp"
+#include "experiment/reproduce.hpp"
+#include "experiment/runner.hpp"
+#include "experiment/stats.hpp"
+#include "experiment_test_support.hpp"
+#include "fbrl/bn/error.hpp"
+#include "fbrl_test.hpp"
+
+namespace fbrl::apps::experiment {
+namespace {
+
+using fbrl::testing::count_lines;
+using fbrl::testing::slurp;
+using fbrl::testing::TempDir;
+using fbrl::testing::without_timing;
+
+ExecutionOptions quiet(int threads = 1) {
+  ExecutionOptions o;
+  o.threads = threads;
+  o.progress = false;
+  return o;
+}
+
+Params coin(std::int64_t runs, std::int64_t episodes, const std::string& agent = "bayes-coin",
+            Overrides extra = {}) {
+  extra["runs"] = std::to_string(runs);
+  extra["episodes"] = std::to_string(episodes);
+  extra["seed"] = std::to_string(fbrl::testing::seed(runs * 1000 + episodes));
+  return resolve_params("coin", agent, extra);
+}
+
+ExperimentSpec spec_of(const Params& p, const fs::path& out, Shard shard = {}) {
+  ExperimentSpec s;
+  s.params = p;
+  s.out = out;
+  s.shard = shard;
+  return s;
+}
+
+// Throws InvalidArgument whose message contains `needle`.
+template <class F>
+void expect_invalid(F&& f, const std::string& needle) {
+  try {
+    f();
+    ADD_FAILURE() << "no exception; expected one mentioning '" << needle << "'";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
+// --- parameters ---------------------------------------------------------------------------------
+
+TEST(ExperimentParams, DomainPresetsAndDerivedDefaults) {
+  const Params ft = resolve_params("factored-tiger", "fba-pomcp", {});
+  EXPECT_EQ(ft.tiger_features, 7);
+  EXPECT_DOUBLE_EQ(ft.exploration, 110.0);  // reward range 10 - (-100)
+  EXPECT_EQ(ft.search_depth, ft.horizon);
+  EXPECT_EQ(resolve_params("tiger", "pomcp", {}).tiger_features, 0);
+  const Params ca = resolve_params("collision-avoidance", "fba-pomcp", {{"ca_width", "9"}});
+  EXPECT_DOUBLE_EQ(ca.exploration, 1000.0);
+  EXPECT_EQ(ca.horizon, 8);  // width - 1
+  EXPECT_DOUBLE_EQ(resolve_params("gridworld", "ba-pomcp", {}).exploration, 1.0);
+  const Params h = resolve_params("gridworld", "ba-pomcp", {{"horizon", "50"}});
+  EXPECT_EQ(h.search_depth, 50);
+  const Params d = resolve_params("gridworld", "ba-pomcp", {{"horizon", "50"}, {"search-depth", "7"},
+                                                           {"exploration", "3.5"}});
+  EXPECT_EQ(d.search_depth, 7);
+  EXPECT_DOUBLE_EQ(d.exploration, 3.5);
+  EXPECT_EQ(resolve_params("gridworld", "ba-pomcp", {{"particles", "1e3"}}).particles, 1000);
+  EXPECT_DOUBLE_EQ(resolve_params("gridworld", "ba-pomcp", {{"threshold", "-2.5"}}).threshold, -2.5);
+}
+
+TEST(ExperimentParams, RejectsBadValuesNamingTheFlag) {
+  auto with = [](const std::string& k, const std::string& v) {
+    return [k, v] { (void)resolve_params("gridworld", "fba-pomcp", {{k, v}}); };
+  };
+  expect_invalid(with("particles", "-5"), "--particles");
+  expect_invalid(with("particles", "0"), "--particles");
+  expect_invalid(with("particles", "many"), "expected an integer");
+  expect_invalid(with("particles", "2.5"), "expected an integer");
+  expect_invalid(with("discount", "0"), "(0, 1]");
+  expect_invalid(with("discount", "1.5"), "--discount");
+  expect_invalid(with("discount", "-1"), "--discount");
+  expect_invalid(with("discount", "nan"), "--discount");
+  expect_invalid(with("threshold", "0"), "--threshold");
+  expect_invalid(with("threshold", "3"), "--threshold");
+  expect_invalid(with("runs", "0"), "--runs");
+  expect_invalid(with("seed", "-1"), "--seed");
+  expect_invalid(with("resampling", "magic"), "systematic");
+  expect_invalid(with("tree_reuse", "maybe"), "true or false");
+  expect_invalid(with("no_such_thing", "1"), "unknown parameter");
+  expect_invalid(with("tiger_features", "3"), "does not apply to domain 'gridworld'");
+  EXPECT_NO_THROW((void)resolve_params("gridworld", "fba-pomcp", {{"tiger_features", "3"}},
+                                       Applicability::kIgnore));
+  expect_invalid([] { (void)resolve_params("nowhere", "fba-pomcp", {}); }, "unknown domain");
+  expect_invalid([] { (void)resolve_params("tiger", "nobody", {}); }, "unknown agent");
+  expect_invalid([] { (void)resolve_params("missing-file.pomdp", "pomcp", {}); }, "cannot read");
+  EXPECT_DOUBLE_EQ(resolve_params("gridworld", "fba-pomcp", {{"discount", "1"}}).discount, 1.0);
+}
+
+TEST(ExperimentParams, JsonRoundTripIsExact) {
+  const Params p = resolve_params("collision-avoidance", "knows-structure",
+                                  {{"runs", "3"}, {"episodes", "4"}, {"discount", "0.9"},
+                                   {"ca_prior_stay", "0.123456789012345"}, {"tree_reuse", "true"}});
+  const auto j = to_json(p);
+  EXPECT_FALSE(j.contains("grid_size"));  // parameters of other domains are left out
+  EXPECT_TRUE(j.contains("ca_width"));
+  EXPECT_EQ(to_json(params_from_json(j)), j);
+  const Params q = resolve_params(p.domain, p.agent, overrides_from_json(j));
+  EXPECT_EQ(to_json(q), j);
+  const auto parsed = nlohmann::ordered_json::parse(j.dump());
+  EXPECT_EQ(parsed, j);
+}
+
+// --- registry ---------------------------------------------------------------------------------
+
+TEST(ExperimentRegistry, TestModelsAndUnavailableNames) {
+  const Params p = coin(1, 1);
+  auto env = make_environment("coin", p);
+  EXPECT_EQ(env->num_actions(), 2);
+  EXPECT_DOUBLE_EQ(env->discount(), 0.95);
+  EXPECT_NE(make_agent("random", "coin", p), nullptr);
+  expect_invalid([&] { (void)make_agent("bayes-coin", "tiger", p); }, "supports only");
+  expect_invalid([&] { (void)make_agent("fba-pomcp", "coin", p); }, "does not support");
+  // Names that are known but not wired into this build say so.
+  for (const auto& e : agent_entries()) {
+    if (e.test_only) continue;
+    try {
+      (void)make_agent(std::string(e.name), "gridworld", resolve_params("gridworld", std::string(e.name), {}));
+    } catch (const InvalidArgument& err) {
+      EXPECT_NE(std::string(err.what()).find("not available yet"), std::string::npos)
+          << err.what();
+    }
+  }
+  EXPECT_EQ(domain_label("collision-avoidance"), "Collision Avoidance");
+  EXPECT_EQ(domain_label("models/hallway.pomdp"), "hallway");
+}
+
+// --- statistics -------------------------------------------------------------------------------
+
+TEST(ExperimentStats, StudentTInterval) {
+  // Reference quantiles t_{0.975, dof} (standard tables, 6 decimals).
+  EXPECT_NEAR(student_t_quantile(0.975, 1), 12.706205, 1e-6);
+  EXPECT_NEAR(student_t_quantile(0.975, 2), 4.302653, 1e-6);
+  EXPECT_NEAR(student_t_quantile(0.975, 29), 2.045230, 1e-6);
+  const std::vector<double> x = {1.0, 2.0, 3.0};
+  const Interval ci = t_interval(x);
+  EXPECT_EQ(ci.n, 3);
+  EXPECT_DOUBLE_EQ(ci.mean, 2.0);
+  EXPECT_NEAR(ci.std_error, 1.0 / std::sqrt(3.0), 1e-15);
+  EXPECT_NEAR(ci.high - ci.mean, 4.302653 / std::sqrt(3.0), 1e-6);
+  EXPECT_NEAR(ci.mean - ci.low, ci.high - ci.mean, 1e-12);
+  const std::vector<double> one = {5.0};
+  EXPECT_DOUBLE_EQ(t_interval(one).mean, 5.0);
+  EXPECT_TRUE(std::isnan(t_interval(one).low));
+  EXPECT_TRUE(std::isnan(t_interval({}).mean));
+}
+
+// --- shards -----------------------------------------------------------------------------------
+
+TEST(ExperimentShard, ParseAndSlurm) {
+  EXPECT_EQ(parse_shard("2/3"), (Shard{2, 3}));
+  for (const char* bad : {"0/2", "3/2", "a/b", "2", "1/0", "/2", "1/", "-1/2"})
+    expect_invalid([&] { (void)parse_shard(bad); }, "--shard");
+  const Shard s{2, 3};
+  EXPECT_TRUE(s.contains(1));
+  EXPECT_TRUE(s.contains(4));
+  EXPECT_FALSE(s.contains(0));
+  auto env = [](std::map<std::string, std::string> vars) {
+    return [vars](const char* name) -> const char* {
+      auto it = vars.find(name);
+      return it == vars.end() ? nullptr : it->second.c_str();
+    };
+  };
+  EXPECT_FALSE(shard_from_slurm(env({})).has_value());
+  EXPECT_EQ(*shard_from_slurm(env({{"SLURM_ARRAY_TASK_ID", "5"},
+                                   {"SLURM_ARRAY_TASK_MIN", "4"},
+                                   {"SLURM_ARRAY_TASK_COUNT", "3"}})),
+            (Shard{2, 3}));
+  EXPECT_EQ(*shard_from_slurm(env({{"SLURM_ARRAY_TASK_ID", "0"}, {"SLURM_ARRAY_TASK_MIN", "0"},
+                                   {"SLURM_ARRAY_TASK_COUNT", "4"}})),
+            (Shard{1, 4}));
+  expect_invalid([&] {
+    (void)shard_from_slurm(env({{"SLURM_ARRAY_TASK_ID", "9"}, {"SLURM_ARRAY_TASK_MIN", "4"},
+                                {"SLURM_ARRAY_TASK_COUNT", "3"}}));
+  }, "shard");
+}
+
+// --- runs and files ---------------------------------------------------------------------------
+
+TEST(ExperimentRunner, TinyExperimentWritesWellFormedFiles) {
+  TempDir tmp;
+  const Params p = coin(2, 3);
+  const fs::path out = tmp / "tiny";
+  const BatchOutcome outcome = run_experiments({spec_of(p, out)}, quiet(2));
+  ASSERT_EQ(outcome.experiments.size(), 1u);
+  EXPECT_TRUE(outcome.experiments[0].complete());
+  EXPECT_FALSE(outcome.interrupted);
+
+  const auto config = nlohmann::ordered_json::parse(slurp(out / "config.json"));
+  EXPECT_EQ(config["experiment"], to_json(p));
+  EXPECT_EQ(config["shard"], "1/1");
+  EXPECT_FALSE(config["git_revision"].get<std::string>().empty());
+  EXPECT_FALSE(config["fbrl_version"].get<std::string>().empty());
+
+  std::istringstream lines(slurp(out / "episodes.jsonl"));
+  std::string line;
+  std::vector<std::vector<double>> returns(2);
+  int n = 0;
+  while (std::getline(lines, line)) {
+    const auto j = nlohmann::json::parse(line);
+    for (const char* key : {"run", "episode", "return", "steps", "seconds_per_step",
+                            "reinvigorations", "belief_failures", "domain", "agent"})
+      EXPECT_TRUE(j.contains(key)) << key;
+    EXPECT_EQ(j["run"], n / 3);
+    EXPECT_EQ(j["episode"], n % 3);
+    EXPECT_EQ(j["domain"], "coin");
+    EXPECT_EQ(j["agent"], "bayes-coin");
+    EXPECT_EQ(j["steps"], 10);  // coin_flips; the episode ends on its last flip
+    EXPECT_GE(j["seconds_per_step"].get<double>(), 0.0);
+    const double r = j["return"].get<double>();
+    EXPECT_LE(std::fabs(r), (1 - std::pow(0.95, 10)) / 0.05 + 1e-12);
+    returns[static_cast<std::size_t>(n / 3)].push_back(r);
+    ++n;
+  }
+  EXPECT_EQ(n, 6);
+
+  std::istringstream csv(slurp(out / "summary.csv"));
+  std::getline(csv, line);
+  EXPECT_EQ(line, "episode,runs,mean,std_error,ci95_low,ci95_high,mean_steps,mean_reinvigorations");
+  for (int e = 0; e < 3; ++e) {
+    ASSERT_TRUE(std::getline(csv, line));
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) f.push_back(cell);
+    ASSERT_EQ(f.size(), 8u) << line;
+    EXPECT_EQ(std::stoll(f[0]), e);
+    EXPECT_EQ(std::stoll(f[1]), 2);
+    const double mean = std::stod(f[2]);
+    EXPECT_NEAR(mean, (returns[0][e] + returns[1][e]) / 2, 1e-12);
+    EXPECT_LE(std::stod(f[4]), mean);
+    EXPECT_GE(std::stod(f[5]), mean);
+    EXPECT_DOUBLE_EQ(std::stod(f[6]), 10.0);
+  }
+  EXPECT_FALSE(std::getline(csv, line));
+  EXPECT_NE(outcome.experiments[0].closing_line.find("95% CI"), std::string::npos);
+  EXPECT_EQ(count_lines(slurp(run_file(out, 1))), 3u);
+}
+
+TEST(ExperimentRunner, ResultsDoNotDependOnThreads) {
+  TempDir tmp;
+  const Params p = coin(6, 4);
+  (void)run_experiments({spec_of(p, tmp / "t1")}, quiet(1));
+  (void)run_experiments({spec_of(p, tmp / "t2")}, quiet(2));
+  EXPECT_EQ(without_timing(slurp(tmp / "t1" / "episodes.jsonl")),
+            without_timing(slurp(tmp / "t2" / "episodes.jsonl")));
+  EXPECT_EQ(slurp(tmp / "t1" / "summary.csv"), slurp(tmp / "t2" / "summary.csv"));
+  EXPECT_EQ(count_lines(slurp(tmp / "t1" / "episodes.jsonl")), 24u);
+}
+
+TEST(ExperimentRunner, TwoShardsMergedEqualOneRun) {
+  TempDir tmp;
+  const Params p = coin(5, 3);
+  (void)run_experiments({spec_of(p, tmp / "all")}, quiet(2));
+  const BatchOutcome s1 = run_experiments({spec_of(p, tmp / "s1", {1, 2})}, quiet(1));
+  const BatchOutcome s2 = run_experiments({spec_of(p, tmp / "s2", {2, 2})}, quiet(2));
+  EXPECT_EQ(s1.experiments[0].runs_in_shard, 3);  // runs 0, 2, 4
+  EXPECT_EQ(s2.experiments[0].runs_in_shard, 2);  // runs 1, 3
+  EXPECT_TRUE(fs::exists(run_file(tmp / "s1", 4)));
+  EXPECT_FALSE(fs::exists(run_file(tmp / "s1", 1)));
+  const ExperimentOutcome merged = merge_experiments({tmp / "s2", tmp / "s1"}, tmp / "merged");
+  EXPECT_TRUE(merged.complete());
+  EXPECT_EQ(without_timing(slurp(tmp / "all" / "episodes.jsonl")),
+            without_timing(slurp(tmp / "merged" / "episodes.jsonl")));
+  EXPECT_EQ(slurp(tmp / "all" / "summary.csv"), slurp(tmp / "merged" / "summary.csv"));
+  const auto config = nlohmann::ordered_json::parse(slurp(tmp / "merged" / "config.json"));
+  EXPECT_EQ(config["shard"], "1/1");
+  EXPECT_EQ(config["experiment"], to_json(p));
+}
+
+TEST(ExperimentRunner, MergeRefusesDuplicatesAndDifferentExperiments) {
+  TempDir tmp;
+  const Params p = coin(4, 2);
+  (void)run_experiments({spec_of(p, tmp / "s1", {1, 2})}, quiet());
+  (void)run_experiments({spec_of(p, tmp / "whole")}, quiet());
+  expect_invalid([&] { (void)merge_experiments({tmp / "s1", tmp / "whole"}, tmp / "m1"); },
+                 "run 0 is in both");
+  Params other = p;
+  other.seed += 1;
+  (void)run_experiments({spec_of(other, tmp / "s2", {2, 2})}, quiet());
+  expect_invalid([&] { (void)merge_experiments({tmp / "s1", tmp / "s2"}, tmp / "m2"); }, "'seed'");
+  expect_invalid([&] { (void)merge_experiments({tmp / "s1"}, tmp / "whole"); },
+                 "already holds an experiment");
+  expect_invalid([&] { (void)merge_experiments({tmp / "s1", tmp / "nothing"}, tmp / "m3"); },
+                 "not an experiment folder");
+  EXPECT_FALSE(fs::exists(tmp / "m1"));
+  EXPECT_FALSE(fs::exists(tmp / "m2"));
+}
+
+TEST(ExperimentRunner, ResumeAfterLosingTheLastRunGivesTheSameFiles) {
+  TempDir tmp;
+  const Params p = coin(4, 3);
+  (void)run_experiments({spec_of(p, tmp / "ref")}, quiet(2));
+  const fs::path out = tmp / "cut";
+  (void)run_experiments({spec_of(p, out)}, quiet(2));
+  // What a kill leaves: the last run unfinished, aggregates stale, a temporary file.
+  fs::remove(run_file(out, 3));
+  fs::remove(out / "episodes.jsonl");
+  std::ofstream(out / "runs" / "run-000003.jsonl.tmp-1-1") << "{\"run\":3,";
+  expect_invalid([&] { (void)run_experiments({spec_of(p, out)}, quiet()); }, "--resume");
+  ExecutionOptions resume = quiet(2);
+  resume.resume = true;
+  Params changed = p;
+  changed.particles = 7;
+  expect_invalid([&] { (void)run_experiments({spec_of(changed, out)}, resume); }, "'particles'");
+  expect_invalid([&] { (void)run_experiments({spec_of(p, out, {1, 2})}, resume); }, "shard");
+  const BatchOutcome again = run_experiments({spec_of(p, out)}, resume);
+  EXPECT_EQ(again.experiments[0].runs_resumed, 3);
+  EXPECT_TRUE(again.experiments[0].complete());
+  EXPECT_EQ(without_timing(slurp(tmp / "ref" / "episodes.jsonl")),
+            without_timing(slurp(out / "episodes.jsonl")));
+  EXPECT_EQ(slurp(tmp / "ref" / "summary.csv"), slurp(out / "summary.csv"));
+  EXPECT_FALSE(fs::exists(out / "runs" / "run-000003.jsonl.tmp-1-1"));
+}
+
+TEST(ExperimentRunner, RunLimitStopsAndResumeFinishes) {
+  TempDir tmp;
+  const Params p = coin(5, 2);
+  (void)run_experiments({spec_of(p, tmp / "ref")}, quiet(2));
+  ExecutionOptions limited = quiet(1);
+  limited.run_limit = 2;
+  const BatchOutcome first = run_experiments({spec_of(p, tmp / "out")}, limited);
+  EXPECT_TRUE(first.limited);
+  EXPECT_EQ(first.experiments[0].runs_finished, 2);
+  EXPECT_EQ(count_lines(slurp(tmp / "out" / "episodes.jsonl")), 4u);  // the finished runs only
+  limited.resume = true;
+  (void)run_experiments({spec_of(p, tmp / "out")}, limited);
+  ExecutionOptions rest = quiet(2);
+  rest.resume = true;
+  const BatchOutcome last = run_experiments({spec_of(p, tmp / "out")}, rest);
+  EXPECT_FALSE(last.limited);
+  EXPECT_EQ(last.experiments[0].runs_resumed, 4);
+  EXPECT_EQ(without_timing(slurp(tmp / "ref" / "episodes.jsonl")),
+            without_timing(slurp(tmp / "out" / "episodes.jsonl")));
+  EXPECT_EQ(slurp(tmp / "ref" / "summary.csv"), slurp(tmp / "out" / "summary.csv"));
+}
+
+TEST(ExperimentRunner, StopAbandonsARunAndRunsRepeat) {
+  const Params p = coin(1, 3, "random");
+  EXPECT_FALSE(play_run(p, 0, [] { return true; }).has_value());
+  const auto a = play_run(p, 0);
+  const auto b = play_run(p, 0);
+  const auto c = play_run(p, 1);
+  ASSERT_TRUE(a && b && c);
+  double diff = 0;
+  for (int e = 0; e < 3; ++e) {
+    EXPECT_EQ(a->episodes[e].ret, b->episodes[e].ret);
+    diff += std::fabs(a->episodes[e].ret - c->episodes[e].ret);
+  }
+  // Runs 0 and 1 have independent seeds: 30 fair +/-1 flips agreeing everywhere has p = 2^-30.
+  EXPECT_GT(diff, 0.0);
+}
+
+TEST(ExperimentRunner, RejectsUnwritableFolderBeforeWork) {
+  TempDir tmp;
+  std::ofstream(tmp / "a-file") << "x";
+  const fs::path out = tmp / "a-file" / "sub";
+  expect_invalid([&] { (void)run_experiments({spec_of(coin(2, 2), out)}, quiet()); },
+                 "cannot write to the output folder");
+  // An unavailable agent fails in prepare(), before the folder is created.
+  Params p = resolve_params("gridworld", "fba-pomcp", {{"runs", "2"}, {"episodes", "2"}});
+  expect_invalid([&] { (void)run_experiments({spec_of(p, tmp / "never")}, quiet()); },
+                 "not available yet");
+  EXPECT_FALSE(fs::exists(tmp / "never"));
+}
+
+// --- plot and reproduce -----------------------------------------------------------------------
+
+bool have_gnuplot() {
+  try {
+    (void)find_gnuplot();
+    return true;
+  } catch (const InvalidArgument&) {
+    return false;
+  }
+}
+
+bool is_png(const fs::path& path) { return slurp(path).rfind("\x89PNG\r\n\x1a\n", 0) == 0; }
+
+TEST(ExperimentPlot, LearningCurvesAndTable) {
+  expect_invalid([] { (void)find_gnuplot("/nonexistent/gnuplot"); }, "gnuplot-nox");
+  if (!have_gnuplot()) GTEST_SKIP() << "gnuplot is not installed";
+  TempDir tmp;
+  (void)run_experiments({spec_of(coin(3, 20, "random"), tmp / "r" / "random"),
+                         spec_of(coin(3, 20, "bayes-coin"), tmp / "r" / "bayes")},
+                        quiet(2));
+  PlotOptions options;
+  options.inputs = {tmp / "r"};
+  options.out = tmp / "fig" / "curves.png";
+  options.moving_average = 3;
+  const PlotOutcome outcome = plot_learning_curves(options);
+  EXPECT_TRUE(is_png(tmp / "fig" / "curves.png"));
+  ASSERT_EQ(outcome.rows.size(), 2u);
+  EXPECT_EQ(outcome.rows[0].window, 2);
+  EXPECT_EQ(outcome.rows[0].runs, 3);
+  EXPECT_EQ(slurp(tmp / "fig" / "curves.txt"), outcome.table);
+  EXPECT_NE(outcome.table.find("| coin | random | 3 | 20 |"), std::string::npos) << outcome.table;
+  EXPECT_TRUE(fs::exists(tmp / "fig" / "curves.gp"));
+  options.out = tmp / "fig" / "curves.svg";
+  expect_invalid([&] { (void)plot_learning_curves(options); }, ".png");
+}
+
+TEST(ExperimentReproduce, SelftestWholeAndShardedAgree) {
+  if (!have_gnuplot()) GTEST_SKIP() << "gnuplot is not installed";
+  TempDir tmp;
+  ReproduceOptions options;
+  options.figure = "selftest";
+  options.preset = "quick";
+  options.out = tmp / "whole";
+  options.overrides = {{"runs", "3"}, {"episodes", "4"}};
+  options.execution = quiet(2);
+  const ReproduceOutcome whole = reproduce(options);
+  ASSERT_TRUE(whole.plot.has_value());
+  EXPECT_EQ(whole.batch.experiments.size(), 2u);
+  EXPECT_TRUE(is_png(tmp / "whole" / "figureselftest.png"));
+  EXPECT_TRUE(fs::exists(tmp / "whole" / "figureselftest.txt"));
+  // Again: everything is finished, so nothing runs and the figure is redrawn.
+  const ReproduceOutcome again = reproduce(options);
+  EXPECT_EQ(again.batch.experiments[0].runs_resumed, 3);
+
+  options.out = tmp / "sharded";
+  for (std::int64_t i = 1; i <= 2; ++i) {
+    options.shard = Shard{i, 2};
+    const ReproduceOutcome part = reproduce(options);
+    EXPECT_FALSE(part.plot.has_value());
+  }
+  EXPECT_TRUE(fs::exists(tmp / "sharded" / "coin" / "random" / "shard-2-of-2" / "config.json"));
+  options.shard.reset();
+  options.execution.run_limit = 1;  // must not be needed: every run comes from the shards
+  const ReproduceOutcome gathered = reproduce(options);
+  EXPECT_FALSE(gathered.batch.limited);
+  ASSERT_TRUE(gathered.plot.has_value());
+  for (const char* agent : {"random", "bayes-coin"}) {
+    const fs::path a = tmp / "whole" / "coin" / agent;
+    const fs::path b = tmp / "sharded" / "coin" / agent;
+    EXPECT_EQ(slurp(a / "summary.csv"), slurp(b / "summary.csv")) << agent;
+    EXPECT_EQ(without_timing(slurp(a / "episodes.jsonl")),
+              without_timing(slurp(b / "episodes.jsonl")));
+  }
+  EXPECT_EQ(whole.plot->table, gathered.plot->table);
+  options.preset = "enormous";
+  expect_invalid([&] { (void)reproduce(options); }, "--preset");
+}
+
+}  // namespace
+}  // namespace fbrl::apps::experiment

@@ -1,0 +1,275 @@
+// Tests of the factored Bayes-adaptive particle, its copy-on-write storage and the
+// importance-sampling step, against the exact posterior of tiny problems.
+#include "fbrl/inference/bayes_adaptive.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "exact_posterior.hpp"
+#include "fbrl/bn/error.hpp"
+#include "fbrl_test.hpp"
+
+namespace fbrl::inference {
+namespace {
+
+using fbrl::testing::exact_posterior;
+using fbrl::testing::graph_set_index;
+using fbrl::testing::tiny_history;
+using fbrl::testing::tiny_spec;
+using fbrl::testing::TinyOptions;
+
+std::shared_ptr<const BayesAdaptiveModel> tiny_model(const TinyOptions& options = {}) {
+  return std::make_shared<const BayesAdaptiveModel>(tiny_spec(options));
+}
+
+/// A 5-sigma bound on the total-variation distance between p and an estimate whose cells have
+/// variances p_k (1 - p_k) * inflation / N. For independent normal errors e_k with sd s_k,
+/// TV = 0.5 sum |e_k| has mean 0.5 sqrt(2/pi) sum s_k and variance 0.25 (1 - 2/pi) sum s_k^2;
+/// the bound is mean + 5 sd.
+double tv_bound(const std::vector<double>& p, double n, double inflation) {
+  double sum_s = 0.0, sum_s2 = 0.0;
+  for (double q : p) {
+    const double var = q * (1.0 - q) * inflation / n;
+    sum_s += std::sqrt(var);
+    sum_s2 += var;
+  }
+  return 0.5 * std::sqrt(2.0 / M_PI) * sum_s + 5.0 * 0.5 * std::sqrt((1.0 - 2.0 / M_PI) * sum_s2);
+}
+
+/// Runs the importance-sampling filter over a history (a new episode resets every state) and
+/// returns the weighted histogram over (graph set, current state).
+std::vector<double> run_filter(const std::shared_ptr<const BayesAdaptiveModel>& model,
+                               const History& h, const fbrl::testing::ExactPosterior& exact,
+                               std::size_t n, bn::Rng& rng, UpdateStatus* last_status = nullptr) {
+  BayesAdaptiveFilter filter{BayesAdaptivePropagator(model)};
+  filter.assign(model->sample_prior_particles(n, PriorGraphs::sample, rng));
+  for (int e = 0; e < h.num_episodes(); ++e) {
+    for (auto& x : filter.mutable_particles()) model->reset_state(x, rng);
+    for (std::int64_t t = h.episode_begin(e); t < h.episode_end(e); ++t) {
+      const auto r = filter.update(h.action(t), h.percept(t), rng);
+      if (last_status) *last_status = r.status;
+    }
+  }
+  std::vector<double> hist(exact.joint.size(), 0.0);
+  const int S = exact.num_states;
+  for (std::size_t i = 0; i < filter.size(); ++i) {
+    const auto& x = filter.particle(i);
+    const int g = graph_set_index(exact.graph_sets, x);
+    EXPECT_GE(g, 0);
+    const int s = x.state()[0] * 2 + x.state()[1];
+    hist[static_cast<std::size_t>(g) * S + s] += filter.weight(i);
+  }
+  return hist;
+}
+
+// ---- The spec --------------------------------------------------------------------------
+
+TEST(BayesAdaptiveSpec, RejectsForbiddenEdgeClasses) {
+  auto spec = tiny_spec();
+  spec.structure_prior[0].set_edge_probability(4, 0, 0.5);  // o -> f0'
+  EXPECT_THROW(BayesAdaptiveModel{spec}, InvalidArgument);
+  spec = tiny_spec();
+  spec.structure_prior[0].set_edge_probability(0, 2, 0.5);  // f0 (slice t) -> o
+  EXPECT_THROW(BayesAdaptiveModel{spec}, InvalidArgument);
+  spec = tiny_spec();
+  spec.structure_prior[1].set_edge_probability(0, 1, 0.5);  // candidate into unlearned f1'|a1
+  EXPECT_THROW(BayesAdaptiveModel{spec}, InvalidArgument);
+  spec = tiny_spec();
+  spec.prior_counts = nullptr;
+  EXPECT_THROW(BayesAdaptiveModel{spec}, InvalidArgument);
+  spec = tiny_spec();
+  spec.start = bn::Network(bn::TwoSliceStructure({}, {2, 3}));
+  EXPECT_THROW(BayesAdaptiveModel{spec}, InvalidArgument);
+  spec = tiny_spec();
+  spec.learned = {{true}};
+  EXPECT_THROW(BayesAdaptiveModel{spec}, InvalidArgument);
+}
+
+TEST(BayesAdaptiveSpec, PriorCountsAreCheckedAndStructuresDrawnFromThePrior) {
+  const auto model = tiny_model();
+  EXPECT_EQ(model->num_nodes(), 5);
+  EXPECT_EQ(model->learned_outputs(1).size(), 2u);
+  EXPECT_FALSE(model->is_learned(1, 1));
+  ASSERT_EQ(model->actions_with_candidates().size(), 2u);
+  bn::CountTable t;
+  const std::vector<int> parents{2, 3};
+  model->prior_counts(0, 2, parents, t);
+  EXPECT_EQ(t.num_configs(), 4);
+  EXPECT_DOUBLE_EQ(t.count(2, 1), 3.0);  // f0' = 1: counts (1, 3)
+
+  // Edge frequencies of sample_structure follow the candidate probabilities: 4000 draws,
+  // 5-sigma binomial bounds.
+  bn::Rng rng(fbrl::testing::seed(11));
+  int f0_f1 = 0, f1_o = 0;
+  const int draws = 4000;
+  for (int i = 0; i < draws; ++i) {
+    const auto g = model->sample_structure(0, rng);
+    f0_f1 += g.has_edge(0, 1) ? 1 : 0;
+    f1_o += g.has_edge(3, 2) ? 1 : 0;
+    EXPECT_TRUE(g.has_edge(0, 0));
+  }
+  EXPECT_NEAR(f0_f1 / double(draws), 0.5, 5 * std::sqrt(0.25 / draws));
+  EXPECT_NEAR(f1_o / double(draws), 0.4, 5 * std::sqrt(0.24 / draws));
+
+  auto spec = tiny_spec();
+  spec.prior_counts = [](int, int, std::span<const int>, bn::CountTable& out) {
+    out = bn::CountTable(7, 2);  // wrong shape
+  };
+  const BayesAdaptiveModel bad(spec);
+  EXPECT_THROW((void)bad.prior_network(0, bad.required_structure(0)), InvalidArgument);
+}
+
+// ---- Copy-on-write storage -------------------------------------------------------------
+
+TEST(SharedNetwork, CopiesShareAndMutateClonesIntoThePool) {
+  const auto model = tiny_model();
+  auto pool = model->pool();
+  SharedNetwork a(model->prior_network(0, model->required_structure(0)), pool);
+  SharedNetwork b = a;
+  EXPECT_EQ(a.use_count(), 2u);
+  EXPECT_TRUE(a.shares_with(b));
+  bn::Network& mine = b.mutate();  // clones
+  EXPECT_FALSE(a.shares_with(b));
+  EXPECT_EQ(a.use_count(), 1u);
+  mine.table(0).add(0, 0, 1.0);
+  EXPECT_DOUBLE_EQ(a.get().table(0).count(0, 0), 4.0);
+  EXPECT_DOUBLE_EQ(b.get().table(0).count(0, 0), 5.0);
+  const std::size_t created = pool->num_created();
+  b.reset();  // back to the pool
+  EXPECT_EQ(pool->num_free(), 1u);
+  SharedNetwork c = a;
+  (void)c.mutate();  // reuses the freed node
+  EXPECT_EQ(pool->num_created(), created);
+  EXPECT_EQ(pool->num_free(), 0u);
+  // Unique handles mutate in place.
+  bn::Network* before = &a.mutate();
+  EXPECT_EQ(before, &a.mutate());
+  // The pool outlives the model's last reference through its nodes.
+  std::weak_ptr<NetworkPool> weak = pool;
+  pool.reset();
+  EXPECT_FALSE(weak.expired());
+}
+
+// ---- The importance-sampling step -------------------------------------------------------
+
+TEST(BayesAdaptivePropagate, WeighsWithCountsBeforeTheUpdateAndCountsTheRealObservation) {
+  const auto model = tiny_model();
+  std::vector<bn::TwoSliceStructure> graphs{model->required_structure(0),
+                                            model->required_structure(1)};
+  graphs[0].set_parents(2, {2});  // o | look has parent f0'
+  auto x = model->make_prior_particle(graphs);
+  x.mutable_state()[0] = 1;
+  x.mutable_state()[1] = 0;
+  auto copy = x;  // shares every network
+  bn::Rng rng(fbrl::testing::seed(12));
+  const int o = 0;
+  const double w = model->propagate(x, 0, Percept{std::span<const int>(&o, 1)}, rng);
+  const auto values = x.node_values();
+  const int f0_next = values[2];
+  // Prior o | f0': f0' = 0 -> (3, 1), f0' = 1 -> (1, 3); the weight is the expected CPT entry.
+  EXPECT_DOUBLE_EQ(w, f0_next == 0 ? 0.75 : 0.25);
+  // The REAL observation was counted in the row of the NEXT state's f0'.
+  EXPECT_DOUBLE_EQ(x.model(0).table(2).count(f0_next, 0), f0_next == 0 ? 4.0 : 2.0);
+  EXPECT_DOUBLE_EQ(x.model(0).table(2).total(f0_next), 5.0);
+  // The transition was counted in f0' | f0 = 1 (prior (1, 4)) and the state moved.
+  EXPECT_DOUBLE_EQ(x.model(0).table(0).total(1), 6.0);
+  EXPECT_EQ(x.state()[0], f0_next);
+  EXPECT_EQ(x.state()[1], values[3]);
+  // The copy was not touched (copy-on-write), and the unused action is still shared.
+  EXPECT_DOUBLE_EQ(copy.model(0).table(2).total(f0_next), 4.0);
+  EXPECT_TRUE(x.shared_model(1).shares_with(copy.shared_model(1)));
+  EXPECT_FALSE(x.shared_model(0).shares_with(copy.shared_model(0)));
+}
+
+TEST(BayesAdaptivePropagate, ZeroWeightLeavesCountsAndSharingAlone) {
+  const auto model = tiny_model({.zero_counts = true});
+  // Under this prior o = 1 is impossible for "look" when o has no f0' parent.
+  const auto x0 = model->make_prior_particle(std::vector<bn::TwoSliceStructure>{
+      model->required_structure(0), model->required_structure(1)});
+  auto x = x0;
+  bn::Rng rng(fbrl::testing::seed(13));
+  const int o = 1;
+  EXPECT_EQ(model->propagate(x, 0, Percept{std::span<const int>(&o, 1)}, rng), 0.0);
+  EXPECT_TRUE(x.shared_model(0).shares_with(x0.shared_model(0)));
+  EXPECT_THROW((void)model->propagate(x, 0, Percept{}, rng), InvalidArgument);
+}
+
+// ---- The filter against the exact posterior ---------------------------------------------
+
+struct FilterCase {
+  const char* name;
+  TinyOptions options;
+};
+
+class FilterExactness : public ::testing::TestWithParam<FilterCase> {};
+
+TEST_P(FilterExactness, MatchesTheExactPosteriorInTotalVariation) {
+  const auto model = tiny_model(GetParam().options);
+  const History h = tiny_history();
+  const auto exact = exact_posterior(*model, h);
+  ASSERT_TRUE(std::isfinite(exact.log_evidence));
+  bn::Rng rng(fbrl::testing::seed(20));
+  const std::size_t n = 20000;
+  const auto hist = run_filter(model, h, exact, n, rng);
+  const double tv = fbrl::testing::total_variation(hist, exact.joint);
+  // Resampling after each of the 5 updates adds at most one multinomial's variance each: the
+  // cell variances are at most (updates + 1) p (1 - p) / N.
+  const double bound = tv_bound(exact.joint, static_cast<double>(n), 6.0);
+  EXPECT_LT(tv, bound) << GetParam().name;
+  RecordProperty("tv", std::to_string(tv));
+}
+
+INSTANTIATE_TEST_SUITE_P(Tiny, FilterExactness,
+                         ::testing::Values(FilterCase{"plain", {}},
+                                           FilterCase{"evidence", {.evidence = true}},
+                                           FilterCase{"zero_counts", {.zero_counts = true}}),
+                         [](const auto& info) { return std::string(info.param.name); });
+
+TEST(FilterExactness, HistoryWithEmptyEpisodes) {
+  const auto model = tiny_model();
+  // An empty episode in the middle and an empty current episode: the current state is a start
+  // draw, independent of the graph.
+  const History h = fbrl::testing::make_history({{{0, 1}, {1, 0}}, {}, {{0, 0}, {0, 1}}, {}});
+  const auto exact = exact_posterior(*model, h);
+  bn::Rng rng(fbrl::testing::seed(21));
+  const std::size_t n = 20000;
+  const auto hist = run_filter(model, h, exact, n, rng);
+  EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint),
+            tv_bound(exact.joint, static_cast<double>(n), 5.0));
+}
+
+TEST(FilterDegenerate, ObservationImpossibleUnderEveryParticleIsTypedNotNaN) {
+  const auto model = tiny_model({.zero_counts = true});
+  bn::Rng rng(fbrl::testing::seed(22));
+  BayesAdaptiveFilter filter{BayesAdaptivePropagator(model)};
+  // Every particle without the f0' -> o edge under "look": o = 1 has probability 0.
+  filter.assign(model->sample_prior_particles(50, PriorGraphs::required, rng));
+  const int o = 1;
+  const auto r = filter.update(0, Percept{std::span<const int>(&o, 1)}, rng);
+  EXPECT_EQ(r.status, UpdateStatus::all_weights_zero);
+  EXPECT_EQ(r.log_likelihood, -INFINITY);
+  for (double w : filter.weights()) EXPECT_DOUBLE_EQ(w, 1.0 / 50);
+  EXPECT_LT(filter.log_likelihood(), -10.0);  // the reinvigoration trigger fires
+}
+
+// ---- Allocation-free steady state ------------------------------------------------------
+
+TEST(BayesAdaptiveFilterAllocations, UpdateAllocatesNothingOnceWarm) {
+  const auto model = tiny_model();
+  bn::Rng rng(fbrl::testing::seed(23));
+  BayesAdaptiveFilter filter{BayesAdaptivePropagator(model)};
+  filter.assign(model->sample_prior_particles(200, PriorGraphs::sample, rng));
+  const History h = tiny_history();
+  const auto step = [&](std::int64_t t) { (void)filter.update(h.action(t), h.percept(t), rng); };
+  for (int warm = 0; warm < 200; ++warm) step(warm % 2 == 0 ? 0 : 3);
+  const auto before = fbrl::testing::allocation_count();
+  for (int k = 0; k < 50; ++k) step(k % 2 == 0 ? 0 : 3);
+  EXPECT_EQ(fbrl::testing::allocation_count() - before, 0u);
+}
+
+}  // namespace
+}  // namespace fbrl::inference

@@ -1,8 +1,0 @@
-#include <gtest/gtest.h>
-
-#include "fbrl/bn/random.hpp"
-#include "fbrl_test.hpp"
-
-TEST(InferenceSmoke, DerivedSeedsDiffer) {
-  EXPECT_NE(fbrl::bn::derive_seed(fbrl::testing::seed(), 0), fbrl::bn::derive_seed(fbrl::testing::seed(), 1));
-}
