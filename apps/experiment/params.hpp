@@ -64,26 +64,31 @@ struct Params {
   double coin_bias = 0.8;                 ///< built-in test domain: P(heads)
   std::int64_t coin_flips = 10;           ///< built-in test domain: flips per episode
 
-  // --- belief -----------------------------------------------------------------------------
-  std::int64_t particles = 1000;          ///< particles of the belief
-  std::string resampling = "systematic";  ///< systematic | multinomial | stratified | none
-  double resample_ess = 0.5;              ///< resample when ESS < resample_ess * particles
-  bool condition_on_reward = false;       ///< use the observed reward as evidence
+  // --- belief ---------------------------------------------------------------------------
+  std::int64_t particles = 1000;           ///< particles of the belief
+  std::string resampling = "multinomial";  ///< multinomial | stratified | systematic
+  std::string resample_when = "every-step";  ///< every-step | ess-below | never
+  double resample_ess = 0.5;               ///< ess-below: resample when ESS < this * particles
+  std::int64_t filter_block = 0;           ///< particles per parallel block of an update (0: serial)
+  bool condition_on_reward = false;        ///< use the observed reward as evidence
 
   // --- reinvigoration ---------------------------------------------------------------------
-  double threshold = -10.0;               ///< reinvigorate when log L since the last one < this
-  std::int64_t mcmc_chains = 1;           ///< MH-within-Gibbs chains per reinvigoration
-  std::int64_t mcmc_burn_in = 100;        ///< iterations discarded per chain
-  std::int64_t mcmc_thinning = 1;         ///< keep every k-th iteration
-  std::string mcmc_sequences = "sampled";  ///< sampled (exact Gibbs) | expected (paper's variant)
+  double threshold = -10.0;                ///< reinvigorate when log L since the last one < this
+  std::int64_t mcmc_chains = 4;            ///< MH-within-Gibbs chains per reinvigoration
+  std::int64_t mcmc_burn_in = 10;          ///< iterations discarded per chain
+  std::int64_t mcmc_thinning = 1;          ///< iterations between two particles of a chain
+  std::int64_t mcmc_graph_moves = 1;       ///< MH graph proposals per iteration
+  std::string mcmc_parameters = "dirichlet-draw";  ///< dirichlet-draw (exact) | expected-counts
+  std::string mcmc_start = "particles";    ///< particles | prior-sample | prior-required
 
   // --- planner ----------------------------------------------------------------------------
   std::int64_t simulations = 1000;        ///< POMCP simulations per real step
   double planning_seconds = 0.0;          ///< wall-clock budget per step, 0 = simulations only
   double exploration = 1.0;               ///< UCB constant c (default: the domain's reward range)
-  std::int64_t search_depth = 0;          ///< depth limit of a simulation (default: horizon)
+  std::int64_t search_depth = 30;         ///< depth limit of a simulation (default: horizon)
   std::string rollout = "uniform";        ///< rollout policy
   bool tree_reuse = false;                ///< keep the subtree after the real (a, o)
+  std::int64_t max_nodes = 0;             ///< cap on search-tree nodes (0: none)
   std::string counts = "incremental";     ///< incremental | frozen | root-sample
 };
 

@@ -235,7 +235,7 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
   std::string gp = "# Learning curves written by `fbrl plot`; redraw with: gnuplot " +
                    outcome.script.filename().string() + "\n";
   gp += "set terminal pngcairo size " + std::to_string(520 * cols) + "," +
-        std::to_string(400 * rows + (options.title.empty() ? 0 : 30)) +
+        std::to_string(440 * rows + (options.title.empty() ? 0 : 30)) +
         " enhanced font 'Sans,10'\n";
   gp += "set output " + quoted(fs::absolute(options.out).string()) + "\n";
   gp += "set datafile missing '?'\n";
@@ -256,10 +256,10 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
   }
   gp += "set multiplot layout " + std::to_string(rows) + "," + std::to_string(cols);
   if (!options.title.empty()) gp += " title " + quoted(options.title);
-  gp += "\nset grid\nset key bottom right\nset xlabel 'episode'\n";
+  gp += "\nset grid\nset key bottom right opaque\nset xlabel 'episode'\n";
   gp += "set ylabel " +
-        quoted(w > 1 ? "average return (moving average of " + std::to_string(w) + ")"
-                     : std::string("average return")) +
+        quoted(w > 1 ? "average discounted return (moving average of " + std::to_string(w) + ")"
+                     : std::string("average discounted return")) +
         "\n";
   std::size_t other = 0;
   std::map<std::string, std::string> other_colour;

@@ -458,6 +458,7 @@ BatchOutcome execute(Batch& batch) {
     e.runs_resumed = job->resumed;
     e.overall = overall_return(job->runs);
     e.closing_line = closing_line(e.params, job->runs, e.runs_in_shard);
+    if (e.shard.count > 1) e.closing_line += " [shard " + e.shard.text() + "]";
     outcome.experiments.push_back(std::move(e));
   }
   if (error) std::rethrow_exception(error);

@@ -111,6 +111,23 @@ static void BM_SampleDbnStep(benchmark::State& state) {
 }
 BENCHMARK(BM_SampleDbnStep);
 
+// One output node with 3 binary input parents: the cost of sampling a single node.
+static void BM_SampleOneOutputNode(benchmark::State& state) {
+  TwoSliceStructure s(std::vector<int>(3, 2), std::vector<int>(1, 2));
+  s.set_parents(0, {0, 1, 2});
+  Network ones(s, 1.0);
+  Network net(s);
+  Rng rng(6);
+  ones.table(0).sample_dirichlet(rng, net.table(0));
+  std::vector<int> values{0, 1, 1, 0};
+  for (auto _ : state) {
+    net.sample_outputs(values, rng);
+    benchmark::DoNotOptimize(values.data());
+    values[0] = values[3];
+  }
+}
+BENCHMARK(BM_SampleOneOutputNode);
+
 // Probability of a full output assignment of the same DBN step.
 static void BM_DbnStepProbability(benchmark::State& state) {
   const int n = 8;

@@ -491,13 +491,17 @@ class Parser {
   std::vector<RawProbability> probabilities_;
 };
 
-void check_writable(const std::string& s, const char* what) {
-  bool ok = !s.empty() && s.front() != '"';
-  for (char c : s) {
-    if (is_delimiter(c) || c == '"') ok = false;
+// A name as BIF text: bare when it is a plain word, "quoted" otherwise. InvalidArgument when it
+// cannot be written at all (empty, or containing a double quote).
+std::string bif_name(const std::string& s, const char* what) {
+  if (s.empty() || s.find('"') != std::string::npos) {
+    throw InvalidArgument(std::string("cannot write ") + what + " '" + s + "' as BIF");
   }
-  if (s.find("//") != std::string::npos || s.find("/*") != std::string::npos) ok = false;
-  if (!ok) throw InvalidArgument(std::string("cannot write ") + what + " '" + s + "' as BIF");
+  bool plain = s.find("//") == std::string::npos && s.find("/*") == std::string::npos;
+  for (char c : s) {
+    if (is_delimiter(c)) plain = false;
+  }
+  return plain ? s : "\"" + s + "\"";
 }
 
 std::string format_number(double v) {
@@ -521,25 +525,29 @@ void write_bif(std::ostream& os, const BayesNet& net) {
     throw InvalidArgument(
         "BIF writer: the network must have one output per variable and no inputs");
   }
-  const std::string name = net.name.empty() ? "unknown" : net.name;
-  check_writable(name, "network name");
+  // Every name as it will be written (throws before anything is written).
+  const std::string name = bif_name(net.name.empty() ? "unknown" : net.name, "network name");
+  std::vector<std::string> var_names;
+  std::vector<std::vector<std::string>> state_names;
   for (const auto& v : space.variables()) {
-    check_writable(v.name, "variable name");
-    for (int t = 0; t < v.cardinality; ++t) check_writable(v.state_name(t), "state name");
+    var_names.push_back(bif_name(v.name, "variable name"));
+    state_names.emplace_back();
+    for (int t = 0; t < v.cardinality; ++t) {
+      state_names.back().push_back(bif_name(v.state_name(t), "state name"));
+    }
   }
   os << "network " << name << " {\n}\n";
-  for (const auto& v : space.variables()) {
-    os << "variable " << v.name << " {\n  type discrete [ " << v.cardinality << " ] { ";
-    for (int t = 0; t < v.cardinality; ++t) os << (t ? ", " : "") << v.state_name(t);
+  for (int i = 0; i < space.num_variables(); ++i) {
+    os << "variable " << var_names[i] << " {\n  type discrete [ " << space.cardinality(i)
+       << " ] { ";
+    for (int t = 0; t < space.cardinality(i); ++t) os << (t ? ", " : "") << state_names[i][t];
     os << " };\n}\n";
   }
   for (int c = 0; c < s.num_outputs(); ++c) {
     const auto ps = s.parents(c);
     const CountTable& t = net.network.table(c);
-    os << "probability ( " << space.variable(c).name;
-    for (std::size_t i = 0; i < ps.size(); ++i) {
-      os << (i == 0 ? " | " : ", ") << space.variable(ps[i]).name;
-    }
+    os << "probability ( " << var_names[c];
+    for (std::size_t i = 0; i < ps.size(); ++i) os << (i == 0 ? " | " : ", ") << var_names[ps[i]];
     os << " ) {\n";
     std::vector<int> digit(ps.size(), 0);
     for (int config = 0; config < t.num_configs(); ++config) {
@@ -548,7 +556,7 @@ void write_bif(std::ostream& os, const BayesNet& net) {
       } else {
         os << "  (";
         for (std::size_t i = 0; i < ps.size(); ++i) {
-          os << (i ? ", " : "") << space.variable(ps[i]).state_name(digit[i]);
+          os << (i ? ", " : "") << state_names[ps[i]][digit[i]];
         }
         os << ") ";
       }

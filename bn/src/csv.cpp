@@ -69,6 +69,7 @@ bool parse_index(std::string_view s, int& v) {
 bool needs_quotes(const std::string& s) {
   if (s.empty()) return true;
   if (s.front() == ' ' || s.front() == '\t' || s.back() == ' ' || s.back() == '\t') return true;
+  if (s.rfind("\xEF\xBB\xBF", 0) == 0) return true;  // would be read as a byte-order mark
   return s.find_first_of(",\"\n\r") != std::string::npos;
 }
 

@@ -83,12 +83,12 @@ double CountTable::grand_total() const {
 }
 
 void CountTable::sample_dirichlet(Rng& rng, CountTable& out) const {
+  if (num_configs_ == 0) {
+    out = CountTable();
+    return;
+  }
   if (out.num_configs_ != num_configs_ || out.cardinality_ != cardinality_) {
-    out = CountTable(std::max(num_configs_, 1), std::max(cardinality_, 1));
-    if (num_configs_ == 0) {
-      out = CountTable();
-      return;
-    }
+    out = CountTable(num_configs_, cardinality_);
   }
   for (int c = 0; c < num_configs_; ++c) {
     std::span<double> dst(out.data_.data() + static_cast<std::size_t>(c) * cardinality_,

@@ -51,23 +51,37 @@ bn::TwoSliceStructure required_structure(const bn::StructurePrior& prior,
 
 bn::TwoSliceStructure sample_structure(const bn::StructurePrior& prior,
                                        const bn::TwoSliceStructure& shape, bn::Rng& rng) {
-  bn::TwoSliceStructure g = required_structure(prior, shape);
-  std::vector<std::vector<int>> parents(static_cast<std::size_t>(g.num_outputs()));
-  for (int j = 0; j < g.num_outputs(); ++j) {
-    parents[j].assign(g.parents(j).begin(), g.parents(j).end());
+  if (prior.num_inputs() != shape.num_inputs() || prior.num_outputs() != shape.num_outputs()) {
+    throw InvalidArgument("sample_structure: the prior and the shape have different nodes");
   }
+  std::vector<std::vector<int>> parents(static_cast<std::size_t>(shape.num_outputs()));
+  for (const bn::Edge& e : prior.required()) parents[e.child].push_back(e.parent);
   for (const bn::Edge& e : prior.candidates()) {
     if (rng.uniform() < prior.edge_probability(e.parent, e.child)) {
       parents[e.child].push_back(e.parent);
     }
   }
+  // Rewrite only the outputs whose parents differ from the shape's: clear them all first, then
+  // set them; every intermediate graph is a subgraph of the result, so a cycle is reported only
+  // when the draw itself is cyclic.
+  bn::TwoSliceStructure g = shape;
+  std::vector<int> changed;
   for (int j = 0; j < g.num_outputs(); ++j) {
-    if (static_cast<int>(parents[j].size()) > prior.max_in_degree()) {
+    auto& ps = parents[j];
+    std::sort(ps.begin(), ps.end());
+    if (static_cast<int>(ps.size()) > prior.max_in_degree()) {
       throw InvalidArgument("structure prior draw gives output " + std::to_string(j) + " " +
-                            std::to_string(parents[j].size()) + " parents, above the maximum " +
+                            std::to_string(ps.size()) + " parents, above the maximum " +
                             std::to_string(prior.max_in_degree()));
     }
-    g.set_parents(j, std::move(parents[j]));
+    const auto current = g.parents(j);
+    if (!std::equal(ps.begin(), ps.end(), current.begin(), current.end())) changed.push_back(j);
+  }
+  for (int j : changed) {
+    if (!g.parents(j).empty()) g.set_parents(j, {});
+  }
+  for (int j : changed) {
+    if (!parents[j].empty()) g.set_parents(j, std::move(parents[j]));
   }
   return g;
 }

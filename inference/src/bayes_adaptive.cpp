@@ -199,6 +199,57 @@ BayesAdaptiveModel::BayesAdaptiveModel(BayesAdaptiveSpec spec)
     if (!prior.candidates().empty()) with_candidates_.push_back(a);
     (void)required_structure(a);  // throws when the required edges form a cycle
   }
+  build_plans();
+}
+
+void BayesAdaptiveModel::build_plans() {
+  const int num_actions = spec_.num_actions;
+  known_.clear();
+  known_.reserve(static_cast<std::size_t>(num_actions));
+  for (int a = 0; a < num_actions; ++a) known_.push_back(prior_network(a, required_structure(a)));
+  plans_.assign(static_cast<std::size_t>(num_actions), {});
+  parents_.clear();
+  strides_.clear();
+  deterministic_.clear();
+  for (int a = 0; a < num_actions; ++a) {
+    ActionPlan& plan = plans_[a];
+    const auto& prior = spec_.structure_prior[a];
+    const auto& st = known_[a].structure();
+    for (int j = 0; j < n_; ++j) {
+      for (int p = n_; p < 2 * n_; ++p) {
+        if (prior.edge_probability(p, j) > 0.0) plan.intra_slice = true;
+      }
+    }
+    for (int j = 0; j < num_outputs(); ++j) {
+      if (is_learned(a, j)) {
+        (j < n_ ? plan.learned_next : plan.learned_obs).push_back(j);
+        continue;
+      }
+      KnownOutput k;
+      k.table = &known_[a].table(j);
+      k.output = j;
+      k.begin = static_cast<int>(parents_.size());
+      const auto ps = st.parents(j);
+      const auto ss = st.parent_strides(j);
+      parents_.insert(parents_.end(), ps.begin(), ps.end());
+      strides_.insert(strides_.end(), ss.begin(), ss.end());
+      k.end = static_cast<int>(parents_.size());
+      k.det_begin = static_cast<int>(deterministic_.size());
+      for (int c = 0; c < k.table->num_configs(); ++c) {
+        // The row's only positive value, or -1 (several values, or an empty row: uniform).
+        int only = -1;
+        int positive = 0;
+        for (int v = 0; v < k.table->cardinality(); ++v) {
+          if (k.table->count(c, v) > 0.0) {
+            only = v;
+            ++positive;
+          }
+        }
+        deterministic_.push_back(positive == 1 ? only : -1);
+      }
+      (j < n_ ? plan.known_next : plan.known_obs).push_back(k);
+    }
+  }
 }
 
 bn::TwoSliceStructure BayesAdaptiveModel::empty_structure() const {

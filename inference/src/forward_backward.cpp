@@ -178,6 +178,14 @@ void HiddenMarkovModel::check_sizes() const {
 
 namespace {
 
+// Filtering probabilities below this are set to zero after normalisation. They are far below
+// double precision relative to the normaliser (the largest entry is at least 1/S), and keeping
+// them would drive the next steps into subnormal arithmetic, which is two orders of magnitude
+// slower (a state ruled out by the observations decays geometrically). The only observable
+// effect: a history whose likelihood relative to its own filtering path falls below 1e-280 can
+// be reported impossible.
+constexpr double kNegligible = 1e-280;
+
 // Draws an index from non-negative weights w (sum `total` > 0) by a linear scan; never returns
 // an index of weight zero.
 inline std::size_t draw_linear(std::span<const double> w, double total, fbrl::bn::Rng& rng) {
@@ -291,7 +299,10 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
   if (!(total > 0.0)) return fail(0);
   {
     const double inv = 1.0 / total;
-    for (std::size_t s = 0; s < n; ++s) a0[s] *= inv;
+    for (std::size_t s = 0; s < n; ++s) {
+      const double v = a0[s] * inv;
+      a0[s] = v < kNegligible ? 0.0 : v;
+    }
   }
   scales_[0] = total;
   log_scales_[0] = std::log(total);
@@ -326,7 +337,10 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
     check_total(total, t);
     if (!(total > 0.0)) return fail(t);
     const double inv = 1.0 / total;
-    for (std::size_t s = 0; s < n; ++s) cur[s] *= inv;
+    for (std::size_t s = 0; s < n; ++s) {
+      const double v = cur[s] * inv;
+      cur[s] = v < kNegligible ? 0.0 : v;
+    }
     scales_[t] = total;
     log_scales_[t] = std::log(total);
     loglik += log_scales_[t];
@@ -370,6 +384,8 @@ HmmResult ForwardBackward::smooth(const HiddenMarkovModel& model, const EpisodeV
     for (std::size_t s = 0; s < n; ++s) {
       double acc = 0.0;
       for (std::int64_t j = rs[s]; j < rs[s + 1]; ++j) acc += probs[j] * w[cols[j]];
+      // beta's alpha-weighted mean is 1, so its maximum is at least 1: the same threshold.
+      if (acc < kNegligible) acc = 0.0;
       beta_prev[s] = acc;
       g[s] = a[s] * acc;
     }

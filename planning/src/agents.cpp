@@ -75,8 +75,8 @@ int FactoredBayesAgent::act(bn::Rng& rng) {
   return last_.action;
 }
 
-void FactoredBayesAgent::observe(int action, std::int64_t observation, double reward,
-                                 bool terminal, bn::Rng& rng) {
+void FactoredBayesAgent::observe(int action, std::int64_t observation, double reward, bool terminal,
+                                 bn::Rng& rng) {
   if (!initialized_) initialize(rng);
   detail::check_action("FactoredBayesAgent", action, model_.num_actions());
   if (observation < 0 || observation >= num_observations_) {
@@ -143,12 +143,12 @@ bool FactoredFlatRewardTerminal::terminal(int s, int a, int s_next) const {
 KnownModelAgent::KnownModelAgent(FactoredModelSpec spec, const AgentOptions& options)
     : options_(checked(options)),
       model_(std::move(spec)),
-      belief_(FactoredStatePropagator(
-                  model_, options.condition_on_reward
-                              ? inference::reward_terminal_evidence(model_.spec().reward,
-                                                                    model_.spec().terminal)
-                              : inference::TransitionEvidenceFn{}),
-              options.filter),
+      belief_(
+          FactoredStatePropagator(model_, options.condition_on_reward
+                                              ? inference::reward_terminal_evidence(
+                                                    model_.spec().reward, model_.spec().terminal)
+                                              : inference::TransitionEvidenceFn{}),
+          options.filter),
       planner_(model_, options.planner) {
   observation_.assign(static_cast<std::size_t>(model_.num_observation_features()), 0);
 }
@@ -197,8 +197,8 @@ void KnownModelAgent::end_episode(bn::Rng& rng) {
 // ---- Names --------------------------------------------------------------------------------
 
 std::span<const std::string_view> agent_names() noexcept {
-  static constexpr std::string_view kNames[] = {"fba-pomcp", "no-reinvigoration",
-                                                "knows-structure", "ba-pomcp", "pomcp"};
+  static constexpr std::string_view kNames[] = {"fba-pomcp", "no-reinvigoration", "knows-structure",
+                                                "ba-pomcp", "pomcp"};
   return kNames;
 }
 

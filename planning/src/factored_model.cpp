@@ -10,7 +10,8 @@ FactoredModel::FactoredModel(FactoredModelSpec spec) : spec_(std::move(spec)) {
   n_ = spec_.state_space.num_variables();
   m_ = spec_.observation_space.num_variables();
   if (n_ < 1) throw InvalidArgument("FactoredModel: the state space has no features");
-  if (spec_.dynamics.empty()) throw InvalidArgument("FactoredModel: no actions (dynamics is empty)");
+  if (spec_.dynamics.empty())
+    throw InvalidArgument("FactoredModel: no actions (dynamics is empty)");
   if (!(spec_.discount >= 0.0 && spec_.discount <= 1.0)) {
     throw InvalidArgument("FactoredModel: discount must be in [0, 1], got " +
                           std::to_string(spec_.discount));

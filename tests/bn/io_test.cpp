@@ -189,10 +189,17 @@ TEST(Bif, ErrorsNameTheLine) {
   EXPECT_THROW((void)read_bif("/nonexistent/file.bif"), InvalidArgument);
 }
 
-TEST(Bif, WriterRejectsUnwritableNames) {
-  BayesNet net{"n", FactoredSpace({Variable{"has space", 2, {}}}),
+TEST(Bif, WriterQuotesOddNamesAndRejectsUnwritableOnes) {
+  BayesNet net{"my net", FactoredSpace({Variable{"has space", 2, {"a,b", "c//d"}}}),
                Network(TwoSliceStructure({}, {2}), 0.5)};
+  const BayesNet back = parse_bif(to_bif(net));
+  EXPECT_EQ(back.name, "my net");
+  EXPECT_EQ(back.space, net.space);
+  EXPECT_EQ(back.network, net.network);
+  net.space = FactoredSpace({Variable{"quote\"d", 2, {}}});
   EXPECT_THROW((void)to_bif(net), InvalidArgument);
+  const BayesNet quirky = parse_bif(kQuirky);
+  EXPECT_EQ(parse_bif(to_bif(quirky)).network, quirky.network);
 }
 
 TEST(Csv, InfersVariablesFromNamesAndIntegers) {
@@ -223,6 +230,20 @@ TEST(Csv, SchemaReordersColumnsAndChecksStates) {
   EXPECT_EQ(parse_error_line([&] { (void)parse_csv("y,x\n3,hi\n", "s", &schema); }), 2);
   EXPECT_EQ(parse_error_line([&] { (void)parse_csv("y,z\n", "s", &schema); }), 1);
   EXPECT_EQ(parse_error_line([&] { (void)parse_csv("y\n1\n", "s", &schema); }), 1);
+}
+
+TEST(Csv, ByteOrderMarkAndOddNamesRoundTrip) {
+  // A leading byte-order mark is skipped; a name that itself starts with one is written quoted.
+  const Dataset d = parse_csv("\xEF\xBB\xBF\xEF\xBB\xBFx, y\n\" a \",\"q\"\"\"\n");
+  ASSERT_EQ(d.num_columns(), 2);
+  EXPECT_EQ(d.space.variable(0).name, "\xEF\xBB\xBFx");
+  EXPECT_EQ(d.space.variable(0).states[0], " a ");
+  EXPECT_EQ(d.space.variable(1).states[0], "q\"");
+  std::ostringstream os;
+  write_csv(os, d);
+  const Dataset back = parse_csv(os.str(), "back", &d.space);
+  EXPECT_EQ(back.space, d.space);
+  EXPECT_EQ(back.values, d.values);
 }
 
 TEST(Csv, ErrorsNameTheLine) {

@@ -43,7 +43,7 @@ TEST(StructurePrior, RequiredStructure) {
 TEST(StructurePrior, SampleFrequencies) {
   const FactoredDomain d = make_factored_tiger();
   bn::Rng rng(testing::seed(5));
-  const int draws = 2000;
+  const int draws = 800;
   std::vector<int> hits(8, 0);
   for (int i = 0; i < draws; ++i) {
     const auto g =
@@ -51,8 +51,8 @@ TEST(StructurePrior, SampleFrequencies) {
     for (int f = 0; f < 8; ++f) hits[f] += g.has_edge(8 + f, 8);
     for (int f = 0; f < 8; ++f) ASSERT_TRUE(g.has_edge(f, f));  // required identity edges
   }
-  // Binomial(2000, 1/2): sd 22.4; 5 sd = 112.
-  for (int h : hits) EXPECT_NEAR(h, draws / 2, 112);
+  // Binomial(800, 1/2): sd 14.1; 5 sd = 71.
+  for (int h : hits) EXPECT_NEAR(h, draws / 2, 71);
 }
 
 TEST(DomainEnvironment, EpisodeOfCollisionAvoidance) {

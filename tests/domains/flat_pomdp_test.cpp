@@ -40,6 +40,7 @@ concept StructuralGenerativeModel = fbrl::planning::ActionIndexable<M> &&
   { m.sample_start(rng) } -> std::same_as<typename M::State>;
 };
 static_assert(StructuralGenerativeModel<FlatPomdp>);
+static_assert(fbrl::planning::HasRolloutStep<FlatPomdp>);
 
 /// FlatPomdp seen through planning's exact result type.
 struct PlanningView {
@@ -416,6 +417,43 @@ TEST(FlatPomdpSampling, StepsMatchTransitionAndObservationTables) {
           }
         }
       }
+    }
+  }
+}
+
+TEST(FlatPomdpSampling, RolloutStepsMatchTheTables) {
+  const FlatPomdp m = sampling_model();
+  fbrl::bn::Rng rng(fbrl::testing::seed(6));
+  const int S = m.num_states();
+  const int n = 20000;
+  std::vector<int> counts(static_cast<std::size_t>(S));
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < m.num_actions(); ++a) {
+      std::fill(counts.begin(), counts.end(), 0);
+      double total = 0.0;
+      for (int k = 0; k < n; ++k) {
+        int state = s;
+        const auto r = m.rollout_step(state, a, rng);
+        ++counts[static_cast<std::size_t>(state)];
+        total += r.reward;
+        ASSERT_EQ(r.terminal, m.terminal(s, a, state));
+        bool possible = false;  // the reward of some observation of positive probability
+        for (int o = 0; o < m.num_observations(); ++o) {
+          possible = possible || (m.observation_probability(a, state, o) > 0.0 &&
+                                  r.reward == m.reward(s, a, state, o));
+        }
+        ASSERT_TRUE(possible) << r.reward;
+      }
+      // Successor counts: Binomial(n, T(s'|s,a)), 5-sigma bounds plus 1 as above.
+      for (int next = 0; next < S; ++next) {
+        const double p = m.transition_probability(s, a, next);
+        EXPECT_NEAR(counts[static_cast<std::size_t>(next)], n * p,
+                    5.0 * std::sqrt(n * p * (1.0 - p)) + 1.0);
+      }
+      // Mean reward: rewards lie in [min, max], so their standard deviation is at most half the
+      // range; 5 standard errors of the mean.
+      const double bound = 5.0 * 0.5 * (m.max_reward() - m.min_reward()) / std::sqrt(double{n});
+      EXPECT_NEAR(total / n, m.expected_reward(s, a), bound) << "s=" << s << " a=" << a;
     }
   }
 }

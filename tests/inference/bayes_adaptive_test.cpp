@@ -119,8 +119,7 @@ TEST(BayesAdaptiveSpec, PriorCountsAreCheckedAndStructuresDrawnFromThePrior) {
   spec.prior_counts = [](int, int, std::span<const int>, bn::CountTable& out) {
     out = bn::CountTable(7, 2);  // wrong shape
   };
-  const BayesAdaptiveModel bad(spec);
-  EXPECT_THROW((void)bad.prior_network(0, bad.required_structure(0)), InvalidArgument);
+  EXPECT_THROW(BayesAdaptiveModel{spec}, InvalidArgument);
 }
 
 // ---- Copy-on-write storage -------------------------------------------------------------
@@ -227,7 +226,7 @@ INSTANTIATE_TEST_SUITE_P(Tiny, FilterExactness,
                          ::testing::Values(FilterCase{"plain", {}},
                                            FilterCase{"evidence", {.evidence = true}},
                                            FilterCase{"zero_counts", {.zero_counts = true}}),
-                         [](const auto& info) { return std::string(info.param.name); });
+                         [](const auto& param_info) { return std::string(param_info.param.name); });
 
 TEST(FilterExactness, HistoryWithEmptyEpisodes) {
   const auto model = tiny_model();

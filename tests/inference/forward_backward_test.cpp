@@ -230,6 +230,34 @@ TEST(ForwardBackward, ImpossibleEvidenceIsTypedAndNeverNaN) {
   expect_matches_brute_force(m, sampled_episode(m, 3, rng2));
 }
 
+// Two states that never move, evidence 0.9 vs 0.1 per step for 3000 steps: the second state's
+// filtering probability (1/9)^t leaves the double range (it is flushed to zero below 1e-280
+// rather than going subnormal); the likelihood stays exact:
+//   log p = log(0.5 0.9^T + 0.5 0.1^T) = log 0.5 + T log 0.9 + log1p((1/9)^T).
+TEST(ForwardBackward, LongEpisodesStayExactAndFinite) {
+  fi::HiddenMarkovModel model(2, 1, 1);
+  model.kernel(0).assign(2, [](int s, auto&& emit) { emit(s, 1.0); });
+  model.emission(0)[0] = 0.9;
+  model.emission(0)[1] = 0.1;
+  constexpr std::size_t kSteps = 3000;
+  const std::vector<double> init{0.5, 0.5};
+  const std::vector<int> kernels(kSteps, 0), emissions(kSteps, 0);
+  fi::ForwardBackward fb;
+  const auto r = fb.smooth(model, {init, kernels, emissions});
+  ASSERT_TRUE(r.ok());
+  const double exact = std::log(0.5) + kSteps * std::log(0.9);
+  EXPECT_NEAR(r.log_likelihood, exact, 1e-9 * std::abs(exact));
+  EXPECT_EQ(fb.filtered(kSteps)[1], 0.0);
+  EXPECT_NEAR(fb.filtered(10)[1], std::pow(1.0 / 9.0, 10) / (1.0 + std::pow(1.0 / 9.0, 10)),
+              1e-15);
+  EXPECT_NEAR(fb.smoothed(0)[0], 1.0, 1e-15);
+  EXPECT_EQ(fb.smoothed(0)[1], 0.0);
+  std::vector<int> seq(kSteps + 1);
+  fbrl::bn::Rng rng(fbrl::testing::seed(7));
+  ASSERT_TRUE(fb.sample(model, {init, kernels, emissions}, rng, seq).ok());
+  for (int s : seq) ASSERT_EQ(s, 0);
+}
+
 TEST(ForwardBackward, MalformedEpisodesThrow) {
   const TinyHmm m(2);
   fi::HiddenMarkovModel model;

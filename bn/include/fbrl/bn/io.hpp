@@ -48,8 +48,9 @@ struct BayesNet {
 [[nodiscard]] BayesNet parse_bif(std::string_view text, const std::string& source = "<bif>");
 /// Reads a BIF file.
 [[nodiscard]] BayesNet read_bif(const std::string& path);
-/// Writes `net` as BIF (rows keyed by state names, numbers in shortest round-trip form).
-/// InvalidArgument when a name cannot be written (empty, or containing whitespace or ,;{}()|").
+/// Writes `net` as BIF (rows keyed by state names, numbers in shortest round-trip form). Names
+/// that are not plain words are written "quoted"; InvalidArgument when a name is empty or contains
+/// a double quote.
 void write_bif(std::ostream& os, const BayesNet& net);
 [[nodiscard]] std::string to_bif(const BayesNet& net);
 

@@ -66,10 +66,12 @@ struct StructureProposal {
 };
 
 /// A draw from a structure prior: its required edges plus each candidate independently with its
-/// probability, on the nodes of `shape` (whose own edges are discarded). Candidates are visited
-/// in (child, parent) order, one uniform each. Throws InvalidArgument when the draw is cyclic or
-/// exceeds the prior's maximum in-degree (never for the domains here: their candidates cannot
-/// form cycles and they have no in-degree bound).
+/// probability, on the nodes of `shape`. Candidates are visited in (child, parent) order, one
+/// uniform each. The result does not depend on shape's edges, but only outputs whose parents
+/// differ from them are rewritten, so passing a graph close to the draws (prior_structure[a] or
+/// true_structure[a]) is cheapest. Throws InvalidArgument when the nodes differ, the draw is
+/// cyclic or exceeds the prior's maximum in-degree (never for the domains here: their candidates
+/// cannot form cycles and they have no in-degree bound).
 [[nodiscard]] bn::TwoSliceStructure sample_structure(const bn::StructurePrior& prior,
                                                      const bn::TwoSliceStructure& shape,
                                                      bn::Rng& rng);

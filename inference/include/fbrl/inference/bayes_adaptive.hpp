@@ -277,6 +277,9 @@ class BayesAdaptiveModel {
   /// acyclic, and that prior_counts is set. Throws fbrl::InvalidArgument naming the first
   /// problem.
   explicit BayesAdaptiveModel(BayesAdaptiveSpec spec);
+  /// Not copyable or movable (the hot path keeps pointers into it); share it by shared_ptr.
+  BayesAdaptiveModel(const BayesAdaptiveModel&) = delete;
+  BayesAdaptiveModel& operator=(const BayesAdaptiveModel&) = delete;
 
   [[nodiscard]] const BayesAdaptiveSpec& spec() const noexcept { return spec_; }
   [[nodiscard]] int num_state_features() const noexcept { return n_; }
@@ -365,30 +368,54 @@ class BayesAdaptiveModel {
   double propagate(BayesAdaptiveParticle& particle, int action, const Percept& percept,
                    bn::Rng& rng) const;
 
-  /// Samples the next-state part of `values` ([s, s', o], s filled) from `network`'s expected
-  /// CPTs, next-state outputs only, in topological order. No allocation.
-  void sample_next_state(const bn::Network& network, std::span<int> values, bn::Rng& rng) const {
+  /// Samples the next-state part of `values` ([s, s', o], s filled) from the expected CPTs of
+  /// `network`, action `action`'s network of a particle: learned outputs from its counts,
+  /// unlearned ones from the model's shared known tables (the same numbers, hot in cache; a
+  /// deterministic known row costs no random draw). Next-state outputs only, in an order that
+  /// respects intra-slice edges. No allocation.
+  void sample_next_state(const bn::Network& network, int action, std::span<int> values,
+                         bn::Rng& rng) const {
+    const ActionPlan& plan = plans_[action];
+    if (!plan.intra_slice) {
+      for (const KnownOutput& k : plan.known_next) sample_known(k, values, rng);
+      const auto& st = network.structure();
+      for (int j : plan.learned_next) {
+        values[n_ + j] = network.table(j).sample(st.parent_config(j, values), rng);
+      }
+      return;
+    }
     const auto& st = network.structure();
+    const bn::Network& known = known_[action];
     for (int j : st.topological_order()) {
-      if (j < n_) values[n_ + j] = network.table(j).sample(st.parent_config(j, values), rng);
+      if (j >= n_) continue;
+      const bn::CountTable& t = is_learned(action, j) ? network.table(j) : known.table(j);
+      values[n_ + j] = t.sample(st.parent_config(j, values), rng);
     }
   }
-  /// Samples the observation part of `values` ([s, s', o], s and s' filled). No allocation.
-  void sample_observation(const bn::Network& network, std::span<int> values, bn::Rng& rng) const {
+  /// Samples the observation part of `values` ([s, s', o], s and s' filled) from `network`
+  /// (learned outputs) and the known tables, in topological order. No allocation.
+  void sample_observation(const bn::Network& network, int action, std::span<int> values,
+                          bn::Rng& rng) const {
     const auto& st = network.structure();
+    const bn::Network& known = known_[action];
     for (int j : st.topological_order()) {
-      if (j >= n_) values[n_ + j] = network.table(j).sample(st.parent_config(j, values), rng);
+      if (j < n_) continue;
+      const bn::CountTable& t = is_learned(action, j) ? network.table(j) : known.table(j);
+      values[n_ + j] = t.sample(st.parent_config(j, values), rng);
     }
   }
-  /// P(o | s') under the expected CPTs of `network`'s observation outputs, o and s' read from
-  /// `values`. No allocation.
-  [[nodiscard]] double observation_probability(const bn::Network& network,
+  /// P(o | s') under the expected CPTs of action `action`'s observation outputs (learned ones
+  /// from `network`), o and s' read from `values`. No allocation.
+  [[nodiscard]] double observation_probability(const bn::Network& network, int action,
                                                std::span<const int> values) const {
-    const auto& st = network.structure();
+    const ActionPlan& plan = plans_[action];
     double p = 1.0;
-    for (int k = 0; k < m_; ++k) {
-      const int j = n_ + k;
-      p *= network.table(j).expected(st.parent_config(j, values), values[2 * n_ + k]);
+    for (const KnownOutput& k : plan.known_obs) {
+      p *= k.table->expected(known_config(k, values), values[n_ + k.output]);
+    }
+    const auto& st = network.structure();
+    for (int j : plan.learned_obs) {
+      p *= network.table(j).expected(st.parent_config(j, values), values[n_ + j]);
     }
     return p;
   }
@@ -401,9 +428,39 @@ class BayesAdaptiveModel {
       network.table(j).add(st.parent_config(j, values), values[n_ + j], amount);
     }
   }
+  /// Action a's known tables: the prior network of its required graph (learned outputs hold
+  /// their prior counts there too, unused by the steps).
+  [[nodiscard]] const bn::Network& known_network(int action) const { return known_[action]; }
 
  private:
+  // An unlearned output's fixed parents and CPT, flattened for the hot path.
+  struct KnownOutput {
+    const bn::CountTable* table = nullptr;  // in known_ (the model is not movable)
+    int output = 0;
+    int begin = 0;      // parents and strides in parents_/strides_[begin, end)
+    int end = 0;
+    int det_begin = 0;  // deterministic_[det_begin + config]: the row's only value, or -1
+  };
+  struct ActionPlan {
+    bool intra_slice = false;  // some next-state output may have a next-state parent
+    std::vector<KnownOutput> known_next;
+    std::vector<KnownOutput> known_obs;
+    std::vector<int> learned_next;
+    std::vector<int> learned_obs;
+  };
+  [[nodiscard]] int known_config(const KnownOutput& k, std::span<const int> values) const {
+    int config = 0;
+    for (int i = k.begin; i < k.end; ++i) config += values[parents_[i]] * strides_[i];
+    return config;
+  }
+  void sample_known(const KnownOutput& k, std::span<int> values, bn::Rng& rng) const {
+    const int config = known_config(k, values);
+    const int det = deterministic_[k.det_begin + config];
+    values[n_ + k.output] = det >= 0 ? det : k.table->sample(config, rng);
+  }
+ private:
   void check_network(int action, const bn::Network& network) const;
+  void build_plans();
 
   BayesAdaptiveSpec spec_;
   int n_ = 0;
@@ -412,6 +469,11 @@ class BayesAdaptiveModel {
   std::vector<char> learned_flag_;         // [action * (n + m) + output]
   std::vector<int> with_candidates_;
   std::shared_ptr<NetworkPool> pool_;
+  std::vector<bn::Network> known_;  // per action
+  std::vector<ActionPlan> plans_;   // per action
+  std::vector<int> parents_;
+  std::vector<int> strides_;
+  std::vector<int> deterministic_;
 };
 
 inline double BayesAdaptiveModel::propagate(BayesAdaptiveParticle& particle, int action,
@@ -425,9 +487,9 @@ inline double BayesAdaptiveModel::propagate(BayesAdaptiveParticle& particle, int
   }
   const std::span<int> values(particle.values_);
   const bn::Network& network = particle.models_[action].get();
-  sample_next_state(network, values, rng);
+  sample_next_state(network, action, values, rng);
   for (int k = 0; k < m_; ++k) values[2 * n_ + k] = percept.observation[k];
-  double weight = observation_probability(network, values);
+  double weight = observation_probability(network, action, values);
   if (weight > 0.0 && spec_.evidence) {
     const std::span<const int> s = values.first(static_cast<std::size_t>(n_));
     const std::span<const int> s_next =

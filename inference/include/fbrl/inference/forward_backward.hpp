@@ -29,6 +29,12 @@
 // longest episode seen and are reused, so repeated calls allocate nothing. Independent episodes
 // are independent calls (sum their log-likelihoods).
 //
+// Precision: filtering probabilities (and backward messages) below 1e-280 are set to zero. They
+// are far below double precision relative to the normaliser, and keeping them would push the
+// arithmetic into the subnormal range, which is about 100 times slower (a state ruled out by the
+// observations decays geometrically over a long episode). So a history whose probability along
+// some state path is below 1e-280 times the total is treated as if that path were impossible.
+//
 // Failure modes: evidence of probability zero under the model (an observation impossible given
 // the history, a zero initial distribution) returns HmmStatus::impossible with the step and
 // log_likelihood = -inf, never NaN; the messages past that step are unspecified and sampling is

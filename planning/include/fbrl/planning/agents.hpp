@@ -179,9 +179,9 @@ struct FlatPercept {
 /// reward and terminal of (s, a, s') match}], and when the weight is positive chi += (s, a, s')
 /// and (a, s', o) with the real o (copy-on-write). s <- s'.
 template <KnownRewardTerminal Known>
-class BaPropagator {
+class BaEvidencePropagator {
  public:
-  BaPropagator(const BaPomdp<Known>& model, bool use_evidence) noexcept
+  BaEvidencePropagator(const BaPomdp<Known>& model, bool use_evidence) noexcept
       : model_(&model), use_evidence_(use_evidence) {}
 
   double operator()(BaParticle& p, const int& action, const FlatPercept& percept,
@@ -251,7 +251,7 @@ class FactoredFlatRewardTerminal {
 template <KnownRewardTerminal Known>
 class TabularBayesAgent final : public Agent {
  public:
-  using Filter = inference::ParticleFilter<BaParticle, BaPropagator<Known>>;
+  using Filter = inference::ParticleFilter<BaParticle, BaEvidencePropagator<Known>>;
 
   /// `prior`: the prior counts (every particle starts with them, shared); `start`: the start
   /// distribution over flat states (|S| non-negative numbers, not all zero). options.counts
@@ -263,7 +263,7 @@ class TabularBayesAgent final : public Agent {
                std::move(known),
                BaOptions{.update_counts_in_simulation = options.counts == FbaCounts::incremental}),
         prior_(std::move(prior)),
-        belief_(BaPropagator<Known>(model_, options.condition_on_reward), options.filter),
+        belief_(BaEvidencePropagator<Known>(model_, options.condition_on_reward), options.filter),
         planner_(model_, options.planner) {
     if (start.size() != static_cast<std::size_t>(model_.num_states())) {
       throw InvalidArgument("TabularBayesAgent: a start distribution of " +
@@ -472,10 +472,9 @@ class FlatStatePropagator {
     const int s_next = flat_->sample_next_state(s, action, rng);
     double w = flat_->observation_probability(action, s_next, percept.observation);
     if (w > 0.0 && use_evidence_) {
-      const bool match =
-          std::abs(flat_->reward(s, action, s_next, percept.observation) - percept.reward) <=
-              1e-9 &&
-          flat_->terminal(s, action, s_next) == percept.terminal;
+      const bool match = std::abs(flat_->reward(s, action, s_next, percept.observation) -
+                                  percept.reward) <= 1e-9 &&
+                         flat_->terminal(s, action, s_next) == percept.terminal;
       if (!match) w = 0.0;
     }
     s = s_next;
@@ -638,8 +637,7 @@ template <class Flat>
 /// "ba-pomcp" (pass e.g. `[](const auto& d) { return fbrl::domains::make_tabular_prior(d); }`;
 /// planning does not link the domains module). InvalidArgument for an unknown name.
 template <class Domain, class MakeTabularPrior>
-[[nodiscard]] std::unique_ptr<Agent> make_agent_by_name(std::string_view name,
-                                                        const Domain& domain,
+[[nodiscard]] std::unique_ptr<Agent> make_agent_by_name(std::string_view name, const Domain& domain,
                                                         const AgentOptions& options,
                                                         MakeTabularPrior&& make_tabular_prior) {
   if (name == "fba-pomcp") return make_fba_pomcp_agent(domain, options);

@@ -180,9 +180,9 @@ class FactoredModel {
                         values.subspan(static_cast<std::size_t>(n_), static_cast<std::size_t>(n_)));
   }
   [[nodiscard]] bool terminal_of(int a, std::span<const int> values) const {
-    return spec_.terminal(values.first(static_cast<std::size_t>(n_)), a,
-                          values.subspan(static_cast<std::size_t>(n_),
-                                         static_cast<std::size_t>(n_)));
+    return spec_.terminal(
+        values.first(static_cast<std::size_t>(n_)), a,
+        values.subspan(static_cast<std::size_t>(n_), static_cast<std::size_t>(n_)));
   }
   /// s <- s' in `values`.
   void shift(std::span<int> values) const noexcept {
@@ -230,7 +230,8 @@ class FactoredStatePropagator {
 
 /// A particle belief over the states of a FactoredModel (importance sampling with the true
 /// observation likelihood). `filter.sample(state, rng)` is POMCP's root sampler.
-using FactoredStateFilter = inference::ParticleFilter<FactoredModel::State, FactoredStatePropagator>;
+using FactoredStateFilter =
+    inference::ParticleFilter<FactoredModel::State, FactoredStatePropagator>;
 
 static_assert(GenerativeModel<FactoredModel>);
 static_assert(HasRolloutStep<FactoredModel>);

@@ -123,12 +123,12 @@ class FbaModel {
   };
   /// The simulator state (buffers grow once and are reused).
   struct State {
-    std::vector<int> values;                            ///< [s, s', o]
+    std::vector<int> values;                               ///< [s, s', o]
     inference::BayesAdaptiveParticle* particle = nullptr;  ///< the root particle's model
-    std::uint64_t generation = 1;                       ///< simulation number (root_sample)
-    std::vector<Undo> undo;                             ///< increments of this simulation
-    std::vector<int> configs;                           ///< scratch: parent config per output
-    std::vector<RowDraws> draws;                        ///< root_sample: per (action, output)
+    std::uint64_t generation = 1;                          ///< simulation number (root_sample)
+    std::vector<Undo> undo;                                ///< increments of this simulation
+    std::vector<int> configs;                              ///< scratch: parent config per output
+    std::vector<RowDraws> draws;                           ///< root_sample: per (action, output)
   };
   using Action = int;
   using Observation = std::int64_t;
@@ -222,8 +222,8 @@ class FbaModel {
     }
     if (options_.counts == FbaCounts::incremental) {
       bn::Network& counts = particle.shared_model(a).get_unchecked();
-      const std::span<const int> learned =
-          kObservation ? std::span<const int>(learned_[a]) : std::span<const int>(learned_state_[a]);
+      const std::span<const int> learned = kObservation ? std::span<const int>(learned_[a])
+                                                        : std::span<const int>(learned_state_[a]);
       for (int j : learned) {
         bn::CountTable& table = counts.table(j);
         const int c = configs[j];
@@ -247,7 +247,8 @@ class FbaModel {
     }
     double* row = d.probabilities.data() + static_cast<std::size_t>(c) * card;
     if (d.stamp[c] != st.generation) {
-      bn::dirichlet_variate(table.row(c), rng, std::span<double>(row, static_cast<std::size_t>(card)));
+      bn::dirichlet_variate(table.row(c), rng,
+                            std::span<double>(row, static_cast<std::size_t>(card)));
       d.stamp[c] = st.generation;
     }
     const double u = rng.uniform();  // the row sums to 1 up to rounding

@@ -130,6 +130,17 @@ class Pomcp {
   }
   [[nodiscard]] const PomcpOptions& options() const noexcept { return options_; }
   [[nodiscard]] const Model& model() const noexcept { return *model_; }
+  /// Points the planner at another model object (for owners that move: an agent holding both
+  /// its model and its planner re-points the planner after a move). Must have the same number
+  /// of actions; the tree is kept.
+  void set_model(const Model& model) {
+    if (model.num_actions() != num_actions_) {
+      throw InvalidArgument("Pomcp::set_model: the model has " +
+                            std::to_string(model.num_actions()) + " actions, the planner " +
+                            std::to_string(num_actions_));
+    }
+    model_ = &model;
+  }
 
   /// Searches from `belief` with the options' depth limit.
   template <class Belief>

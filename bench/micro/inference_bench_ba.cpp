@@ -1,0 +1,177 @@
+// Micro-benchmarks of the factored Bayes-adaptive belief: the importance-sampling update per
+// particle and the MH-within-Gibbs reinvigoration, on a Factored-Tiger-sized model built here
+// from bn pieces (tiger + k uninformative binary features, one binary observation; only
+// hear | listen is learned, with every next-state feature a candidate parent).
+//
+//   build-*/bench/micro/fbrl_inference_bench --benchmark_filter='BA'
+#include <benchmark/benchmark.h>
+
+#include <memory>
+#include <vector>
+
+#include "fbrl/bn/random.hpp"
+#include "fbrl/bn/structure_prior.hpp"
+#include "fbrl/inference/bayes_adaptive.hpp"
+#include "fbrl/inference/reinvigoration.hpp"
+
+namespace {
+
+using namespace fbrl;
+using namespace fbrl::inference;
+
+constexpr int kOpenLeft = 0;
+constexpr int kOpenRight = 1;
+constexpr int kListen = 2;
+
+/// Factored Tiger with k uninformative features (n = k + 1 state features).
+BayesAdaptiveSpec factored_tiger_spec(int k) {
+  const int n = k + 1;
+  BayesAdaptiveSpec spec;
+  spec.state_space = bn::FactoredSpace::from_cardinalities(std::vector<int>(n, 2), "f");
+  spec.observation_space = bn::FactoredSpace::from_cardinalities(std::vector<int>{2}, "hear");
+  spec.num_actions = 3;
+  spec.start = bn::Network(bn::TwoSliceStructure({}, std::vector<int>(n, 2)), 1.0);
+  bn::StructurePrior open(n, n + 1, 0.0, false);
+  bn::StructurePrior listen(n, n + 1, 0.0, false);
+  for (int i = 0; i < n; ++i) {
+    listen.require_edge(i, i);                        // every feature stays
+    listen.set_edge_probability(n + i, n, 0.5);       // hear may depend on any next feature
+  }
+  spec.structure_prior = {open, open, listen};
+  spec.learned.assign(3, std::vector<bool>(n + 1, false));
+  spec.learned[kListen][n] = true;
+  const double known = 1e4, total = 10.0, p0 = 0.6;
+  spec.prior_counts = [=](int a, int j, std::span<const int> parents, bn::CountTable& out) {
+    for (int c = 0; c < out.num_configs(); ++c) {
+      if (a != kListen) {
+        out.set(c, 0, known / 2);
+        out.set(c, 1, known / 2);
+      } else if (j < n) {  // identity, parent {j}
+        out.set(c, c, known);
+      } else {
+        int pos = -1;
+        for (std::size_t q = 0; q < parents.size(); ++q) {
+          if (parents[q] == n) pos = static_cast<int>(q);
+        }
+        if (pos < 0) {
+          out.set(c, 0, total / 2);
+          out.set(c, 1, total / 2);
+        } else {
+          const int tiger = (c >> (static_cast<int>(parents.size()) - 1 - pos)) & 1;
+          out.set(c, tiger, total * p0);
+          out.set(c, 1 - tiger, total * (1 - p0));
+        }
+      }
+    }
+  };
+  return spec;
+}
+
+/// A real history: episodes of `listens` listens (hear = tiger w.p. 0.85) then an opening.
+History tiger_history(const BayesAdaptiveModel& model, int episodes, int listens, bn::Rng& rng) {
+  History h(1);
+  for (int e = 0; e < episodes; ++e) {
+    h.begin_episode();
+    const int tiger = static_cast<int>(rng.below(2));
+    for (int t = 0; t < listens; ++t) {
+      const int o = rng.uniform() < 0.85 ? tiger : 1 - tiger;
+      h.add(kListen, Percept{std::span<const int>(&o, 1), -1.0, false});
+    }
+    const int o = static_cast<int>(rng.below(2));
+    h.add(rng.below(2) == 0 ? kOpenLeft : kOpenRight,
+          Percept{std::span<const int>(&o, 1), 10.0, true});
+  }
+  (void)model;
+  return h;
+}
+
+// One importance-sampling update (listen, real observation) of N particles, including the
+// multinomial resampling; reported per particle.
+void BM_BA_ImportanceSamplingUpdate(benchmark::State& state) {
+  const int k = static_cast<int>(state.range(0));
+  const auto n = static_cast<std::size_t>(state.range(1));
+  auto model = std::make_shared<const BayesAdaptiveModel>(factored_tiger_spec(k));
+  bn::Rng rng(42);
+  BayesAdaptiveFilter filter{BayesAdaptivePropagator(model)};
+  filter.assign(model->sample_prior_particles(n, PriorGraphs::sample, rng));
+  int tiger = 0;
+  auto step = [&] {
+    const int o = rng.uniform() < 0.85 ? tiger : 1 - tiger;
+    const auto r = filter.update(kListen, Percept{std::span<const int>(&o, 1)}, rng);
+    benchmark::DoNotOptimize(r.log_likelihood);
+  };
+  for (int warm = 0; warm < 50; ++warm) step();
+  for (auto _ : state) step();
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) *
+                          static_cast<std::int64_t>(n));
+  // Seconds per particle (printed with an SI prefix: 95n = 95 ns).
+  state.counters["per_particle"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * static_cast<double>(n),
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_BA_ImportanceSamplingUpdate)
+    ->Args({8, 100})
+    ->Args({8, 1000})
+    ->Args({7, 1000})
+    ->Unit(benchmark::kMicrosecond);
+
+// The propagation alone (no resampling; every particle keeps its own networks after the first
+// clone), per particle.
+void BM_BA_Propagate(benchmark::State& state) {
+  const int k = static_cast<int>(state.range(0));
+  auto model = std::make_shared<const BayesAdaptiveModel>(factored_tiger_spec(k));
+  bn::Rng rng(43);
+  auto particles = model->sample_prior_particles(1000, PriorGraphs::sample, rng);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const int o = static_cast<int>(rng.below(2));
+    auto& x = particles[i];
+    benchmark::DoNotOptimize(model->propagate(x, kListen, Percept{std::span<const int>(&o, 1)}, rng));
+    if (++i == particles.size()) i = 0;
+  }
+}
+BENCHMARK(BM_BA_Propagate)->Arg(8)->Arg(7);
+
+// Reinvigoration of a 100-particle belief from a history of `episodes` x (listens + 1) steps.
+void BM_BA_Reinvigorate(benchmark::State& state) {
+  const int k = static_cast<int>(state.range(0));
+  const int episodes = static_cast<int>(state.range(1));
+  const bool parallel = state.range(2) != 0;
+  auto model = std::make_shared<const BayesAdaptiveModel>(factored_tiger_spec(k));
+  bn::Rng rng(44);
+  const History h = tiger_history(*model, episodes, 4, rng);
+  auto particles = model->sample_prior_particles(100, PriorGraphs::sample, rng);
+  ReinvigorationOptions options;
+  options.parallel = parallel;
+  std::int64_t iterations = 0;
+  for (auto _ : state) {
+    const auto r = reinvigorate(*model, h, particles, {}, options, rng);
+    iterations += r.iterations;
+    benchmark::DoNotOptimize(r.particles.data());
+  }
+  state.counters["steps"] = static_cast<double>(h.num_steps());
+  state.counters["gibbs_iterations"] =
+      static_cast<double>(iterations) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_BA_Reinvigorate)
+    ->Args({7, 20, 0})
+    ->Args({7, 20, 1})
+    ->Args({8, 20, 0})
+    ->Args({8, 20, 1})
+    ->Unit(benchmark::kMillisecond);
+
+// One Gibbs iteration (graph move, CPT draw, FFBS of the whole history) for 100 steps.
+void BM_BA_GibbsIteration(benchmark::State& state) {
+  const int k = static_cast<int>(state.range(0));
+  auto model = std::make_shared<const BayesAdaptiveModel>(factored_tiger_spec(k));
+  bn::Rng rng(45);
+  const History h = tiger_history(*model, 20, 4, rng);
+  BayesAdaptiveGibbs chain(*model, h);
+  std::vector<bn::TwoSliceStructure> graphs;
+  for (int a = 0; a < model->num_actions(); ++a) graphs.push_back(model->required_structure(a));
+  if (!chain.initialize(graphs, rng)) state.SkipWithError("initialisation failed");
+  for (auto _ : state) chain.iterate(rng);
+}
+BENCHMARK(BM_BA_GibbsIteration)->Arg(7)->Arg(8)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
