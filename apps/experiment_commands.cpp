@@ -84,10 +84,14 @@ struct ParamFlags {
       opt->type_name(std::visit(
           [](auto member) -> std::string {
             using T = std::remove_cvref_t<decltype(ex::Params{}.*member)>;
-            if constexpr (std::is_same_v<T, bool>) return "BOOL";
-            else if constexpr (std::is_same_v<T, double>) return "NUM";
-            else if constexpr (std::is_same_v<T, std::string>) return "TEXT";
-            else return "INT";
+            if constexpr (std::is_same_v<T, bool>)
+              return "BOOL";
+            else if constexpr (std::is_same_v<T, double>)
+              return "NUM";
+            else if constexpr (std::is_same_v<T, std::string>)
+              return "TEXT";
+            else
+              return "INT";
           },
           spec.member));
       options.emplace_back(name, opt);
@@ -236,8 +240,8 @@ struct PlotCommand {
   std::string title;
 
   void add_to(CLI::App& app) {
-    auto* sub = app.add_subcommand(
-        "plot", "Learning curves (PNG via gnuplot) and a first/last-10% table");
+    auto* sub =
+        app.add_subcommand("plot", "Learning curves (PNG via gnuplot) and a first/last-10% table");
     sub->add_option("inputs", inputs,
                     "experiment folders, or folders above them (searched for config.json)")
         ->required();
@@ -274,13 +278,12 @@ struct ReproduceCommand {
 
   void add_to(CLI::App& app) {
     auto* sub = app.add_subcommand(
-        "reproduce",
-        "Run every experiment of a paper figure, then plot it (resumable, shardable)");
+        "reproduce", "Run every experiment of a paper figure, then plot it (resumable, shardable)");
     std::string figures;
     for (const auto& p : ex::figure_presets())
       figures += (figures.empty() ? "" : ", ") + p.figure + "/" + p.preset;
-    sub->add_option("--figure", figure, "figure to reproduce (default 1; known figure/preset: " +
-                                            figures + ")");
+    sub->add_option("--figure", figure,
+                    "figure to reproduce (default 1; known figure/preset: " + figures + ")");
     sub->add_option("--preset", preset, "quick (minutes) or paper (full scale); default quick");
     sub->add_option("--out", out, "output folder (default results/figure<F>-<preset>)");
     sub->add_option("--domains", domains, "only these domains of the figure (comma-separated)");
@@ -296,7 +299,8 @@ struct ReproduceCommand {
     ex::ReproduceOptions options;
     options.figure = figure;
     options.preset = preset;
-    options.out = out.empty() ? fs::path("results") / ("figure" + figure + "-" + preset) : fs::path(out);
+    options.out =
+        out.empty() ? fs::path("results") / ("figure" + figure + "-" + preset) : fs::path(out);
     options.overrides = params.collect();
     options.domains = split_list(domains);
     options.agents = split_list(agents);

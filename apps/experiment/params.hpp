@@ -29,67 +29,67 @@ namespace fbrl::apps::experiment {
 /// docs/experiments.md); domain presets and overrides are applied by resolve_params().
 struct Params {
   // --- experiment -------------------------------------------------------------------------
-  std::string domain;               ///< registry name, or a path ending in ".pomdp"
-  std::string agent;                ///< registry name
-  std::int64_t runs = 1;            ///< independent runs, each from the prior (`run` requires it)
-  std::int64_t episodes = 1;        ///< episodes per run, the model belief carrying over (required)
-  std::uint64_t seed = 20190513;    ///< root seed; run i uses bn::derive_seed(seed, i)
-  std::int64_t horizon = 30;        ///< at most this many real steps per episode (domain preset)
-  double discount = 0.95;           ///< gamma, in (0, 1]
+  std::string domain;             ///< registry name, or a path ending in ".pomdp"
+  std::string agent;              ///< registry name
+  std::int64_t runs = 1;          ///< independent runs, each from the prior (`run` requires it)
+  std::int64_t episodes = 1;      ///< episodes per run, the model belief carrying over (required)
+  std::uint64_t seed = 20190513;  ///< root seed; run i uses bn::derive_seed(seed, i)
+  std::int64_t horizon = 30;      ///< at most this many real steps per episode (domain preset)
+  double discount = 0.95;         ///< gamma, in (0, 1]
 
   // --- domain -----------------------------------------------------------------------------
-  std::int64_t tiger_features = 7;        ///< k uninformative binary features (0 = classic Tiger)
-  double tiger_listen_accuracy = 0.85;    ///< P(hear the tiger's side | listen)
-  bool tiger_episodic = true;             ///< opening a door ends the episode
-  double tiger_listen_reward = -1.0;      ///< reward of listening
-  double tiger_treasure_reward = 10.0;    ///< opening the door without the tiger
-  double tiger_penalty = -100.0;          ///< opening the tiger's door
-  double tiger_prior_correct = 0.6;       ///< p0 of the prior counts of o | listen
-  std::int64_t ca_width = 7;              ///< Collision Avoidance grid width
-  std::int64_t ca_height = 7;             ///< Collision Avoidance grid height (odd)
-  std::int64_t ca_obstacles = 1;          ///< obstacles, obstacle i in column i
-  double ca_obstacle_stay = 0.5;          ///< true P(obstacle stays) away from the edges
-  double ca_observation_sd = 1.0;         ///< standard deviation of the observation noise
-  double ca_move_reward = -1.0;           ///< reward of moving up or down
-  double ca_collision_reward = -1000.0;   ///< reward of a collision (ends the episode)
-  double ca_prior_stay = 0.9;             ///< prior belief that the obstacle stays
-  std::int64_t grid_size = 5;             ///< Gridworld N
-  double grid_success = 0.95;             ///< true P(move succeeds) off the trap cells
-  double grid_trap_success = 0.15;        ///< true P(move succeeds) on a trap cell
-  double grid_goal_reward = 1.0;          ///< reward on the goal (ends the episode)
-  double grid_prior_success = 0.95;       ///< prior success probability of a move, every cell
-  double prior_total = 10.0;              ///< total prior count C of each learned CPT row
-  double known_count = 1e4;               ///< prior count of the parts the agent knows
-  double edge_probability = 0.5;          ///< structure prior: P(candidate edge present)
-  double coin_bias = 0.8;                 ///< built-in test domain: P(heads)
-  std::int64_t coin_flips = 10;           ///< built-in test domain: flips per episode
+  std::int64_t tiger_features = 7;       ///< k uninformative binary features (0 = classic Tiger)
+  double tiger_listen_accuracy = 0.85;   ///< P(hear the tiger's side | listen)
+  bool tiger_episodic = true;            ///< opening a door ends the episode
+  double tiger_listen_reward = -1.0;     ///< reward of listening
+  double tiger_treasure_reward = 10.0;   ///< opening the door without the tiger
+  double tiger_penalty = -100.0;         ///< opening the tiger's door
+  double tiger_prior_correct = 0.6;      ///< p0 of the prior counts of o | listen
+  std::int64_t ca_width = 7;             ///< Collision Avoidance grid width
+  std::int64_t ca_height = 7;            ///< Collision Avoidance grid height (odd)
+  std::int64_t ca_obstacles = 1;         ///< obstacles, obstacle i in column i
+  double ca_obstacle_stay = 0.5;         ///< true P(obstacle stays) away from the edges
+  double ca_observation_sd = 1.0;        ///< standard deviation of the observation noise
+  double ca_move_reward = -1.0;          ///< reward of moving up or down
+  double ca_collision_reward = -1000.0;  ///< reward of a collision (ends the episode)
+  double ca_prior_stay = 0.9;            ///< prior belief that the obstacle stays
+  std::int64_t grid_size = 5;            ///< Gridworld N
+  double grid_success = 0.95;            ///< true P(move succeeds) off the trap cells
+  double grid_trap_success = 0.15;       ///< true P(move succeeds) on a trap cell
+  double grid_goal_reward = 1.0;         ///< reward on the goal (ends the episode)
+  double grid_prior_success = 0.95;      ///< prior success probability of a move, every cell
+  double prior_total = 10.0;             ///< total prior count C of each learned CPT row
+  double known_count = 1e4;              ///< prior count of the parts the agent knows
+  double edge_probability = 0.5;         ///< structure prior: P(candidate edge present)
+  double coin_bias = 0.8;                ///< built-in test domain: P(heads)
+  std::int64_t coin_flips = 10;          ///< built-in test domain: flips per episode
 
   // --- belief ---------------------------------------------------------------------------
-  std::int64_t particles = 1000;           ///< particles of the belief
-  std::string resampling = "multinomial";  ///< multinomial | stratified | systematic
+  std::int64_t particles = 1000;             ///< particles of the belief
+  std::string resampling = "multinomial";    ///< multinomial | stratified | systematic
   std::string resample_when = "every-step";  ///< every-step | ess-below | never
-  double resample_ess = 0.5;               ///< ess-below: resample when ESS < this * particles
-  std::int64_t filter_block = 0;           ///< particles per parallel block of an update (0: serial)
-  bool condition_on_reward = false;        ///< use the observed reward as evidence
+  double resample_ess = 0.5;                 ///< ess-below: resample when ESS < this * particles
+  std::int64_t filter_block = 0;     ///< particles per parallel block of an update (0: serial)
+  bool condition_on_reward = false;  ///< use the observed reward as evidence
 
   // --- reinvigoration ---------------------------------------------------------------------
-  double threshold = -10.0;                ///< reinvigorate when log L since the last one < this
-  std::int64_t mcmc_chains = 4;            ///< MH-within-Gibbs chains per reinvigoration
-  std::int64_t mcmc_burn_in = 10;          ///< iterations discarded per chain
-  std::int64_t mcmc_thinning = 1;          ///< iterations between two particles of a chain
-  std::int64_t mcmc_graph_moves = 1;       ///< MH graph proposals per iteration
+  double threshold = -10.0;           ///< reinvigorate when log L since the last one < this
+  std::int64_t mcmc_chains = 4;       ///< MH-within-Gibbs chains per reinvigoration
+  std::int64_t mcmc_burn_in = 10;     ///< iterations discarded per chain
+  std::int64_t mcmc_thinning = 1;     ///< iterations between two particles of a chain
+  std::int64_t mcmc_graph_moves = 1;  ///< MH graph proposals per iteration
   std::string mcmc_parameters = "dirichlet-draw";  ///< dirichlet-draw (exact) | expected-counts
-  std::string mcmc_start = "particles";    ///< particles | prior-sample | prior-required
+  std::string mcmc_start = "particles";            ///< particles | prior-sample | prior-required
 
   // --- planner ----------------------------------------------------------------------------
-  std::int64_t simulations = 1000;        ///< POMCP simulations per real step
-  double planning_seconds = 0.0;          ///< wall-clock budget per step, 0 = simulations only
-  double exploration = 1.0;               ///< UCB constant c (default: the domain's reward range)
-  std::int64_t search_depth = 30;         ///< depth limit of a simulation (default: horizon)
-  std::string rollout = "uniform";        ///< rollout policy
-  bool tree_reuse = false;                ///< keep the subtree after the real (a, o)
-  std::int64_t max_nodes = 0;             ///< cap on search-tree nodes (0: none)
-  std::string counts = "incremental";     ///< incremental | frozen | root-sample
+  std::int64_t simulations = 1000;     ///< POMCP simulations per real step
+  double planning_seconds = 0.0;       ///< wall-clock budget per step, 0 = simulations only
+  double exploration = 1.0;            ///< UCB constant c (default: the domain's reward range)
+  std::int64_t search_depth = 30;      ///< depth limit of a simulation (default: horizon)
+  std::string rollout = "uniform";     ///< rollout policy
+  bool tree_reuse = false;             ///< keep the subtree after the real (a, o)
+  std::int64_t max_nodes = 0;          ///< cap on search-tree nodes (0: none)
+  std::string counts = "incremental";  ///< incremental | frozen | root-sample
 };
 
 /// Pointer to the member a table row describes.
@@ -102,7 +102,7 @@ struct ParamSpec {
   std::string_view group;  ///< experiment | domain | belief | reinvigoration | planner
   std::string_view help;
   ParamMember member;
-  double min = -1e300;     ///< numeric range [min, max], ends excluded when *_open
+  double min = -1e300;  ///< numeric range [min, max], ends excluded when *_open
   double max = 1e300;
   bool min_open = false;
   bool max_open = false;

@@ -26,8 +26,8 @@ constexpr const char* kDomainOrder[] = {"collision-avoidance", "gridworld", "fac
 constexpr const char* kAgentOrder[] = {"fba-pomcp", "knows-structure", "no-reinvigoration",
                                        "ba-pomcp", "pomcp"};
 // Colours of agents without a paper colour, in turn.
-constexpr const char* kOtherColours[] = {"#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#17becf",
-                                         "#bcbd22"};
+constexpr const char* kOtherColours[] = {"#9467bd", "#8c564b", "#e377c2",
+                                         "#7f7f7f", "#17becf", "#bcbd22"};
 
 template <std::size_t N>
 std::size_t rank_of(const char* const (&order)[N], const std::string& name) {
@@ -56,8 +56,10 @@ std::string paper_colour(const std::string& agent) {
 std::string quoted(const std::string& s) {
   std::string out = "'";
   for (char c : s) {
-    if (c == '\'') out += "''";
-    else out += c;
+    if (c == '\'')
+      out += "''";
+    else
+      out += c;
   }
   return out + "'";
 }
@@ -203,7 +205,8 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
     if (a.domain != b.domain) return ordered_before(kDomainOrder, a.domain, b.domain);
     return ordered_before(kAgentOrder, a.agent, b.agent);
   });
-  const fs::path folder = options.out.parent_path().empty() ? fs::path(".") : options.out.parent_path();
+  const fs::path folder =
+      options.out.parent_path().empty() ? fs::path(".") : options.out.parent_path();
   check_writable_folder(folder);
 
   PlotOutcome outcome;
@@ -283,9 +286,8 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
                  "' lw 1.5 dt 2 title " + quoted(label);
         continue;
       }
-      bands += (bands.empty() ? "" : ", ") + data +
-               " using 1:3:4 with filledcurves lc rgb '" + colour +
-               "' fs transparent solid 0.2 noborder notitle";
+      bands += (bands.empty() ? "" : ", ") + data + " using 1:3:4 with filledcurves lc rgb '" +
+               colour + "' fs transparent solid 0.2 noborder notitle";
       lines += (lines.empty() ? "" : ", ") + data + " using 1:2 with lines lc rgb '" + colour +
                "' lw 2 title " + quoted(label);
     }

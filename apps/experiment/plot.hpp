@@ -21,11 +21,11 @@ namespace fbrl::apps::experiment {
 namespace fs = std::filesystem;
 
 struct PlotOptions {
-  std::vector<fs::path> inputs;    ///< experiment folders, or folders above them (searched)
-  fs::path out;                    ///< the PNG; the table goes to <stem>.txt, the script to <stem>.gp
-  std::int64_t moving_average = 1; ///< trailing window in episodes (1: none)
-  std::string title;               ///< figure title ("" for none)
-  std::string gnuplot;             ///< "" : $FBRL_GNUPLOT, else /usr/bin/gnuplot
+  std::vector<fs::path> inputs;  ///< experiment folders, or folders above them (searched)
+  fs::path out;                  ///< the PNG; the table goes to <stem>.txt, the script to <stem>.gp
+  std::int64_t moving_average = 1;  ///< trailing window in episodes (1: none)
+  std::string title;                ///< figure title ("" for none)
+  std::string gnuplot;              ///< "" : $FBRL_GNUPLOT, else /usr/bin/gnuplot
 };
 
 /// One line of the table: the mean over runs of each run's mean return over the episodes of the

@@ -20,10 +20,10 @@ struct PresetExperiment {
 };
 
 struct FigurePreset {
-  std::string figure;       ///< "1": the paper's Figure 1; "selftest": the built-in test models
-  std::string preset;       ///< "quick" or "paper"
+  std::string figure;  ///< "1": the paper's Figure 1; "selftest": the built-in test models
+  std::string preset;  ///< "quick" or "paper"
   std::string description;
-  Overrides common;         ///< applied to every experiment where the parameter applies
+  Overrides common;  ///< applied to every experiment where the parameter applies
   std::vector<PresetExperiment> experiments;
 };
 

@@ -21,7 +21,8 @@ constexpr RegistryEntry kDomains[] = {
 };
 
 constexpr RegistryEntry kAgents[] = {
-    {"fba-pomcp", "FBA-POMCP: structure prior, importance sampling, MH-within-Gibbs reinvigoration"},
+    {"fba-pomcp",
+     "FBA-POMCP: structure prior, importance sampling, MH-within-Gibbs reinvigoration"},
     {"knows-structure", "FBA-POMCP given the true structure (importance sampling)"},
     {"no-reinvigoration", "FBA-POMCP without reinvigoration"},
     {"ba-pomcp", "BA-POMCP: tabular counts over flat states (importance sampling)"},

@@ -14,11 +14,10 @@ bool selected(const std::vector<std::string>& filter, const std::string& name) {
 
 }  // namespace
 
-fs::path experiment_folder(const fs::path& out, const std::string& domain,
-                           const std::string& agent, const std::optional<Shard>& shard) {
+fs::path experiment_folder(const fs::path& out, const std::string& domain, const std::string& agent,
+                           const std::optional<Shard>& shard) {
   fs::path dir = out / domain / agent;
-  if (shard)
-    dir /= "shard-" + std::to_string(shard->index) + "-of-" + std::to_string(shard->count);
+  if (shard) dir /= "shard-" + std::to_string(shard->index) + "-of-" + std::to_string(shard->count);
   return dir;
 }
 
@@ -27,14 +26,16 @@ ReproduceOutcome reproduce(const ReproduceOptions& options) {
   for (const auto& d : options.domains) {
     const bool known = std::any_of(preset.experiments.begin(), preset.experiments.end(),
                                    [&](const PresetExperiment& e) { return e.domain == d; });
-    if (!known) throw InvalidArgument("--domains: figure " + options.figure + " has no domain '" + d + "'");
+    if (!known)
+      throw InvalidArgument("--domains: figure " + options.figure + " has no domain '" + d + "'");
   }
   for (const auto& a : options.agents) {
-    const bool known = std::any_of(preset.experiments.begin(), preset.experiments.end(),
-                                   [&](const PresetExperiment& e) {
-                                     return std::find(e.agents.begin(), e.agents.end(), a) != e.agents.end();
-                                   });
-    if (!known) throw InvalidArgument("--agents: figure " + options.figure + " has no agent '" + a + "'");
+    const bool known = std::any_of(
+        preset.experiments.begin(), preset.experiments.end(), [&](const PresetExperiment& e) {
+          return std::find(e.agents.begin(), e.agents.end(), a) != e.agents.end();
+        });
+    if (!known)
+      throw InvalidArgument("--agents: figure " + options.figure + " has no agent '" + a + "'");
   }
   std::vector<ExperimentSpec> specs;
   for (const auto& experiment : preset.experiments) {

@@ -153,12 +153,14 @@ RunResult run_from_jsonl(std::string_view text, const Params& params, std::int64
     };
     auto integer = [&](const char* key) {
       const auto& v = need(key);
-      if (!v.is_number_integer()) throw ParseError(source, line_no, std::string("'") + key + "' is not an integer");
+      if (!v.is_number_integer())
+        throw ParseError(source, line_no, std::string("'") + key + "' is not an integer");
       return v.get<std::int64_t>();
     };
     auto number = [&](const char* key) {
       const auto& v = need(key);
-      if (!v.is_number()) throw ParseError(source, line_no, std::string("'") + key + "' is not a number");
+      if (!v.is_number())
+        throw ParseError(source, line_no, std::string("'") + key + "' is not a number");
       return v.get<double>();
     };
     if (integer("run") != run) throw ParseError(source, line_no, "belongs to another run");
@@ -203,8 +205,8 @@ LoadedRuns load_runs(const fs::path& dir, const Params& params) {
       continue;
     }
     try {
-      out.runs[index] = run_from_jsonl(read_text_file(entry.path()), params, index,
-                                       entry.path().string());
+      out.runs[index] =
+          run_from_jsonl(read_text_file(entry.path()), params, index, entry.path().string());
     } catch (const Error& e) {
       out.problems.push_back(e.what());
     }
@@ -219,7 +221,8 @@ std::string episodes_jsonl(const Params& params, const RunMap& runs) {
 }
 
 std::string summary_csv(const Params& params, const RunMap& runs) {
-  std::string out = "episode,runs,mean,std_error,ci95_low,ci95_high,mean_steps,mean_reinvigorations\n";
+  std::string out =
+      "episode,runs,mean,std_error,ci95_low,ci95_high,mean_steps,mean_reinvigorations\n";
   std::vector<double> returns;
   returns.reserve(runs.size());
   for (std::int64_t e = 0; e < params.episodes; ++e) {
@@ -300,7 +303,8 @@ StoredConfig read_config(const fs::path& dir) {
   if (c.json.is_discarded() || !c.json.is_object())
     throw ParseError(path.string(), 0, "not a JSON object");
   if (c.json.value("format", "") != kFormat)
-    throw ParseError(path.string(), 0, std::string("not an fbrl experiment (format ") + kFormat + ")");
+    throw ParseError(path.string(), 0,
+                     std::string("not an fbrl experiment (format ") + kFormat + ")");
   if (!c.json.contains("experiment") || !c.json.contains("shard") || !c.json["shard"].is_string())
     throw ParseError(path.string(), 0, "missing 'experiment' or 'shard'");
   try {

@@ -86,8 +86,11 @@ class Progress {
  public:
   Progress(bool enabled, double interval, std::int64_t runs, std::int64_t episodes,
            std::int64_t resumed)
-      : enabled_(enabled), tty_(::isatty(STDERR_FILENO) == 1), total_runs_(runs),
-        total_episodes_(episodes), resumed_(resumed) {
+      : enabled_(enabled),
+        tty_(::isatty(STDERR_FILENO) == 1),
+        total_runs_(runs),
+        total_episodes_(episodes),
+        resumed_(resumed) {
     interval_ = interval > 0 ? interval : (tty_ ? 0.5 : 10.0);
     if (enabled_ && total_runs_ > 0) thread_ = std::thread([this] { loop(); });
   }
@@ -115,7 +118,8 @@ class Progress {
     } else {
       std::snprintf(buf, sizeof buf, "fbrl: %lld/%lld runs finished in %s (%.3g episodes/s)",
                     static_cast<long long>(runs_.load()), static_cast<long long>(total_runs_),
-                    duration_text(s).c_str(), s > 0 ? static_cast<double>(episodes_.load()) / s : 0.0);
+                    duration_text(s).c_str(),
+                    s > 0 ? static_cast<double>(episodes_.load()) / s : 0.0);
     }
     std::fprintf(stderr, tty_ ? "\r%s\033[K\n" : "%s\n", buf);
     std::fflush(stderr);
@@ -124,7 +128,8 @@ class Progress {
  private:
   void loop() {
     std::unique_lock lock(mutex_);
-    while (!cv_.wait_for(lock, std::chrono::duration<double>(interval_), [&] { return finished_; })) {
+    while (
+        !cv_.wait_for(lock, std::chrono::duration<double>(interval_), [&] { return finished_; })) {
       const double s = seconds_since(start_);
       const auto eps = static_cast<double>(episodes_.load(std::memory_order_relaxed));
       const double rate = s > 0 ? eps / s : 0.0;
@@ -229,7 +234,8 @@ std::optional<Shard> shard_from_slurm(const std::function<const char*(const char
     return static_cast<std::int64_t>(v);
   };
   Shard s;
-  const std::int64_t lo = (min != nullptr && *min != '\0') ? number("SLURM_ARRAY_TASK_MIN", min) : 0;
+  const std::int64_t lo =
+      (min != nullptr && *min != '\0') ? number("SLURM_ARRAY_TASK_MIN", min) : 0;
   s.index = number("SLURM_ARRAY_TASK_ID", id) - lo + 1;
   s.count = number("SLURM_ARRAY_TASK_COUNT", count);
   if (s.count < 1 || s.index < 1 || s.index > s.count)
@@ -242,8 +248,8 @@ void check_writable_folder(const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir))
-    throw InvalidArgument("cannot write to the output folder '" + dir.string() + "': " +
-                          (ec ? ec.message() : std::string("not a directory")));
+    throw InvalidArgument("cannot write to the output folder '" + dir.string() +
+                          "': " + (ec ? ec.message() : std::string("not a directory")));
   const fs::path probe = dir / ".fbrl-write-test";
   try {
     write_file_atomically(probe, "");
@@ -338,9 +344,11 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
     check_writable_folder(out);
     std::error_code ec;
     fs::create_directories(runs_dir(out), ec);
-    if (ec) throw InvalidArgument("cannot create '" + runs_dir(out).string() + "': " + ec.message());
+    if (ec)
+      throw InvalidArgument("cannot create '" + runs_dir(out).string() + "': " + ec.message());
     LoadedRuns loaded = load_runs(out, spec.params);
-    for (const auto& problem : loaded.problems) warn("ignoring " + problem + " (it will be run again)");
+    for (const auto& problem : loaded.problems)
+      warn("ignoring " + problem + " (it will be run again)");
     for (auto& [index, run] : loaded.runs)
       if (spec.shard.contains(index)) job->runs.emplace(index, std::move(run));
     for (const auto& dir : spec.import_from) {
@@ -406,7 +414,8 @@ BatchOutcome execute(Batch& batch) {
     Progress progress(options.progress, options.progress_interval,
                       static_cast<std::int64_t>(tasks.size()), total_episodes, resumed);
     const std::function<bool()> stop = [&] {
-      return failed.load(std::memory_order_relaxed) || g_signal.load(std::memory_order_relaxed) != 0;
+      return failed.load(std::memory_order_relaxed) ||
+             g_signal.load(std::memory_order_relaxed) != 0;
     };
     const std::function<void()> on_episode = [&] { progress.episode_done(); };
     auto worker = [&] {
@@ -428,7 +437,8 @@ BatchOutcome execute(Batch& batch) {
         }
       }
     };
-    const int workers = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), std::max<std::size_t>(tasks.size(), 1)));
+    const int workers = static_cast<int>(std::min<std::size_t>(
+        static_cast<std::size_t>(threads), std::max<std::size_t>(tasks.size(), 1)));
 #if FBRL_HAVE_TBB
     tbb::task_arena arena(threads);
     arena.execute([&] {
@@ -476,7 +486,8 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
   std::vector<StoredConfig> configs;
   for (const auto& dir : inputs) {
     if (!fs::exists(dir / "config.json"))
-      throw InvalidArgument("merge: '" + dir.string() + "' is not an experiment folder (no config.json)");
+      throw InvalidArgument("merge: '" + dir.string() +
+                            "' is not an experiment folder (no config.json)");
     configs.push_back(read_config(dir));
   }
   const auto& first = configs.front();
@@ -504,8 +515,7 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
   std::map<std::int64_t, std::size_t> owner;
   for (std::size_t k = 0; k < inputs.size(); ++k) {
     LoadedRuns loaded = load_runs(inputs[k], params);
-    if (!loaded.problems.empty())
-      throw InvalidArgument("merge: " + loaded.problems.front());
+    if (!loaded.problems.empty()) throw InvalidArgument("merge: " + loaded.problems.front());
     for (auto& [index, run] : loaded.runs) {
       auto [it, fresh] = owner.emplace(index, k);
       if (!fresh)
@@ -523,8 +533,8 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
   execution["merged_from"] = from;
   for (const auto& [index, run] : runs)
     write_file_atomically(run_file(out, index), run_to_jsonl(params, run), true);
-  write_file_atomically(out / "config.json",
-                        make_config(params, Shard{}, execution).dump(2) + "\n", true);
+  write_file_atomically(out / "config.json", make_config(params, Shard{}, execution).dump(2) + "\n",
+                        true);
   write_aggregates(out, params, runs);
   ExperimentOutcome e;
   e.params = params;

@@ -36,12 +36,12 @@ namespace fbrl::apps::experiment {
 
 /// How to execute (none of this changes the results).
 struct ExecutionOptions {
-  int threads = 0;              ///< worker threads; 0 = every core
-  bool resume = false;          ///< continue a folder that already holds this experiment
-  std::int64_t run_limit = 0;   ///< start at most this many runs in this invocation (0: all)
-  bool progress = true;         ///< progress line on stderr
-  double progress_interval = 0; ///< seconds between lines (0: 0.5 on a terminal, 10 otherwise)
-  std::string command = "run";  ///< recorded in config.json
+  int threads = 0;               ///< worker threads; 0 = every core
+  bool resume = false;           ///< continue a folder that already holds this experiment
+  std::int64_t run_limit = 0;    ///< start at most this many runs in this invocation (0: all)
+  bool progress = true;          ///< progress line on stderr
+  double progress_interval = 0;  ///< seconds between lines (0: 0.5 on a terminal, 10 otherwise)
+  std::string command = "run";   ///< recorded in config.json
 };
 
 /// One experiment to run: the resolved parameters, its folder and its shard.
@@ -59,10 +59,10 @@ struct ExperimentOutcome {
   Params params;
   fs::path out;
   Shard shard;
-  std::int64_t runs_in_shard = 0;   ///< runs this shard owns
-  std::int64_t runs_finished = 0;   ///< of those, finished (before or in this invocation)
-  std::int64_t runs_resumed = 0;    ///< found finished at the start
-  Interval overall;                 ///< overall_return() of the finished runs
+  std::int64_t runs_in_shard = 0;  ///< runs this shard owns
+  std::int64_t runs_finished = 0;  ///< of those, finished (before or in this invocation)
+  std::int64_t runs_resumed = 0;   ///< found finished at the start
+  Interval overall;                ///< overall_return() of the finished runs
   std::string closing_line;
   [[nodiscard]] bool complete() const { return runs_finished == runs_in_shard; }
 };

@@ -508,7 +508,24 @@ class Parser {
       return;
     }
     if (is_number(v)) {
-      read_probabilities(S, "'start:' (one probability per state)");
+      values_.clear();
+      if (v.kind == Tok::kInt && S > 1) {
+        // MDP files name the start state by its index; a lone integer cannot be a distribution
+        // over more than one state, so read it that way.
+        const Token first = lexer_.next();
+        if (!is_number(lexer_.peek()) && lexer_.peek().kind != Tok::kPlus &&
+            lexer_.peek().kind != Tok::kMinus) {
+          if (first.integer_overflow || first.integer >= S) {
+            fail(first, "start state " + std::string(first.text) + " is out of range (there are " +
+                            std::to_string(S) + " states, numbered from 0)");
+          }
+          start_.assign(static_cast<std::size_t>(S), 0.0);
+          start_[static_cast<std::size_t>(first.integer)] = 1.0;
+          return;
+        }
+        values_.push_back(first.number);
+      }
+      read_values(S, false, "'start:' (one probability per state)", true);
       double sum = 0.0;
       for (double p : values_) sum += p;
       if (!(std::abs(sum - 1.0) <= options_.tolerance)) {
@@ -599,8 +616,9 @@ class Parser {
   }
 
   /// Reads exactly `expected` values into values_ (probabilities: unsigned; otherwise signed).
-  void read_values(std::int64_t expected, bool is_signed, const std::string& context) {
-    values_.clear();
+  void read_values(std::int64_t expected, bool is_signed, const std::string& context,
+                   bool keep_read = false) {
+    if (!keep_read) values_.clear();
     while (true) {
       const Token& t = lexer_.peek();
       const bool sign = t.kind == Tok::kPlus || t.kind == Tok::kMinus;

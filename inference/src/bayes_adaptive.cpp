@@ -1,30 +1,32 @@
 #include "fbrl/inference/bayes_adaptive.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <string>
 
 #include "fbrl/bn/error.hpp"
 
 namespace fbrl::inference {
 
-// ---- NetworkPool / SharedNetwork ------------------------------------------------------
+// ---- CountsPool / SharedCounts --------------------------------------------------------
 
-NetworkPool::~NetworkPool() {
+CountsPool::~CountsPool() {
   for (auto* node : free_) delete node;
 }
 
-std::size_t NetworkPool::num_free() const {
+std::size_t CountsPool::num_free() const {
   std::lock_guard lock(mutex_);
   return free_.size();
 }
 
-std::size_t NetworkPool::num_created() const {
+std::size_t CountsPool::num_created() const {
   std::lock_guard lock(mutex_);
   return created_;
 }
 
-detail::SharedNetworkNode* NetworkPool::acquire() {
-  detail::SharedNetworkNode* node = nullptr;
+detail::CountsNode* CountsPool::acquire() {
+  detail::CountsNode* node = nullptr;
   {
     std::lock_guard lock(mutex_);
     if (!free_.empty()) {
@@ -34,13 +36,13 @@ detail::SharedNetworkNode* NetworkPool::acquire() {
       ++created_;
     }
   }
-  if (node == nullptr) node = new detail::SharedNetworkNode();
+  if (node == nullptr) node = new detail::CountsNode();
   node->pool = shared_from_this();
   node->refs.store(1, std::memory_order_relaxed);
   return node;
 }
 
-void NetworkPool::release(detail::SharedNetworkNode* node) noexcept {
+void CountsPool::release(detail::CountsNode* node) noexcept {
   std::lock_guard lock(mutex_);
   try {
     free_.push_back(node);
@@ -49,20 +51,34 @@ void NetworkPool::release(detail::SharedNetworkNode* node) noexcept {
   }
 }
 
-SharedNetwork::SharedNetwork(bn::Network network, const std::shared_ptr<NetworkPool>& pool) {
-  detail::SharedNetworkNode* node = nullptr;
+SharedCounts::SharedCounts(std::shared_ptr<const ActionGraph> graph,
+                           std::span<const double> counts,
+                           const std::shared_ptr<CountsPool>& pool) {
+  if (!graph) throw InvalidArgument("SharedCounts: null graph");
+  if (counts.size() != graph->block_size()) {
+    throw InvalidArgument("SharedCounts: " + std::to_string(counts.size()) +
+                          " counts for a block of " + std::to_string(graph->block_size()));
+  }
+  detail::CountsNode* node = nullptr;
   if (pool) {
     node = pool->acquire();
   } else {
-    node = new detail::SharedNetworkNode();
+    node = new detail::CountsNode();
     node->refs.store(1, std::memory_order_relaxed);
   }
-  node->network = std::move(network);
+  try {
+    node->graph = std::move(graph);
+    node->data.assign(counts.begin(), counts.end());
+  } catch (...) {
+    destroy(node);
+    throw;
+  }
   node_ = node;
 }
 
-void SharedNetwork::destroy(detail::SharedNetworkNode* node) noexcept {
-  std::shared_ptr<NetworkPool> pool = std::move(node->pool);
+void SharedCounts::destroy(detail::CountsNode* node) noexcept {
+  std::shared_ptr<CountsPool> pool = std::move(node->pool);
+  node->graph.reset();
   if (pool) {
     pool->release(node);
   } else {
@@ -71,23 +87,24 @@ void SharedNetwork::destroy(detail::SharedNetworkNode* node) noexcept {
   // `pool` may be the last owner of the pool: it is destroyed here, with its free nodes.
 }
 
-void SharedNetwork::reset() noexcept {
+void SharedCounts::reset() noexcept {
   if (node_ != nullptr) {
     if (node_->refs.fetch_sub(1, std::memory_order_acq_rel) == 1) destroy(node_);
     node_ = nullptr;
   }
 }
 
-void SharedNetwork::clone() {
-  detail::SharedNetworkNode* fresh = nullptr;
+void SharedCounts::clone() {
+  detail::CountsNode* fresh = nullptr;
   if (node_->pool) {
     fresh = node_->pool->acquire();
   } else {
-    fresh = new detail::SharedNetworkNode();
+    fresh = new detail::CountsNode();
     fresh->refs.store(1, std::memory_order_relaxed);
   }
   try {
-    fresh->network = node_->network;  // copy-assignment: reuses the recycled node's capacity
+    fresh->graph = node_->graph;
+    fresh->data = node_->data;  // copy-assignment: reuses the recycled node's capacity
   } catch (...) {
     destroy(fresh);
     throw;
@@ -107,7 +124,7 @@ std::string family_name(int action, int output) {
 }  // namespace
 
 BayesAdaptiveModel::BayesAdaptiveModel(BayesAdaptiveSpec spec)
-    : spec_(std::move(spec)), pool_(NetworkPool::create()) {
+    : spec_(std::move(spec)), pool_(CountsPool::create()) {
   n_ = spec_.state_space.num_variables();
   m_ = spec_.observation_space.num_variables();
   const int num_actions = spec_.num_actions;
@@ -213,6 +230,7 @@ void BayesAdaptiveModel::build_plans() {
   deterministic_.clear();
   for (int a = 0; a < num_actions; ++a) {
     ActionPlan& plan = plans_[a];
+    plan.known_index.assign(static_cast<std::size_t>(num_outputs()), -1);
     const auto& prior = spec_.structure_prior[a];
     const auto& st = known_[a].structure();
     for (int j = 0; j < n_; ++j) {
@@ -221,10 +239,7 @@ void BayesAdaptiveModel::build_plans() {
       }
     }
     for (int j = 0; j < num_outputs(); ++j) {
-      if (is_learned(a, j)) {
-        (j < n_ ? plan.learned_next : plan.learned_obs).push_back(j);
-        continue;
-      }
+      if (is_learned(a, j)) continue;
       KnownOutput k;
       k.table = &known_[a].table(j);
       k.output = j;
@@ -247,7 +262,9 @@ void BayesAdaptiveModel::build_plans() {
         }
         deterministic_.push_back(positive == 1 ? only : -1);
       }
-      (j < n_ ? plan.known_next : plan.known_obs).push_back(k);
+      auto& list = j < n_ ? plan.known_next : plan.known_obs;
+      plan.known_index[j] = static_cast<int>(list.size());
+      list.push_back(k);
     }
   }
 }
@@ -361,50 +378,142 @@ bn::Network BayesAdaptiveModel::prior_network(int action,
   return network;
 }
 
-void BayesAdaptiveModel::check_network(int action, const bn::Network& network) const {
-  const auto& st = network.structure();
+void BayesAdaptiveModel::check_network(int action,
+                                       const bn::TwoSliceStructure& structure) const {
+  if (action < 0 || action >= num_actions()) {
+    throw InvalidArgument("BayesAdaptiveModel: action " + std::to_string(action) +
+                          " outside 0.." + std::to_string(num_actions() - 1));
+  }
+  const auto& st = structure;
   if (st.num_inputs() != n_ || st.num_outputs() != num_outputs()) {
     throw InvalidArgument("BayesAdaptiveModel: the network of action " + std::to_string(action) +
                           " has " + std::to_string(st.num_inputs()) + " inputs and " +
                           std::to_string(st.num_outputs()) + " outputs; want " +
                           std::to_string(n_) + " and " + std::to_string(num_outputs()));
   }
-  const bn::TwoSliceStructure empty = empty_structure();
+  const auto& known = known_[action].structure();
   for (int node = 0; node < st.num_nodes(); ++node) {
-    if (st.cardinality(node) != empty.cardinality(node)) {
-      throw InvalidArgument("BayesAdaptiveModel: node " + std::to_string(node) + " of action " +
-                            std::to_string(action) + "'s network has cardinality " +
-                            std::to_string(st.cardinality(node)) + ", want " +
-                            std::to_string(empty.cardinality(node)));
+    if (st.cardinality(node) != known.cardinality(node)) {
+      throw InvalidArgument("BayesAdaptiveModel: node " + std::to_string(node) +
+                            " of action " + std::to_string(action) +
+                            "'s network has cardinality " + std::to_string(st.cardinality(node)) +
+                            ", want " + std::to_string(known.cardinality(node)));
+    }
+  }
+  for (int j = 0; j < num_outputs(); ++j) {
+    if (is_learned(action, j)) continue;
+    const auto a = st.parents(j);
+    const auto b = known.parents(j);
+    if (!std::equal(a.begin(), a.end(), b.begin(), b.end())) {
+      throw InvalidArgument("BayesAdaptiveModel: " + family_name(action, j) +
+                            " is not learned, so its parents are fixed, but the network gives "
+                            "it different ones");
     }
   }
 }
 
-BayesAdaptiveParticle BayesAdaptiveModel::make_particle(std::vector<bn::Network> models) const {
-  if (models.size() != static_cast<std::size_t>(num_actions())) {
-    throw InvalidArgument("BayesAdaptiveModel::make_particle: " + std::to_string(models.size()) +
-                          " networks for " + std::to_string(num_actions()) + " actions");
+std::shared_ptr<const ActionGraph> BayesAdaptiveModel::action_graph(
+    int action, const bn::TwoSliceStructure& structure) const {
+  check_network(action, structure);
+  std::vector<int> key{action};
+  for (int j = 0; j < num_outputs(); ++j) {
+    const auto ps = structure.parents(j);
+    key.push_back(static_cast<int>(ps.size()));
+    key.insert(key.end(), ps.begin(), ps.end());
   }
-  std::vector<SharedNetwork> shared;
-  shared.reserve(models.size());
-  for (int a = 0; a < num_actions(); ++a) {
-    check_network(a, models[a]);
-    shared.emplace_back(std::move(models[a]), pool_);
+  {
+    std::lock_guard lock(graphs_mutex_);
+    auto it = graphs_.find(key);
+    if (it != graphs_.end()) {
+      if (auto g = it->second.lock()) return g;
+    }
   }
-  return make_particle(std::move(shared));
+  // Build outside the lock (the prior-counts callback may be slow).
+  std::shared_ptr<ActionGraph> g(new ActionGraph());
+  g->action_ = action;
+  g->structure_ = structure;
+  g->learned_index_.assign(static_cast<std::size_t>(num_outputs()), -1);
+  std::int64_t offset = 0;
+  for (int j : learned_[action]) {
+    ActionGraph::LearnedOutput l;
+    l.output = j;
+    l.cardinality = structure.cardinality(structure.output_node(j));
+    l.num_configs = structure.num_parent_configs(j);
+    l.counts = offset;
+    offset += static_cast<std::int64_t>(l.num_configs) * l.cardinality;
+    l.totals = offset;
+    offset += l.num_configs;
+    l.parents_begin = static_cast<int>(g->parents_.size());
+    const auto ps = structure.parents(j);
+    const auto ss = structure.parent_strides(j);
+    g->parents_.insert(g->parents_.end(), ps.begin(), ps.end());
+    g->strides_.insert(g->strides_.end(), ss.begin(), ss.end());
+    l.parents_end = static_cast<int>(g->parents_.size());
+    g->learned_index_[j] = static_cast<int>(g->learned_.size());
+    g->learned_.push_back(l);
+  }
+  g->prior_block_.assign(static_cast<std::size_t>(offset), 0.0);
+  bn::CountTable table;
+  for (const auto& l : g->learned_) {
+    prior_counts(action, l.output, structure.parents(l.output), table);
+    for (int c = 0; c < l.num_configs; ++c) {
+      const auto row = table.row(c);
+      std::copy(row.begin(), row.end(),
+                g->prior_block_.begin() + l.counts + static_cast<std::int64_t>(c) * l.cardinality);
+      g->prior_block_[static_cast<std::size_t>(l.totals + c)] = table.total(c);
+    }
+  }
+  std::lock_guard lock(graphs_mutex_);
+  auto& slot = graphs_[key];
+  if (auto existing = slot.lock()) return existing;
+  slot = g;
+  if (graphs_.size() >= graphs_purge_at_) {
+    for (auto it = graphs_.begin(); it != graphs_.end();) {
+      it = it->second.expired() ? graphs_.erase(it) : std::next(it);
+    }
+    graphs_purge_at_ = 2 * graphs_.size() + 64;
+  }
+  return g;
 }
 
-BayesAdaptiveParticle BayesAdaptiveModel::make_particle(std::vector<SharedNetwork> models) const {
+BayesAdaptiveParticle BayesAdaptiveModel::make_particle(
+    std::span<const bn::Network> networks) const {
+  if (networks.size() != static_cast<std::size_t>(num_actions())) {
+    throw InvalidArgument("BayesAdaptiveModel::make_particle: " +
+                          std::to_string(networks.size()) + " networks for " +
+                          std::to_string(num_actions()) + " actions");
+  }
+  std::vector<SharedCounts> models;
+  models.reserve(networks.size());
+  std::vector<double> block;
+  for (int a = 0; a < num_actions(); ++a) {
+    auto g = action_graph(a, networks[a].structure());
+    block.assign(g->block_size(), 0.0);
+    for (const auto& l : g->learned()) {
+      const bn::CountTable& t = networks[a].table(l.output);
+      for (int c = 0; c < l.num_configs; ++c) {
+        const auto row = t.row(c);
+        std::copy(row.begin(), row.end(),
+                  block.begin() + l.counts + static_cast<std::int64_t>(c) * l.cardinality);
+        block[static_cast<std::size_t>(l.totals + c)] = t.total(c);
+      }
+    }
+    models.emplace_back(std::move(g), block, pool_);
+  }
+  return make_particle(std::move(models));
+}
+
+BayesAdaptiveParticle BayesAdaptiveModel::make_particle(std::vector<SharedCounts> models) const {
   if (models.size() != static_cast<std::size_t>(num_actions())) {
     throw InvalidArgument("BayesAdaptiveModel::make_particle: " + std::to_string(models.size()) +
-                          " networks for " + std::to_string(num_actions()) + " actions");
+                          " models for " + std::to_string(num_actions()) + " actions");
   }
   for (int a = 0; a < num_actions(); ++a) {
-    if (!models[a]) {
-      throw InvalidArgument("BayesAdaptiveModel::make_particle: empty network for action " +
-                            std::to_string(a));
+    if (!models[a] || models[a].graph().action() != a ||
+        models[a].graph().learned().size() != learned_[a].size()) {
+      throw InvalidArgument("BayesAdaptiveModel::make_particle: the model of action " +
+                            std::to_string(a) + " is empty or belongs to another action");
     }
-    check_network(a, models[a].get());
   }
   BayesAdaptiveParticle x;
   x.n_ = n_;
@@ -416,39 +525,104 @@ BayesAdaptiveParticle BayesAdaptiveModel::make_particle(std::vector<SharedNetwor
 BayesAdaptiveParticle BayesAdaptiveModel::make_prior_particle(
     std::span<const bn::TwoSliceStructure> graphs) const {
   if (graphs.size() != static_cast<std::size_t>(num_actions())) {
-    throw InvalidArgument(
-        "BayesAdaptiveModel::make_prior_particle: " + std::to_string(graphs.size()) +
-        " graphs for " + std::to_string(num_actions()) + " actions");
+    throw InvalidArgument("BayesAdaptiveModel::make_prior_particle: " +
+                          std::to_string(graphs.size()) + " graphs for " +
+                          std::to_string(num_actions()) + " actions");
   }
-  std::vector<bn::Network> models;
+  std::vector<SharedCounts> models;
   models.reserve(graphs.size());
-  for (int a = 0; a < num_actions(); ++a) models.push_back(prior_network(a, graphs[a]));
+  for (int a = 0; a < num_actions(); ++a) {
+    auto g = action_graph(a, graphs[a]);
+    const auto prior = g->prior_block();
+    models.emplace_back(std::move(g), prior, pool_);
+  }
   return make_particle(std::move(models));
 }
 
-std::vector<BayesAdaptiveParticle> BayesAdaptiveModel::sample_prior_particles(std::size_t n,
-                                                                              PriorGraphs graphs,
-                                                                              bn::Rng& rng) const {
+std::vector<BayesAdaptiveParticle> BayesAdaptiveModel::sample_prior_particles(
+    std::size_t n, PriorGraphs graphs, bn::Rng& rng) const {
   std::vector<BayesAdaptiveParticle> out;
   out.reserve(n);
-  // Actions without candidate edges have one possible graph: their prior network is shared by
-  // every particle.
-  std::vector<SharedNetwork> fixed(static_cast<std::size_t>(num_actions()));
-  for (int a = 0; a < num_actions(); ++a) {
-    if (graphs == PriorGraphs::required || spec_.structure_prior[a].candidates().empty()) {
-      fixed[a] = SharedNetwork(prior_network(a, required_structure(a)), pool_);
+  // Particles with the same graph share their prior counts (copy-on-write).
+  std::map<const ActionGraph*, SharedCounts> shared;
+  const auto prior_of = [&](int a, const bn::TwoSliceStructure& s) {
+    auto g = action_graph(a, s);
+    auto it = shared.find(g.get());
+    if (it == shared.end()) {
+      const auto prior = g->prior_block();
+      const ActionGraph* key = g.get();
+      it = shared.emplace(key, SharedCounts(std::move(g), prior, pool_)).first;
     }
-  }
+    return it->second;
+  };
+  std::vector<bn::TwoSliceStructure> required;
+  for (int a = 0; a < num_actions(); ++a) required.push_back(required_structure(a));
   for (std::size_t i = 0; i < n; ++i) {
-    std::vector<SharedNetwork> models(static_cast<std::size_t>(num_actions()));
+    std::vector<SharedCounts> models;
+    models.reserve(static_cast<std::size_t>(num_actions()));
     for (int a = 0; a < num_actions(); ++a) {
-      models[a] =
-          fixed[a] ? fixed[a] : SharedNetwork(prior_network(a, sample_structure(a, rng)), pool_);
+      const bool fixed =
+          graphs == PriorGraphs::required || spec_.structure_prior[a].candidates().empty();
+      models.push_back(fixed ? prior_of(a, required[a]) : prior_of(a, sample_structure(a, rng)));
     }
     out.push_back(make_particle(std::move(models)));
     reset_state(out.back(), rng);
   }
   return out;
+}
+
+double BayesAdaptiveModel::count(const BayesAdaptiveParticle& x, int action, int output,
+                                 int config, int value) const {
+  const ActionGraph& g = x.action_graph(action);
+  const int li = g.learned_index(output);
+  if (li < 0) return known_[action].table(output).count(config, value);
+  const auto& l = g.learned()[li];
+  return x.counts(action)[static_cast<std::size_t>(
+      l.counts + static_cast<std::int64_t>(config) * l.cardinality + value)];
+}
+
+double BayesAdaptiveModel::total(const BayesAdaptiveParticle& x, int action, int output,
+                                 int config) const {
+  const ActionGraph& g = x.action_graph(action);
+  const int li = g.learned_index(output);
+  if (li < 0) return known_[action].table(output).total(config);
+  return x.counts(action)[static_cast<std::size_t>(g.learned()[li].totals + config)];
+}
+
+bn::CountTable BayesAdaptiveModel::table(const BayesAdaptiveParticle& x, int action,
+                                         int output) const {
+  const ActionGraph& g = x.action_graph(action);
+  const int li = g.learned_index(output);
+  if (li < 0) return known_[action].table(output);
+  const auto& l = g.learned()[li];
+  bn::CountTable t(l.num_configs, l.cardinality);
+  const auto block = x.counts(action);
+  for (int c = 0; c < l.num_configs; ++c) {
+    t.set_row(c, block.subspan(static_cast<std::size_t>(
+                                   l.counts + static_cast<std::int64_t>(c) * l.cardinality),
+                               static_cast<std::size_t>(l.cardinality)));
+  }
+  return t;
+}
+
+bn::Network BayesAdaptiveModel::network(const BayesAdaptiveParticle& x, int action) const {
+  bn::Network net(x.graph(action));
+  for (int j = 0; j < num_outputs(); ++j) net.table(j) = table(x, action, j);
+  return net;
+}
+
+void BayesAdaptiveModel::sample_observation(const BayesAdaptiveParticle& x, int action,
+                                            std::span<int> values, bn::Rng& rng) const {
+  const SharedCounts& h = x.models_[action];
+  const ActionGraph& g = h.graph();
+  const double* block = h.counts().data();
+  const ActionPlan& plan = plans_[action];
+  for (int j : g.structure().topological_order()) {
+    if (j < n_) continue;
+    const int li = g.learned_index(j);
+    values[n_ + j] = li >= 0 ? sample_learned(g, g.learned()[li], block, values, rng)
+                             : sample_known(plan.known_obs[plan.known_index[j]], values, rng);
+  }
 }
 
 }  // namespace fbrl::inference

@@ -223,6 +223,14 @@ double BayesAdaptiveGibbs::family_score(int action, int output, std::span<const 
   return dirichlet_multinomial_log_marginal(prior, hist_);
 }
 
+void BayesAdaptiveGibbs::add_row(bn::Network& network, int action,
+                                 std::span<const int> row) const {
+  const auto& st = network.structure();
+  for (int j : model_->learned_outputs(action)) {
+    network.table(j).add(st.parent_config(j, row), row[n_ + j]);
+  }
+}
+
 void BayesAdaptiveGibbs::rebuild_networks(int action) {
   const bn::TwoSliceStructure& graph = graphs_[action];
   counts_[action] = bn::Network(graph);
@@ -236,7 +244,7 @@ void BayesAdaptiveGibbs::rebuild_networks(int action) {
   const auto& rows = rows_[action];
   const std::size_t width = static_cast<std::size_t>(2 * n_ + m_);
   for (std::size_t r = 0; r + width <= rows.size(); r += width) {
-    model_->add_counts(counts_[action], action, std::span<const int>(rows.data() + r, width));
+    add_row(counts_[action], action, std::span<const int>(rows.data() + r, width));
   }
   kernel_dirty_[action] = 1;
   emission_dirty_[action] = 1;
@@ -270,7 +278,7 @@ void BayesAdaptiveGibbs::recount() {
     for (int j : learned) counts_[a].table(j) = prior_table(a, j, graph.parents(j));
     const auto& rows = rows_[a];
     for (std::size_t r = 0; r + width <= rows.size(); r += width) {
-      model_->add_counts(counts_[a], a, std::span<const int>(rows.data() + r, width));
+      add_row(counts_[a], a, std::span<const int>(rows.data() + r, width));
     }
   }
 }
@@ -291,12 +299,12 @@ void BayesAdaptiveGibbs::draw_parameters(bn::Rng& rng, bool expected) {
 void BayesAdaptiveGibbs::draw_parameters_from(const BayesAdaptiveParticle& particle, bn::Rng& rng,
                                               bool expected) {
   for (int a = 0; a < num_actions_; ++a) {
-    const bn::Network& source = particle.model(a);
     for (int j : model_->learned_outputs(a)) {
+      const bn::CountTable source = model_->table(particle, a, j);
       if (expected) {
-        theta_[a].table(j) = source.table(j);
+        theta_[a].table(j) = source;
       } else {
-        sample_dirichlet_rows(source.table(j), rng, theta_[a].table(j));
+        sample_dirichlet_rows(source, rng, theta_[a].table(j));
       }
       (j < n_ ? kernel_dirty_ : emission_dirty_)[a] = 1;
     }
@@ -354,6 +362,14 @@ bool BayesAdaptiveGibbs::start_from(std::span<const bn::TwoSliceStructure> graph
     set_parameters();
     if (!sample_sequences(rng, false)) return false;
     recount();
+    // The sequences fit theta, but the chain must start where the collapsed posterior is
+    // positive: no datum in a cell of prior count 0 and no mixed data in an all-zero prior row
+    // (an expected-CPT fallback reads such a row as uniform).
+    for (int a = 0; a < num_actions_; ++a) {
+      for (int j : model_->learned_outputs(a)) {
+        if (family_score(a, j, graphs_[a].parents(j)) == kLogZero) return false;
+      }
+    }
     initialized_ = true;
     return true;
   };
@@ -420,16 +436,13 @@ std::int32_t BayesAdaptiveGibbs::current_state() const {
 
 BayesAdaptiveParticle BayesAdaptiveGibbs::make_particle(bn::Rng& rng) {
   if (!initialized_) throw InvalidArgument("BayesAdaptiveGibbs::make_particle: not initialised");
-  std::vector<SharedNetwork> models(static_cast<std::size_t>(num_actions_));
+  BayesAdaptiveParticle x = model_->make_particle(counts_);
   for (int a = 0; a < num_actions_; ++a) {
-    if (model_->learned_outputs(a).empty()) {
-      if (!fixed_[a]) fixed_[a] = SharedNetwork(counts_[a], model_->pool());
-      models[a] = fixed_[a];
-    } else {
-      models[a] = SharedNetwork(counts_[a], model_->pool());
-    }
+    if (!model_->learned_outputs(a).empty()) continue;
+    // Actions without learned outputs have one graph and no counts: share one handle.
+    if (!fixed_[a]) fixed_[a] = x.shared_counts(a);
+    x.shared_counts(a) = fixed_[a];
   }
-  BayesAdaptiveParticle x = model_->make_particle(std::move(models));
   const std::int32_t s = current_state();
   if (s < 0) {
     model_->sample_start_state(x.mutable_state(), rng);

@@ -49,14 +49,6 @@ FbaModel::FbaModel(std::shared_ptr<const inference::BayesAdaptiveModel> model,
     observation_strides_[k] = stride;
     stride *= cards[k];
   }
-  learned_.resize(static_cast<std::size_t>(num_actions_));
-  learned_state_.resize(static_cast<std::size_t>(num_actions_));
-  for (int a = 0; a < num_actions_; ++a) {
-    for (int j : model_->learned_outputs(a)) {
-      learned_[a].push_back(j);
-      if (j < n_) learned_state_[a].push_back(j);
-    }
-  }
 }
 
 }  // namespace fbrl::planning

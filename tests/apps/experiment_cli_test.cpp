@@ -66,8 +66,8 @@ Result fbrl(const std::vector<std::string>& args, const fs::path& dir) {
 }
 
 std::vector<std::string> tiny(const fs::path& out) {
-  return {"run", "--domain", "coin", "--agent", "bayes-coin", "--runs", "2", "--episodes", "3",
-          "--quiet", "--out", out.string()};
+  return {"run", "--domain",   "coin", "--agent", "bayes-coin", "--runs",
+          "2",   "--episodes", "3",    "--quiet", "--out",      out.string()};
 }
 
 TEST(ExperimentCli, RunWritesFilesAndOneClosingLine) {
@@ -85,8 +85,8 @@ TEST(ExperimentCli, BadInputIsOneLineAndExitTwoBeforeAnyWork) {
   TempDir tmp;
   std::ofstream(tmp / "a-file") << "x";
   const std::string out = (tmp / "never").string();
-  const std::vector<std::string> base = {"run", "--domain", "coin", "--agent", "random",
-                                         "--runs", "2", "--episodes", "2", "--out"};
+  const std::vector<std::string> base = {"run",    "--domain", "coin",       "--agent", "random",
+                                         "--runs", "2",        "--episodes", "2",       "--out"};
   auto with = [&](std::vector<std::string> extra, std::string dir = "") {
     std::vector<std::string> args = base;
     args.push_back(dir.empty() ? out : dir);
@@ -104,8 +104,8 @@ TEST(ExperimentCli, BadInputIsOneLineAndExitTwoBeforeAnyWork) {
       with({"--grid-size", "5"}),
       with({"--threads", "-1"}),
       with({}, (tmp / "a-file" / "sub").string()),
-      {"run", "--domain", "nowhere", "--agent", "random", "--runs", "1", "--episodes", "1",
-       "--out", out},
+      {"run", "--domain", "nowhere", "--agent", "random", "--runs", "1", "--episodes", "1", "--out",
+       out},
       {"run", "--domain", "coin", "--agent", "nobody", "--runs", "1", "--episodes", "1", "--out",
        out},
       {"run", "--domain", "gridworld", "--agent", "fba-pomcp", "--runs", "1", "--episodes", "1",
@@ -153,9 +153,8 @@ TEST(ExperimentCli, ResumeFromTheCommandLine) {
 TEST(ExperimentCli, SigintKeepsFinishedRunsAndResumes) {
   TempDir tmp;
   const fs::path out = tmp / "long";
-  const pid_t pid = spawn_fbrl({"run", "--domain", "coin", "--agent", "random", "--runs",
-                                "1000000", "--episodes", "200", "--threads", "1", "--out",
-                                out.string()},
+  const pid_t pid = spawn_fbrl({"run", "--domain", "coin", "--agent", "random", "--runs", "1000000",
+                                "--episodes", "200", "--threads", "1", "--out", out.string()},
                                tmp.path());
   // Wait (up to a minute) until a run has finished, then interrupt.
   for (int i = 0; i < 6000 && !fs::exists(out / "runs" / "run-000000.jsonl"); ++i)

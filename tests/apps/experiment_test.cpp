@@ -73,12 +73,13 @@ TEST(ExperimentParams, DomainPresetsAndDerivedDefaults) {
   EXPECT_DOUBLE_EQ(resolve_params("gridworld", "ba-pomcp", {}).exploration, 1.0);
   const Params h = resolve_params("gridworld", "ba-pomcp", {{"horizon", "50"}});
   EXPECT_EQ(h.search_depth, 50);
-  const Params d = resolve_params("gridworld", "ba-pomcp", {{"horizon", "50"}, {"search-depth", "7"},
-                                                           {"exploration", "3.5"}});
+  const Params d = resolve_params(
+      "gridworld", "ba-pomcp", {{"horizon", "50"}, {"search-depth", "7"}, {"exploration", "3.5"}});
   EXPECT_EQ(d.search_depth, 7);
   EXPECT_DOUBLE_EQ(d.exploration, 3.5);
   EXPECT_EQ(resolve_params("gridworld", "ba-pomcp", {{"particles", "1e3"}}).particles, 1000);
-  EXPECT_DOUBLE_EQ(resolve_params("gridworld", "ba-pomcp", {{"threshold", "-2.5"}}).threshold, -2.5);
+  EXPECT_DOUBLE_EQ(resolve_params("gridworld", "ba-pomcp", {{"threshold", "-2.5"}}).threshold,
+                   -2.5);
 }
 
 TEST(ExperimentParams, RejectsBadValuesNamingTheFlag) {
@@ -111,8 +112,11 @@ TEST(ExperimentParams, RejectsBadValuesNamingTheFlag) {
 
 TEST(ExperimentParams, JsonRoundTripIsExact) {
   const Params p = resolve_params("collision-avoidance", "knows-structure",
-                                  {{"runs", "3"}, {"episodes", "4"}, {"discount", "0.9"},
-                                   {"ca_prior_stay", "0.123456789012345"}, {"tree_reuse", "true"}});
+                                  {{"runs", "3"},
+                                   {"episodes", "4"},
+                                   {"discount", "0.9"},
+                                   {"ca_prior_stay", "0.123456789012345"},
+                                   {"tree_reuse", "true"}});
   const auto j = to_json(p);
   EXPECT_FALSE(j.contains("grid_size"));  // parameters of other domains are left out
   EXPECT_TRUE(j.contains("ca_width"));
@@ -137,10 +141,10 @@ TEST(ExperimentRegistry, TestModelsAndUnavailableNames) {
   for (const auto& e : agent_entries()) {
     if (e.test_only) continue;
     try {
-      (void)make_agent(std::string(e.name), "gridworld", resolve_params("gridworld", std::string(e.name), {}));
+      (void)make_agent(std::string(e.name), "gridworld",
+                       resolve_params("gridworld", std::string(e.name), {}));
     } catch (const InvalidArgument& err) {
-      EXPECT_NE(std::string(err.what()).find("not available yet"), std::string::npos)
-          << err.what();
+      EXPECT_NE(std::string(err.what()).find("not available yet"), std::string::npos) << err.what();
     }
   }
   EXPECT_EQ(domain_label("collision-avoidance"), "Collision Avoidance");
@@ -188,13 +192,17 @@ TEST(ExperimentShard, ParseAndSlurm) {
                                    {"SLURM_ARRAY_TASK_MIN", "4"},
                                    {"SLURM_ARRAY_TASK_COUNT", "3"}})),
             (Shard{2, 3}));
-  EXPECT_EQ(*shard_from_slurm(env({{"SLURM_ARRAY_TASK_ID", "0"}, {"SLURM_ARRAY_TASK_MIN", "0"},
+  EXPECT_EQ(*shard_from_slurm(env({{"SLURM_ARRAY_TASK_ID", "0"},
+                                   {"SLURM_ARRAY_TASK_MIN", "0"},
                                    {"SLURM_ARRAY_TASK_COUNT", "4"}})),
             (Shard{1, 4}));
-  expect_invalid([&] {
-    (void)shard_from_slurm(env({{"SLURM_ARRAY_TASK_ID", "9"}, {"SLURM_ARRAY_TASK_MIN", "4"},
-                                {"SLURM_ARRAY_TASK_COUNT", "3"}}));
-  }, "shard");
+  expect_invalid(
+      [&] {
+        (void)shard_from_slurm(env({{"SLURM_ARRAY_TASK_ID", "9"},
+                                    {"SLURM_ARRAY_TASK_MIN", "4"},
+                                    {"SLURM_ARRAY_TASK_COUNT", "3"}}));
+      },
+      "shard");
 }
 
 // --- runs and files ---------------------------------------------------------------------------
@@ -295,16 +303,22 @@ TEST(ExperimentRunner, MergeRefusesDuplicatesAndDifferentExperiments) {
   const Params p = coin(4, 2);
   (void)run_experiments({spec_of(p, tmp / "s1", {1, 2})}, quiet());
   (void)run_experiments({spec_of(p, tmp / "whole")}, quiet());
-  expect_invalid([&] { (void)merge_experiments({tmp / "s1", tmp / "whole"}, tmp / "m1"); },
-                 "run 0 is in both");
+  expect_invalid(
+      [&] {
+        (void)merge_experiments({tmp / "s1", tmp / "whole"}, tmp / "m1");
+      },
+      "run 0 is in both");
   Params other = p;
   other.seed += 1;
   (void)run_experiments({spec_of(other, tmp / "s2", {2, 2})}, quiet());
   expect_invalid([&] { (void)merge_experiments({tmp / "s1", tmp / "s2"}, tmp / "m2"); }, "'seed'");
   expect_invalid([&] { (void)merge_experiments({tmp / "s1"}, tmp / "whole"); },
                  "already holds an experiment");
-  expect_invalid([&] { (void)merge_experiments({tmp / "s1", tmp / "nothing"}, tmp / "m3"); },
-                 "not an experiment folder");
+  expect_invalid(
+      [&] {
+        (void)merge_experiments({tmp / "s1", tmp / "nothing"}, tmp / "m3");
+      },
+      "not an experiment folder");
   EXPECT_FALSE(fs::exists(tmp / "m1"));
   EXPECT_FALSE(fs::exists(tmp / "m2"));
 }

@@ -20,8 +20,8 @@ class TempDir {
   TempDir() {
     static std::atomic<int> counter{0};
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string name = "fbrl-exp-" + std::to_string(::getpid()) + "-" +
-                       std::to_string(counter.fetch_add(1));
+    std::string name =
+        "fbrl-exp-" + std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1));
     if (info != nullptr) name += std::string("-") + info->name();
     path_ = std::filesystem::temp_directory_path() / name;
     std::filesystem::remove_all(path_);

@@ -282,6 +282,10 @@ TEST(PomdpReader, StartVariants) {
   expect_start("start: s2", {0, 0, 1, 0});
   expect_start("start include: s1 3", {0, 0.5, 0, 0.5});
   expect_start("start exclude: 0", {0, 1.0 / 3, 1.0 / 3, 1.0 / 3});
+  expect_start("start: 2", {0, 0, 1, 0});  // a lone index, as MDP files write it
+  expect_start("start: 1 0 0 0", {1, 0, 0, 0});
+  expect_parse_error(header + "start: 4\n", 5, "start state 4 is out of range");
+  expect_parse_error(header + "start: 1 0 0\n" + minimal_body(), 5, "needs 4 values, found 3");
   // `start` may come after the entries as well.
   const FlatPomdp late = parse(header + minimal_body() + "start: s3\n");
   EXPECT_DOUBLE_EQ(late.start_probability(3), 1.0);

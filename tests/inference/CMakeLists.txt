@@ -8,4 +8,5 @@ fbrl_add_test(fbrl_inference_tests
     forward_backward_test.cpp
     metropolis_hastings_test.cpp
     bayes_adaptive_test.cpp
+    reinvigoration_test.cpp
   DEPENDS fbrl::inference)

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -124,33 +125,64 @@ TEST(BayesAdaptiveSpec, PriorCountsAreCheckedAndStructuresDrawnFromThePrior) {
 
 // ---- Copy-on-write storage -------------------------------------------------------------
 
-TEST(SharedNetwork, CopiesShareAndMutateClonesIntoThePool) {
+TEST(SharedCounts, CopiesShareAndMutateClonesIntoThePool) {
   const auto model = tiny_model();
   auto pool = model->pool();
-  SharedNetwork a(model->prior_network(0, model->required_structure(0)), pool);
-  SharedNetwork b = a;
+  const auto graph = model->action_graph(0, model->required_structure(0));
+  // The interned graph is shared.
+  EXPECT_EQ(graph.get(), model->action_graph(0, model->required_structure(0)).get());
+  // Layout: f0' | f0 (2 x 2 + 2), f1' | f1 (2 x 2 + 2), o | {} (1 x 2 + 1).
+  ASSERT_EQ(graph->block_size(), 15u);
+  SharedCounts a(graph, graph->prior_block(), pool);
+  SharedCounts b = a;
   EXPECT_EQ(a.use_count(), 2u);
   EXPECT_TRUE(a.shares_with(b));
-  bn::Network& mine = b.mutate();  // clones
+  const auto mine = b.mutate();  // clones
   EXPECT_FALSE(a.shares_with(b));
   EXPECT_EQ(a.use_count(), 1u);
-  mine.table(0).add(0, 0, 1.0);
-  EXPECT_DOUBLE_EQ(a.get().table(0).count(0, 0), 4.0);
-  EXPECT_DOUBLE_EQ(b.get().table(0).count(0, 0), 5.0);
+  mine[0] += 1.0;
+  EXPECT_DOUBLE_EQ(a.counts()[0], 4.0);
+  EXPECT_DOUBLE_EQ(b.counts()[0], 5.0);
   const std::size_t created = pool->num_created();
   b.reset();  // back to the pool
   EXPECT_EQ(pool->num_free(), 1u);
-  SharedNetwork c = a;
+  SharedCounts c = a;
   (void)c.mutate();  // reuses the freed node
   EXPECT_EQ(pool->num_created(), created);
   EXPECT_EQ(pool->num_free(), 0u);
   // Unique handles mutate in place.
-  bn::Network* before = &a.mutate();
-  EXPECT_EQ(before, &a.mutate());
-  // The pool outlives the model's last reference through its nodes.
-  std::weak_ptr<NetworkPool> weak = pool;
+  const double* before = a.mutate().data();
+  EXPECT_EQ(before, a.mutate().data());
+  EXPECT_THROW(SharedCounts(graph, std::vector<double>(3), pool), InvalidArgument);
+  // The pool outlives the caller's last reference through its nodes.
+  std::weak_ptr<CountsPool> weak = pool;
   pool.reset();
   EXPECT_FALSE(weak.expired());
+}
+
+TEST(SharedCounts, NetworkViewRoundTrips) {
+  const auto model = tiny_model();
+  bn::Rng rng(fbrl::testing::seed(10));
+  auto x = model->sample_prior_particles(1, PriorGraphs::sample, rng)[0];
+  std::vector<bn::Network> nets;
+  for (int a = 0; a < model->num_actions(); ++a) {
+    nets.push_back(model->network(x, a));
+    EXPECT_EQ(nets.back().structure(), x.graph(a));
+    for (int j = 0; j < model->num_outputs(); ++j) {
+      EXPECT_EQ(nets.back().table(j),
+                model->prior_network(a, x.graph(a)).table(j)) << a << " " << j;
+    }
+  }
+  const auto y = model->make_particle(nets);
+  for (int a = 0; a < model->num_actions(); ++a) {
+    EXPECT_EQ(y.graph(a), x.graph(a));
+    const auto cx = x.counts(a), cy = y.counts(a);
+    EXPECT_TRUE(std::equal(cx.begin(), cx.end(), cy.begin(), cy.end()));
+  }
+  // A network whose unlearned output has other parents is rejected.
+  auto bad = nets;
+  bad[1].set_parents(1, {0});
+  EXPECT_THROW((void)model->make_particle(bad), InvalidArgument);
 }
 
 // ---- The importance-sampling step -------------------------------------------------------
@@ -172,16 +204,19 @@ TEST(BayesAdaptivePropagate, WeighsWithCountsBeforeTheUpdateAndCountsTheRealObse
   // Prior o | f0': f0' = 0 -> (3, 1), f0' = 1 -> (1, 3); the weight is the expected CPT entry.
   EXPECT_DOUBLE_EQ(w, f0_next == 0 ? 0.75 : 0.25);
   // The REAL observation was counted in the row of the NEXT state's f0'.
-  EXPECT_DOUBLE_EQ(x.model(0).table(2).count(f0_next, 0), f0_next == 0 ? 4.0 : 2.0);
-  EXPECT_DOUBLE_EQ(x.model(0).table(2).total(f0_next), 5.0);
+  EXPECT_DOUBLE_EQ(model->count(x, 0, 2, f0_next, 0), f0_next == 0 ? 4.0 : 2.0);
+  EXPECT_DOUBLE_EQ(model->total(x, 0, 2, f0_next), 5.0);
+  EXPECT_EQ(model->table(x, 0, 2).total(f0_next), 5.0);
   // The transition was counted in f0' | f0 = 1 (prior (1, 4)) and the state moved.
-  EXPECT_DOUBLE_EQ(x.model(0).table(0).total(1), 6.0);
+  EXPECT_DOUBLE_EQ(model->total(x, 0, 0, 1), 6.0);
   EXPECT_EQ(x.state()[0], f0_next);
   EXPECT_EQ(x.state()[1], values[3]);
   // The copy was not touched (copy-on-write), and the unused action is still shared.
-  EXPECT_DOUBLE_EQ(copy.model(0).table(2).total(f0_next), 4.0);
-  EXPECT_TRUE(x.shared_model(1).shares_with(copy.shared_model(1)));
-  EXPECT_FALSE(x.shared_model(0).shares_with(copy.shared_model(0)));
+  EXPECT_DOUBLE_EQ(model->total(copy, 0, 2, f0_next), 4.0);
+  EXPECT_TRUE(x.shared_counts(1).shares_with(copy.shared_counts(1)));
+  EXPECT_FALSE(x.shared_counts(0).shares_with(copy.shared_counts(0)));
+  // Unlearned outputs read the known tables.
+  EXPECT_DOUBLE_EQ(model->count(x, 1, 1, 0, 0), 500.0);
 }
 
 TEST(BayesAdaptivePropagate, ZeroWeightLeavesCountsAndSharingAlone) {
@@ -193,7 +228,7 @@ TEST(BayesAdaptivePropagate, ZeroWeightLeavesCountsAndSharingAlone) {
   bn::Rng rng(fbrl::testing::seed(13));
   const int o = 1;
   EXPECT_EQ(model->propagate(x, 0, Percept{std::span<const int>(&o, 1)}, rng), 0.0);
-  EXPECT_TRUE(x.shared_model(0).shares_with(x0.shared_model(0)));
+  EXPECT_TRUE(x.shared_counts(0).shares_with(x0.shared_counts(0)));
   EXPECT_THROW((void)model->propagate(x, 0, Percept{}, rng), InvalidArgument);
 }
 

@@ -139,6 +139,23 @@ TEST(Agents, EveryAgentRunsEpisodesOfEveryDomain) {
       InvalidArgument);
 }
 
+// A low threshold makes the fba-pomcp agent reinvigorate in every domain (each observation
+// costs at least ~0.2 nats of log-likelihood under the prior belief).
+TEST(Agents, FbaPomcpReinvigoratesInEveryDomain) {
+  bn::Rng rng(::fbrl::testing::seed(911));
+  for (const DomainCase& c : domain_cases()) {
+    SCOPED_TRACE(c.name);
+    AgentOptions o = small_options(c.domain, c.horizon);
+    o.threshold = -1.0;
+    auto agent = make_fba_pomcp_agent(c.domain, o);
+    DomainEnv env(c.domain);
+    EXPECT_TRUE(std::isfinite(play(*agent, env, 4, c.horizon, rng)));
+    EXPECT_GE(agent->stats().reinvigorations, 1);
+    EXPECT_EQ(agent->stats().belief_failures, 0);
+    EXPECT_EQ(agent->belief().filter().size(), o.particles);
+  }
+}
+
 TEST(Agents, CountsModesAndTreeReuseRun) {
   bn::Rng rng(::fbrl::testing::seed(902));
   const auto d = domains::make_factored_tiger({.k = 2});
@@ -195,9 +212,8 @@ double expected_listen_accuracy(const inference::BayesAdaptiveBelief& b) {
   double total = 0.0;
   const auto particles = b.filter().particles();
   for (std::size_t i = 0; i < particles.size(); ++i) {
-    const bn::Network& net = particles[i].model(domains::tiger::kListen);
-    const auto& st = net.structure();
-    const bn::CountTable& t = net.table(hear);
+    const auto& st = particles[i].graph(domains::tiger::kListen);
+    const bn::CountTable t = b.model().table(particles[i], domains::tiger::kListen, hear);
     const auto parents = st.parents(hear);
     const auto strides = st.parent_strides(hear);
     double acc = 0.0;
@@ -305,7 +321,7 @@ TEST(Agents, EndEpisodeResetsTheStateAndKeepsTheModel) {
   auto counts = [&] {
     std::vector<std::uint64_t> out;
     for (const auto& p : agent->belief().filter().particles()) {
-      for (double x : p.model(domains::tiger::kListen).table(3).data()) {
+      for (double x : p.counts(domains::tiger::kListen)) {
         out.push_back(std::bit_cast<std::uint64_t>(x));
       }
     }

@@ -45,29 +45,22 @@ static_assert(StateSampler<FactoredStateFilter, FactoredModel::State>);
 static_assert(GenerativeModel<BaPomdp<FactoredFlatRewardTerminal>>);
 static_assert(KnownRewardTerminal<FactoredFlatRewardTerminal>);
 
-/// Every count and row total of every particle's networks, as bit patterns (exact comparison).
+/// Every count and row total of every particle's counts blocks, as bit patterns (exact).
 std::vector<std::uint64_t> snapshot(std::span<const BayesAdaptiveParticle> particles) {
   std::vector<std::uint64_t> out;
   for (const auto& p : particles) {
     for (int a = 0; a < p.num_actions(); ++a) {
-      const bn::Network& net = p.model(a);
-      for (int j = 0; j < net.num_outputs(); ++j) {
-        const bn::CountTable& t = net.table(j);
-        for (double x : t.data()) out.push_back(std::bit_cast<std::uint64_t>(x));
-        for (int c = 0; c < t.num_configs(); ++c) {
-          out.push_back(std::bit_cast<std::uint64_t>(t.total(c)));
-        }
-      }
+      for (double x : p.counts(a)) out.push_back(std::bit_cast<std::uint64_t>(x));
     }
   }
   return out;
 }
 
-/// Which network object every (particle, action) uses: sharing must not change either.
-std::vector<const bn::Network*> identities(std::span<const BayesAdaptiveParticle> particles) {
-  std::vector<const bn::Network*> out;
+/// Which counts block every (particle, action) uses: sharing must not change either.
+std::vector<const double*> identities(std::span<const BayesAdaptiveParticle> particles) {
+  std::vector<const double*> out;
   for (const auto& p : particles) {
-    for (int a = 0; a < p.num_actions(); ++a) out.push_back(&p.model(a));
+    for (int a = 0; a < p.num_actions(); ++a) out.push_back(p.counts(a).data());
   }
   return out;
 }
@@ -119,7 +112,7 @@ TEST(FbaPomcp, RandomSimulationsUndoEveryIncrementExactly) {
     BayesAdaptiveBelief belief = trained_belief(c.domain, bam, 40, 25, rng);
     const auto particles = belief.filter().particles();
     const std::vector<std::uint64_t> before = snapshot(particles);
-    const std::vector<const bn::Network*> ids = identities(particles);
+    const std::vector<const double*> ids = identities(particles);
 
     const FbaModel model(bam, c.domain.reward, c.domain.terminal, c.domain.discount);
     const FbaRootSampler sampler(belief.filter());

@@ -48,15 +48,6 @@ class CountTable {
     data_[static_cast<std::size_t>(config) * cardinality_ + value] += amount;
     totals_[config] += amount;
   }
-  /// Overwrites a cell and its row's cached total with values saved earlier (count(config,
-  /// value) and total(config)): the exact undo of add() for callers that increment in place and
-  /// must leave the table bit-for-bit as it was. add(-amount) is not exact for fractional
-  /// counts (x + 1 - 1 != x), restoring the saved bits is. Unchecked: debug assertion only.
-  void restore(int config, int value, double count, double total) noexcept {
-    assert(in_range(config, value));
-    data_[static_cast<std::size_t>(config) * cardinality_ + value] = count;
-    totals_[config] = total;
-  }
   /// Adds another table of the same shape cell by cell (InvalidArgument on a shape mismatch).
   void add(const CountTable& other);
   /// count / total; a row with total 0 is uniform.
@@ -78,15 +69,14 @@ class CountTable {
     const double* r = data_.data() + static_cast<std::size_t>(config) * cardinality_;
     const double u = rng.uniform() * t;
     double acc = 0.0;
-    int last_nonzero = 0;
+    // A zero cell leaves acc unchanged, so `u < acc` cannot first become true on it.
     for (int v = 0; v < cardinality_; ++v) {
-      if (r[v] > 0.0) {
-        acc += r[v];
-        if (u < acc) return v;
-        last_nonzero = v;
-      }
+      acc += r[v];
+      if (u < acc) return v;
     }
-    return last_nonzero;  // rounding: u landed at the very top of the row
+    int v = cardinality_ - 1;  // rounding: u landed at the very top of the row
+    while (v > 0 && !(r[v] > 0.0)) --v;
+    return v;
   }
   /// out = one Dirichlet draw per row with the counts as parameters: a table of probabilities
   /// (every row total 1). Zero cells stay exactly 0; tiny parameters are handled in log space; a

@@ -7,7 +7,7 @@
 //   states: 2                           # a count, or names: states: tiger-left tiger-right
 //   actions: listen open-left open-right
 //   observations: 2
-//   start: 0.5 0.5                      # or: start: uniform | start: <state name>
+//   start: 0.5 0.5                      # or: start: uniform | start: <state name or index>
 //                                       #     start include: <states> | start exclude: <states>
 //   T: listen identity                  # T: a [: s [: s' p]] with a matrix / row / single value
 //   T: open-left uniform                # `*` matches every action, state or observation

@@ -15,10 +15,15 @@
 //     structure proposal, a prior-counts callback for any (action, output, parent set), which
 //     outputs are learned, and optional transition evidence (a known reward / terminal function
 //     of (s, a, s'), default off).
-//   * BayesAdaptiveParticle: the state values plus one bn::Network of counts per action. The
-//     per-action networks are shared between copies and cloned only when a shared one is about
-//     to be incremented (copy-on-write), from a pool, so copying a particle (resampling) costs a
-//     few reference-count updates and an update allocates nothing in steady state.
+//   * BayesAdaptiveParticle: the state values plus, per action, the graph and the counts of
+//     that action's LEARNED outputs (unlearned outputs have known CPTs that live once in the
+//     model). Per action the particle holds one SharedCounts handle: an immutable, interned
+//     ActionGraph (the structure and the layout of its learned tables) and one contiguous block
+//     of counts. Copies share the block; it is cloned (one memcpy into a pooled buffer) only
+//     when a shared block is about to be incremented. So copying a particle (resampling) costs
+//     a few reference-count updates, and an update allocates nothing in steady state. A
+//     bn::Network view of a particle's action model is materialised on demand
+//     (BayesAdaptiveModel::network).
 //   * BayesAdaptiveModel: the validated spec plus the operations: prior particles, start-state
 //     resets, and propagate(), the importance-sampling proposal of the paper's Algorithm
 //     "Importance Sampling" with the original implementation's defect fixed:
@@ -49,15 +54,16 @@
 // prior may not have candidate edges into it) and reinvigoration does not resample it. This is
 // how a domain says "everything but o | listen is known" without paying for it.
 //
-// Thread safety: a BayesAdaptiveModel is immutable after construction and may be used from many
-// threads (its callbacks must then be thread-safe). Particles sharing networks may be propagated
-// concurrently (the reference counts are atomic and the pool is locked), so
-// ParticleFilterOptions::parallel_block works.
+// Thread safety: a BayesAdaptiveModel is immutable after construction apart from its internal,
+// locked graph cache, and may be used from many threads (its callbacks must then be
+// thread-safe). Particles sharing counts may be propagated concurrently (the reference counts
+// are atomic and the pool is locked), so ParticleFilterOptions::parallel_block works.
 #pragma once
 
 #include <atomic>
 #include <cassert>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <span>
@@ -118,30 +124,94 @@ struct BayesAdaptiveSpec {
 };
 
 class BayesAdaptiveModel;
-class NetworkPool;
+class CountsPool;
 
-// ---- Shared, copy-on-write networks -----------------------------------------------------
+// ---- An action's graph ------------------------------------------------------------------
+
+/// The graph of one action's network and the layout of its learned tables in a counts block.
+/// Immutable; made (and interned, so particles with the same graph share one) by
+/// BayesAdaptiveModel::action_graph.
+///
+/// Block layout: for each learned output, in ascending output order, its counts
+/// [config][value] (num_configs x cardinality doubles) followed by its row totals (num_configs
+/// doubles). Configurations are bn's mixed radix (first parent most significant).
+class ActionGraph {
+ public:
+  struct LearnedOutput {
+    int output = 0;
+    int cardinality = 0;
+    int num_configs = 0;
+    std::int64_t counts = 0;  ///< offset of the counts in the block
+    std::int64_t totals = 0;  ///< offset of the row totals in the block
+    int parents_begin = 0;    ///< [parents_begin, parents_end) in parents()/strides()
+    int parents_end = 0;
+  };
+
+  [[nodiscard]] int action() const noexcept { return action_; }
+  [[nodiscard]] const bn::TwoSliceStructure& structure() const noexcept { return structure_; }
+  /// The learned outputs, ascending.
+  [[nodiscard]] std::span<const LearnedOutput> learned() const noexcept { return learned_; }
+  /// Position of `output` in learned(), or -1 when it is not learned.
+  [[nodiscard]] int learned_index(int output) const { return learned_index_[output]; }
+  /// Size of a counts block, in doubles.
+  [[nodiscard]] std::size_t block_size() const noexcept { return prior_block_.size(); }
+  /// The block of prior counts of this graph.
+  [[nodiscard]] std::span<const double> prior_block() const noexcept { return prior_block_; }
+  /// The parent configuration of a learned output in a full node assignment.
+  [[nodiscard]] int config(const LearnedOutput& l, std::span<const int> values) const noexcept {
+    int c = 0;
+    for (int i = l.parents_begin; i < l.parents_end; ++i) c += values[parents_[i]] * strides_[i];
+    return c;
+  }
+  /// Row `config` of learned output `l` in a block (cardinality counts).
+  [[nodiscard]] static std::span<const double> row(std::span<const double> block,
+                                                   const LearnedOutput& l, int config) noexcept {
+    return block.subspan(
+        static_cast<std::size_t>(l.counts + static_cast<std::int64_t>(config) * l.cardinality),
+        static_cast<std::size_t>(l.cardinality));
+  }
+  /// The row total of `config` of learned output `l` in a block.
+  [[nodiscard]] static double total(std::span<const double> block, const LearnedOutput& l,
+                                    int config) noexcept {
+    return block[static_cast<std::size_t>(l.totals + config)];
+  }
+
+ private:
+  friend class BayesAdaptiveModel;
+  ActionGraph() = default;
+
+  int action_ = 0;
+  bn::TwoSliceStructure structure_;
+  std::vector<LearnedOutput> learned_;
+  std::vector<int> learned_index_;
+  std::vector<int> parents_;
+  std::vector<int> strides_;
+  std::vector<double> prior_block_;
+};
+
+// ---- Shared, copy-on-write counts -------------------------------------------------------
 
 namespace detail {
-struct SharedNetworkNode {
-  bn::Network network;
+struct CountsNode {
   std::atomic<std::uint32_t> refs{0};
-  std::shared_ptr<NetworkPool> pool;  // while in use; null for nodes outside a pool
+  std::shared_ptr<CountsPool> pool;  // while in use; null for nodes outside a pool
+  std::shared_ptr<const ActionGraph> graph;
+  std::vector<double> data;
 };
 }  // namespace detail
 
-/// Recycles the storage of SharedNetwork nodes so that cloning a network copy-assigns into a
-/// previously used one (vector capacities are kept) instead of allocating. Nodes return to the
-/// pool when their last SharedNetwork goes away; the pool lives as long as any node it handed
-/// out. Thread-safe (a mutex around the free list).
-class NetworkPool : public std::enable_shared_from_this<NetworkPool> {
+/// Recycles counts buffers so that a clone copy-assigns into a previously used one (its
+/// capacity is kept) instead of allocating. Nodes return here when their last SharedCounts goes
+/// away; the pool lives as long as any node it handed out. Thread-safe (a mutex around the free
+/// list).
+class CountsPool : public std::enable_shared_from_this<CountsPool> {
  public:
-  [[nodiscard]] static std::shared_ptr<NetworkPool> create() {
-    return std::shared_ptr<NetworkPool>(new NetworkPool());
+  [[nodiscard]] static std::shared_ptr<CountsPool> create() {
+    return std::shared_ptr<CountsPool>(new CountsPool());
   }
-  NetworkPool(const NetworkPool&) = delete;
-  NetworkPool& operator=(const NetworkPool&) = delete;
-  ~NetworkPool();
+  CountsPool(const CountsPool&) = delete;
+  CountsPool& operator=(const CountsPool&) = delete;
+  ~CountsPool();
 
   /// Nodes waiting for reuse.
   [[nodiscard]] std::size_t num_free() const;
@@ -149,79 +219,87 @@ class NetworkPool : public std::enable_shared_from_this<NetworkPool> {
   [[nodiscard]] std::size_t num_created() const;
 
  private:
-  friend class SharedNetwork;
-  NetworkPool() = default;
-  detail::SharedNetworkNode* acquire();
-  void release(detail::SharedNetworkNode* node) noexcept;
+  friend class SharedCounts;
+  CountsPool() = default;
+  detail::CountsNode* acquire();
+  void release(detail::CountsNode* node) noexcept;
 
   mutable std::mutex mutex_;
-  std::vector<detail::SharedNetworkNode*> free_;  // owned
+  std::vector<detail::CountsNode*> free_;  // owned
   std::size_t created_ = 0;
 };
 
-/// A reference-counted handle to a bn::Network with copy-on-write: copies share the network;
-/// mutate() clones it (into a pooled node) when it is shared. Copying is noexcept and
+/// A reference-counted handle to (ActionGraph, counts block) with copy-on-write: copies share
+/// the block; mutate() clones it (into a pooled node) when it is shared. Copying is noexcept and
 /// allocation-free (an atomic increment).
-class SharedNetwork {
+class SharedCounts {
  public:
-  SharedNetwork() noexcept = default;
-  /// Takes `network` into a node of `pool` (a plain heap node when pool is null).
-  SharedNetwork(bn::Network network, const std::shared_ptr<NetworkPool>& pool);
-  SharedNetwork(const SharedNetwork& other) noexcept : node_(other.node_) {
+  SharedCounts() noexcept = default;
+  /// A node of `pool` (a plain heap node when pool is null) holding `graph` and `counts`
+  /// (graph->block_size() values; InvalidArgument otherwise).
+  SharedCounts(std::shared_ptr<const ActionGraph> graph, std::span<const double> counts,
+               const std::shared_ptr<CountsPool>& pool);
+  SharedCounts(const SharedCounts& other) noexcept : node_(other.node_) {
     if (node_) node_->refs.fetch_add(1, std::memory_order_relaxed);
   }
-  SharedNetwork(SharedNetwork&& other) noexcept : node_(std::exchange(other.node_, nullptr)) {}
-  SharedNetwork& operator=(const SharedNetwork& other) noexcept {
+  SharedCounts(SharedCounts&& other) noexcept : node_(std::exchange(other.node_, nullptr)) {}
+  SharedCounts& operator=(const SharedCounts& other) noexcept {
     if (node_ != other.node_) {
-      SharedNetwork copy(other);
+      SharedCounts copy(other);
       std::swap(node_, copy.node_);
     }
     return *this;
   }
-  SharedNetwork& operator=(SharedNetwork&& other) noexcept {
+  SharedCounts& operator=(SharedCounts&& other) noexcept {
     if (this != &other) {
       reset();
       node_ = std::exchange(other.node_, nullptr);
     }
     return *this;
   }
-  ~SharedNetwork() { reset(); }
+  ~SharedCounts() { reset(); }
 
   [[nodiscard]] explicit operator bool() const noexcept { return node_ != nullptr; }
-  /// The network (the handle must not be empty).
-  [[nodiscard]] const bn::Network& get() const noexcept { return node_->network; }
-  /// The network for writing: clones it first when another handle shares it.
-  [[nodiscard]] bn::Network& mutate() {
-    if (node_->refs.load(std::memory_order_acquire) != 1) clone();
-    return node_->network;
+  /// The graph (the handle must not be empty).
+  [[nodiscard]] const ActionGraph& graph() const noexcept { return *node_->graph; }
+  [[nodiscard]] const std::shared_ptr<const ActionGraph>& graph_ptr() const noexcept {
+    return node_->graph;
   }
-  /// The network for writing WITHOUT cloning: every handle sharing it sees the change. For
-  /// strictly nested increment-and-undo in one thread (e.g. a planner's simulation that restores
-  /// the counts it added); note that x + 1 - 1 == x holds exactly only for counts that are
-  /// representable with one more bit (integers, halves, ...), so restore saved values when
-  /// prior counts are arbitrary fractions.
-  [[nodiscard]] bn::Network& get_unchecked() noexcept { return node_->network; }
-  /// How many handles share the network (0 for an empty handle).
+  /// The counts block.
+  [[nodiscard]] std::span<const double> counts() const noexcept { return node_->data; }
+  /// The counts for writing: cloned first when another handle shares them.
+  [[nodiscard]] std::span<double> mutate() {
+    if (node_->refs.load(std::memory_order_acquire) != 1) clone();
+    return node_->data;
+  }
+  /// The counts for writing WITHOUT cloning: every handle sharing them sees the change. For
+  /// strictly nested increment-and-undo in one thread (e.g. a planner's simulation that removes
+  /// the counts it added). x + 1 - 1 == x holds exactly for counts with a few fractional bits
+  /// (integers, halves, tenths of integers up to 2^40 are fine as long as the sum stays exact);
+  /// restore saved values when prior counts are arbitrary fractions.
+  [[nodiscard]] std::span<double> get_unchecked() noexcept { return node_->data; }
+  /// How many handles share the block (0 for an empty handle).
   [[nodiscard]] std::uint32_t use_count() const noexcept {
     return node_ ? node_->refs.load(std::memory_order_acquire) : 0;
   }
-  /// Do two handles share one network?
-  [[nodiscard]] bool shares_with(const SharedNetwork& other) const noexcept {
+  /// Do two handles share one block?
+  [[nodiscard]] bool shares_with(const SharedCounts& other) const noexcept {
     return node_ == other.node_;
   }
   void reset() noexcept;
 
  private:
   void clone();
-  static void destroy(detail::SharedNetworkNode* node) noexcept;
-  detail::SharedNetworkNode* node_ = nullptr;
+  static void destroy(detail::CountsNode* node) noexcept;
+  detail::CountsNode* node_ = nullptr;
 };
 
 // ---- The particle -----------------------------------------------------------------------
 
-/// One hyper-state (s, G, chi): the state's feature values and, per action, a network whose
-/// structure is the action's graph and whose tables are the Dirichlet counts. Cheap to copy
-/// (networks are shared, see SharedNetwork). Made by a BayesAdaptiveModel.
+/// One hyper-state (s, G, chi): the state's feature values and, per action, the graph and the
+/// counts of its learned outputs (see the file comment). Cheap to copy. Made by a
+/// BayesAdaptiveModel; read its counts with the model's helpers (count(), expected(),
+/// learned_table(), network()).
 class BayesAdaptiveParticle {
  public:
   BayesAdaptiveParticle() = default;
@@ -240,28 +318,45 @@ class BayesAdaptiveParticle {
   [[nodiscard]] std::span<int> node_values() noexcept { return values_; }
   [[nodiscard]] std::span<const int> node_values() const noexcept { return values_; }
 
-  /// Action a's network (graph = structure(), counts = tables).
-  [[nodiscard]] const bn::Network& model(int action) const { return models_[action].get(); }
-  /// Action a's network for writing (cloned first when shared with another particle).
-  [[nodiscard]] bn::Network& mutable_model(int action) { return models_[action].mutate(); }
-  /// Whether action a's network is shared with another particle.
-  [[nodiscard]] bool model_is_shared(int action) const { return models_[action].use_count() > 1; }
-  /// The handle of action a's network (e.g. for get_unchecked(); see SharedNetwork).
-  [[nodiscard]] SharedNetwork& shared_model(int action) { return models_[action]; }
-  [[nodiscard]] const SharedNetwork& shared_model(int action) const { return models_[action]; }
-  /// The graph of action a.
-  [[nodiscard]] const bn::TwoSliceStructure& graph(int action) const {
-    return models_[action].get().structure();
+  /// Action a's graph and counts layout.
+  [[nodiscard]] const ActionGraph& action_graph(int action) const {
+    return models_[action].graph();
   }
+  /// Action a's graph.
+  [[nodiscard]] const bn::TwoSliceStructure& graph(int action) const {
+    return models_[action].graph().structure();
+  }
+  /// Action a's counts block (layout: action_graph(a)).
+  [[nodiscard]] std::span<const double> counts(int action) const {
+    return models_[action].counts();
+  }
+  /// Action a's counts for writing (cloned first when shared with another particle).
+  [[nodiscard]] std::span<double> mutable_counts(int action) { return models_[action].mutate(); }
+  /// Whether action a's counts are shared with another particle.
+  [[nodiscard]] bool counts_are_shared(int action) const {
+    return models_[action].use_count() > 1;
+  }
+  /// The handle of action a (e.g. for get_unchecked(); see SharedCounts).
+  [[nodiscard]] SharedCounts& shared_counts(int action) { return models_[action]; }
+  [[nodiscard]] const SharedCounts& shared_counts(int action) const { return models_[action]; }
 
  private:
   friend class BayesAdaptiveModel;
   int n_ = 0;
   std::vector<int> values_;            // [s, s', o]
-  std::vector<SharedNetwork> models_;  // per action
+  std::vector<SharedCounts> models_;  // per action
 };
 
 // ---- The model --------------------------------------------------------------------------
+
+/// One overwritten cell and row total of a counts block (BayesAdaptiveModel::add_counts_logged),
+/// so that undo_counts can restore the block bit for bit.
+struct CountsUndo {
+  double* cell = nullptr;
+  double cell_value = 0.0;
+  double* total = nullptr;
+  double total_value = 0.0;
+};
 
 /// How prior particles get their graphs.
 enum class PriorGraphs {
@@ -274,8 +369,8 @@ class BayesAdaptiveModel {
  public:
   /// Validates the spec: sizes, node layout, cardinalities of the start network, the forbidden
   /// edge classes, that unlearned outputs have no candidate edges, that the required edges are
-  /// acyclic, and that prior_counts is set. Throws fbrl::InvalidArgument naming the first
-  /// problem.
+  /// acyclic, that prior_counts is set and fills well-shaped non-negative tables. Throws
+  /// fbrl::InvalidArgument naming the first problem.
   explicit BayesAdaptiveModel(BayesAdaptiveSpec spec);
   /// Not copyable or movable (the hot path keeps pointers into it); share it by shared_ptr.
   BayesAdaptiveModel(const BayesAdaptiveModel&) = delete;
@@ -299,14 +394,16 @@ class BayesAdaptiveModel {
     return learned_flag_[static_cast<std::size_t>(action) * num_outputs() + output] != 0;
   }
   /// The learned outputs of action a, ascending.
-  [[nodiscard]] std::span<const int> learned_outputs(int action) const { return learned_[action]; }
+  [[nodiscard]] std::span<const int> learned_outputs(int action) const {
+    return learned_[action];
+  }
   /// Actions whose structure prior has at least one candidate edge (the proposal picks among
   /// these), ascending.
   [[nodiscard]] std::span<const int> actions_with_candidates() const noexcept {
     return with_candidates_;
   }
-  /// The pool new particles' networks come from.
-  [[nodiscard]] const std::shared_ptr<NetworkPool>& pool() const noexcept { return pool_; }
+  /// The pool new particles' counts come from.
+  [[nodiscard]] const std::shared_ptr<CountsPool>& pool() const noexcept { return pool_; }
 
   // -- Graphs ------------------------------------------------------------------------------
 
@@ -321,6 +418,11 @@ class BayesAdaptiveModel {
   [[nodiscard]] bn::TwoSliceStructure sample_structure(int action, bn::Rng& rng) const;
   /// sum over actions of the structure prior's log_prior (-inf when one is not admitted).
   [[nodiscard]] double log_structure_prior(std::span<const bn::TwoSliceStructure> graphs) const;
+  /// The interned ActionGraph of `structure` for `action` (made on first use; thread-safe).
+  /// Throws fbrl::InvalidArgument when the structure's layout or the fixed parents of an
+  /// unlearned output differ from the model's.
+  [[nodiscard]] std::shared_ptr<const ActionGraph> action_graph(
+      int action, const bn::TwoSliceStructure& structure) const;
 
   // -- Prior counts ------------------------------------------------------------------------
 
@@ -331,19 +433,23 @@ class BayesAdaptiveModel {
                     bn::CountTable& out) const;
   /// Action a's network of prior counts under `graph`.
   [[nodiscard]] bn::Network prior_network(int action, const bn::TwoSliceStructure& graph) const;
+  /// Action a's known tables: the prior network of its required graph (only the unlearned
+  /// outputs' tables are used by the steps).
+  [[nodiscard]] const bn::Network& known_network(int action) const { return known_[action]; }
 
   // -- Particles ---------------------------------------------------------------------------
 
-  /// A particle with the given per-action networks of counts (layout checked: InvalidArgument)
-  /// and state 0.
-  [[nodiscard]] BayesAdaptiveParticle make_particle(std::vector<bn::Network> models) const;
-  /// A particle with the given per-action shared networks (layout checked) and state 0.
-  [[nodiscard]] BayesAdaptiveParticle make_particle(std::vector<SharedNetwork> models) const;
-  /// A particle with prior counts under `graphs` (one per action) and state 0.
+  /// A particle whose action-a graph and learned counts are those of networks[a] (one network
+  /// per action; its unlearned tables are ignored: they are the model's). State 0. Throws
+  /// fbrl::InvalidArgument on a layout mismatch.
+  [[nodiscard]] BayesAdaptiveParticle make_particle(std::span<const bn::Network> networks) const;
+  /// A particle from per-action counts handles (their graphs must be this model's). State 0.
+  [[nodiscard]] BayesAdaptiveParticle make_particle(std::vector<SharedCounts> models) const;
+  /// A particle with prior counts under `graphs` (one per action). State 0.
   [[nodiscard]] BayesAdaptiveParticle make_prior_particle(
       std::span<const bn::TwoSliceStructure> graphs) const;
   /// n particles of the prior belief: graphs per `graphs`, prior counts, states from the start
-  /// distribution. With PriorGraphs::required all particles share one network per action.
+  /// distribution. Particles with the same graph share their (prior) counts until updated.
   [[nodiscard]] std::vector<BayesAdaptiveParticle> sample_prior_particles(std::size_t n,
                                                                           PriorGraphs graphs,
                                                                           bn::Rng& rng) const;
@@ -357,6 +463,21 @@ class BayesAdaptiveModel {
     sample_start_state(particle.mutable_state(), rng);
   }
 
+  // -- Reading a particle's model ----------------------------------------------------------
+
+  /// The count of (output, config, value) in the particle's model of `action` (learned outputs
+  /// from its counts, unlearned ones from the known tables).
+  [[nodiscard]] double count(const BayesAdaptiveParticle& x, int action, int output, int config,
+                             int value) const;
+  /// The row total of (output, config).
+  [[nodiscard]] double total(const BayesAdaptiveParticle& x, int action, int output,
+                             int config) const;
+  /// The table of counts of one output of the particle's model of `action`.
+  [[nodiscard]] bn::CountTable table(const BayesAdaptiveParticle& x, int action,
+                                     int output) const;
+  /// The particle's model of `action` as a bn::Network of counts (allocates).
+  [[nodiscard]] bn::Network network(const BayesAdaptiveParticle& x, int action) const;
+
   // -- Steps -------------------------------------------------------------------------------
 
   /// The importance-sampling step (see the file comment): samples s' from the particle's
@@ -364,73 +485,72 @@ class BayesAdaptiveModel {
   /// [x the evidence factor], increments the learned counts with (s, a, s', o) when that weight
   /// is positive, and moves the particle to s'. Throws fbrl::InvalidArgument on an observation
   /// of the wrong size; the action and values are checked in debug builds only. No allocation
-  /// unless a shared network must be cloned and the pool is empty.
+  /// unless shared counts must be cloned and the pool is empty.
   double propagate(BayesAdaptiveParticle& particle, int action, const Percept& percept,
                    bn::Rng& rng) const;
 
-  /// Samples the next-state part of `values` ([s, s', o], s filled) from the expected CPTs of
-  /// `network`, action `action`'s network of a particle: learned outputs from its counts,
-  /// unlearned ones from the model's shared known tables (the same numbers, hot in cache; a
-  /// deterministic known row costs no random draw). Next-state outputs only, in an order that
-  /// respects intra-slice edges. No allocation.
-  void sample_next_state(const bn::Network& network, int action, std::span<int> values,
+  /// Samples the next-state part of `values` ([s, s', o], s filled) from the particle's
+  /// expected model of `action` (learned outputs from its counts, unlearned ones from the
+  /// model's known tables; a deterministic known row costs no random draw), in an order that
+  /// respects intra-slice edges. `values` may be the particle's own node_values(). No
+  /// allocation.
+  void sample_next_state(const BayesAdaptiveParticle& x, int action, std::span<int> values,
                          bn::Rng& rng) const {
-    const ActionPlan& plan = plans_[action];
-    if (!plan.intra_slice) {
-      for (const KnownOutput& k : plan.known_next) sample_known(k, values, rng);
-      const auto& st = network.structure();
-      for (int j : plan.learned_next) {
-        values[n_ + j] = network.table(j).sample(st.parent_config(j, values), rng);
-      }
-      return;
-    }
-    const auto& st = network.structure();
-    const bn::Network& known = known_[action];
-    for (int j : st.topological_order()) {
-      if (j >= n_) continue;
-      const bn::CountTable& t = is_learned(action, j) ? network.table(j) : known.table(j);
-      values[n_ + j] = t.sample(st.parent_config(j, values), rng);
-    }
+    const SharedCounts& h = x.models_[action];
+    sample_next_state(h.graph(), h.counts().data(), action, values, rng);
   }
-  /// Samples the observation part of `values` ([s, s', o], s and s' filled) from `network`
-  /// (learned outputs) and the known tables, in topological order. No allocation.
-  void sample_observation(const bn::Network& network, int action, std::span<int> values,
-                          bn::Rng& rng) const {
-    const auto& st = network.structure();
-    const bn::Network& known = known_[action];
-    for (int j : st.topological_order()) {
-      if (j < n_) continue;
-      const bn::CountTable& t = is_learned(action, j) ? network.table(j) : known.table(j);
-      values[n_ + j] = t.sample(st.parent_config(j, values), rng);
-    }
-  }
-  /// P(o | s') under the expected CPTs of action `action`'s observation outputs (learned ones
-  /// from `network`), o and s' read from `values`. No allocation.
-  [[nodiscard]] double observation_probability(const bn::Network& network, int action,
+  /// Samples the observation part of `values` ([s, s', o], s and s' filled). No allocation.
+  void sample_observation(const BayesAdaptiveParticle& x, int action, std::span<int> values,
+                          bn::Rng& rng) const;
+  /// P(o | s') under the particle's expected model of `action`, o and s' read from `values`.
+  /// No allocation.
+  [[nodiscard]] double observation_probability(const BayesAdaptiveParticle& x, int action,
                                                std::span<const int> values) const {
-    const ActionPlan& plan = plans_[action];
-    double p = 1.0;
-    for (const KnownOutput& k : plan.known_obs) {
-      p *= k.table->expected(known_config(k, values), values[n_ + k.output]);
+    const SharedCounts& h = x.models_[action];
+    return observation_probability(h.graph(), h.counts().data(), action, values);
+  }
+  /// add_counts with amount 1 that first appends the cells and totals it overwrites to `log`
+  /// (only outputs with index < `outputs_end`: n_ + m_ for a whole step, n_ for the next-state
+  /// part only). Planners increment during a simulation and undo_counts at its end; restoring
+  /// saved values (not subtracting 1) keeps fractional counts exact. Allocation-free once `log`
+  /// has grown.
+  void add_counts_logged(const ActionGraph& graph, std::span<double> counts,
+                         std::span<const int> values, std::vector<CountsUndo>& log,
+                         int outputs_end = -1) const {
+    double* block = counts.data();
+    for (const auto& l : graph.learned()) {
+      if (outputs_end >= 0 && l.output >= outputs_end) break;
+      const int c = graph.config(l, values);
+      double* cell =
+          block + l.counts + static_cast<std::int64_t>(c) * l.cardinality + values[n_ + l.output];
+      double* row_total = block + l.totals + c;
+      log.push_back(CountsUndo{cell, *cell, row_total, *row_total});
+      *cell += 1.0;
+      *row_total += 1.0;
     }
-    const auto& st = network.structure();
-    for (int j : plan.learned_obs) {
-      p *= network.table(j).expected(st.parent_config(j, values), values[n_ + j]);
+  }
+  /// Restores every logged cell, newest first, and clears the log.
+  static void undo_counts(std::vector<CountsUndo>& log) noexcept {
+    for (auto it = log.rbegin(); it != log.rend(); ++it) {
+      *it->cell = it->cell_value;
+      *it->total = it->total_value;
     }
-    return p;
+    log.clear();
   }
   /// Adds `amount` to the counts of (s, a, s', o) in `values` on every learned output of
-  /// `action` (Algorithm "FBA-POMCP-step"'s count update; amount -1 undoes it). No allocation.
-  void add_counts(bn::Network& network, int action, std::span<const int> values,
+  /// `action` of `counts` (a block of x.action_graph(action)'s layout: x.mutable_counts(a), or
+  /// x.shared_counts(a).get_unchecked() for in-place increment-and-undo). Algorithm
+  /// "FBA-POMCP-step"'s count update; amount -1 undoes it. No allocation.
+  void add_counts(const ActionGraph& graph, std::span<double> counts, std::span<const int> values,
                   double amount = 1.0) const {
-    const auto& st = network.structure();
-    for (int j : learned_[action]) {
-      network.table(j).add(st.parent_config(j, values), values[n_ + j], amount);
+    double* block = counts.data();
+    for (const auto& l : graph.learned()) {
+      const int c = graph.config(l, values);
+      block[l.counts + static_cast<std::int64_t>(c) * l.cardinality + values[n_ + l.output]] +=
+          amount;
+      block[l.totals + c] += amount;
     }
   }
-  /// Action a's known tables: the prior network of its required graph (learned outputs hold
-  /// their prior counts there too, unused by the steps).
-  [[nodiscard]] const bn::Network& known_network(int action) const { return known_[action]; }
 
  private:
   // An unlearned output's fixed parents and CPT, flattened for the hot path.
@@ -445,21 +565,80 @@ class BayesAdaptiveModel {
     bool intra_slice = false;  // some next-state output may have a next-state parent
     std::vector<KnownOutput> known_next;
     std::vector<KnownOutput> known_obs;
-    std::vector<int> learned_next;
-    std::vector<int> learned_obs;
+    std::vector<int> known_index;  // per output: index into known_next/known_obs, or -1
   };
+
   [[nodiscard]] int known_config(const KnownOutput& k, std::span<const int> values) const {
     int config = 0;
     for (int i = k.begin; i < k.end; ++i) config += values[parents_[i]] * strides_[i];
     return config;
   }
-  void sample_known(const KnownOutput& k, std::span<int> values, bn::Rng& rng) const {
+  [[nodiscard]] int sample_known(const KnownOutput& k, std::span<const int> values,
+                                 bn::Rng& rng) const {
     const int config = known_config(k, values);
     const int det = deterministic_[k.det_begin + config];
-    values[n_ + k.output] = det >= 0 ? det : k.table->sample(config, rng);
+    return det >= 0 ? det : k.table->sample(config, rng);
   }
- private:
-  void check_network(int action, const bn::Network& network) const;
+  // CountTable::sample on a block row: never a zero cell; an empty row is uniform.
+  [[nodiscard]] static int sample_row(const double* row, double total, int cardinality,
+                                      bn::Rng& rng) {
+    if (!(total > 0.0)) {
+      return static_cast<int>(rng.below(static_cast<std::uint64_t>(cardinality)));
+    }
+    const double u = rng.uniform() * total;
+    double acc = 0.0;
+    int last = 0;
+    for (int v = 0; v < cardinality; ++v) {
+      if (row[v] > 0.0) {
+        acc += row[v];
+        if (u < acc) return v;
+        last = v;
+      }
+    }
+    return last;
+  }
+  [[nodiscard]] int sample_learned(const ActionGraph& g, const ActionGraph::LearnedOutput& l,
+                                   const double* block, std::span<const int> values,
+                                   bn::Rng& rng) const {
+    const int c = g.config(l, values);
+    return sample_row(block + l.counts + static_cast<std::int64_t>(c) * l.cardinality,
+                      block[l.totals + c], l.cardinality, rng);
+  }
+  void sample_next_state(const ActionGraph& g, const double* block, int action,
+                         std::span<int> values, bn::Rng& rng) const {
+    const ActionPlan& plan = plans_[action];
+    if (!plan.intra_slice) {
+      for (const KnownOutput& k : plan.known_next) values[n_ + k.output] = sample_known(k, values, rng);
+      for (const auto& l : g.learned()) {
+        if (l.output >= n_) break;  // learned() is ascending: the rest are observations
+        values[n_ + l.output] = sample_learned(g, l, block, values, rng);
+      }
+      return;
+    }
+    for (int j : g.structure().topological_order()) {
+      if (j >= n_) continue;
+      const int li = g.learned_index(j);
+      values[n_ + j] = li >= 0 ? sample_learned(g, g.learned()[li], block, values, rng)
+                               : sample_known(plan.known_next[plan.known_index[j]], values, rng);
+    }
+  }
+  [[nodiscard]] double observation_probability(const ActionGraph& g, const double* block,
+                                               int action, std::span<const int> values) const {
+    double p = 1.0;
+    for (const KnownOutput& k : plans_[action].known_obs) {
+      p *= k.table->expected(known_config(k, values), values[n_ + k.output]);
+    }
+    for (const auto& l : g.learned()) {
+      if (l.output < n_) continue;
+      const int c = g.config(l, values);
+      const double t = block[l.totals + c];
+      const double cell = block[l.counts + static_cast<std::int64_t>(c) * l.cardinality +
+                                values[n_ + l.output]];
+      p *= t > 0.0 ? cell / t : 1.0 / l.cardinality;
+    }
+    return p;
+  }
+  void check_network(int action, const bn::TwoSliceStructure& structure) const;
   void build_plans();
 
   BayesAdaptiveSpec spec_;
@@ -468,12 +647,17 @@ class BayesAdaptiveModel {
   std::vector<std::vector<int>> learned_;  // per action
   std::vector<char> learned_flag_;         // [action * (n + m) + output]
   std::vector<int> with_candidates_;
-  std::shared_ptr<NetworkPool> pool_;
+  std::shared_ptr<CountsPool> pool_;
   std::vector<bn::Network> known_;  // per action
   std::vector<ActionPlan> plans_;   // per action
   std::vector<int> parents_;
   std::vector<int> strides_;
   std::vector<int> deterministic_;
+
+  // Interned graphs: (action, parent lists) -> graph.
+  mutable std::mutex graphs_mutex_;
+  mutable std::map<std::vector<int>, std::weak_ptr<const ActionGraph>> graphs_;
+  mutable std::size_t graphs_purge_at_ = 64;
 };
 
 inline double BayesAdaptiveModel::propagate(BayesAdaptiveParticle& particle, int action,
@@ -486,19 +670,18 @@ inline double BayesAdaptiveModel::propagate(BayesAdaptiveParticle& particle, int
                           std::to_string(m_) + " observation features");
   }
   const std::span<int> values(particle.values_);
-  const bn::Network& network = particle.models_[action].get();
-  sample_next_state(network, action, values, rng);
+  SharedCounts& handle = particle.models_[action];
+  const ActionGraph& graph = handle.graph();
+  sample_next_state(graph, handle.counts().data(), action, values, rng);
   for (int k = 0; k < m_; ++k) values[2 * n_ + k] = percept.observation[k];
-  double weight = observation_probability(network, action, values);
+  double weight = observation_probability(graph, handle.counts().data(), action, values);
   if (weight > 0.0 && spec_.evidence) {
     const std::span<const int> s = values.first(static_cast<std::size_t>(n_));
     const std::span<const int> s_next =
         values.subspan(static_cast<std::size_t>(n_), static_cast<std::size_t>(n_));
     weight *= spec_.evidence(s, action, s_next, percept.reward, percept.terminal);
   }
-  if (weight > 0.0 && !learned_[action].empty()) {
-    add_counts(particle.models_[action].mutate(), action, values);
-  }
+  if (weight > 0.0 && !graph.learned().empty()) add_counts(graph, handle.mutate(), values);
   for (int i = 0; i < n_; ++i) values[i] = values[n_ + i];
   return weight;
 }

@@ -169,6 +169,7 @@ class BayesAdaptiveGibbs {
   const bn::CountTable& prior_table(int action, int output, std::span<const int> parents);
   void count_family(int action, int output, std::span<const int> parents,
                     std::vector<double>& hist) const;
+  void add_row(bn::Network& network, int action, std::span<const int> row) const;
   void rebuild_networks(int action);  // counts_ and theta_ of `action` for graphs_[action]
   void recount();                     // rows_ and counts_ from the current sequences
   void draw_parameters(bn::Rng& rng, bool expected);
@@ -202,7 +203,7 @@ class BayesAdaptiveGibbs {
   std::vector<double> hist2_;
   std::vector<double> row_scratch_;
   std::vector<int> parents_scratch_;
-  std::vector<SharedNetwork> fixed_;  // per action without learned outputs
+  std::vector<SharedCounts> fixed_;      // per action without learned outputs
 
   double log_likelihood_ = 0.0;
   MhStatistics stats_;

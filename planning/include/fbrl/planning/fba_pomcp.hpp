@@ -5,10 +5,11 @@
 //
 // A belief particle is a hyper-state (s, G, chi): a factored state, a graph per action and the
 // Dirichlet counts of every CPT row of that graph (fbrl::inference::BayesAdaptiveParticle: the
-// state values plus one copy-on-write bn::Network of counts per action). One simulated step for
-// action a (Algorithm FBA-POMCP-step):
+// state values plus, per action, the graph and one copy-on-write block with the counts of the
+// LEARNED outputs; unlearned outputs have known CPTs stored once in the BayesAdaptiveModel). One
+// simulated step for action a (Algorithm FBA-POMCP-step):
 //
-//   1. s', o ~ the EXPECTED CPTs of the particle's network for a (count / row total), every
+//   1. s', o ~ the EXPECTED CPTs of the particle's model of a (count / row total), every
 //      output node in topological order;
 //   2. for every LEARNED output node x of a with value v and parent configuration e:
 //      chi[a][x][e][v] += 1 (in place);
@@ -19,24 +20,25 @@
 // `FbaModel` is a GenerativeModel whose State is (the node values [s, s', o], a pointer to the
 // particle drawn at the root, an undo log). `FbaRootSampler` draws the particle by weight from a
 // BayesAdaptiveFilter and points the State at it. The increments of step 2 write straight into
-// the particle's networks and log (cell, saved count, saved row total); `end_simulation`, which
+// the particle's counts block and log (cell, saved count, saved row total) through
+// BayesAdaptiveModel::add_counts_logged; `end_simulation`, which
 // POMCP calls when a simulation ends, writes the saved values back newest first, so every count
 // and every cached row total is bit-for-bit what it was (saved values, not "- 1": x + 1 - 1 != x
 // for fractional prior counts). No count table is copied per simulation and no memory is
 // allocated once the buffers have grown.
 //
-// # Why writing into shared copy-on-write networks is safe
+// # Why writing into shared copy-on-write counts is safe
 //
-// After resampling many particles share one network per action (inference::SharedNetwork). The
-// simulation writes through `SharedNetwork::get_unchecked()`, i.e. into the network EVERY sharer
-// sees, without cloning. This is sound because:
+// After resampling many particles share one counts block per action (inference::SharedCounts).
+// The simulation writes through `SharedCounts::get_unchecked()`, i.e. into the block EVERY
+// sharer sees, without cloning. This is sound because:
 //   * planning is single-threaded: one planner searches one belief, simulations run one after
 //     the other, and the belief is never updated (propagate, resampling, reinvigoration) while a
 //     search runs;
 //   * every increment of a simulation is undone exactly in end_simulation, before the next
 //     simulation draws its root particle, i.e. before any other particle (sharer or not) is
 //     read again;
-//   * increments change cell values only (never a table's shape), so the pointers in the undo
+//   * increments change cell values only (never a block's size), so the pointers in the undo
 //     log stay valid, and the reference counts are not touched.
 // Do not run two searches over the same belief concurrently, and discard the belief if an
 // exception escapes a search (the simulation in flight may not have been undone).
@@ -107,14 +109,6 @@ struct FbaOptions {
 /// (all scratch lives in the State), but one belief must be searched by one planner at a time.
 class FbaModel {
  public:
-  /// One logged increment: the cell's table and position and its values before the increment.
-  struct Undo {
-    bn::CountTable* table;
-    int config;
-    int value;
-    double count;
-    double total;
-  };
   /// Root-sample draws of one (action, output): probabilities per (config, value) and the
   /// simulation number that drew each config's row.
   struct RowDraws {
@@ -126,8 +120,7 @@ class FbaModel {
     std::vector<int> values;                               ///< [s, s', o]
     inference::BayesAdaptiveParticle* particle = nullptr;  ///< the root particle's model
     std::uint64_t generation = 1;                          ///< simulation number (root_sample)
-    std::vector<Undo> undo;                                ///< increments of this simulation
-    std::vector<int> configs;                              ///< scratch: parent config per output
+    std::vector<inference::CountsUndo> undo;               ///< increments of this simulation
     std::vector<RowDraws> draws;                           ///< root_sample: per (action, output)
   };
   using Action = int;
@@ -177,10 +170,7 @@ class FbaModel {
   /// Restores every count the simulation changed, newest first (exact), and starts a new
   /// simulation number for root sampling.
   void end_simulation(State& st) const noexcept {
-    for (auto it = st.undo.rbegin(); it != st.undo.rend(); ++it) {
-      it->table->restore(it->config, it->value, it->count, it->total);
-    }
-    st.undo.clear();
+    inference::BayesAdaptiveModel::undo_counts(st.undo);
     ++st.generation;
   }
 
@@ -189,67 +179,70 @@ class FbaModel {
   void sample_outputs(State& st, int a, bn::Rng& rng) const {
     assert(st.particle != nullptr && a >= 0 && a < num_actions_);
     assert(st.values.size() == static_cast<std::size_t>(2 * n_ + m_));
-    const std::size_t outputs = static_cast<std::size_t>(n_ + m_);
-    if (st.configs.size() != outputs) st.configs.resize(outputs);
     const std::span<int> v(st.values);
-    int* configs = st.configs.data();
     inference::BayesAdaptiveParticle& particle = *st.particle;
-    const bn::Network& net = particle.model(a);
-    const bn::TwoSliceStructure& structure = net.structure();
 
     if (options_.counts == FbaCounts::root_sample) {
-      if (st.draws.size() != static_cast<std::size_t>(num_actions_) * outputs) {
-        st.draws.resize(static_cast<std::size_t>(num_actions_) * outputs);
-      }
-      for (int j : structure.topological_order()) {
-        if (!kObservation && j >= n_) continue;
-        const int c = structure.parent_config(j, v);
-        const bn::CountTable& table = net.table(j);
-        if (model_->is_learned(a, j)) {
-          v[n_ + j] = sample_drawn(st, a, j, table, c, rng);
-        } else {
-          v[n_ + j] = table.sample(c, rng);
-        }
-      }
+      sample_root_drawn<kObservation>(st, a, rng);
       return;
     }
-
-    for (int j : structure.topological_order()) {
-      if (!kObservation && j >= n_) continue;
-      const int c = structure.parent_config(j, v);
-      configs[j] = c;
-      v[n_ + j] = net.table(j).sample(c, rng);
-    }
+    // Expected CPTs: learned outputs from the particle's counts, unlearned from the known tables.
+    model_->sample_next_state(particle, a, v, rng);
+    if constexpr (kObservation) model_->sample_observation(particle, a, v, rng);
     if (options_.counts == FbaCounts::incremental) {
-      bn::Network& counts = particle.shared_model(a).get_unchecked();
-      const std::span<const int> learned = kObservation ? std::span<const int>(learned_[a])
-                                                        : std::span<const int>(learned_state_[a]);
-      for (int j : learned) {
-        bn::CountTable& table = counts.table(j);
-        const int c = configs[j];
-        const int x = v[n_ + j];
-        st.undo.push_back(Undo{&table, c, x, table.count(c, x), table.total(c)});
-        table.add(c, x, 1.0);
+      inference::SharedCounts& handle = particle.shared_counts(a);
+      const inference::ActionGraph& graph = handle.graph();
+      if (!graph.learned().empty()) {
+        // In place, without cloning shared counts: see "Why writing into shared copy-on-write
+        // counts is safe" in the file comment. Logged for end_simulation.
+        model_->add_counts_logged(graph, handle.get_unchecked(), v, st.undo,
+                                  kObservation ? -1 : n_);
       }
     }
   }
 
-  // A value from the root-sampled row (c) of learned output j of action a, drawing the row
-  // from Dir(counts) the first time this simulation needs it.
-  int sample_drawn(State& st, int a, int j, const bn::CountTable& table, int c,
-                   bn::Rng& rng) const {
-    RowDraws& d = st.draws[static_cast<std::size_t>(a) * (n_ + m_) + j];
-    const int card = table.cardinality();
-    const std::size_t cells = static_cast<std::size_t>(table.num_configs()) * card;
+  // Root sampling: learned outputs from rows drawn from Dir(counts) once per simulation (lazily,
+  // per visited row), unlearned outputs from the known tables, in topological order.
+  template <bool kObservation>
+  void sample_root_drawn(State& st, int a, bn::Rng& rng) const {
+    const std::size_t outputs = static_cast<std::size_t>(n_ + m_);
+    if (st.draws.size() != static_cast<std::size_t>(num_actions_) * outputs) {
+      st.draws.resize(static_cast<std::size_t>(num_actions_) * outputs);
+    }
+    const std::span<int> v(st.values);
+    const inference::BayesAdaptiveParticle& particle = *st.particle;
+    const inference::ActionGraph& graph = particle.action_graph(a);
+    const std::span<const double> block = particle.counts(a);
+    const bn::Network& known = model_->known_network(a);
+    const bn::TwoSliceStructure& known_structure = known.structure();
+    for (int j : graph.structure().topological_order()) {
+      if (!kObservation && j >= n_) continue;
+      const int li = graph.learned_index(j);
+      if (li >= 0) {
+        const inference::ActionGraph::LearnedOutput& l = graph.learned()[li];
+        v[n_ + j] = sample_drawn(st.draws[static_cast<std::size_t>(a) * outputs + j], st.generation,
+                                 block, l, graph.config(l, v), rng);
+      } else {
+        v[n_ + j] = known.table(j).sample(known_structure.parent_config(j, v), rng);
+      }
+    }
+  }
+
+  // A value from the root-sampled row `c` of learned output `l`, drawing the row from
+  // Dir(counts) the first time simulation `generation` needs it.
+  static int sample_drawn(RowDraws& d, std::uint64_t generation, std::span<const double> block,
+                          const inference::ActionGraph::LearnedOutput& l, int c, bn::Rng& rng) {
+    const int card = l.cardinality;
+    const std::size_t cells = static_cast<std::size_t>(l.num_configs) * card;
     if (d.probabilities.size() < cells) d.probabilities.resize(cells);
-    if (d.stamp.size() < static_cast<std::size_t>(table.num_configs())) {
-      d.stamp.resize(static_cast<std::size_t>(table.num_configs()), 0);
+    if (d.stamp.size() < static_cast<std::size_t>(l.num_configs)) {
+      d.stamp.resize(static_cast<std::size_t>(l.num_configs), 0);
     }
     double* row = d.probabilities.data() + static_cast<std::size_t>(c) * card;
-    if (d.stamp[c] != st.generation) {
-      bn::dirichlet_variate(table.row(c), rng,
+    if (d.stamp[c] != generation) {
+      bn::dirichlet_variate(inference::ActionGraph::row(block, l, c), rng,
                             std::span<double>(row, static_cast<std::size_t>(card)));
-      d.stamp[c] = st.generation;
+      d.stamp[c] = generation;
     }
     const double u = rng.uniform();  // the row sums to 1 up to rounding
     double acc = 0.0;
@@ -285,12 +278,10 @@ class FbaModel {
   int m_ = 0;
   int num_actions_ = 0;
   std::vector<std::int64_t> observation_strides_;
-  std::vector<std::vector<int>> learned_;        // per action: learned outputs
-  std::vector<std::vector<int>> learned_state_;  // per action: learned next-state outputs
 };
 
 /// POMCP's root sampler over a BayesAdaptiveFilter: draws a particle by weight, copies its node
-/// values into the State and points the State at the particle's networks. The filter must stay
+/// values into the State and points the State at the particle's counts. The filter must stay
 /// unchanged (no update, no resampling) while a search uses the sampler.
 class FbaRootSampler {
  public:
