@@ -129,8 +129,16 @@ struct BayesAdaptiveGibbs::GraphMove {
   }
 
   void apply(BayesAdaptiveGibbs&, const GraphEdit& e) {
+    const int n = chain->n_;
+    bool next_state = e.edit.child < n;
+    bool observation = e.edit.child >= n;
+    if (e.edit.kind == bn::EditKind::kReverse) {
+      const int other = e.edit.parent - n;  // the parent is an output node
+      next_state = next_state || other < n;
+      observation = observation || other >= n;
+    }
     bn::apply_edit(chain->graphs_[e.action], e.edit);
-    chain->rebuild_networks(e.action);
+    chain->rebuild_networks(e.action, next_state, observation);
   }
 };
 
@@ -231,7 +239,8 @@ void BayesAdaptiveGibbs::add_row(bn::Network& network, int action,
   }
 }
 
-void BayesAdaptiveGibbs::rebuild_networks(int action) {
+void BayesAdaptiveGibbs::rebuild_networks(int action, bool transitions_changed,
+                                          bool observations_changed) {
   const bn::TwoSliceStructure& graph = graphs_[action];
   counts_[action] = bn::Network(graph);
   theta_[action] = bn::Network(graph);
@@ -246,8 +255,8 @@ void BayesAdaptiveGibbs::rebuild_networks(int action) {
   for (std::size_t r = 0; r + width <= rows.size(); r += width) {
     add_row(counts_[action], action, std::span<const int>(rows.data() + r, width));
   }
-  kernel_dirty_[action] = 1;
-  emission_dirty_[action] = 1;
+  if (transitions_changed) kernel_dirty_[action] = 1;
+  if (observations_changed) emission_dirty_[action] = 1;
 }
 
 void BayesAdaptiveGibbs::recount() {

@@ -92,7 +92,7 @@ TEST(BnCli, ScoreJsonMatchesLibrary) {
                                     "# the Asia structure\ntub: asia\nlung: smoke\nbronc: smoke\n"
                                     "either: tub, lung\nxray: either\ndysp: bronc either\n");
   const CliRun r = run("bn score --data '" + data_path.string() + "' --structure '" +
-                    structure.string() + "' --score bdeu --ess 2 --json");
+                       structure.string() + "' --score bdeu --ess 2 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   const Dataset data = read_csv(data_path.string());
@@ -108,7 +108,7 @@ TEST(BnCli, ScoreJsonMatchesLibrary) {
   EXPECT_NEAR(sum, j["score"].get<double>(), 1e-9);
   // The BIF structure gives the same total (same graph; states matched by name).
   const CliRun b = run("bn score --data '" + data_path.string() + "' --structure '" + asia() +
-                    "' --score bdeu --ess 2 --json");
+                       "' --score bdeu --ess 2 --json");
   ASSERT_EQ(b.exit_code, 0) << b.err;
   const BayesNet net = read_bif(asia());
   const Dataset schema_data = read_csv(data_path.string(), &net.space);
@@ -118,7 +118,7 @@ TEST(BnCli, ScoreJsonMatchesLibrary) {
   // BDe with the BIF as prior network, and K2, run and print finite scores.
   for (const char* kind : {"bde", "k2"}) {
     const CliRun k = run("bn score --data '" + data_path.string() + "' --structure '" + asia() +
-                      "' --score " + kind + " --ess 10 --json");
+                         "' --score " + kind + " --ess 10 --json");
     ASSERT_EQ(k.exit_code, 0) << k.err;
     EXPECT_TRUE(nlohmann::json::parse(k.out)["score"].is_number());
   }
@@ -157,8 +157,8 @@ TEST(BnCli, McmcOnThreeVariablesMatchesExactPosterior) {
   std::vector<std::vector<double>> freq(chains, std::vector<double>(9, 0.0));
   for (int k = 0; k < chains; ++k) {
     const CliRun r = run("bn mcmc --data '" + path.string() +
-                      "' --score bdeu --ess 1 --iterations 6000 --burn-in 500 --seed " +
-                      std::to_string(k + 1) + " --json");
+                         "' --score bdeu --ess 1 --iterations 6000 --burn-in 500 --seed " +
+                         std::to_string(k + 1) + " --json");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(r.out);
     for (const auto& e : j["edges"]) {
@@ -185,8 +185,9 @@ TEST(BnCli, McmcTextOutputAndMaxParents) {
   const CliRun s = run("bn sample --network '" + asia() + "' --rows 200 --seed 2");
   ASSERT_EQ(s.exit_code, 0);
   const auto data_path = write_file("asia.csv", s.out);
-  const CliRun r = run("bn mcmc --data '" + data_path.string() +
-                    "' --score k2 --iterations 2000 --burn-in 100 --seed 4 --max-parents 1 --json");
+  const CliRun r =
+      run("bn mcmc --data '" + data_path.string() +
+          "' --score k2 --iterations 2000 --burn-in 100 --seed 4 --max-parents 1 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   for (const auto& [name, parents] : j["best"]["parents"].items()) EXPECT_LE(parents.size(), 1u);

@@ -6,9 +6,10 @@
 #   ctest --test-dir build-fuzz -L fuzz                 # every seed input once (regression)
 #
 # Each fuzzer links instrumented copies of the modules it needs (fbrl_<module>_fuzz, built from the
-# module's own sources with coverage, ASan and UBSan), runs its seed corpus in corpus/<name>/ and
-# keeps what it finds in the build tree. Adding a fuzzer is one line:
-#   fbrl_add_fuzzer(<name> SOURCE <file.cpp> CORPUS corpus/<dir> MODULES <module>... [DICT <file>])
+# module's own sources with coverage, ASan and UBSan), starts from the seed corpus
+# tests/fuzz/corpus_<name>/ of fuzz_<name> (the layout .ci/run expects) and keeps what it finds in
+# the build tree, never in the seed folder. Adding a fuzzer is one line:
+#   fbrl_add_fuzzer(fuzz_<name> SOURCE <file.cpp> CORPUS corpus_<name> MODULES <module>... [DICT <file>])
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(WARNING "FBRL_FUZZ needs clang (configure with -DCMAKE_CXX_COMPILER=clang++): "
     "no fuzz targets")
@@ -86,9 +87,9 @@ function(fbrl_add_fuzzer name)
   endif()
 endfunction()
 
-fbrl_add_fuzzer(fuzz_bif SOURCE fuzz_bif.cpp CORPUS corpus/bif MODULES bn DICT bif.dict)
-fbrl_add_fuzzer(fuzz_csv SOURCE fuzz_csv.cpp CORPUS corpus/csv MODULES bn)
-fbrl_add_fuzzer(fuzz_structure SOURCE fuzz_structure.cpp CORPUS corpus/structure MODULES bn)
+fbrl_add_fuzzer(fuzz_bif SOURCE fuzz_bif.cpp CORPUS corpus_bif MODULES bn DICT bif.dict)
+fbrl_add_fuzzer(fuzz_csv SOURCE fuzz_csv.cpp CORPUS corpus_csv MODULES bn)
+fbrl_add_fuzzer(fuzz_structure SOURCE fuzz_structure.cpp CORPUS corpus_structure MODULES bn)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_pomdp.cpp)
   fbrl_add_fuzzer(fuzz_pomdp SOURCE fuzz_pomdp.cpp CORPUS corpus_pomdp MODULES domains)
 endif()

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <string>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -27,14 +28,14 @@ std::shared_ptr<const BayesAdaptiveModel> tiny_model(const TinyOptions& options 
   return std::make_shared<const BayesAdaptiveModel>(tiny_spec(options));
 }
 
-/// A 5-sigma bound on the total-variation distance between p and an estimate whose cells have
-/// variances p_k (1 - p_k) * inflation / N. For independent normal errors e_k with sd s_k,
-/// TV = 0.5 sum |e_k| has mean 0.5 sqrt(2/pi) sum s_k and variance 0.25 (1 - 2/pi) sum s_k^2;
-/// the bound is mean + 5 sd.
-double tv_bound(const std::vector<double>& p, double n, double inflation) {
+/// A 5-sigma bound on the total-variation distance between the exact p and an estimate whose
+/// cell errors are independent normals with variances `variance`: TV = 0.5 sum |e_k| has mean
+/// 0.5 sqrt(2/pi) sum s_k and variance 0.25 (1 - 2/pi) sum s_k^2; the bound is mean + 5 sd.
+/// Each variance is floored at p (1 - p) / total, that of `total` independent draws.
+double tv_bound(const std::vector<double>& variance, const std::vector<double>& p, double total) {
   double sum_s = 0.0, sum_s2 = 0.0;
-  for (double q : p) {
-    const double var = q * (1.0 - q) * inflation / n;
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    const double var = std::max(variance[k], p[k] * (1.0 - p[k]) / total);
     sum_s += std::sqrt(var);
     sum_s2 += var;
   }
@@ -65,6 +66,30 @@ std::vector<double> run_filter(const std::shared_ptr<const BayesAdaptiveModel>& 
     hist[static_cast<std::size_t>(g) * S + s] += filter.weight(i);
   }
   return hist;
+}
+
+/// `replicates` independent filters of n particles each: the pooled histogram and, per cell, the
+/// variance of the pooled estimate estimated from the spread between replicates (importance
+/// sampling with resampling has a variance that depends on how uneven the weights get, so it is
+/// measured rather than modelled).
+struct FilterEstimate {
+  std::vector<double> p;
+  std::vector<double> variance;
+};
+FilterEstimate replicate_filter(const std::shared_ptr<const BayesAdaptiveModel>& model,
+                                const History& h, const fbrl::testing::ExactPosterior& exact,
+                                std::size_t n, int replicates, bn::Rng& rng) {
+  std::vector<std::vector<double>> runs;
+  for (int r = 0; r < replicates; ++r) runs.push_back(run_filter(model, h, exact, n, rng));
+  FilterEstimate out;
+  out.p.assign(exact.joint.size(), 0.0);
+  out.variance.assign(exact.joint.size(), 0.0);
+  for (std::size_t k = 0; k < out.p.size(); ++k) {
+    for (const auto& run : runs) out.p[k] += run[k] / replicates;
+    for (const auto& run : runs) out.variance[k] += (run[k] - out.p[k]) * (run[k] - out.p[k]);
+    out.variance[k] /= static_cast<double>(replicates - 1) * replicates;
+  }
+  return out;
 }
 
 // ---- The spec --------------------------------------------------------------------------
@@ -232,6 +257,70 @@ TEST(BayesAdaptivePropagate, ZeroWeightLeavesCountsAndSharingAlone) {
   EXPECT_THROW((void)model->propagate(x, 0, Percept{}, rng), InvalidArgument);
 }
 
+TEST(BayesAdaptiveSteps, LoggedIncrementsUndoBitForBit) {
+  auto spec = tiny_spec();
+  const auto base = spec.prior_counts;
+  spec.prior_counts = [base](int a, int j, std::span<const int> ps, bn::CountTable& out) {
+    base(a, j, ps, out);
+    for (int c = 0; c < out.num_configs(); ++c) out.set(c, 0, out.count(c, 0) + 0.1);  // x.1
+  };
+  const BayesAdaptiveModel model(spec);
+  bn::Rng rng(fbrl::testing::seed(14));
+  auto x = model.sample_prior_particles(1, PriorGraphs::sample, rng)[0];
+  const auto copy = x;
+  const std::vector<double> before(x.counts(0).begin(), x.counts(0).end());
+  std::vector<CountsUndo> log;
+  auto& handle = x.shared_counts(0);
+  for (int step = 0; step < 50; ++step) {
+    auto v = x.node_values();
+    model.sample_next_state(x, 0, v, rng);
+    model.sample_observation(x, 0, v, rng);
+    model.add_counts_logged(x.action_graph(0), handle.get_unchecked(), v, log);
+    for (int i = 0; i < 2; ++i) v[i] = v[2 + i];
+  }
+  EXPECT_EQ(log.size(), 150u);
+  BayesAdaptiveModel::undo_counts(log);
+  EXPECT_TRUE(log.empty());
+  const auto after = x.counts(0);
+  for (std::size_t i = 0; i < before.size(); ++i) EXPECT_EQ(after[i], before[i]) << i;  // exact
+  EXPECT_TRUE(x.shared_counts(0).shares_with(copy.shared_counts(0)));
+}
+
+TEST(BayesAdaptiveSteps, SampledStepsFollowTheExpectedModel) {
+  const auto model = tiny_model();
+  std::vector<bn::TwoSliceStructure> graphs{model->required_structure(0),
+                                            model->required_structure(1)};
+  graphs[0].set_parents(2, {2, 3});
+  graphs[0].set_parents(1, {0, 1});
+  auto x = model->make_prior_particle(graphs);
+  const bn::Network net = model->network(x, 0);
+  bn::Rng rng(fbrl::testing::seed(15));
+  // From s = (1, 0): frequencies of (s', o) against the network's probabilities; 40000 draws,
+  // TV within mean + 5 sd of a multinomial over the 8 outcomes.
+  const int draws = 40000;
+  std::vector<double> freq(8, 0.0);
+  std::vector<int> v(5);
+  for (int d = 0; d < draws; ++d) {
+    v[0] = 1;
+    v[1] = 0;
+    model->sample_next_state(x, 0, v, rng);
+    model->sample_observation(x, 0, v, rng);
+    freq[v[2] * 4 + v[3] * 2 + v[4]] += 1.0 / draws;
+  }
+  double tv = 0.0, sum_s = 0.0, sum_s2 = 0.0;
+  for (int k = 0; k < 8; ++k) {
+    v = {1, 0, k >> 2, (k >> 1) & 1, k & 1};
+    const double p = net.probability(v);
+    EXPECT_NEAR(model->observation_probability(x, 0, v) * net.table(0).expected(1, v[2]) *
+                    net.table(1).expected(net.structure().parent_config(1, v), v[3]),
+                p, 1e-15);
+    tv += 0.5 * std::abs(freq[k] - p);
+    sum_s += std::sqrt(p * (1 - p) / draws);
+    sum_s2 += p * (1 - p) / draws;
+  }
+  EXPECT_LT(tv, 0.5 * std::sqrt(2 / M_PI) * sum_s + 2.5 * std::sqrt((1 - 2 / M_PI) * sum_s2));
+}
+
 // ---- The filter against the exact posterior ---------------------------------------------
 
 struct FilterCase {
@@ -247,14 +336,14 @@ TEST_P(FilterExactness, MatchesTheExactPosteriorInTotalVariation) {
   const auto exact = exact_posterior(*model, h);
   ASSERT_TRUE(std::isfinite(exact.log_evidence));
   bn::Rng rng(fbrl::testing::seed(20));
-  const std::size_t n = 20000;
-  const auto hist = run_filter(model, h, exact, n, rng);
-  const double tv = fbrl::testing::total_variation(hist, exact.joint);
-  // Resampling after each of the 5 updates adds at most one multinomial's variance each: the
-  // cell variances are at most (updates + 1) p (1 - p) / N.
-  const double bound = tv_bound(exact.joint, static_cast<double>(n), 6.0);
+  const std::size_t n = 1000;
+  const int replicates = 12;
+  const auto est = replicate_filter(model, h, exact, n, replicates, rng);
+  const double tv = fbrl::testing::total_variation(est.p, exact.joint);
+  const double bound = tv_bound(est.variance, exact.joint, double(n) * replicates);
   EXPECT_LT(tv, bound) << GetParam().name;
   RecordProperty("tv", std::to_string(tv));
+  RecordProperty("bound", std::to_string(bound));
 }
 
 INSTANTIATE_TEST_SUITE_P(Tiny, FilterExactness,
@@ -270,10 +359,11 @@ TEST(FilterExactness, HistoryWithEmptyEpisodes) {
   const History h = fbrl::testing::make_history({{{0, 1}, {1, 0}}, {}, {{0, 0}, {0, 1}}, {}});
   const auto exact = exact_posterior(*model, h);
   bn::Rng rng(fbrl::testing::seed(21));
-  const std::size_t n = 20000;
-  const auto hist = run_filter(model, h, exact, n, rng);
-  EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint),
-            tv_bound(exact.joint, static_cast<double>(n), 5.0));
+  const std::size_t n = 1000;
+  const int replicates = 12;
+  const auto est = replicate_filter(model, h, exact, n, replicates, rng);
+  EXPECT_LT(fbrl::testing::total_variation(est.p, exact.joint),
+            tv_bound(est.variance, exact.joint, double(n) * replicates));
 }
 
 TEST(FilterDegenerate, ObservationImpossibleUnderEveryParticleIsTypedNotNaN) {

@@ -248,8 +248,7 @@ TEST(ForwardBackward, LongEpisodesStayExactAndFinite) {
   const double exact = std::log(0.5) + kSteps * std::log(0.9);
   EXPECT_NEAR(r.log_likelihood, exact, 1e-9 * std::abs(exact));
   EXPECT_EQ(fb.filtered(kSteps)[1], 0.0);
-  EXPECT_NEAR(fb.filtered(10)[1], std::pow(1.0 / 9.0, 10) / (1.0 + std::pow(1.0 / 9.0, 10)),
-              1e-15);
+  EXPECT_NEAR(fb.filtered(10)[1], std::pow(1.0 / 9.0, 10) / (1.0 + std::pow(1.0 / 9.0, 10)), 1e-15);
   EXPECT_NEAR(fb.smoothed(0)[0], 1.0, 1e-15);
   EXPECT_EQ(fb.smoothed(0)[1], 0.0);
   std::vector<int> seq(kSteps + 1);

@@ -170,7 +170,10 @@ class BayesAdaptiveGibbs {
   void count_family(int action, int output, std::span<const int> parents,
                     std::vector<double>& hist) const;
   void add_row(bn::Network& network, int action, std::span<const int> row) const;
-  void rebuild_networks(int action);  // counts_ and theta_ of `action` for graphs_[action]
+  // counts_ and theta_ of `action` for graphs_[action] (theta_ = the prior until redrawn); marks
+  // the HMM's kernel / emissions of the action for rebuilding when they changed.
+  void rebuild_networks(int action, bool transitions_changed = true,
+                        bool observations_changed = true);
   void recount();                     // rows_ and counts_ from the current sequences
   void draw_parameters(bn::Rng& rng, bool expected);
   void draw_parameters_from(const BayesAdaptiveParticle& particle, bn::Rng& rng, bool expected);
