@@ -120,8 +120,6 @@ std::vector<ParamSpec> make_specs() {
           0, big, true, false, kPaperDomains),
       row("known_count", "domain", "prior count of the CPTs the agent knows", &P::known_count, 0,
           big, true, false, kPaperDomains),
-      row("edge_probability", "domain", "structure prior: probability of each candidate edge",
-          &P::edge_probability, 0, 1, false, false, kPaperDomains),
       row("coin_bias", "domain", "built-in test domain: probability of heads", &P::coin_bias, 0, 1,
           false, false, kCoin),
       row("coin_flips", "domain", "built-in test domain: flips per episode", &P::coin_flips, 1, big,

@@ -60,7 +60,6 @@ struct Params {
   double grid_prior_success = 0.95;      ///< prior success probability of a move, every cell
   double prior_total = 10.0;             ///< total prior count C of each learned CPT row
   double known_count = 1e4;              ///< prior count of the parts the agent knows
-  double edge_probability = 0.5;         ///< structure prior: P(candidate edge present)
   double coin_bias = 0.8;                ///< built-in test domain: P(heads)
   std::int64_t coin_flips = 10;          ///< built-in test domain: flips per episode
 

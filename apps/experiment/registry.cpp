@@ -125,11 +125,12 @@ std::string agent_label(std::string_view agent) {
 
 // ---- Wiring ----------------------------------------------------------------------------------
 // To make a domain available: build the fbrl::domains object from `params` (its domain group:
-// tiger_*, ca_*, grid_*, prior_total, known_count, edge_probability, and discount) and return an
+// tiger_*, ca_*, grid_*, prior_total, known_count, discount and horizon) and return an
 // adapter implementing planning::Environment over its true model. To make an agent available:
 // build it from the same domain object and the belief/reinvigoration/planner groups of `params`
-// (particles, resampling, resample_ess, condition_on_reward, threshold, mcmc_*, simulations,
-// planning_seconds, exploration, search_depth, rollout, tree_reuse, counts). The four agents of
+// (particles, resampling, resample_when, resample_ess, filter_block, condition_on_reward,
+// threshold, mcmc_*, simulations, planning_seconds, exploration, search_depth, rollout,
+// tree_reuse, max_nodes, counts, and horizon). The four agents of
 // Figure 1 differ only in their configuration:
 //   fba-pomcp          structure prior, importance sampling, reinvigoration below `threshold`
 //   no-reinvigoration  the same, never reinvigorating

@@ -336,6 +336,9 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
         if (!diff.empty())
           throw InvalidArgument("cannot resume '" + out.string() +
                                 "': it holds a different experiment, parameter " + diff);
+        if (stored.json.value("git_revision", "") != git_revision())
+          warn("'" + out.string() + "' was started by fbrl " +
+               stored.json.value("git_revision", "?") + "; this is " + git_revision());
         if (!(stored.shard == spec.shard))
           throw InvalidArgument("cannot resume '" + out.string() + "': it holds shard " +
                                 stored.shard.text() + ", not " + spec.shard.text());

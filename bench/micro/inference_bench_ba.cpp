@@ -34,8 +34,8 @@ BayesAdaptiveSpec factored_tiger_spec(int k) {
   bn::StructurePrior open(n, n + 1, 0.0, false);
   bn::StructurePrior listen(n, n + 1, 0.0, false);
   for (int i = 0; i < n; ++i) {
-    listen.require_edge(i, i);                        // every feature stays
-    listen.set_edge_probability(n + i, n, 0.5);       // hear may depend on any next feature
+    listen.require_edge(i, i);                   // every feature stays
+    listen.set_edge_probability(n + i, n, 0.5);  // hear may depend on any next feature
   }
   spec.structure_prior = {open, open, listen};
   spec.learned.assign(3, std::vector<bool>(n + 1, false));
@@ -87,12 +87,15 @@ History tiger_history(const BayesAdaptiveModel& model, int episodes, int listens
 
 // One importance-sampling update (listen, real observation) of N particles, including the
 // multinomial resampling; reported per particle.
+// range(2) = 1 resamples only when the effective sample size falls below N / 2.
 void BM_BA_ImportanceSamplingUpdate(benchmark::State& state) {
   const int k = static_cast<int>(state.range(0));
   const auto n = static_cast<std::size_t>(state.range(1));
   auto model = std::make_shared<const BayesAdaptiveModel>(factored_tiger_spec(k));
   bn::Rng rng(42);
-  BayesAdaptiveFilter filter{BayesAdaptivePropagator(model)};
+  ParticleFilterOptions options;
+  if (state.range(2) != 0) options.when = ResampleWhen::ess_below;
+  BayesAdaptiveFilter filter{BayesAdaptivePropagator(model), options};
   filter.assign(model->sample_prior_particles(n, PriorGraphs::sample, rng));
   int tiger = 0;
   auto step = [&] {
@@ -105,14 +108,16 @@ void BM_BA_ImportanceSamplingUpdate(benchmark::State& state) {
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) *
                           static_cast<std::int64_t>(n));
   // Seconds per particle (printed with an SI prefix: 95n = 95 ns).
-  state.counters["per_particle"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * static_cast<double>(n),
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["per_particle"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * static_cast<double>(n),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_BA_ImportanceSamplingUpdate)
-    ->Args({8, 100})
-    ->Args({8, 1000})
-    ->Args({7, 1000})
+    ->Args({8, 100, 0})
+    ->Args({8, 1000, 0})
+    ->Args({8, 1000, 1})
+    ->Args({7, 100, 0})
+    ->Args({7, 1000, 0})
     ->Unit(benchmark::kMicrosecond);
 
 // The propagation alone (no resampling; every particle keeps its own networks after the first
@@ -126,7 +131,8 @@ void BM_BA_Propagate(benchmark::State& state) {
   for (auto _ : state) {
     const int o = static_cast<int>(rng.below(2));
     auto& x = particles[i];
-    benchmark::DoNotOptimize(model->propagate(x, kListen, Percept{std::span<const int>(&o, 1)}, rng));
+    benchmark::DoNotOptimize(
+        model->propagate(x, kListen, Percept{std::span<const int>(&o, 1)}, rng));
     if (++i == particles.size()) i = 0;
   }
 }
@@ -173,5 +179,46 @@ void BM_BA_GibbsIteration(benchmark::State& state) {
   for (auto _ : state) chain.iterate(rng);
 }
 BENCHMARK(BM_BA_GibbsIteration)->Arg(7)->Arg(8)->Unit(benchmark::kMicrosecond);
+
+// The whole belief of an agent, per real step: importance sampling with 100 particles plus the
+// reinvigorations its likelihood trigger (-10) fires, over `episodes` episodes of four listens
+// and an opening (a fixed policy; the tiger is redrawn each episode, hearing is 85% right).
+void BM_BA_BeliefPerRealStep(benchmark::State& state) {
+  const int k = static_cast<int>(state.range(0));
+  const int episodes = static_cast<int>(state.range(1));
+  auto model = std::make_shared<const BayesAdaptiveModel>(factored_tiger_spec(k));
+  BayesAdaptiveBeliefOptions options;
+  options.num_particles = 100;
+  options.threshold = -10.0;
+  options.reinvigoration.parallel = state.range(2) != 0;
+  bn::Rng rng(46);
+  std::int64_t steps = 0;
+  std::size_t reinvigorations = 0;
+  for (auto _ : state) {
+    BayesAdaptiveBelief belief(model, options);
+    belief.reset(rng);
+    for (int e = 0; e < episodes; ++e) {
+      belief.begin_episode(rng);
+      const int tiger = static_cast<int>(rng.below(2));
+      for (int t = 0; t < 4; ++t) {
+        const int o = rng.uniform() < 0.85 ? tiger : 1 - tiger;
+        (void)belief.update(kListen, Percept{std::span<const int>(&o, 1), -1.0, false}, rng);
+      }
+      const int o = static_cast<int>(rng.below(2));
+      (void)belief.update(kOpenLeft, Percept{std::span<const int>(&o, 1), 10.0, true}, rng);
+    }
+    steps += 5 * episodes;
+    reinvigorations += belief.num_reinvigorations();
+  }
+  state.counters["per_real_step"] = benchmark::Counter(
+      static_cast<double>(steps), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["reinvigorations"] =
+      static_cast<double>(reinvigorations) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_BA_BeliefPerRealStep)
+    ->Args({7, 20, 0})
+    ->Args({7, 60, 0})
+    ->Args({7, 60, 1})
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -51,8 +51,7 @@ void CountsPool::release(detail::CountsNode* node) noexcept {
   }
 }
 
-SharedCounts::SharedCounts(std::shared_ptr<const ActionGraph> graph,
-                           std::span<const double> counts,
+SharedCounts::SharedCounts(std::shared_ptr<const ActionGraph> graph, std::span<const double> counts,
                            const std::shared_ptr<CountsPool>& pool) {
   if (!graph) throw InvalidArgument("SharedCounts: null graph");
   if (counts.size() != graph->block_size()) {
@@ -378,11 +377,10 @@ bn::Network BayesAdaptiveModel::prior_network(int action,
   return network;
 }
 
-void BayesAdaptiveModel::check_network(int action,
-                                       const bn::TwoSliceStructure& structure) const {
+void BayesAdaptiveModel::check_network(int action, const bn::TwoSliceStructure& structure) const {
   if (action < 0 || action >= num_actions()) {
-    throw InvalidArgument("BayesAdaptiveModel: action " + std::to_string(action) +
-                          " outside 0.." + std::to_string(num_actions() - 1));
+    throw InvalidArgument("BayesAdaptiveModel: action " + std::to_string(action) + " outside 0.." +
+                          std::to_string(num_actions() - 1));
   }
   const auto& st = structure;
   if (st.num_inputs() != n_ || st.num_outputs() != num_outputs()) {
@@ -394,10 +392,10 @@ void BayesAdaptiveModel::check_network(int action,
   const auto& known = known_[action].structure();
   for (int node = 0; node < st.num_nodes(); ++node) {
     if (st.cardinality(node) != known.cardinality(node)) {
-      throw InvalidArgument("BayesAdaptiveModel: node " + std::to_string(node) +
-                            " of action " + std::to_string(action) +
-                            "'s network has cardinality " + std::to_string(st.cardinality(node)) +
-                            ", want " + std::to_string(known.cardinality(node)));
+      throw InvalidArgument("BayesAdaptiveModel: node " + std::to_string(node) + " of action " +
+                            std::to_string(action) + "'s network has cardinality " +
+                            std::to_string(st.cardinality(node)) + ", want " +
+                            std::to_string(known.cardinality(node)));
     }
   }
   for (int j = 0; j < num_outputs(); ++j) {
@@ -479,9 +477,8 @@ std::shared_ptr<const ActionGraph> BayesAdaptiveModel::action_graph(
 BayesAdaptiveParticle BayesAdaptiveModel::make_particle(
     std::span<const bn::Network> networks) const {
   if (networks.size() != static_cast<std::size_t>(num_actions())) {
-    throw InvalidArgument("BayesAdaptiveModel::make_particle: " +
-                          std::to_string(networks.size()) + " networks for " +
-                          std::to_string(num_actions()) + " actions");
+    throw InvalidArgument("BayesAdaptiveModel::make_particle: " + std::to_string(networks.size()) +
+                          " networks for " + std::to_string(num_actions()) + " actions");
   }
   std::vector<SharedCounts> models;
   models.reserve(networks.size());
@@ -525,9 +522,9 @@ BayesAdaptiveParticle BayesAdaptiveModel::make_particle(std::vector<SharedCounts
 BayesAdaptiveParticle BayesAdaptiveModel::make_prior_particle(
     std::span<const bn::TwoSliceStructure> graphs) const {
   if (graphs.size() != static_cast<std::size_t>(num_actions())) {
-    throw InvalidArgument("BayesAdaptiveModel::make_prior_particle: " +
-                          std::to_string(graphs.size()) + " graphs for " +
-                          std::to_string(num_actions()) + " actions");
+    throw InvalidArgument(
+        "BayesAdaptiveModel::make_prior_particle: " + std::to_string(graphs.size()) +
+        " graphs for " + std::to_string(num_actions()) + " actions");
   }
   std::vector<SharedCounts> models;
   models.reserve(graphs.size());
@@ -539,8 +536,9 @@ BayesAdaptiveParticle BayesAdaptiveModel::make_prior_particle(
   return make_particle(std::move(models));
 }
 
-std::vector<BayesAdaptiveParticle> BayesAdaptiveModel::sample_prior_particles(
-    std::size_t n, PriorGraphs graphs, bn::Rng& rng) const {
+std::vector<BayesAdaptiveParticle> BayesAdaptiveModel::sample_prior_particles(std::size_t n,
+                                                                              PriorGraphs graphs,
+                                                                              bn::Rng& rng) const {
   std::vector<BayesAdaptiveParticle> out;
   out.reserve(n);
   // Particles with the same graph share their prior counts (copy-on-write).
@@ -571,8 +569,8 @@ std::vector<BayesAdaptiveParticle> BayesAdaptiveModel::sample_prior_particles(
   return out;
 }
 
-double BayesAdaptiveModel::count(const BayesAdaptiveParticle& x, int action, int output,
-                                 int config, int value) const {
+double BayesAdaptiveModel::count(const BayesAdaptiveParticle& x, int action, int output, int config,
+                                 int value) const {
   const ActionGraph& g = x.action_graph(action);
   const int li = g.learned_index(output);
   if (li < 0) return known_[action].table(output).count(config, value);
@@ -598,8 +596,8 @@ bn::CountTable BayesAdaptiveModel::table(const BayesAdaptiveParticle& x, int act
   bn::CountTable t(l.num_configs, l.cardinality);
   const auto block = x.counts(action);
   for (int c = 0; c < l.num_configs; ++c) {
-    t.set_row(c, block.subspan(static_cast<std::size_t>(
-                                   l.counts + static_cast<std::int64_t>(c) * l.cardinality),
+    t.set_row(c, block.subspan(static_cast<std::size_t>(l.counts + static_cast<std::int64_t>(c) *
+                                                                       l.cardinality),
                                static_cast<std::size_t>(l.cardinality)));
   }
   return t;

@@ -231,8 +231,7 @@ double BayesAdaptiveGibbs::family_score(int action, int output, std::span<const 
   return dirichlet_multinomial_log_marginal(prior, hist_);
 }
 
-void BayesAdaptiveGibbs::add_row(bn::Network& network, int action,
-                                 std::span<const int> row) const {
+void BayesAdaptiveGibbs::add_row(bn::Network& network, int action, std::span<const int> row) const {
   const auto& st = network.structure();
   for (int j : model_->learned_outputs(action)) {
     network.table(j).add(st.parent_config(j, row), row[n_ + j]);

@@ -79,6 +79,27 @@ FactoredModel::FactoredModel(FactoredModelSpec spec) : spec_(std::move(spec)) {
       if (j < n_) state_order_[a].push_back(j);
     }
   }
+
+  // Deterministic rows: every cell but one is zero (and the row is not empty).
+  deterministic_begin_.assign(spec_.dynamics.size(), {});
+  for (std::size_t a = 0; a < spec_.dynamics.size(); ++a) {
+    const bn::Network& net = spec_.dynamics[a];
+    for (int j = 0; j < n_ + m_; ++j) {
+      deterministic_begin_[a].push_back(deterministic_.size());
+      const bn::CountTable& t = net.table(j);
+      for (int c = 0; c < t.num_configs(); ++c) {
+        int value = -1;
+        int nonzero = 0;
+        for (int x = 0; x < t.cardinality(); ++x) {
+          if (t.count(c, x) > 0.0) {
+            ++nonzero;
+            value = x;
+          }
+        }
+        deterministic_.push_back(nonzero == 1 ? value : -1);
+      }
+    }
+  }
 }
 
 }  // namespace fbrl::planning

@@ -49,8 +49,11 @@ fs::path write_file(const std::string& name, const std::string& text) {
 
 CliRun run(const std::string& args) {
   const fs::path dir = work_dir();
-  const std::string cmd = std::string("'") + FBRL_EXE + "' " + args + " >'" +
-                          (dir / "stdout").string() + "' 2>'" + (dir / "stderr").string() + "'";
+  // FBRL_BN_CLI_EXE overrides the binary (e.g. to test another build of the same sources).
+  const char* exe = std::getenv("FBRL_BN_CLI_EXE");
+  const std::string cmd = std::string("'") + (exe != nullptr ? exe : FBRL_EXE) + "' " + args +
+                          " >'" + (dir / "stdout").string() + "' 2>'" + (dir / "stderr").string() +
+                          "'";
   const int status = std::system(cmd.c_str());
   CliRun r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

@@ -5,9 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <string>
 #include <cmath>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -194,8 +194,8 @@ TEST(SharedCounts, NetworkViewRoundTrips) {
     nets.push_back(model->network(x, a));
     EXPECT_EQ(nets.back().structure(), x.graph(a));
     for (int j = 0; j < model->num_outputs(); ++j) {
-      EXPECT_EQ(nets.back().table(j),
-                model->prior_network(a, x.graph(a)).table(j)) << a << " " << j;
+      EXPECT_EQ(nets.back().table(j), model->prior_network(a, x.graph(a)).table(j))
+          << a << " " << j;
     }
   }
   const auto y = model->make_particle(nets);

@@ -80,8 +80,9 @@ TEST(DirichletMultinomial, EqualsTheSequentialPredictiveAndTheBdScore) {
       EXPECT_NEAR(score, bn::bd_family_score(prior, data), 1e-10) << trial;
     }
   }
-  EXPECT_THROW((void)dirichlet_multinomial_log_marginal(bn::CountTable(2, 2), std::vector<double>(3)),
-               InvalidArgument);
+  EXPECT_THROW(
+      (void)dirichlet_multinomial_log_marginal(bn::CountTable(2, 2), std::vector<double>(3)),
+      InvalidArgument);
 }
 
 TEST(DirichletRows, ZeroCellsStayZeroAndEmptyRowsBecomeVertices) {
@@ -236,7 +237,8 @@ TEST(DbnHmm, ImpossibleEvidenceIsTypedNotNaN) {
   const History h = make_history({{{0, 1}}});
   DbnHmm hmm(model->state_cardinalities(), model->observation_cardinalities(), 2,
              model->spec().start, h);
-  for (int a = 0; a < 2; ++a) hmm.set_action_model(a, model->prior_network(a, model->required_structure(a)));
+  for (int a = 0; a < 2; ++a)
+    hmm.set_action_model(a, model->prior_network(a, model->required_structure(a)));
   std::vector<int> states(2);
   bn::Rng rng(fbrl::testing::seed(33));
   const auto r = hmm.sample(0, rng, states);
@@ -261,8 +263,8 @@ struct ChainEstimate {
 
 template <class Init>
 ChainEstimate run_chains(const BayesAdaptiveModel& model, const History& h,
-                         const ExactPosterior& exact, GibbsOptions options, int chains,
-                         int burn_in, int samples, std::uint64_t seed, Init&& init) {
+                         const ExactPosterior& exact, GibbsOptions options, int chains, int burn_in,
+                         int samples, std::uint64_t seed, Init&& init) {
   const std::size_t cells = exact.joint.size();
   std::vector<std::vector<double>> per_chain(static_cast<std::size_t>(chains),
                                              std::vector<double>(cells, 0.0));
@@ -329,21 +331,21 @@ TEST_P(GibbsExactness, MatchesTheExactPosteriorInTotalVariation) {
   const History h = tiny_history();
   const auto exact = exact_posterior(*model, h);
   const int chains = 12, samples = 1500;
-  const auto est = run_chains(*model, h, exact, {}, chains, 50, samples,
-                              fbrl::testing::seed(40), [&](BayesAdaptiveGibbs& c, bn::Rng& rng) {
-                                // The required graphs, else prior draws (under the zero-count
-                                // prior only some graphs explain the history).
-                                if (c.initialize(required_graphs(*model), rng)) return true;
-                                for (int t = 0; t < 50; ++t) {
-                                  if (c.initialize(std::vector<bn::TwoSliceStructure>{
-                                                       model->sample_structure(0, rng),
-                                                       model->sample_structure(1, rng)},
-                                                   rng)) {
-                                    return true;
-                                  }
-                                }
-                                return false;
-                              });
+  const auto est = run_chains(
+      *model, h, exact, {}, chains, 50, samples, fbrl::testing::seed(40),
+      [&](BayesAdaptiveGibbs& c, bn::Rng& rng) {
+        // The required graphs, else prior draws (under the zero-count
+        // prior only some graphs explain the history).
+        if (c.initialize(required_graphs(*model), rng)) return true;
+        for (int t = 0; t < 50; ++t) {
+          if (c.initialize(std::vector<bn::TwoSliceStructure>{model->sample_structure(0, rng),
+                                                              model->sample_structure(1, rng)},
+                           rng)) {
+            return true;
+          }
+        }
+        return false;
+      });
   const double tv = fbrl::testing::total_variation(est.p, exact.joint);
   const double bound = tv_bound(est.variance, exact.joint, double(chains) * samples);
   EXPECT_LT(tv, bound) << GetParam().name;
@@ -352,11 +354,11 @@ TEST_P(GibbsExactness, MatchesTheExactPosteriorInTotalVariation) {
   RecordProperty("bound", std::to_string(bound));
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Tiny, GibbsExactness,
-    ::testing::Values(GibbsCase{"plain", {}}, GibbsCase{"evidence", {.evidence = true}},
-                      GibbsCase{"zero_counts", {.zero_counts = true}}),
-    [](const auto& param_info) { return std::string(param_info.param.name); });
+INSTANTIATE_TEST_SUITE_P(Tiny, GibbsExactness,
+                         ::testing::Values(GibbsCase{"plain", {}},
+                                           GibbsCase{"evidence", {.evidence = true}},
+                                           GibbsCase{"zero_counts", {.zero_counts = true}}),
+                         [](const auto& param_info) { return std::string(param_info.param.name); });
 
 TEST(GibbsExactnessEdgeCases, HistoryWithEmptyEpisodes) {
   const auto model = tiny_model();
@@ -430,8 +432,8 @@ TEST(ExpectedCptVariant, IsMeasurablyBiasedWhereTheDirichletDrawIsNot) {
     return c.initialize(std::vector<bn::TwoSliceStructure>{model.required_structure(0)}, rng);
   };
   const int chains = 8, samples = 4000;
-  const auto exact_chain = run_chains(model, h, exact, {}, chains, 20, samples,
-                                      fbrl::testing::seed(43), init);
+  const auto exact_chain =
+      run_chains(model, h, exact, {}, chains, 20, samples, fbrl::testing::seed(43), init);
   const auto paper = run_chains(model, h, exact, {.parameters = ParameterUpdate::expected_counts},
                                 chains, 20, samples, fbrl::testing::seed(44), init);
   const double sd_exact = std::sqrt(exact_chain.variance[0]);
@@ -538,8 +540,7 @@ TEST(Reinvigorate, ParticlesMatchTheExactPosterior) {
     sum_s += std::sqrt(var);
     sum_s2 += var;
   }
-  const double bound =
-      0.5 * std::sqrt(2 / M_PI) * sum_s + 2.5 * std::sqrt((1 - 2 / M_PI) * sum_s2);
+  const double bound = 0.5 * std::sqrt(2 / M_PI) * sum_s + 2.5 * std::sqrt((1 - 2 / M_PI) * sum_s2);
   EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint), bound);
 }
 

@@ -260,14 +260,16 @@ TEST(Agents, KnowsStructureBeliefLearnsTheListeningAccuracy) {
   EXPECT_EQ(agent->stats().belief_failures, 0);
 }
 
-// With the uniform structure prior, half of the prior particles lack the tiger' -> hear edge
-// (accuracy 0.5, expected 0.55 overall). After 300 listens the posterior puts almost all mass on
-// graphs with the edge (a graph without it explains 300 listens, 85% agreeing with a side that
-// stays put for 12 steps, by a factor of roughly e^-40 worse), so the belief's accuracy moves
-// to ~0.84; bound 0.75.
+// Classic Tiger (k = 0): the structure prior has one candidate edge, tiger' -> hear, present in
+// half of the prior particles (accuracy 0.6 with it, 0.5 without: 0.55 overall). 300 listens in
+// episodes of 12 favour the edge by roughly e^60 (each episode's hears agree with one hidden
+// side), so the belief's accuracy moves to ~0.84 (0.78..0.88 over 30 seeds); bound 0.75.
+// (With k >= 1 listens alone cannot tell tiger' -> hear from f_i' -> hear: every f_i is a hidden
+// per-episode coin like the tiger; only the prior's 0.6-vs-0.5 asymmetry, about 10:1 per
+// alternative feature, prefers the tiger. So the test uses k = 0.)
 TEST(Agents, FbaPomcpBeliefLearnsTheListeningAccuracyAndReinvigorates) {
   bn::Rng rng(::fbrl::testing::seed(906));
-  const auto d = domains::make_factored_tiger({.k = 2});
+  const auto d = domains::make_tiger({.k = 0});
   AgentOptions o;
   o.particles = 100;
   o.reinvigoration.chains = 4;

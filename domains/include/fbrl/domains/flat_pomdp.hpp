@@ -218,6 +218,10 @@ class FlatPomdp {
 /// one where they overlap; `kAll` in an index position means every value of that index (a
 /// wildcard). So a general rule followed by exceptions works in either table.
 ///
+/// Arguments follow FlatPomdp's order (state before action, as in step(s, a)): the file's
+/// `T: a : s : s' p` is set_transition(s, a, s', p), `R: a : s : s' : o v` is
+/// set_reward(s, a, s', o, v); O entries are (a, s', o) in both.
+///
 /// All indices are checked when an assignment is made, probabilities must be finite and
 /// non-negative and rewards finite (fbrl::InvalidArgument otherwise). `build()` resolves the
 /// assignments and validates the result: every T row and every O row must sum to one within

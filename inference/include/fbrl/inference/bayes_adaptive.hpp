@@ -333,9 +333,7 @@ class BayesAdaptiveParticle {
   /// Action a's counts for writing (cloned first when shared with another particle).
   [[nodiscard]] std::span<double> mutable_counts(int action) { return models_[action].mutate(); }
   /// Whether action a's counts are shared with another particle.
-  [[nodiscard]] bool counts_are_shared(int action) const {
-    return models_[action].use_count() > 1;
-  }
+  [[nodiscard]] bool counts_are_shared(int action) const { return models_[action].use_count() > 1; }
   /// The handle of action a (e.g. for get_unchecked(); see SharedCounts).
   [[nodiscard]] SharedCounts& shared_counts(int action) { return models_[action]; }
   [[nodiscard]] const SharedCounts& shared_counts(int action) const { return models_[action]; }
@@ -343,7 +341,7 @@ class BayesAdaptiveParticle {
  private:
   friend class BayesAdaptiveModel;
   int n_ = 0;
-  std::vector<int> values_;            // [s, s', o]
+  std::vector<int> values_;           // [s, s', o]
   std::vector<SharedCounts> models_;  // per action
 };
 
@@ -394,9 +392,7 @@ class BayesAdaptiveModel {
     return learned_flag_[static_cast<std::size_t>(action) * num_outputs() + output] != 0;
   }
   /// The learned outputs of action a, ascending.
-  [[nodiscard]] std::span<const int> learned_outputs(int action) const {
-    return learned_[action];
-  }
+  [[nodiscard]] std::span<const int> learned_outputs(int action) const { return learned_[action]; }
   /// Actions whose structure prior has at least one candidate edge (the proposal picks among
   /// these), ascending.
   [[nodiscard]] std::span<const int> actions_with_candidates() const noexcept {
@@ -473,8 +469,7 @@ class BayesAdaptiveModel {
   [[nodiscard]] double total(const BayesAdaptiveParticle& x, int action, int output,
                              int config) const;
   /// The table of counts of one output of the particle's model of `action`.
-  [[nodiscard]] bn::CountTable table(const BayesAdaptiveParticle& x, int action,
-                                     int output) const;
+  [[nodiscard]] bn::CountTable table(const BayesAdaptiveParticle& x, int action, int output) const;
   /// The particle's model of `action` as a bn::Network of counts (allocates).
   [[nodiscard]] bn::Network network(const BayesAdaptiveParticle& x, int action) const;
 
@@ -557,7 +552,7 @@ class BayesAdaptiveModel {
   struct KnownOutput {
     const bn::CountTable* table = nullptr;  // in known_ (the model is not movable)
     int output = 0;
-    int begin = 0;      // parents and strides in parents_/strides_[begin, end)
+    int begin = 0;  // parents and strides in parents_/strides_[begin, end)
     int end = 0;
     int det_begin = 0;  // deterministic_[det_begin + config]: the row's only value, or -1
   };
@@ -608,7 +603,8 @@ class BayesAdaptiveModel {
                          std::span<int> values, bn::Rng& rng) const {
     const ActionPlan& plan = plans_[action];
     if (!plan.intra_slice) {
-      for (const KnownOutput& k : plan.known_next) values[n_ + k.output] = sample_known(k, values, rng);
+      for (const KnownOutput& k : plan.known_next)
+        values[n_ + k.output] = sample_known(k, values, rng);
       for (const auto& l : g.learned()) {
         if (l.output >= n_) break;  // learned() is ascending: the rest are observations
         values[n_ + l.output] = sample_learned(g, l, block, values, rng);
@@ -632,8 +628,8 @@ class BayesAdaptiveModel {
       if (l.output < n_) continue;
       const int c = g.config(l, values);
       const double t = block[l.totals + c];
-      const double cell = block[l.counts + static_cast<std::int64_t>(c) * l.cardinality +
-                                values[n_ + l.output]];
+      const double cell =
+          block[l.counts + static_cast<std::int64_t>(c) * l.cardinality + values[n_ + l.output]];
       p *= t > 0.0 ? cell / t : 1.0 / l.cardinality;
     }
     return p;

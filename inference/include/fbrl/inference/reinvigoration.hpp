@@ -174,7 +174,7 @@ class BayesAdaptiveGibbs {
   // the HMM's kernel / emissions of the action for rebuilding when they changed.
   void rebuild_networks(int action, bool transitions_changed = true,
                         bool observations_changed = true);
-  void recount();                     // rows_ and counts_ from the current sequences
+  void recount();  // rows_ and counts_ from the current sequences
   void draw_parameters(bn::Rng& rng, bool expected);
   void draw_parameters_from(const BayesAdaptiveParticle& particle, bn::Rng& rng, bool expected);
   bool sample_sequences(bn::Rng& rng, bool keep_on_failure);
@@ -206,7 +206,7 @@ class BayesAdaptiveGibbs {
   std::vector<double> hist2_;
   std::vector<double> row_scratch_;
   std::vector<int> parents_scratch_;
-  std::vector<SharedCounts> fixed_;      // per action without learned outputs
+  std::vector<SharedCounts> fixed_;  // per action without learned outputs
 
   double log_likelihood_ = 0.0;
   MhStatistics stats_;

@@ -16,9 +16,10 @@
 //   s', o ~ prod over outputs j of P_a(x_j | parents(x_j))   (topological order)
 //   r = reward(s, a, s'),  terminal = terminal(s, a, s'),  s <- s'
 //
-// writes s' and o into the State in place (no allocation) and returns the FLAT observation
-// index: the mixed-radix encoding of the observation features, feature 0 most significant (the
-// same numbering as bn::FactoredSpace::encode and the run-time Agent interface).
+// writes s' and o into the State in place (no allocation; a row that puts all its mass on one
+// value, e.g. an identity transition, is read without a random draw) and returns the FLAT
+// observation index: the mixed-radix encoding of the observation features, feature 0 most
+// significant (the same numbering as bn::FactoredSpace::encode and the run-time Agent interface).
 //
 // # The state
 //
@@ -119,7 +120,9 @@ class FactoredModel {
   StepResult<std::int64_t> step(State& s, int a, bn::Rng& rng) const {
     assert(a >= 0 && a < num_actions() && s.values.size() == static_cast<std::size_t>(num_nodes()));
     const std::span<int> v(s.values);
-    spec_.dynamics[a].sample_outputs(v, rng);
+    const bn::Network& net = spec_.dynamics[a];
+    const auto& st = net.structure();
+    for (int j : st.topological_order()) v[n_ + j] = sample_output(a, net, j, v, rng);
     const StepResult<std::int64_t> out{encode_observation_values(v), reward_of(a, v),
                                        terminal_of(a, v)};
     shift(v);
@@ -140,10 +143,7 @@ class FactoredModel {
   /// Samples the next-state part of `values` ([s, s', o], s filled) under action a.
   void sample_next_state(int a, std::span<int> values, bn::Rng& rng) const {
     const bn::Network& net = spec_.dynamics[a];
-    const auto& st = net.structure();
-    for (int j : state_order_[a]) {
-      values[n_ + j] = net.table(j).sample(st.parent_config(j, values), rng);
-    }
+    for (int j : state_order_[a]) values[n_ + j] = sample_output(a, net, j, values, rng);
   }
   /// P(o | s') under action a, with s' and o read from `values`.
   [[nodiscard]] double observation_likelihood(int a, std::span<const int> values) const {
@@ -190,12 +190,22 @@ class FactoredModel {
   }
 
  private:
+  // The value of output j: a deterministic row (one cell with all the mass) costs no draw.
+  int sample_output(int a, const bn::Network& net, int j, std::span<const int> values,
+                    bn::Rng& rng) const {
+    const int c = net.structure().parent_config(j, values);
+    const int det = deterministic_[deterministic_begin_[a][j] + c];
+    return det >= 0 ? det : net.table(j).sample(c, rng);
+  }
+
   FactoredModelSpec spec_;
   int n_ = 0;
   int m_ = 0;
   std::int64_t num_observations_ = 1;
   std::vector<std::int64_t> observation_strides_;
   std::vector<std::vector<int>> state_order_;  // per action: next-state outputs, topological
+  std::vector<std::vector<std::size_t>> deterministic_begin_;  // per action, output: offset
+  std::vector<int> deterministic_;  // per (action, output, config): the certain value or -1
 };
 
 /// The importance-sampling step of a state-only particle belief on a FactoredModel:
