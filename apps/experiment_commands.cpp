@@ -273,6 +273,7 @@ struct ReproduceCommand {
   std::string domains;
   std::string agents;
   std::int64_t moving_average = 1;
+  bool resume = true;
   ParamFlags params;
   ExecutionFlags execution;
 
@@ -290,6 +291,8 @@ struct ReproduceCommand {
     sub->add_option("--agents", agents, "only these agents (comma-separated)");
     sub->add_option("--moving-average", moving_average,
                     "moving average of the plotted curves in episodes (default 1: none)");
+    sub->add_flag("--resume", resume,
+                  "continue in --out (reproduce always does: finished runs are kept and skipped)");
     params.add_to(sub);
     execution.add_to(sub);
     sub->callback([this] { execute(); });

@@ -7,6 +7,19 @@
 #include <fstream>
 
 #include "fbrl/bn/error.hpp"
+#include "fbrl/domains/collision_avoidance.hpp"
+#include "fbrl/domains/factored_domain.hpp"
+#include "fbrl/domains/flat_pomdp.hpp"
+#include "fbrl/domains/gridworld.hpp"
+#include "fbrl/domains/pomdp_reader.hpp"
+#include "fbrl/domains/simulator.hpp"
+#include "fbrl/domains/tabular.hpp"
+#include "fbrl/domains/tiger.hpp"
+#include "fbrl/inference/particle_filter.hpp"
+#include "fbrl/inference/reinvigoration.hpp"
+#include "fbrl/inference/resampling.hpp"
+#include "fbrl/planning/agents.hpp"
+#include "fbrl/planning/fba_pomcp.hpp"
 #include "test_models.hpp"
 
 namespace fbrl::apps::experiment {
@@ -87,6 +100,10 @@ void apply_derived_defaults(Params& p, const std::set<std::string>& explicit_nam
     if (p.domain == "collision-avoidance") p.horizon = std::max<std::int64_t>(1, p.ca_width - 1);
     if (p.domain == "coin") p.horizon = p.coin_flips;
   }
+  if (is_model_file(p.domain) && unset("discount")) {
+    const domains::FlatPomdp model = domains::read_pomdp_file(p.domain);
+    p.discount = model.discount();
+  }
   if (unset("exploration")) p.exploration = reward_range(p);
   if (unset("search_depth")) p.search_depth = p.horizon;
 }
@@ -101,7 +118,14 @@ double reward_range(const Params& p) {
     return range({0.0, p.ca_move_reward, p.ca_collision_reward});
   if (p.domain == "gridworld") return range({0.0, p.grid_goal_reward});
   if (p.domain == "coin") return 2.0;
-  return 1.0;  // .pomdp: WIRING: compute max R - min R from the file once the reader exists
+  if (is_model_file(p.domain)) {
+    domains::PomdpReadOptions options;
+    options.discount = p.discount;
+    options.discount_overrides_file = true;
+    const domains::FlatPomdp model = domains::read_pomdp_file(p.domain, options);
+    return std::max(model.max_reward() - model.min_reward(), 0.0);
+  }
+  return 1.0;
 }
 
 std::string domain_label(std::string_view domain) {
@@ -124,26 +148,161 @@ std::string agent_label(std::string_view agent) {
 }
 
 // ---- Wiring ----------------------------------------------------------------------------------
-// To make a domain available: build the fbrl::domains object from `params` (its domain group:
-// tiger_*, ca_*, grid_*, prior_total, known_count, discount and horizon) and return an
-// adapter implementing planning::Environment over its true model. To make an agent available:
-// build it from the same domain object and the belief/reinvigoration/planner groups of `params`
-// (particles, resampling, resample_when, resample_ess, filter_block, condition_on_reward,
-// threshold, mcmc_*, simulations, planning_seconds, exploration, search_depth, rollout,
-// tree_reuse, max_nodes, counts, and horizon). The four agents of
-// Figure 1 differ only in their configuration:
-//   fba-pomcp          structure prior, importance sampling, reinvigoration below `threshold`
-//   no-reinvigoration  the same, never reinvigorating
-//   knows-structure    the true structure with the same prior counts, importance sampling
-//   ba-pomcp           tabular counts over flat states, importance sampling
-//   pomcp              POMCP on the true model (particle belief over states only)
+// The paper's domains are fbrl::domains::FactoredDomain objects built from the domain group of
+// `params`; the environment steps the true model (domains::DomainEnvironment) and the agents are
+// planning::make_agent_by_name over the same domain, configured by the belief, reinvigoration
+// and planner groups (agent_options below). A `.pomdp` file is a domains::FlatPomdp: the
+// environment steps it and `pomcp` plans on it (the Bayes-adaptive agents need a factored
+// domain or a tabular prior of the file, not available yet).
+
+namespace {
+
+domains::FactoredDomain make_factored_domain(const Params& p) {
+  if (p.domain == "tiger" || p.domain == "factored-tiger") {
+    domains::TigerParams t;
+    t.k = static_cast<int>(p.tiger_features);
+    t.episodic = p.tiger_episodic;
+    t.listen_accuracy = p.tiger_listen_accuracy;
+    t.listen_reward = p.tiger_listen_reward;
+    t.treasure_reward = p.tiger_treasure_reward;
+    t.tiger_reward = p.tiger_penalty;
+    t.prior_correct = p.tiger_prior_correct;
+    t.prior_total = p.prior_total;
+    t.known_count = p.known_count;
+    t.discount = p.discount;
+    t.horizon = static_cast<int>(p.horizon);
+    return domains::make_tiger(t);
+  }
+  if (p.domain == "collision-avoidance") {
+    domains::CollisionAvoidanceParams c;
+    c.width = static_cast<int>(p.ca_width);
+    c.height = static_cast<int>(p.ca_height);
+    c.num_obstacles = static_cast<int>(p.ca_obstacles);
+    c.obstacle_stay = p.ca_obstacle_stay;
+    c.observation_sd = p.ca_observation_sd;
+    c.move_reward = p.ca_move_reward;
+    c.collision_reward = p.ca_collision_reward;
+    c.prior_stay = p.ca_prior_stay;
+    c.prior_total = p.prior_total;
+    c.known_count = p.known_count;
+    c.discount = p.discount;
+    c.horizon = static_cast<int>(p.horizon);
+    return domains::make_collision_avoidance(c);
+  }
+  if (p.domain == "gridworld") {
+    domains::GridworldParams g;
+    g.size = static_cast<int>(p.grid_size);
+    g.success = p.grid_success;
+    g.trap_success = p.grid_trap_success;
+    g.goal_reward = p.grid_goal_reward;
+    g.prior_success = p.grid_prior_success;
+    g.prior_total = p.prior_total;
+    g.known_count = p.known_count;
+    g.discount = p.discount;
+    g.horizon = static_cast<int>(p.horizon);
+    return domains::make_gridworld(g);
+  }
+  throw InvalidArgument("domain '" + p.domain + "' is not a factored domain");
+}
+
+bool is_factored(const std::string& domain) {
+  return domain == "tiger" || domain == "factored-tiger" || domain == "collision-avoidance" ||
+         domain == "gridworld";
+}
+
+domains::FlatPomdp read_model_file(const std::string& path, const Params* p) {
+  domains::PomdpReadOptions options;
+  if (p != nullptr) {
+    options.discount = p->discount;
+    options.discount_overrides_file = true;
+  }
+  return domains::read_pomdp_file(path, options);
+}
+
+planning::AgentOptions agent_options(const Params& p) {
+  planning::AgentOptions o;
+  o.particles = static_cast<std::size_t>(p.particles);
+  o.planner.exploration = p.exploration;
+  o.planner.max_depth = static_cast<int>(p.search_depth);
+  o.planner.simulations = p.simulations;
+  o.planner.time_limit_seconds = p.planning_seconds;
+  o.planner.reuse_tree = p.tree_reuse;
+  o.planner.max_nodes = static_cast<std::size_t>(p.max_nodes);
+  o.horizon = static_cast<int>(p.horizon);
+  o.filter.scheme = inference::parse_resampling_scheme(p.resampling);
+  o.filter.when = p.resample_when == "ess-below" ? inference::ResampleWhen::ess_below
+                  : p.resample_when == "never"   ? inference::ResampleWhen::never
+                                                 : inference::ResampleWhen::every_step;
+  o.filter.ess_threshold = p.resample_ess;
+  o.filter.parallel_block = static_cast<std::size_t>(p.filter_block);
+  o.condition_on_reward = p.condition_on_reward;
+  o.threshold = p.threshold;
+  o.reinvigoration.chains = static_cast<int>(p.mcmc_chains);
+  o.reinvigoration.burn_in = static_cast<int>(p.mcmc_burn_in);
+  o.reinvigoration.thinning = static_cast<int>(p.mcmc_thinning);
+  o.reinvigoration.gibbs.graph_moves_per_iteration = static_cast<int>(p.mcmc_graph_moves);
+  o.reinvigoration.gibbs.parameters = p.mcmc_parameters == "expected-counts"
+                                          ? inference::ParameterUpdate::expected_counts
+                                          : inference::ParameterUpdate::dirichlet_draw;
+  o.reinvigoration.start = p.mcmc_start == "prior-sample" ? inference::ChainStart::prior_sample
+                           : p.mcmc_start == "prior-required"
+                               ? inference::ChainStart::prior_required
+                               : inference::ChainStart::particles;
+  o.counts = planning::parse_fba_counts(p.counts);
+  return o;
+}
+
+// The true world of a factored domain. Owns the domain (DomainEnvironment points into it).
+class FactoredEnvironment final : public planning::Environment {
+ public:
+  explicit FactoredEnvironment(domains::FactoredDomain domain)
+      : domain_(std::make_unique<const domains::FactoredDomain>(std::move(domain))),
+        env_(*domain_) {}
+  void reset(bn::Rng& rng) override { env_.reset(rng); }
+  planning::EnvironmentStep step(int action, bn::Rng& rng) override {
+    const domains::ObservedStep s = env_.step(action, rng);
+    return {s.observation, s.reward, s.terminal};
+  }
+  [[nodiscard]] int num_actions() const override { return env_.num_actions(); }
+  [[nodiscard]] double discount() const override { return env_.discount(); }
+
+ private:
+  std::unique_ptr<const domains::FactoredDomain> domain_;
+  domains::DomainEnvironment env_;
+};
+
+// The true world of a `.pomdp` file.
+class FlatEnvironment final : public planning::Environment {
+ public:
+  explicit FlatEnvironment(std::shared_ptr<const domains::FlatPomdp> model)
+      : model_(std::move(model)) {}
+  void reset(bn::Rng& rng) override { state_ = model_->sample_start(rng); }
+  planning::EnvironmentStep step(int action, bn::Rng& rng) override {
+    if (action < 0 || action >= model_->num_actions())
+      throw InvalidArgument("action " + std::to_string(action) + " is outside 0.." +
+                            std::to_string(model_->num_actions() - 1));
+    const auto s = model_->step(state_, action, rng);
+    return {s.observation, s.reward, s.terminal};
+  }
+  [[nodiscard]] int num_actions() const override { return model_->num_actions(); }
+  [[nodiscard]] double discount() const override { return model_->discount(); }
+
+ private:
+  std::shared_ptr<const domains::FlatPomdp> model_;
+  int state_ = 0;
+};
+
+}  // namespace
 
 std::unique_ptr<planning::Environment> make_environment(const std::string& domain,
                                                         const Params& params) {
   check_domain(domain);
   if (domain == "coin") return make_coin_environment(params);
-  if (is_model_file(domain)) not_available("the .pomdp reader (domain '" + domain + "')");
-  // WIRING: "tiger", "factored-tiger", "collision-avoidance", "gridworld".
+  if (is_model_file(domain))
+    return std::make_unique<FlatEnvironment>(
+        std::make_shared<const domains::FlatPomdp>(read_model_file(domain, &params)));
+  if (is_factored(domain))
+    return std::make_unique<FactoredEnvironment>(make_factored_domain(params));
   not_available("domain '" + domain + "'");
 }
 
@@ -160,7 +319,21 @@ std::unique_ptr<planning::Agent> make_agent(const std::string& agent, const std:
   }
   if (domain == "coin")
     throw InvalidArgument("agent '" + agent + "' does not support the test domain 'coin'");
-  // WIRING: "pomcp", "fba-pomcp", "no-reinvigoration", "knows-structure", "ba-pomcp".
+  if (is_model_file(domain)) {
+    if (agent == "pomcp")
+      return planning::make_flat_known_model_agent(
+          std::make_shared<const domains::FlatPomdp>(read_model_file(domain, &params)),
+          agent_options(params));
+    if (agent == "ba-pomcp")
+      not_available("agent 'ba-pomcp' on a .pomdp file (a tabular prior of the file)");
+    throw InvalidArgument("agent '" + agent + "' needs a factored domain, not a .pomdp file");
+  }
+  if (is_factored(domain)) {
+    const domains::FactoredDomain model = make_factored_domain(params);
+    return planning::make_agent_by_name(
+        agent, model, agent_options(params),
+        [](const domains::FactoredDomain& d) { return domains::make_tabular_prior(d); });
+  }
   not_available("agent '" + agent + "'");
 }
 

@@ -8,8 +8,10 @@
 // `.pomdp` (Cassandra's format), and the built-in test domain `coin`; agents `pomcp` (planning on
 // the true model), `fba-pomcp`, `no-reinvigoration`, `knows-structure`, `ba-pomcp`, and the
 // built-in test agents `random` (uniform actions, any domain) and `bayes-coin` (learns `coin`).
-// A name that is known but not wired into this build throws fbrl::InvalidArgument("... is not
-// available yet ..."); registry.cpp says where to wire it.
+// The paper's domains are built by fbrl::domains (FactoredDomain) from the domain parameters; the
+// agents by planning::make_agent_by_name; a `.pomdp` file is read by domains::read_pomdp_file
+// (environment and `pomcp`; the Bayes-adaptive agents on a file are not available yet). A known
+// name that is not wired throws fbrl::InvalidArgument("... is not available yet ...").
 //
 // Thread safety: make_environment and make_agent are called concurrently from the worker threads
 // (one environment and one agent per run); they must not share mutable state.
@@ -51,8 +53,8 @@ void check_agent(const std::string& agent);
 void apply_domain_preset(Params& params);
 
 /// Defaults that follow from other values, for every parameter not in `explicit_names`: the
-/// horizon (Collision Avoidance: width - 1), the UCB constant (the domain's reward range) and the
-/// search depth (the horizon).
+/// horizon (Collision Avoidance: width - 1), the discount of a `.pomdp` file (the file's), the
+/// UCB constant (the domain's reward range) and the search depth (the horizon).
 void apply_derived_defaults(Params& params, const std::set<std::string>& explicit_names);
 
 /// The reward range of the domain under `params` (max reward - min reward), the paper's UCB

@@ -25,10 +25,18 @@ std::size_t CountsPool::num_created() const {
   return created_;
 }
 
-detail::CountsNode* CountsPool::acquire() {
+void CountsPool::reserve_block(std::size_t block_size) {
+  std::lock_guard lock(mutex_);
+  largest_block_ = std::max(largest_block_, block_size);
+}
+
+detail::CountsNode* CountsPool::acquire(std::size_t block_size) {
   detail::CountsNode* node = nullptr;
+  std::size_t capacity = 0;
   {
     std::lock_guard lock(mutex_);
+    largest_block_ = std::max(largest_block_, block_size);
+    capacity = largest_block_;
     if (!free_.empty()) {
       node = free_.back();
       free_.pop_back();
@@ -37,6 +45,14 @@ detail::CountsNode* CountsPool::acquire() {
     }
   }
   if (node == nullptr) node = new detail::CountsNode();
+  if (node->data.capacity() < capacity) {
+    try {
+      node->data.reserve(capacity);
+    } catch (...) {
+      delete node;
+      throw;
+    }
+  }
   node->pool = shared_from_this();
   node->refs.store(1, std::memory_order_relaxed);
   return node;
@@ -60,7 +76,7 @@ SharedCounts::SharedCounts(std::shared_ptr<const ActionGraph> graph, std::span<c
   }
   detail::CountsNode* node = nullptr;
   if (pool) {
-    node = pool->acquire();
+    node = pool->acquire(counts.size());
   } else {
     node = new detail::CountsNode();
     node->refs.store(1, std::memory_order_relaxed);
@@ -96,7 +112,7 @@ void SharedCounts::reset() noexcept {
 void SharedCounts::clone() {
   detail::CountsNode* fresh = nullptr;
   if (node_->pool) {
-    fresh = node_->pool->acquire();
+    fresh = node_->pool->acquire(node_->data.size());
   } else {
     fresh = new detail::CountsNode();
     fresh->refs.store(1, std::memory_order_relaxed);
@@ -566,7 +582,21 @@ std::vector<BayesAdaptiveParticle> BayesAdaptiveModel::sample_prior_particles(st
     out.push_back(make_particle(std::move(models)));
     reset_state(out.back(), rng);
   }
+  prepare_storage(out);
   return out;
+}
+
+void BayesAdaptiveModel::prepare_storage(std::span<BayesAdaptiveParticle> particles) const {
+  std::size_t largest = 0;
+  for (const auto& x : particles) {
+    for (const auto& h : x.models_) {
+      if (h) largest = std::max(largest, h.graph().block_size());
+    }
+  }
+  pool_->reserve_block(largest);
+  for (auto& x : particles) {
+    for (auto& h : x.models_) h.reserve(largest);
+  }
 }
 
 double BayesAdaptiveModel::count(const BayesAdaptiveParticle& x, int action, int output, int config,

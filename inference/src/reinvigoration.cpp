@@ -576,6 +576,7 @@ ReinvigorationResult reinvigorate(const BayesAdaptiveModel& model, const History
                                      : ReinvigorationStatus::partial;
   if (!result.particles.empty()) {
     result.mean_log_likelihood = ll_sum / static_cast<double>(result.particles.size());
+    model.prepare_storage(result.particles);
   }
   return result;
 }

@@ -15,6 +15,7 @@
 #include "experiment/stats.hpp"
 #include "experiment_test_support.hpp"
 #include "fbrl/bn/error.hpp"
+#include "fbrl/domains/presets.hpp"
 #include "fbrl_test.hpp"
 
 namespace fbrl::apps::experiment {
@@ -137,18 +138,60 @@ TEST(ExperimentRegistry, TestModelsAndUnavailableNames) {
   EXPECT_NE(make_agent("random", "coin", p), nullptr);
   expect_invalid([&] { (void)make_agent("bayes-coin", "tiger", p); }, "supports only");
   expect_invalid([&] { (void)make_agent("fba-pomcp", "coin", p); }, "does not support");
-  // Names that are known but not wired into this build say so.
-  for (const auto& e : agent_entries()) {
-    if (e.test_only) continue;
-    try {
-      (void)make_agent(std::string(e.name), "gridworld",
-                       resolve_params("gridworld", std::string(e.name), {}));
-    } catch (const InvalidArgument& err) {
-      EXPECT_NE(std::string(err.what()).find("not available yet"), std::string::npos) << err.what();
+  // Every paper agent runs on every paper domain (tiny settings: this checks the wiring only).
+  for (const char* domain : {"tiger", "factored-tiger", "collision-avoidance", "gridworld"}) {
+    for (const char* agent :
+         {"pomcp", "fba-pomcp", "knows-structure", "no-reinvigoration", "ba-pomcp"}) {
+      const Params q = resolve_params(domain, agent,
+                                      {{"episodes", "1"},
+                                       {"horizon", "4"},
+                                       {"particles", "8"},
+                                       {"simulations", "8"},
+                                       {"seed", "7"}});
+      const auto run = play_run(q, 0);
+      ASSERT_TRUE(run.has_value()) << domain << " " << agent;
+      EXPECT_GE(run->episodes[0].steps, 1) << domain << " " << agent;
+      EXPECT_LE(run->episodes[0].steps, 4) << domain << " " << agent;
     }
+    // The UCB constant's default is the reward range the domain itself reports.
+    EXPECT_DOUBLE_EQ(resolve_params(domain, "pomcp", {}).exploration,
+                     domains::make_preset(domain).reward_range)
+        << domain;
   }
+  // Parameters that only the domain's factory checks fail before any run.
+  expect_invalid(
+      [] {
+        (void)make_environment("collision-avoidance", resolve_params("collision-avoidance", "pomcp",
+                                                                     {{"ca_height", "6"}}));
+      },
+      "");
   EXPECT_EQ(domain_label("collision-avoidance"), "Collision Avoidance");
   EXPECT_EQ(domain_label("models/hallway.pomdp"), "hallway");
+}
+
+TEST(ExperimentRegistry, PomdpFile) {
+  TempDir tmp;
+  const fs::path file = tmp / "tiger.pomdp";
+  std::ofstream(file) << "discount: 0.9\nvalues: reward\nstates: tl tr\n"
+                         "actions: listen open-left open-right\nobservations: tl tr\n"
+                         "T:listen\nidentity\nT:open-left\nuniform\nT:open-right\nuniform\n"
+                         "O:listen\n0.85 0.15\n0.15 0.85\nO:open-left\nuniform\n"
+                         "O:open-right\nuniform\nR:listen : * : * : * -1\n"
+                         "R:open-left : tl : * : * -100\nR:open-left : tr : * : * 10\n"
+                         "R:open-right : tl : * : * 10\nR:open-right : tr : * : * -100\n";
+  const std::string path = file.string();
+  const Params p = resolve_params(
+      path, "pomcp",
+      {{"episodes", "2"}, {"simulations", "16"}, {"particles", "16"}, {"horizon", "5"}});
+  EXPECT_DOUBLE_EQ(p.discount, 0.9);       // from the file
+  EXPECT_DOUBLE_EQ(p.exploration, 110.0);  // its reward range
+  EXPECT_DOUBLE_EQ(resolve_params(path, "pomcp", {{"discount", "0.5"}}).discount, 0.5);
+  EXPECT_FALSE(to_json(p).contains("prior_total"));
+  const auto run = play_run(p, 0);
+  ASSERT_TRUE(run.has_value());
+  EXPECT_EQ(run->episodes.size(), 2u);
+  expect_invalid([&] { (void)make_agent("ba-pomcp", path, p); }, "not available yet");
+  expect_invalid([&] { (void)make_agent("fba-pomcp", path, p); }, "needs a factored domain");
 }
 
 // --- statistics -------------------------------------------------------------------------------
@@ -393,10 +436,11 @@ TEST(ExperimentRunner, RejectsUnwritableFolderBeforeWork) {
   const fs::path out = tmp / "a-file" / "sub";
   expect_invalid([&] { (void)run_experiments({spec_of(coin(2, 2), out)}, quiet()); },
                  "cannot write to the output folder");
-  // An unavailable agent fails in prepare(), before the folder is created.
-  Params p = resolve_params("gridworld", "fba-pomcp", {{"runs", "2"}, {"episodes", "2"}});
-  expect_invalid([&] { (void)run_experiments({spec_of(p, tmp / "never")}, quiet()); },
-                 "not available yet");
+  // A value only the domain's factory rejects (an even height) fails in prepare(), before the
+  // folder is created.
+  Params p = resolve_params("collision-avoidance", "fba-pomcp",
+                            {{"runs", "2"}, {"episodes", "2"}, {"ca_height", "6"}});
+  expect_invalid([&] { (void)run_experiments({spec_of(p, tmp / "never")}, quiet()); }, "");
   EXPECT_FALSE(fs::exists(tmp / "never"));
 }
 

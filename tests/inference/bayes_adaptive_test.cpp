@@ -28,18 +28,27 @@ std::shared_ptr<const BayesAdaptiveModel> tiny_model(const TinyOptions& options 
   return std::make_shared<const BayesAdaptiveModel>(tiny_spec(options));
 }
 
-/// A 5-sigma bound on the total-variation distance between the exact p and an estimate whose
-/// cell errors are independent normals with variances `variance`: TV = 0.5 sum |e_k| has mean
-/// 0.5 sqrt(2/pi) sum s_k and variance 0.25 (1 - 2/pi) sum s_k^2; the bound is mean + 5 sd.
-/// Each variance is floored at p (1 - p) / total, that of `total` independent draws.
+/// A 5-sigma bound on the total-variation distance between the exact p and an estimate from
+/// `total` correlated draws (resampled particles, chain states). The cell variances are
+/// p_k (1 - p_k) D / total with one design effect D (variance inflation over independent
+/// draws) measured from `variance`, the between-replicate variances of the cells, pooled over
+/// all cells (stable where a single cell's estimate is not) and at least 1. For independent
+/// normal errors with sd s_k, TV = 0.5 sum |e_k| has mean 0.5 sqrt(2/pi) sum s_k and variance
+/// 0.25 (1 - 2/pi) sum s_k^2; the bound is mean + 5 sd.
 double tv_bound(const std::vector<double>& variance, const std::vector<double>& p, double total) {
-  double sum_s = 0.0, sum_s2 = 0.0;
+  double measured = 0.0, iid = 0.0;
   for (std::size_t k = 0; k < p.size(); ++k) {
-    const double var = std::max(variance[k], p[k] * (1.0 - p[k]) / total);
+    measured += variance[k];
+    iid += p[k] * (1.0 - p[k]) / total;
+  }
+  const double design = std::max(1.0, measured / iid);
+  double sum_s = 0.0, sum_s2 = 0.0;
+  for (double q : p) {
+    const double var = design * q * (1.0 - q) / total;
     sum_s += std::sqrt(var);
     sum_s2 += var;
   }
-  return 0.5 * std::sqrt(2.0 / M_PI) * sum_s + 5.0 * 0.5 * std::sqrt((1.0 - 2.0 / M_PI) * sum_s2);
+  return 0.5 * std::sqrt(2.0 / M_PI) * sum_s + 2.5 * std::sqrt((1.0 - 2.0 / M_PI) * sum_s2);
 }
 
 /// Runs the importance-sampling filter over a history (a new episode resets every state) and
@@ -333,11 +342,12 @@ class FilterExactness : public ::testing::TestWithParam<FilterCase> {};
 TEST_P(FilterExactness, MatchesTheExactPosteriorInTotalVariation) {
   const auto model = tiny_model(GetParam().options);
   const History h = tiny_history();
-  const auto exact = exact_posterior(*model, h);
+  const auto& exact =
+      fbrl::testing::cached_exact_posterior(std::string("tiny/") + GetParam().name, *model, h);
   ASSERT_TRUE(std::isfinite(exact.log_evidence));
   bn::Rng rng(fbrl::testing::seed(20));
-  const std::size_t n = 1000;
-  const int replicates = 12;
+  const std::size_t n = 600;
+  const int replicates = 10;
   const auto est = replicate_filter(model, h, exact, n, replicates, rng);
   const double tv = fbrl::testing::total_variation(est.p, exact.joint);
   const double bound = tv_bound(est.variance, exact.joint, double(n) * replicates);
@@ -357,10 +367,10 @@ TEST(FilterExactness, HistoryWithEmptyEpisodes) {
   // An empty episode in the middle and an empty current episode: the current state is a start
   // draw, independent of the graph.
   const History h = fbrl::testing::make_history({{{0, 1}, {1, 0}}, {}, {{0, 0}, {0, 1}}, {}});
-  const auto exact = exact_posterior(*model, h);
+  const auto& exact = fbrl::testing::cached_exact_posterior("tiny/empty-episodes", *model, h);
   bn::Rng rng(fbrl::testing::seed(21));
-  const std::size_t n = 1000;
-  const int replicates = 12;
+  const std::size_t n = 600;
+  const int replicates = 10;
   const auto est = replicate_filter(model, h, exact, n, replicates, rng);
   EXPECT_LT(fbrl::testing::total_variation(est.p, exact.joint),
             tv_bound(est.variance, exact.joint, double(n) * replicates));

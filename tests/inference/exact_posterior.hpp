@@ -24,12 +24,14 @@
 // (prior counts, evidence) and the networks' structures are shared.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <map>
 #include <span>
 #include <stdexcept>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -241,8 +243,42 @@ inline ExactPosterior exact_posterior(const inference::BayesAdaptiveModel& model
     return it->second;
   };
 
+  // Every distinct learned family (action, output, parents) of any graph set gets an id; each
+  // graph set lists the ids of its families, so the enumeration needs no lookups.
+  struct Family {
+    int action;
+    int output;
+    std::vector<int> parents;
+    const bn::CountTable* prior;
+  };
+  std::vector<Family> families;
+  std::vector<std::vector<int>> family_ids(G);
+  for (int gi = 0; gi < G; ++gi) {
+    for (int a = 0; a < A; ++a) {
+      for (int j : model.learned_outputs(a)) {
+        const auto ps = result.graph_sets[gi].graphs[a].parents(j);
+        int id = -1;
+        for (std::size_t f = 0; f < families.size() && id < 0; ++f) {
+          if (families[f].action == a && families[f].output == j &&
+              std::equal(ps.begin(), ps.end(), families[f].parents.begin(),
+                         families[f].parents.end())) {
+            id = static_cast<int>(f);
+          }
+        }
+        if (id < 0) {
+          id = static_cast<int>(families.size());
+          families.push_back({a, j, std::vector<int>(ps.begin(), ps.end()), &prior_of(a, j, ps)});
+        }
+        family_ids[gi].push_back(id);
+      }
+    }
+  }
+
   std::vector<double> log_joint(static_cast<std::size_t>(G) * S, neg_inf);
   std::vector<int> seq(slots, 0);
+  // Decoded nodes [s, s', o] of every step of the joint sequence, and its action.
+  std::vector<int> nodes;
+  std::vector<int> node_action;
   std::vector<int> node(2 * n + m);
   const std::int64_t total_seqs = [&] {
     std::int64_t t = 1;
@@ -250,7 +286,7 @@ inline ExactPosterior exact_posterior(const inference::BayesAdaptiveModel& model
     return t;
   }();
   std::vector<double> counts;
-  std::map<std::pair<int, std::vector<int>>, double> family_cache;
+  std::vector<double> family_score(families.size());
 
   for (std::int64_t idx = 0; idx < total_seqs; ++idx) {
     {
@@ -260,8 +296,10 @@ inline ExactPosterior exact_posterior(const inference::BayesAdaptiveModel& model
         r /= S;
       }
     }
-    // Graph-independent part.
+    // Graph-independent part, and the decoded steps.
     double base = 0.0;
+    nodes.clear();
+    node_action.clear();
     for (const auto& ep : eps) {
       base += std::log(start[seq[ep.slot]]);
       for (int i = 1; i <= ep.steps && base > neg_inf; ++i) {
@@ -282,44 +320,31 @@ inline ExactPosterior exact_posterior(const inference::BayesAdaptiveModel& model
                                                  std::span<const int>(node.data() + n, n),
                                                  history.reward(g), history.terminal(g)));
         }
+        nodes.insert(nodes.end(), node.begin(), node.end());
+        node_action.push_back(a);
       }
     }
     if (!(base > neg_inf)) continue;
-    family_cache.clear();
-    const auto family_score = [&](int a, int j, std::span<const int> ps) {
-      auto key = std::make_pair(a * 1000 + j, std::vector<int>(ps.begin(), ps.end()));
-      auto it = family_cache.find(key);
-      if (it != family_cache.end()) return it->second;
-      const bn::CountTable& prior = prior_of(a, j, ps);
-      counts.assign(static_cast<std::size_t>(prior.num_configs()) * prior.cardinality(), 0.0);
-      for (const auto& ep : eps) {
-        for (int i = 1; i <= ep.steps; ++i) {
-          const std::int64_t g = ep.begin + i - 1;
-          if (history.action(g) != a) continue;
-          decode(seq[ep.slot + i - 1], node.data());
-          decode(seq[ep.slot + i], node.data() + n);
-          const auto o = history.observation(g);
-          for (int k = 0; k < m; ++k) node[2 * n + k] = o[k];
-          int config = 0;
-          for (int p : ps) {
-            const int card =
-                p < 2 * n ? cards[p % n] : model.observation_cardinalities()[p - 2 * n];
-            config = config * card + node[p];
-          }
-          counts[config * prior.cardinality() + node[n + j]] += 1.0;
+    for (std::size_t f = 0; f < families.size(); ++f) {
+      const Family& fam = families[f];
+      const int k = fam.prior->cardinality();
+      counts.assign(static_cast<std::size_t>(fam.prior->num_configs()) * k, 0.0);
+      for (std::size_t t = 0; t < node_action.size(); ++t) {
+        if (node_action[t] != fam.action) continue;
+        const int* v = nodes.data() + t * (2 * n + m);
+        int config = 0;
+        for (int p : fam.parents) {
+          const int card = p < 2 * n ? cards[p % n] : model.observation_cardinalities()[p - 2 * n];
+          config = config * card + v[p];
         }
+        counts[static_cast<std::size_t>(config) * k + v[n + fam.output]] += 1.0;
       }
-      const double s = exact_log_dm(prior, counts);
-      family_cache.emplace(std::move(key), s);
-      return s;
-    };
+      family_score[f] = exact_log_dm(*fam.prior, counts);
+    }
     const int current = last_empty ? -1 : seq[slots - 1];
     for (int gi = 0; gi < G; ++gi) {
-      const auto& gs = result.graph_sets[gi];
-      double lp = base + gs.log_prior;
-      for (int a = 0; a < A && lp > neg_inf; ++a) {
-        for (int j : model.learned_outputs(a)) lp += family_score(a, j, gs.graphs[a].parents(j));
-      }
+      double lp = base + result.graph_sets[gi].log_prior;
+      for (int f : family_ids[gi]) lp += family_score[f];
       if (!(lp > neg_inf)) continue;
       if (current >= 0) {
         double& cell = log_joint[static_cast<std::size_t>(gi) * S + current];
@@ -341,6 +366,17 @@ inline ExactPosterior exact_posterior(const inference::BayesAdaptiveModel& model
     for (std::size_t i = 0; i < log_joint.size(); ++i) result.joint[i] = std::exp(log_joint[i] - z);
   }
   return result;
+}
+
+/// exact_posterior memoised by a caller-chosen key (the enumeration is the slow part of the
+/// tests; several tests of one executable ask for the same posterior).
+inline const ExactPosterior& cached_exact_posterior(const std::string& key,
+                                                    const inference::BayesAdaptiveModel& model,
+                                                    const inference::History& history) {
+  static std::map<std::string, ExactPosterior> cache;
+  auto it = cache.find(key);
+  if (it == cache.end()) it = cache.emplace(key, exact_posterior(model, history)).first;
+  return it->second;
 }
 
 // ---- A tiny problem ----------------------------------------------------------------------

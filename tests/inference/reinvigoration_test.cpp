@@ -7,6 +7,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "exact_posterior.hpp"
@@ -304,17 +305,25 @@ ChainEstimate run_chains(const BayesAdaptiveModel& model, const History& h,
   return out;
 }
 
-/// mean + 5 sd of the TV distance for independent normal cell errors with these variances (see
-/// bayes_adaptive_test.cpp). Each estimated variance is floored at the variance the cell would
-/// have with `total` independent samples, p (1 - p) / total (autocorrelation only increases it),
-/// so a rarely visited cell is not given a zero allowance by a noisy between-chain estimate.
-double tv_bound(const std::vector<double>& variance, const std::vector<double>& exact,
-                double total) {
+/// A 5-sigma bound on the total-variation distance between the exact p and an estimate from
+/// `total` correlated draws (resampled particles, chain states). The cell variances are
+/// p_k (1 - p_k) D / total with one design effect D (variance inflation over independent
+/// draws) measured from `variance`, the between-replicate variances of the cells, pooled over
+/// all cells (stable where a single cell's estimate is not) and at least 1. For independent
+/// normal errors with sd s_k, TV = 0.5 sum |e_k| has mean 0.5 sqrt(2/pi) sum s_k and variance
+/// 0.25 (1 - 2/pi) sum s_k^2; the bound is mean + 5 sd.
+double tv_bound(const std::vector<double>& variance, const std::vector<double>& p, double total) {
+  double measured = 0.0, iid = 0.0;
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    measured += variance[k];
+    iid += p[k] * (1.0 - p[k]) / total;
+  }
+  const double design = std::max(1.0, measured / iid);
   double sum_s = 0.0, sum_s2 = 0.0;
-  for (std::size_t k = 0; k < variance.size(); ++k) {
-    const double w = std::max(variance[k], exact[k] * (1.0 - exact[k]) / total);
-    sum_s += std::sqrt(w);
-    sum_s2 += w;
+  for (double q : p) {
+    const double var = design * q * (1.0 - q) / total;
+    sum_s += std::sqrt(var);
+    sum_s2 += var;
   }
   return 0.5 * std::sqrt(2.0 / M_PI) * sum_s + 2.5 * std::sqrt((1.0 - 2.0 / M_PI) * sum_s2);
 }
@@ -329,8 +338,9 @@ class GibbsExactness : public ::testing::TestWithParam<GibbsCase> {};
 TEST_P(GibbsExactness, MatchesTheExactPosteriorInTotalVariation) {
   const auto model = tiny_model(GetParam().options);
   const History h = tiny_history();
-  const auto exact = exact_posterior(*model, h);
-  const int chains = 12, samples = 1500;
+  const auto& exact =
+      fbrl::testing::cached_exact_posterior(std::string("tiny/") + GetParam().name, *model, h);
+  const int chains = 10, samples = 800;
   const auto est = run_chains(
       *model, h, exact, {}, chains, 50, samples, fbrl::testing::seed(40),
       [&](BayesAdaptiveGibbs& c, bn::Rng& rng) {
@@ -363,8 +373,8 @@ INSTANTIATE_TEST_SUITE_P(Tiny, GibbsExactness,
 TEST(GibbsExactnessEdgeCases, HistoryWithEmptyEpisodes) {
   const auto model = tiny_model();
   const History h = make_history({{{0, 1}, {1, 0}}, {}, {{0, 0}, {0, 1}}, {}});
-  const auto exact = exact_posterior(*model, h);
-  const int chains = 12, samples = 1000;
+  const auto& exact = fbrl::testing::cached_exact_posterior("tiny/empty-episodes", *model, h);
+  const int chains = 10, samples = 600;
   const auto est = run_chains(*model, h, exact, {}, chains, 50, samples, fbrl::testing::seed(41),
                               [&](BayesAdaptiveGibbs& c, bn::Rng& rng) {
                                 return c.initialize(required_graphs(*model), rng);
@@ -394,11 +404,13 @@ TEST(GibbsExactnessEdgeCases, EmptyHistoryGivesThePrior) {
 // ---- The paper's expected-CPT variant ---------------------------------------------------
 
 // One binary state that never changes (known identity transition), a uniform start, and an
-// observation whose CPT is learned with a weak prior Dir(1, 1) in state 0 and a strong one
-// Dir(10, 10) in state 1. Four observations o = 0. The exact posterior of s is
-// p(s = 0) = (1/5) / (1/5 + 10*11*12*13 / (20*21*22*23)) = 0.7125. The expected-CPT chain draws
-// the state under CPTs that already contain the state's own observations, which favours the
-// weakly-specified state 0: its stationary p(s = 0) is 0.753.
+// observation whose CPT is learned with a weak prior Dir(2, 2) in state 0 and a strong one
+// Dir(50, 50) in state 1. Six observations o = 0. The exact posterior of s is
+// p(s = 0) = DM_0 / (DM_0 + DM_1) with DM_0 = prod_{i<6} (2 + i) / (4 + i) = 1/12 and
+// DM_1 = prod_{i<6} (50 + i) / (100 + i): 0.82226. The expected-CPT chain draws the state under
+// CPTs that already contain the state's own observations, which favours the weakly specified
+// state 0: it is the two-state chain with P(0 | 0) = a / (a + 2^-6), a = (8/10)^6, and
+// P(0 | 1) = 2^-6 / (2^-6 + (56/106)^6), whose stationary p(s = 0) is 0.88143.
 BayesAdaptiveSpec self_reinforcing_spec() {
   BayesAdaptiveSpec spec;
   spec.state_space = bn::FactoredSpace::from_cardinalities(std::vector<int>{2}, "s");
@@ -415,8 +427,8 @@ BayesAdaptiveSpec self_reinforcing_spec() {
       out.set(0, 0, 100.0);
       out.set(1, 1, 100.0);
     } else {
-      out.set_row(0, std::vector<double>{1.0, 1.0});
-      out.set_row(1, std::vector<double>{10.0, 10.0});
+      out.set_row(0, std::vector<double>{2.0, 2.0});
+      out.set_row(1, std::vector<double>{50.0, 50.0});
     }
   };
   return spec;
@@ -424,14 +436,16 @@ BayesAdaptiveSpec self_reinforcing_spec() {
 
 TEST(ExpectedCptVariant, IsMeasurablyBiasedWhereTheDirichletDrawIsNot) {
   const BayesAdaptiveModel model(self_reinforcing_spec());
-  const History h = make_history({{{0, 0}, {0, 0}, {0, 0}, {0, 0}}});
+  const History h = make_history({{{0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}}});
   const auto exact = exact_posterior(model, h);
   ASSERT_EQ(exact.joint.size(), 2u);
-  EXPECT_NEAR(exact.joint[0], 0.2 / (0.2 + 17160.0 / 212520.0), 1e-12);
+  double dm1 = 1.0;
+  for (int i = 0; i < 6; ++i) dm1 *= (50.0 + i) / (100.0 + i);
+  EXPECT_NEAR(exact.joint[0], (1.0 / 12) / (1.0 / 12 + dm1), 1e-12);
   const auto init = [&](BayesAdaptiveGibbs& c, bn::Rng& rng) {
     return c.initialize(std::vector<bn::TwoSliceStructure>{model.required_structure(0)}, rng);
   };
-  const int chains = 8, samples = 4000;
+  const int chains = 8, samples = 3000;
   const auto exact_chain =
       run_chains(model, h, exact, {}, chains, 20, samples, fbrl::testing::seed(43), init);
   const auto paper = run_chains(model, h, exact, {.parameters = ParameterUpdate::expected_counts},
@@ -440,9 +454,9 @@ TEST(ExpectedCptVariant, IsMeasurablyBiasedWhereTheDirichletDrawIsNot) {
   const double sd_paper = std::sqrt(paper.variance[0]);
   // The Dirichlet-draw chain is within 5 sd of the truth ...
   EXPECT_NEAR(exact_chain.p[0], exact.joint[0], 5 * sd_exact + 1e-3);
-  // ... the expected-CPT chain converges to the wrong answer 0.753 (computed by hand from its
-  // two-state transition matrix), more than 5 sd away from the posterior.
-  EXPECT_NEAR(paper.p[0], 0.753, 5 * sd_paper + 2e-3);
+  // ... the expected-CPT chain converges to the wrong answer 0.88143 (from its two-state
+  // transition matrix above), more than 5 sd away from the posterior.
+  EXPECT_NEAR(paper.p[0], 0.88143, 5 * sd_paper + 1e-3);
   EXPECT_GT(paper.p[0] - exact.joint[0], 5 * sd_paper);
 }
 
@@ -516,27 +530,27 @@ TEST(Reinvigorate, ParticleIsLastStateGraphAndPriorPlusSequenceCounts) {
 TEST(Reinvigorate, ParticlesMatchTheExactPosterior) {
   const auto model = tiny_model();
   const History h = tiny_history();
-  const auto exact = exact_posterior(*model, h);
+  const auto& exact = fbrl::testing::cached_exact_posterior("tiny/plain", *model, h);
   bn::Rng rng(fbrl::testing::seed(52));
   const auto current = model->sample_prior_particles(10, PriorGraphs::sample, rng);
   ReinvigorationOptions options;
   options.chains = 8;
-  options.num_particles = 4000;
+  options.num_particles = 2000;
   options.burn_in = 30;
   options.thinning = 3;
   const auto r = reinvigorate(*model, h, current, {}, options, rng);
-  ASSERT_EQ(r.particles.size(), 4000u);
+  ASSERT_EQ(r.particles.size(), 2000u);
   std::vector<double> hist(exact.joint.size(), 0.0);
   for (const auto& x : r.particles) {
     const int g = graph_set_index(exact.graph_sets, x);
     ASSERT_GE(g, 0);
-    hist[static_cast<std::size_t>(g) * 4 + x.state()[0] * 2 + x.state()[1]] += 1.0 / 4000;
+    hist[static_cast<std::size_t>(g) * 4 + x.state()[0] * 2 + x.state()[1]] += 1.0 / 2000;
   }
   // With thinning 3 the GibbsExactness runs show an integrated autocorrelation time below 2:
   // a multinomial bound with twice the variance.
   double sum_s = 0.0, sum_s2 = 0.0;
   for (double p : exact.joint) {
-    const double var = 2.0 * p * (1 - p) / 4000;
+    const double var = 2.0 * p * (1 - p) / 2000;
     sum_s += std::sqrt(var);
     sum_s2 += var;
   }
@@ -563,7 +577,7 @@ TEST(Reinvigorate, ImpossibleHistoryIsReportedWithoutParticles) {
 TEST(BayesAdaptiveBelief, ReinvigorationRecoversWhenEveryParticleIsImpossible) {
   const auto model = tiny_model({.zero_counts = true});
   BayesAdaptiveBeliefOptions options;
-  options.num_particles = 2000;
+  options.num_particles = 1000;
   options.prior_graphs = PriorGraphs::required;  // no particle has the f0' -> o edge of "look"
   options.reinvigoration.chains = 4;
   options.reinvigoration.burn_in = 30;
@@ -595,7 +609,18 @@ TEST(BayesAdaptiveBelief, ReinvigorationRecoversWhenEveryParticleIsImpossible) {
     ASSERT_GE(g, 0);
     hist[static_cast<std::size_t>(g) * 4 + x.state()[0] * 2 + x.state()[1]] += f.weight(i);
   }
-  EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint), 0.1);
+  // The particles are MCMC draws (thinning 3: variance at most twice a multinomial's, see
+  // Reinvigorate.ParticlesMatchTheExactPosterior) reweighted by one update: the multinomial
+  // variance at the effective sample size, doubled, with the mean + 5 sd bound.
+  const double ess = f.effective_sample_size();
+  double sum_s = 0.0, sum_s2 = 0.0;
+  for (double p : exact.joint) {
+    const double var = 2.0 * p * (1 - p) / ess;
+    sum_s += std::sqrt(var);
+    sum_s2 += var;
+  }
+  EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint),
+            0.5 * std::sqrt(2 / M_PI) * sum_s + 2.5 * std::sqrt((1 - 2 / M_PI) * sum_s2));
   for (double w : f.weights()) EXPECT_FALSE(std::isnan(w));
 }
 

@@ -217,16 +217,21 @@ class CountsPool : public std::enable_shared_from_this<CountsPool> {
   [[nodiscard]] std::size_t num_free() const;
   /// Nodes this pool ever created (in use or free).
   [[nodiscard]] std::size_t num_created() const;
+  /// Makes every buffer handed out from now on hold at least `block_size` values.
+  void reserve_block(std::size_t block_size);
 
  private:
   friend class SharedCounts;
   CountsPool() = default;
-  detail::CountsNode* acquire();
+  // A node with refs = 1 whose buffer can hold `block_size` values without reallocating; every
+  // buffer is grown to the largest block seen, so recycled nodes never reallocate once warm.
+  detail::CountsNode* acquire(std::size_t block_size);
   void release(detail::CountsNode* node) noexcept;
 
   mutable std::mutex mutex_;
   std::vector<detail::CountsNode*> free_;  // owned
   std::size_t created_ = 0;
+  std::size_t largest_block_ = 0;
 };
 
 /// A reference-counted handle to (ActionGraph, counts block) with copy-on-write: copies share
@@ -278,6 +283,11 @@ class SharedCounts {
   /// (integers, halves, tenths of integers up to 2^40 are fine as long as the sum stays exact);
   /// restore saved values when prior counts are arbitrary fractions.
   [[nodiscard]] std::span<double> get_unchecked() noexcept { return node_->data; }
+  /// Grows the block's buffer capacity to `capacity` values (its contents are kept; spans into
+  /// it are invalidated). For storage preparation, never while another thread reads the block.
+  void reserve(std::size_t capacity) {
+    if (node_ != nullptr) node_->data.reserve(capacity);
+  }
   /// How many handles share the block (0 for an empty handle).
   [[nodiscard]] std::uint32_t use_count() const noexcept {
     return node_ ? node_->refs.load(std::memory_order_acquire) : 0;
@@ -449,6 +459,11 @@ class BayesAdaptiveModel {
   [[nodiscard]] std::vector<BayesAdaptiveParticle> sample_prior_particles(std::size_t n,
                                                                           PriorGraphs graphs,
                                                                           bn::Rng& rng) const;
+  /// Grows every counts buffer of `particles` (and of the pool's future nodes) to the largest
+  /// block among them, so that copy-on-write clones of these particles never reallocate:
+  /// importance sampling never creates new graphs, so after this an update allocates nothing
+  /// once the pool holds enough nodes. sample_prior_particles and reinvigorate call it.
+  void prepare_storage(std::span<BayesAdaptiveParticle> particles) const;
   /// Draws a start state (n values) from the start network. No allocation.
   void sample_start_state(std::span<int> state, bn::Rng& rng) const {
     spec_.start.sample_outputs(state, rng);

@@ -120,7 +120,7 @@ concept GenerativeModel = std::default_initializable<typename M::State> &&
         default_initializable<typename M::Observation>&& requires(const M& m, typename M::State& s,
                                                                   const typename M::Action& a,
                                                                   bn::Rng& rng) {
-  { m.step(s, a, rng) } -> std::same_as<StepResult<typename M::Observation>>;
+  { m.step(s, a, rng) } -> StepResultLike<typename M::Observation>;
   { m.num_actions() } -> std::convertible_to<int>;
   { m.discount() } -> std::convertible_to<double>;
 };
