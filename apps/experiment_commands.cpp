@@ -272,7 +272,7 @@ struct ReproduceCommand {
   std::string out;
   std::string domains;
   std::string agents;
-  std::int64_t moving_average = 1;
+  std::int64_t moving_average = 0;
   bool resume = true;
   ParamFlags params;
   ExecutionFlags execution;
@@ -290,7 +290,7 @@ struct ReproduceCommand {
     sub->add_option("--domains", domains, "only these domains of the figure (comma-separated)");
     sub->add_option("--agents", agents, "only these agents (comma-separated)");
     sub->add_option("--moving-average", moving_average,
-                    "moving average of the plotted curves in episodes (default 1: none)");
+                    "moving average of the plotted curves in episodes (default: the preset's)");
     sub->add_flag("--resume", resume,
                   "continue in --out (reproduce always does: finished runs are kept and skipped)");
     params.add_to(sub);

@@ -19,7 +19,8 @@ std::vector<FigurePreset> make_presets() {
        {{"runs", "30"}, {"simulations", "1000"}, {"particles", "1000"}, {"threshold", "-10"}},
        {{"collision-avoidance", kFigure1Agents, {{"episodes", "500"}}},
         {"gridworld", kFigure1Agents, {{"episodes", "500"}}},
-        {"factored-tiger", kFigure1Agents, {{"episodes", "400"}}}}},
+        {"factored-tiger", kFigure1Agents, {{"episodes", "400"}}}},
+       /*moving_average=*/1},
       // Scaled down to finish in about 10 minutes on 2 cores. PROVISIONAL: to be tuned once the
       // agents exist (time one experiment, then scale runs and episodes).
       {"1",
@@ -28,18 +29,21 @@ std::vector<FigurePreset> make_presets() {
        {{"runs", "8"}, {"simulations", "100"}, {"particles", "100"}, {"threshold", "-10"}},
        {{"collision-avoidance", kFigure1Agents, {{"episodes", "100"}}},
         {"gridworld", kFigure1Agents, {{"episodes", "200"}}},
-        {"factored-tiger", kFigure1Agents, {{"episodes", "100"}}}}},
+        {"factored-tiger", kFigure1Agents, {{"episodes", "100"}}}},
+       /*moving_average=*/10},
       // The runner's own pipeline on the built-in test models (seconds).
       {"selftest",
        "quick",
        "the runner's pipeline on the built-in coin domain",
        {{"runs", "4"}},
-       {{"coin", {"random", "bayes-coin"}, {{"episodes", "30"}}}}},
+       {{"coin", {"random", "bayes-coin"}, {{"episodes", "30"}}}},
+       /*moving_average=*/1},
       {"selftest",
        "paper",
        "the runner's pipeline on the built-in coin domain, more runs",
        {{"runs", "30"}},
-       {{"coin", {"random", "bayes-coin"}, {{"episodes", "200"}}}}},
+       {{"coin", {"random", "bayes-coin"}, {{"episodes", "200"}}}},
+       /*moving_average=*/5},
   };
 }
 

@@ -3,6 +3,7 @@
 // parameter's default (params.hpp) or the domain's preset (registry.cpp).
 #pragma once
 
+#include <cstdint>
 #include <span>
 #include <string>
 #include <string_view>
@@ -25,6 +26,7 @@ struct FigurePreset {
   std::string description;
   Overrides common;  ///< applied to every experiment where the parameter applies
   std::vector<PresetExperiment> experiments;
+  std::int64_t moving_average = 1;  ///< of the plotted curves, unless --moving-average is given
 };
 
 [[nodiscard]] std::span<const FigurePreset> figure_presets();

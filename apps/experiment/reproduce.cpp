@@ -67,10 +67,11 @@ ReproduceOutcome reproduce(const ReproduceOptions& options) {
   if (!options.shard) {
     plot.gnuplot = find_gnuplot(options.gnuplot).string();  // fail before the runs, not after
     plot.out = options.out / ("figure" + options.figure + ".png");
-    plot.moving_average = options.moving_average;
+    plot.moving_average =
+        options.moving_average > 0 ? options.moving_average : preset.moving_average;
     plot.title = "";
     for (const auto& spec : specs) plot.inputs.push_back(spec.out);
-    if (options.moving_average < 1) throw InvalidArgument("--moving-average must be >= 1");
+    if (options.moving_average < 0) throw InvalidArgument("--moving-average must be >= 1");
   }
   ExecutionOptions execution = options.execution;
   execution.resume = true;

@@ -27,8 +27,8 @@ struct ReproduceOptions {
   std::vector<std::string> agents;   ///< only these agents (empty: all)
   std::optional<Shard> shard;
   ExecutionOptions execution;
-  std::int64_t moving_average = 1;
-  std::string gnuplot;  ///< see PlotOptions::gnuplot
+  std::int64_t moving_average = 0;  ///< of the plotted curves; 0: the preset's
+  std::string gnuplot;              ///< see PlotOptions::gnuplot
 };
 
 struct ReproduceOutcome {

@@ -28,13 +28,39 @@ double bd_family_score(const CountTable& prior, const CountTable& counts) {
                           std::to_string(counts.num_configs()) + " x " +
                           std::to_string(counts.cardinality()));
   }
+  return bd_family_score(prior, counts.data());
+}
+
+double bd_family_score(const CountTable& prior, std::span<const double> counts) {
+  const int q = prior.num_configs();
+  const int r = prior.cardinality();
+  if (counts.size() != static_cast<std::size_t>(q) * static_cast<std::size_t>(r)) {
+    throw InvalidArgument("BD score: " + std::to_string(counts.size()) + " counts for a " +
+                          std::to_string(q) + " x " + std::to_string(r) + " prior table");
+  }
   double score = 0.0;
-  for (int e = 0; e < counts.num_configs(); ++e) {
+  for (int e = 0; e < q; ++e) {
+    const double* n = counts.data() + static_cast<std::size_t>(e) * r;
+    double n_e = 0.0;
+    int nonzero = 0;
+    for (int v = 0; v < r; ++v) {
+      n_e += n[v];
+      if (n[v] > 0.0) ++nonzero;
+    }
+    if (n_e == 0.0) continue;
+    const double a_e = prior.total(e);
+    if (!(a_e > 0.0)) {
+      if (nonzero > 1) return -HUGE_VAL;
+      score -= std::log(static_cast<double>(r));
+      continue;
+    }
+    score -= log_gamma_ratio(a_e, n_e);
     const auto a = prior.row(e);
-    const auto n = counts.row(e);
-    double row_score = -log_gamma_ratio(prior.total(e), counts.total(e));
-    for (std::size_t v = 0; v < a.size(); ++v) row_score += log_gamma_ratio(a[v], n[v]);
-    score += row_score;
+    for (int v = 0; v < r; ++v) {
+      const double term = log_gamma_ratio(a[v], n[v]);
+      if (term == -HUGE_VAL) return -HUGE_VAL;
+      score += term;
+    }
   }
   return score;
 }

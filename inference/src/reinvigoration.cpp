@@ -19,43 +19,6 @@ namespace fbrl::inference {
 
 // ---- Building blocks --------------------------------------------------------------------
 
-double dirichlet_multinomial_log_marginal(const bn::CountTable& prior,
-                                          std::span<const double> counts) {
-  const int q = prior.num_configs();
-  const int r = prior.cardinality();
-  if (counts.size() != static_cast<std::size_t>(q) * static_cast<std::size_t>(r)) {
-    throw InvalidArgument("dirichlet_multinomial_log_marginal: " + std::to_string(counts.size()) +
-                          " counts for a " + std::to_string(q) + " x " + std::to_string(r) +
-                          " prior");
-  }
-  double score = 0.0;
-  for (int e = 0; e < q; ++e) {
-    const double* n = counts.data() + static_cast<std::size_t>(e) * r;
-    double n_e = 0.0;
-    int nonzero = 0;
-    for (int v = 0; v < r; ++v) {
-      n_e += n[v];
-      if (n[v] > 0.0) ++nonzero;
-    }
-    if (n_e == 0.0) continue;
-    const double a_e = prior.total(e);
-    if (!(a_e > 0.0)) {
-      // The a -> 0 limit of an all-zero row: 1/K when every datum has the same value, else 0.
-      if (nonzero > 1) return kLogZero;
-      score -= std::log(static_cast<double>(r));
-      continue;
-    }
-    score -= bn::log_gamma_ratio(a_e, n_e);
-    const auto a = prior.row(e);
-    for (int v = 0; v < r; ++v) {
-      const double term = bn::log_gamma_ratio(a[v], n[v]);
-      if (term == kLogZero) return kLogZero;
-      score += term;
-    }
-  }
-  return score;
-}
-
 void sample_dirichlet_rows(const bn::CountTable& counts, bn::Rng& rng, bn::CountTable& out) {
   counts.sample_dirichlet(rng, out);
   for (int e = 0; e < counts.num_configs(); ++e) {
@@ -228,7 +191,7 @@ void BayesAdaptiveGibbs::count_family(int action, int output, std::span<const in
 double BayesAdaptiveGibbs::family_score(int action, int output, std::span<const int> parents) {
   const bn::CountTable& prior = prior_table(action, output, parents);
   count_family(action, output, parents, hist_);
-  return dirichlet_multinomial_log_marginal(prior, hist_);
+  return bn::bd_family_score(prior, hist_);
 }
 
 void BayesAdaptiveGibbs::add_row(bn::Network& network, int action, std::span<const int> row) const {

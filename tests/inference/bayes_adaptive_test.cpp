@@ -28,29 +28,6 @@ std::shared_ptr<const BayesAdaptiveModel> tiny_model(const TinyOptions& options 
   return std::make_shared<const BayesAdaptiveModel>(tiny_spec(options));
 }
 
-/// A 5-sigma bound on the total-variation distance between the exact p and an estimate from
-/// `total` correlated draws (resampled particles, chain states). The cell variances are
-/// p_k (1 - p_k) D / total with one design effect D (variance inflation over independent
-/// draws) measured from `variance`, the between-replicate variances of the cells, pooled over
-/// all cells (stable where a single cell's estimate is not) and at least 1. For independent
-/// normal errors with sd s_k, TV = 0.5 sum |e_k| has mean 0.5 sqrt(2/pi) sum s_k and variance
-/// 0.25 (1 - 2/pi) sum s_k^2; the bound is mean + 5 sd.
-double tv_bound(const std::vector<double>& variance, const std::vector<double>& p, double total) {
-  double measured = 0.0, iid = 0.0;
-  for (std::size_t k = 0; k < p.size(); ++k) {
-    measured += variance[k];
-    iid += p[k] * (1.0 - p[k]) / total;
-  }
-  const double design = std::max(1.0, measured / iid);
-  double sum_s = 0.0, sum_s2 = 0.0;
-  for (double q : p) {
-    const double var = design * q * (1.0 - q) / total;
-    sum_s += std::sqrt(var);
-    sum_s2 += var;
-  }
-  return 0.5 * std::sqrt(2.0 / M_PI) * sum_s + 2.5 * std::sqrt((1.0 - 2.0 / M_PI) * sum_s2);
-}
-
 /// Runs the importance-sampling filter over a history (a new episode resets every state) and
 /// returns the weighted histogram over (graph set, current state).
 std::vector<double> run_filter(const std::shared_ptr<const BayesAdaptiveModel>& model,
@@ -75,30 +52,6 @@ std::vector<double> run_filter(const std::shared_ptr<const BayesAdaptiveModel>& 
     hist[static_cast<std::size_t>(g) * S + s] += filter.weight(i);
   }
   return hist;
-}
-
-/// `replicates` independent filters of n particles each: the pooled histogram and, per cell, the
-/// variance of the pooled estimate estimated from the spread between replicates (importance
-/// sampling with resampling has a variance that depends on how uneven the weights get, so it is
-/// measured rather than modelled).
-struct FilterEstimate {
-  std::vector<double> p;
-  std::vector<double> variance;
-};
-FilterEstimate replicate_filter(const std::shared_ptr<const BayesAdaptiveModel>& model,
-                                const History& h, const fbrl::testing::ExactPosterior& exact,
-                                std::size_t n, int replicates, bn::Rng& rng) {
-  std::vector<std::vector<double>> runs;
-  for (int r = 0; r < replicates; ++r) runs.push_back(run_filter(model, h, exact, n, rng));
-  FilterEstimate out;
-  out.p.assign(exact.joint.size(), 0.0);
-  out.variance.assign(exact.joint.size(), 0.0);
-  for (std::size_t k = 0; k < out.p.size(); ++k) {
-    for (const auto& run : runs) out.p[k] += run[k] / replicates;
-    for (const auto& run : runs) out.variance[k] += (run[k] - out.p[k]) * (run[k] - out.p[k]);
-    out.variance[k] /= static_cast<double>(replicates - 1) * replicates;
-  }
-  return out;
 }
 
 // ---- The spec --------------------------------------------------------------------------
@@ -332,9 +285,14 @@ TEST(BayesAdaptiveSteps, SampledStepsFollowTheExpectedModel) {
 
 // ---- The filter against the exact posterior ---------------------------------------------
 
+// The design effects (variance of a filter's cell estimates over that of independent draws)
+// were measured over 150 independent runs of each case with 6000 particles: 4.2 (plain), 12.2
+// (evidence: fewer particles survive each step), 13.3 (zero counts), 2.2 (empty episodes). The
+// tests use twice that.
 struct FilterCase {
   const char* name;
   TinyOptions options;
+  double design;
 };
 
 class FilterExactness : public ::testing::TestWithParam<FilterCase> {};
@@ -346,20 +304,20 @@ TEST_P(FilterExactness, MatchesTheExactPosteriorInTotalVariation) {
       fbrl::testing::cached_exact_posterior(std::string("tiny/") + GetParam().name, *model, h);
   ASSERT_TRUE(std::isfinite(exact.log_evidence));
   bn::Rng rng(fbrl::testing::seed(20));
-  const std::size_t n = 600;
-  const int replicates = 10;
-  const auto est = replicate_filter(model, h, exact, n, replicates, rng);
-  const double tv = fbrl::testing::total_variation(est.p, exact.joint);
-  const double bound = tv_bound(est.variance, exact.joint, double(n) * replicates);
+  const std::size_t n = 6000;
+  const auto hist = run_filter(model, h, exact, n, rng);
+  const double tv = fbrl::testing::total_variation(hist, exact.joint);
+  const double bound =
+      fbrl::testing::design_effect_tv_bound(exact.joint, double(n), GetParam().design);
   EXPECT_LT(tv, bound) << GetParam().name;
   RecordProperty("tv", std::to_string(tv));
   RecordProperty("bound", std::to_string(bound));
 }
 
 INSTANTIATE_TEST_SUITE_P(Tiny, FilterExactness,
-                         ::testing::Values(FilterCase{"plain", {}},
-                                           FilterCase{"evidence", {.evidence = true}},
-                                           FilterCase{"zero_counts", {.zero_counts = true}}),
+                         ::testing::Values(FilterCase{"plain", {}, 8.4},
+                                           FilterCase{"evidence", {.evidence = true}, 24.4},
+                                           FilterCase{"zero_counts", {.zero_counts = true}, 26.6}),
                          [](const auto& param_info) { return std::string(param_info.param.name); });
 
 TEST(FilterExactness, HistoryWithEmptyEpisodes) {
@@ -369,11 +327,10 @@ TEST(FilterExactness, HistoryWithEmptyEpisodes) {
   const History h = fbrl::testing::make_history({{{0, 1}, {1, 0}}, {}, {{0, 0}, {0, 1}}, {}});
   const auto& exact = fbrl::testing::cached_exact_posterior("tiny/empty-episodes", *model, h);
   bn::Rng rng(fbrl::testing::seed(21));
-  const std::size_t n = 600;
-  const int replicates = 10;
-  const auto est = replicate_filter(model, h, exact, n, replicates, rng);
-  EXPECT_LT(fbrl::testing::total_variation(est.p, exact.joint),
-            tv_bound(est.variance, exact.joint, double(n) * replicates));
+  const std::size_t n = 6000;
+  const auto hist = run_filter(model, h, exact, n, rng);
+  EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint),
+            fbrl::testing::design_effect_tv_bound(exact.joint, double(n), 4.4));
 }
 
 TEST(FilterDegenerate, ObservationImpossibleUnderEveryParticleIsTypedNotNaN) {

@@ -47,8 +47,16 @@ namespace fbrl::bn {
   return log_gamma(a + n) - log_gamma(a);
 }
 
-/// The BD family score of data counts under prior counts (same shape, InvalidArgument otherwise).
+/// The BD family score (log Dirichlet-multinomial marginal likelihood) of data counts under
+/// prior counts (same shape, InvalidArgument otherwise). Never NaN: a cell with prior 0 and no
+/// data contributes 0, a cell with prior 0 and data makes the score -inf. A row whose prior is all
+/// zero is read as the a -> 0 limit of a symmetric Dirichlet, matching CountTable's "an empty row
+/// predicts uniformly": 1/K when all its data share one value, 0 (score -inf) otherwise.
 [[nodiscard]] double bd_family_score(const CountTable& prior, const CountTable& counts);
+
+/// The same with the data counts as a flat [config][value] array of prior.num_configs() x
+/// prior.cardinality() entries.
+[[nodiscard]] double bd_family_score(const CountTable& prior, std::span<const double> counts);
 
 /// BD family scores under a prior in which every cell has the same count `alpha` (BDeu, K2), from
 /// precomputed tables of lnG(alpha + n) - lnG(alpha) and lnG(r alpha + n) - lnG(r alpha) for

@@ -80,13 +80,6 @@ namespace fbrl::inference {
 
 // ---- Building blocks --------------------------------------------------------------------
 
-/// The log Dirichlet-multinomial marginal likelihood (the BD family score) of data counts
-/// `counts` ([config][value], prior.num_configs() x prior.cardinality()) under prior counts
-/// `prior`, with the zero-count conventions of the file comment. Never NaN; -inf when the
-/// prior rules the data out. InvalidArgument on a size mismatch.
-[[nodiscard]] double dirichlet_multinomial_log_marginal(const bn::CountTable& prior,
-                                                        std::span<const double> counts);
-
 /// One Dirichlet draw per row of `counts` into `out` (resized to the same shape when needed):
 /// bn::dirichlet_variate for rows with a positive total (zero cells stay exactly 0), a
 /// uniformly chosen vertex for an all-zero row (the a -> 0 limit).
@@ -321,7 +314,8 @@ class BayesAdaptiveBelief {
   /// Records the step in the history, runs the importance-sampling update, and reinvigorates
   /// when triggered.
   BeliefUpdateResult update(int action, const Percept& percept, bn::Rng& rng);
-  /// Reinvigorates now (replacing the particles when it found any).
+  /// Reinvigorates now, replacing the particles when it found any (they are moved into the
+  /// filter, so the returned result's `particles` is empty; its status and statistics remain).
   ReinvigorationResult reinvigorate_now(bn::Rng& rng);
 
   [[nodiscard]] const BayesAdaptiveParticle& sample(bn::Rng& rng) const {
