@@ -21,8 +21,10 @@ std::vector<FigurePreset> make_presets() {
         {"gridworld", kFigure1Agents, {{"episodes", "500"}}},
         {"factored-tiger", kFigure1Agents, {{"episodes", "400"}}}},
        /*moving_average=*/1},
-      // Scaled down to finish in about 10 minutes on 2 cores. PROVISIONAL: to be tuned once the
-      // agents exist (time one experiment, then scale runs and episodes).
+      // Scaled down to finish in about 10 minutes on 2 cores. PROVISIONAL: these numbers took
+      // 4 min 52 s with --threads 2 on the (shared) 2-core development machine, and at 100
+      // simulations the curves are flat (POMCP on the true Factored Tiger model averages about -15
+      // with 100 simulations and about -1 with 1000): tune simulations/runs/episodes here.
       {"1",
        "quick",
        "Figure 1 scaled down (about 10 minutes on 2 cores)",
