@@ -21,17 +21,17 @@ std::vector<FigurePreset> make_presets() {
         {"gridworld", kFigure1Agents, {{"episodes", "500"}}},
         {"factored-tiger", kFigure1Agents, {{"episodes", "400"}}}},
        /*moving_average=*/1},
-      // Scaled down to finish in about 10 minutes on 2 cores. PROVISIONAL: these numbers took
-      // 4 min 52 s with --threads 2 on the (shared) 2-core development machine, and at 100
-      // simulations the curves are flat (POMCP on the true Factored Tiger model averages about -15
-      // with 100 simulations and about -1 with 1000): tune simulations/runs/episodes here.
+      // Scaled down to finish in about 10 minutes on 2 cores: the paper's planner (1000
+      // simulations) with 100 particles, 20 runs, and fewer episodes. Measured cost per run of
+      // the four agents (one core): Gridworld ~25 s, Collision Avoidance ~13 s, Factored Tiger
+      // ~3 s; FBA-POMCP's reinvigoration is most of it and grows with the history.
       {"1",
        "quick",
        "Figure 1 scaled down (about 10 minutes on 2 cores)",
-       {{"runs", "8"}, {"simulations", "100"}, {"particles", "100"}, {"threshold", "-10"}},
-       {{"collision-avoidance", kFigure1Agents, {{"episodes", "100"}}},
-        {"gridworld", kFigure1Agents, {{"episodes", "200"}}},
-        {"factored-tiger", kFigure1Agents, {{"episodes", "100"}}}},
+       {{"runs", "20"}, {"simulations", "1000"}, {"particles", "100"}, {"threshold", "-10"}},
+       {{"collision-avoidance", kFigure1Agents, {{"episodes", "150"}}},
+        {"gridworld", kFigure1Agents, {{"episodes", "150"}}},
+        {"factored-tiger", kFigure1Agents, {{"episodes", "300"}}}},
        /*moving_average=*/10},
       // The runner's own pipeline on the built-in test models (seconds).
       {"selftest",

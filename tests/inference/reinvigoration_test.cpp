@@ -81,9 +81,8 @@ TEST(DirichletMultinomial, EqualsTheSequentialPredictiveAndTheBdScore) {
       EXPECT_NEAR(score, bn::bd_family_score(prior, data), 1e-10) << trial;
     }
   }
-  EXPECT_THROW(
-      (void)bn::bd_family_score(bn::CountTable(2, 2), std::vector<double>(3)),
-      InvalidArgument);
+  EXPECT_THROW((void)bn::bd_family_score(bn::CountTable(2, 2), std::vector<double>(3)),
+               InvalidArgument);
 }
 
 TEST(DirichletRows, ZeroCellsStayZeroAndEmptyRowsBecomeVertices) {

@@ -43,7 +43,8 @@ class Agent {
   virtual ~Agent() = default;
   /// Chooses the next action at the current belief.
   virtual int act(bn::Rng& rng) = 0;
-  /// Takes in the real outcome of `action`; `terminal` is true on the episode's last step.
+  /// Takes in the real outcome of `action`. `terminal` is true when the environment ended the
+  /// episode; an episode cut off by the horizon passes false. end_episode follows either way.
   virtual void observe(int action, std::int64_t observation, double reward, bool terminal,
                        bn::Rng& rng) = 0;
   /// Starts a new episode: the state belief resets to the start distribution.
