@@ -24,7 +24,7 @@
 
 set -euo pipefail
 
-FBRL=${FBRL:-build/apps/fbrl}
+FBRL=${FBRL:-build/release/apps/fbrl}
 RESULTS=${RESULTS:-results/figure1-paper}
 
 # --threads: the CPUs Slurm gave this task. No --shard: it is read from the array variables.
@@ -34,4 +34,4 @@ srun "$FBRL" reproduce --figure 1 --preset paper --out "$RESULTS" \
 
 # Afterwards, gather and plot (outside the array, e.g. a dependent job):
 #   sbatch --dependency=afterok:<array job id> --cpus-per-task=8 --time=2:00:00 \
-#     --wrap "build/apps/fbrl reproduce --figure 1 --preset paper --out results/figure1-paper"
+#     --wrap "build/release/apps/fbrl reproduce --figure 1 --preset paper --out results/figure1-paper"

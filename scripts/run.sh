@@ -4,6 +4,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-cmake --preset release -DFBRL_BUILD_TESTS=OFF -DFBRL_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --preset release >/dev/null
 cmake --build --preset release --target fbrl
 ./build/release/apps/fbrl reproduce --figure 1 --preset quick --out results/figure1 --resume "$@"

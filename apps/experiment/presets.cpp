@@ -22,16 +22,16 @@ std::vector<FigurePreset> make_presets() {
         {"factored-tiger", kFigure1Agents, {{"episodes", "400"}}}},
        /*moving_average=*/1},
       // Scaled down to finish in about 10 minutes on 2 cores: the paper's planner (1000
-      // simulations) with 100 particles, 20 runs, and fewer episodes. Measured cost per run of
-      // the four agents (one core): Gridworld ~25 s, Collision Avoidance ~13 s, Factored Tiger
-      // ~3 s; FBA-POMCP's reinvigoration is most of it and grows with the history.
+      // simulations) with 100 particles, 20 runs and fewer episodes. 10 runs of 120/120/200
+      // episodes took 2 min 17 s on 2 cores; FBA-POMCP's reinvigoration is most of the cost and
+      // grows with the history.
       {"1",
        "quick",
        "Figure 1 scaled down (about 10 minutes on 2 cores)",
        {{"runs", "20"}, {"simulations", "1000"}, {"particles", "100"}, {"threshold", "-10"}},
        {{"collision-avoidance", kFigure1Agents, {{"episodes", "150"}}},
         {"gridworld", kFigure1Agents, {{"episodes", "150"}}},
-        {"factored-tiger", kFigure1Agents, {{"episodes", "300"}}}},
+        {"factored-tiger", kFigure1Agents, {{"episodes", "250"}}}},
        /*moving_average=*/10},
       // The runner's own pipeline on the built-in test models (seconds).
       {"selftest",

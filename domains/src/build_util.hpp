@@ -8,6 +8,8 @@
 
 #include "fbrl/bn/error.hpp"
 #include "fbrl/bn/network.hpp"
+#include "fbrl/bn/structure_prior.hpp"
+#include "fbrl/domains/factored_domain.hpp"
 
 namespace fbrl::domains::detail {
 
@@ -46,6 +48,24 @@ inline void uniform(std::span<double> row) {
 
 inline void require(bool ok, const std::string& what) {
   if (!ok) throw InvalidArgument(what);
+}
+
+/// Appends one action's pieces to a domain under construction: its true network and structure,
+/// its structure prior (whose candidates are also the MH proposal's edges, and whose required
+/// edges are the agents' starting graph), the believed model, the learned flags and the per-node
+/// prior totals.
+inline void add_action(FactoredDomain& d, bn::Network truth, bn::StructurePrior prior,
+                       bn::Network believed, std::vector<bool> learned,
+                       std::vector<double> totals) {
+  const bn::TwoSliceStructure& structure = truth.structure();
+  d.prior_structure.push_back(required_structure(prior, structure));
+  d.proposal.edges.emplace_back(prior.candidates().begin(), prior.candidates().end());
+  d.structure_prior.push_back(std::move(prior));
+  d.learned.push_back(std::move(learned));
+  d.prior_totals.push_back(std::move(totals));
+  d.true_structure.push_back(structure);
+  d.true_model.push_back(std::move(truth));
+  d.prior_model.push_back(std::move(believed));
 }
 
 }  // namespace fbrl::domains::detail

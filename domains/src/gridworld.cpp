@@ -151,14 +151,8 @@ FactoredDomain make_gridworld(const GridworldParams& p) {
       learned[j] = true;
       totals[j] = p.prior_total;
     }
-    d.prior_structure.push_back(required_structure(sp, st));
-    d.proposal.edges.emplace_back(sp.candidates().begin(), sp.candidates().end());
-    d.structure_prior.push_back(std::move(sp));
-    d.learned.push_back(std::move(learned));
-    d.prior_totals.push_back(std::move(totals));
-    d.true_structure.push_back(st);
-    d.true_model.push_back(std::move(net));
-    d.prior_model.push_back(std::move(prior));
+    detail::add_action(d, std::move(net), std::move(sp), std::move(prior), std::move(learned),
+                       std::move(totals));
   }
 
   d.start = bn::Network(bn::TwoSliceStructure({}, in));
