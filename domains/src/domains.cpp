@@ -1,2 +1,0 @@
-// Placeholder translation unit; replaced as the module grows.
-namespace fbrl::domains {}
