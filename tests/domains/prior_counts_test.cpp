@@ -1,4 +1,5 @@
-// Prior counts for a few parent sets, checked by hand against DOMAINS.md.
+// Prior counts for a few parent sets, checked by hand against the domain definitions
+// (docs/domains.md).
 #include <gtest/gtest.h>
 
 #include "fbrl/bn/error.hpp"
