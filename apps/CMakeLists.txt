@@ -10,17 +10,15 @@ fbrl_target_defaults(fbrl)
 # The experiment runner (`fbrl run|merge|plot|reproduce`) as a library, so that its tests can
 # drive it directly (tests/apps/experiment*_test.cpp). Not installed.
 find_package(Git QUIET)
-set(FBRL_GIT_REVISION "unknown")
-if(GIT_FOUND)
-  # Read at configure time: reconfigure to refresh it after a commit.
-  execute_process(COMMAND ${GIT_EXECUTABLE} --no-optional-locks describe --always --dirty
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    OUTPUT_VARIABLE _fbrl_git_revision OUTPUT_STRIP_TRAILING_WHITESPACE
-    ERROR_QUIET RESULT_VARIABLE _fbrl_git_result)
-  if(_fbrl_git_result EQUAL 0 AND NOT _fbrl_git_revision STREQUAL "")
-    set(FBRL_GIT_REVISION "${_fbrl_git_revision}")
-  endif()
-endif()
+# The git revision written into config.json is read at every build, not at configure time, so a
+# commit after configuring is still reported right.
+set(_fbrl_revision_header ${CMAKE_CURRENT_BINARY_DIR}/generated/fbrl_git_revision.hpp)
+add_custom_target(fbrl_git_revision
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${_fbrl_revision_header}
+    -DGIT_EXECUTABLE=${GIT_EXECUTABLE} -P ${PROJECT_SOURCE_DIR}/cmake/FbrlGitRevision.cmake
+  BYPRODUCTS ${_fbrl_revision_header}
+  COMMENT "Reading the git revision"
+  VERBATIM)
 add_library(fbrl_experiment STATIC
   experiment/params.cpp
   experiment/registry.cpp
@@ -31,11 +29,13 @@ add_library(fbrl_experiment STATIC
   experiment/plot.cpp
   experiment/presets.cpp
   experiment/reproduce.cpp)
-target_include_directories(fbrl_experiment PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(fbrl_experiment PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+add_dependencies(fbrl_experiment fbrl_git_revision)
 target_link_libraries(fbrl_experiment PUBLIC fbrl::planning fbrl::domains fbrl::inference
   fbrl::bn nlohmann_json::nlohmann_json PRIVATE Boost::headers)
 set_source_files_properties(experiment/results.cpp PROPERTIES COMPILE_DEFINITIONS
-  "FBRL_VERSION_STRING=\"${PROJECT_VERSION}\";FBRL_GIT_REVISION=\"${FBRL_GIT_REVISION}\"")
+  "FBRL_VERSION_STRING=\"${PROJECT_VERSION}\"")
 if(TARGET TBB::tbb)
   target_link_libraries(fbrl_experiment PRIVATE TBB::tbb)
   target_compile_definitions(fbrl_experiment PRIVATE FBRL_HAVE_TBB=1)

@@ -14,13 +14,11 @@
 #include <sstream>
 
 #include "fbrl/bn/error.hpp"
+#include "fbrl_git_revision.hpp"
 #include "registry.hpp"
 
 #ifndef FBRL_VERSION_STRING
 #define FBRL_VERSION_STRING "unknown"
-#endif
-#ifndef FBRL_GIT_REVISION
-#define FBRL_GIT_REVISION "unknown"
 #endif
 
 namespace fbrl::apps::experiment {
