@@ -23,6 +23,10 @@ const std::vector<std::string_view> kTiger = {"tiger", "factored-tiger"};
 const std::vector<std::string_view> kCollision = {"collision-avoidance"};
 const std::vector<std::string_view> kGrid = {"gridworld"};
 const std::vector<std::string_view> kCoin = {"coin"};
+// A domains entry that stands for every `.pomdp` file.
+constexpr std::string_view kModelFiles = "*.pomdp";
+const std::vector<std::string_view> kPriorDomains = {
+    "tiger", "factored-tiger", "collision-avoidance", "gridworld", kModelFiles};
 
 ParamSpec row(std::string_view name, std::string_view group, std::string_view help,
               ParamMember member, double min, double max, bool min_open = false,
@@ -41,13 +45,15 @@ ParamSpec row(std::string_view name, std::string_view group, std::string_view he
 }
 
 ParamSpec text_row(std::string_view name, std::string_view group, std::string_view help,
-                   std::string Params::*member, std::vector<std::string_view> choices) {
+                   std::string Params::*member, std::vector<std::string_view> choices,
+                   std::vector<std::string_view> domains = {}) {
   ParamSpec s;
   s.name = name;
   s.group = group;
   s.help = help;
   s.member = member;
   s.choices = std::move(choices);
+  s.domains = std::move(domains);
   return s;
 }
 
@@ -117,7 +123,11 @@ std::vector<ParamSpec> make_specs() {
       row("grid_prior_success", "domain", "prior success probability of a move (every cell)",
           &P::grid_prior_success, 0, 1, false, false, kGrid),
       row("prior_total", "domain", "total prior count C of each learned CPT row", &P::prior_total,
-          0, big, true, false, kPaperDomains),
+          0, big, true, false, kPriorDomains),
+      text_row("prior_pomdp", "domain",
+               "ba-pomcp on a .pomdp file: the file whose T and O are the prior's means (default: "
+               "the domain file itself)",
+               &P::prior_pomdp, {}, {kModelFiles}),
       row("known_count", "domain", "prior count of the CPTs the agent knows", &P::known_count, 0,
           big, true, false, kPaperDomains),
       row("coin_bias", "domain", "built-in test domain: probability of heads", &P::coin_bias, 0, 1,
@@ -304,7 +314,8 @@ std::string flag_of(const ParamSpec& spec) {
 
 bool applies_to(const ParamSpec& spec, std::string_view domain) {
   if (spec.domains.empty()) return true;
-  return std::find(spec.domains.begin(), spec.domains.end(), domain) != spec.domains.end();
+  const std::string_view key = is_model_file(domain) ? kModelFiles : domain;
+  return std::find(spec.domains.begin(), spec.domains.end(), key) != spec.domains.end();
 }
 
 std::string value_text(const Params& params, const ParamSpec& spec) {

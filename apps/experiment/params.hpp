@@ -59,6 +59,7 @@ struct Params {
   double grid_goal_reward = 1.0;         ///< reward on the goal (ends the episode)
   double grid_prior_success = 0.95;      ///< prior success probability of a move, every cell
   double prior_total = 10.0;             ///< total prior count C of each learned CPT row
+  std::string prior_pomdp;               ///< .pomdp domains: the prior's mean model (empty: itself)
   double known_count = 1e4;              ///< prior count of the parts the agent knows
   double coin_bias = 0.8;                ///< built-in test domain: P(heads)
   std::int64_t coin_flips = 10;          ///< built-in test domain: flips per episode
@@ -118,7 +119,8 @@ struct ParamSpec {
 /// The command-line flag of a row: "--" + name with '-' for '_'.
 [[nodiscard]] std::string flag_of(const ParamSpec& spec);
 
-/// Whether `spec` applies to `domain` (".pomdp" files take only the domain-independent ones).
+/// Whether `spec` applies to `domain` (".pomdp" files take the domain-independent ones and those
+/// whose domains list "*.pomdp").
 [[nodiscard]] bool applies_to(const ParamSpec& spec, std::string_view domain);
 
 /// Explicit settings by parameter name (snake_case), as text (what the user typed).

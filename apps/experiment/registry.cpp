@@ -324,8 +324,24 @@ std::unique_ptr<planning::Agent> make_agent(const std::string& agent, const std:
       return planning::make_flat_known_model_agent(
           std::make_shared<const domains::FlatPomdp>(read_model_file(domain, &params)),
           agent_options(params));
-    if (agent == "ba-pomcp")
-      not_available("agent 'ba-pomcp' on a .pomdp file (a tabular prior of the file)");
+    if (agent == "ba-pomcp") {
+      auto truth = std::make_shared<const domains::FlatPomdp>(read_model_file(domain, &params));
+      const domains::TabularPrior prior =
+          params.prior_pomdp.empty()
+              ? domains::make_tabular_prior(*truth, params.prior_total)
+              : domains::make_tabular_prior(read_model_file(params.prior_pomdp, &params),
+                                            params.prior_total);
+      if (prior.num_states != truth->num_states() || prior.num_actions != truth->num_actions() ||
+          prior.num_observations != truth->num_observations()) {
+        throw InvalidArgument(
+            "--prior-pomdp '" + params.prior_pomdp + "' has " + std::to_string(prior.num_states) +
+            " states, " + std::to_string(prior.num_actions) + " actions and " +
+            std::to_string(prior.num_observations) + " observations; '" + domain + "' has " +
+            std::to_string(truth->num_states()) + ", " + std::to_string(truth->num_actions()) +
+            " and " + std::to_string(truth->num_observations()));
+      }
+      return planning::make_flat_ba_pomcp_agent(std::move(truth), prior, agent_options(params));
+    }
     throw InvalidArgument("agent '" + agent + "' needs a factored domain, not a .pomdp file");
   }
   if (is_factored(domain)) {

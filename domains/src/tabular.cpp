@@ -206,4 +206,34 @@ TabularPrior make_tabular_truth(const FactoredDomain& domain, const TabularPrior
   return flatten(domain, options, true);
 }
 
+TabularPrior make_tabular_prior(const FlatPomdp& mean, double total_count) {
+  if (!(total_count > 0.0) || !std::isfinite(total_count)) {
+    throw InvalidArgument("make_tabular_prior: the total count must be finite and > 0, got " +
+                          std::to_string(total_count));
+  }
+  TabularPrior prior;
+  prior.num_states = mean.num_states();
+  prior.num_actions = mean.num_actions();
+  prior.num_observations = mean.num_observations();
+  prior.transitions.num_columns = prior.num_states;
+  prior.observations.num_columns = prior.num_observations;
+  std::vector<std::int64_t> cols;
+  std::vector<double> counts;
+  auto push = [&](SparseCounts& table, FlatPomdp::SparseRow row) {
+    cols.assign(row.ids.begin(), row.ids.end());
+    counts.resize(row.probabilities.size());
+    for (std::size_t k = 0; k < counts.size(); ++k) counts[k] = total_count * row.probabilities[k];
+    table.push_row(cols, counts);
+  };
+  for (int s = 0; s < mean.num_states(); ++s) {
+    for (int a = 0; a < mean.num_actions(); ++a) push(prior.transitions, mean.transitions(s, a));
+  }
+  for (int a = 0; a < mean.num_actions(); ++a) {
+    for (int s = 0; s < mean.num_states(); ++s) push(prior.observations, mean.observations(a, s));
+  }
+  const auto start = mean.start_distribution();
+  prior.start.assign(start.begin(), start.end());
+  return prior;
+}
+
 }  // namespace fbrl::domains

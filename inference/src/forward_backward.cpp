@@ -320,9 +320,16 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
     if (m >= 0) {
       const double* e = model.emission(m).data();
       for (std::size_t s = 0; s < n; ++s) {
+        // A state the evidence rules out (e.g. a fully observed feature) skips its gather: the
+        // result is the same +0.0, so skipping changes no bit of alpha or of the total.
+        const double es = e[s];
+        if (es == 0.0) {
+          cur[s] = 0.0;
+          continue;
+        }
         double acc = 0.0;
         for (std::int64_t j = cs[s]; j < cs[s + 1]; ++j) acc += prev[rows[j]] * probs[j];
-        acc *= e[s];
+        acc *= es;
         cur[s] = acc;
         total += acc;
       }

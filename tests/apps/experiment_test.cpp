@@ -186,11 +186,47 @@ TEST(ExperimentRegistry, PomdpFile) {
   EXPECT_DOUBLE_EQ(p.discount, 0.9);       // from the file
   EXPECT_DOUBLE_EQ(p.exploration, 110.0);  // its reward range
   EXPECT_DOUBLE_EQ(resolve_params(path, "pomcp", {{"discount", "0.5"}}).discount, 0.5);
-  EXPECT_FALSE(to_json(p).contains("prior_total"));
+  EXPECT_FALSE(to_json(p).contains("tiger_features"));
   const auto run = play_run(p, 0);
   ASSERT_TRUE(run.has_value());
   EXPECT_EQ(run->episodes.size(), 2u);
-  expect_invalid([&] { (void)make_agent("ba-pomcp", path, p); }, "not available yet");
+  // BA-POMCP on the file: the prior's means are the file itself, or --prior-pomdp.
+  EXPECT_DOUBLE_EQ(p.prior_total, 10.0);
+  const Params ba = resolve_params(path, "ba-pomcp",
+                                   {{"episodes", "3"},
+                                    {"simulations", "16"},
+                                    {"particles", "16"},
+                                    {"horizon", "5"},
+                                    {"prior_total", "4"}});
+  EXPECT_TRUE(to_json(ba).contains("prior_total"));
+  const auto ba_run = play_run(ba, 0);
+  ASSERT_TRUE(ba_run.has_value());
+  EXPECT_EQ(ba_run->episodes.size(), 3u);
+  const fs::path small = tmp / "small.pomdp";
+  std::ofstream(small) << "discount: 0.9\nvalues: reward\nstates: 1\nactions: 3\n"
+                          "observations: 2\nT:*\nidentity\nO:*\nuniform\n";
+  Params mismatched = ba;
+  mismatched.prior_pomdp = small.string();
+  expect_invalid([&] { (void)make_agent("ba-pomcp", path, mismatched); }, "1 states");
+  Params missing = ba;
+  missing.prior_pomdp = (tmp / "absent.pomdp").string();
+  EXPECT_THROW((void)make_agent("ba-pomcp", path, missing), Error);
+  expect_invalid(
+      [&] {
+        (void)resolve_params("tiger", "ba-pomcp", {{"prior_pomdp", path}});
+      },
+      "does not apply");
+  // Rewards that depend on the observation cannot be a BA-POMCP model.
+  const fs::path by_obs = tmp / "by-observation.pomdp";
+  std::ofstream(by_obs) << "discount: 0.9\nvalues: reward\nstates: 2\nactions: 1\n"
+                           "observations: 2\nT:*\nidentity\nO:*\nuniform\n"
+                           "R:* : * : * : 1 1\n";
+  expect_invalid(
+      [&] {
+        (void)make_agent("ba-pomcp", by_obs.string(),
+                         resolve_params(by_obs.string(), "ba-pomcp", {{"episodes", "1"}}));
+      },
+      "depend on the observation");
   expect_invalid([&] { (void)make_agent("fba-pomcp", path, p); }, "needs a factored domain");
 }
 

@@ -1,9 +1,11 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <numeric>
 
 #include "fbrl/bn/error.hpp"
 #include "fbrl/domains/collision_avoidance.hpp"
+#include "fbrl/domains/flat_pomdp.hpp"
 #include "fbrl/domains/gridworld.hpp"
 #include "fbrl/domains/tabular.hpp"
 #include "fbrl/domains/tiger.hpp"
@@ -113,6 +115,33 @@ TEST(TabularPrior, SparseRowsValidate) {
   const std::vector<std::int64_t> unsorted{2, 0};
   EXPECT_THROW(t.push_row(unsorted, counts), InvalidArgument);
   EXPECT_THROW(make_tabular_prior(make_factored_tiger(), {.max_entries = 100}), InvalidArgument);
+}
+
+TEST(TabularPrior, FlatPomdpCountsAreTotalTimesTheMeanModel) {
+  // Flat Tiger: 0 open-left, 1 open-right, 2 listen; states 0 tiger-left, 1 tiger-right.
+  const FlatPomdp mean = flat_tiger({.listen_accuracy = 0.6});
+  const TabularPrior p = make_tabular_prior(mean, 10.0);
+  EXPECT_EQ(p.num_states, 2);
+  EXPECT_EQ(p.num_actions, 3);
+  EXPECT_EQ(p.num_observations, 2);
+  ASSERT_EQ(p.transitions.num_rows(), 6);
+  ASSERT_EQ(p.observations.num_rows(), 6);
+  for (int s = 0; s < 2; ++s) {
+    // Listening leaves the tiger where it is: one entry, the whole total.
+    const auto stay = p.transition_row(s, 2);
+    ASSERT_EQ(p.transitions.columns(stay).size(), 1u);
+    EXPECT_DOUBLE_EQ(p.transitions.at(stay, s), 10.0);
+    EXPECT_DOUBLE_EQ(p.transitions.row_total[static_cast<std::size_t>(stay)], 10.0);
+    // Opening re-places the tiger uniformly.
+    EXPECT_DOUBLE_EQ(p.transitions.at(p.transition_row(s, 0), 1 - s), 5.0);
+    // Hearing the tiger's side: C (0.6, 0.4).
+    EXPECT_NEAR(p.observations.at(p.observation_row(2, s), s), 6.0, 1e-12);
+    EXPECT_NEAR(p.observations.at(p.observation_row(2, s), 1 - s), 4.0, 1e-12);
+    EXPECT_NEAR(p.observations.at(p.observation_row(1, s), 0), 5.0, 1e-12);
+  }
+  EXPECT_EQ(p.start, (std::vector<double>{0.5, 0.5}));
+  EXPECT_THROW((void)make_tabular_prior(mean, 0.0), InvalidArgument);
+  EXPECT_THROW((void)make_tabular_prior(mean, std::nan("")), InvalidArgument);
 }
 
 }  // namespace

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "fbrl/domains/factored_domain.hpp"
+#include "fbrl/domains/flat_pomdp.hpp"
 
 namespace fbrl::domains {
 
@@ -108,5 +109,11 @@ class FlatRewardTerminal {
 /// tests and for planners that need the flat truth.
 [[nodiscard]] TabularPrior make_tabular_truth(const FactoredDomain& domain,
                                               const TabularPriorOptions& options = {});
+
+/// The BA-POMDP prior of a flat POMDP: the counts of every transition row (s, a) and observation
+/// row (a, s') are `total_count` times the probabilities of `mean` (so the prior's expected model
+/// is `mean`, and an entry `mean` gives probability zero stays impossible); the start
+/// distribution is `mean`'s. Throws InvalidArgument unless total_count is finite and > 0.
+[[nodiscard]] TabularPrior make_tabular_prior(const FlatPomdp& mean, double total_count);
 
 }  // namespace fbrl::domains

@@ -629,6 +629,56 @@ template <class Flat>
   return std::make_unique<FlatKnownModelAgent<Flat>>(std::move(flat), options);
 }
 
+/// The known reward and terminal functions of a flat POMDP on its state indices, for BA-POMCP.
+/// `Flat` is duck-typed like fbrl::domains::FlatPomdp: reward(s, a, s', o), terminal(s, a, s')
+/// and reward_depends_on_observation(). BA-POMCP's model has rewards R(s, a, s'), so a model
+/// whose reward depends on the observation is refused (InvalidArgument).
+template <class Flat>
+class FlatModelRewardTerminal {
+ public:
+  explicit FlatModelRewardTerminal(std::shared_ptr<const Flat> flat) : flat_(std::move(flat)) {
+    if (!flat_) throw InvalidArgument("FlatModelRewardTerminal: no model");
+    if (flat_->reward_depends_on_observation()) {
+      throw InvalidArgument(
+          "BA-POMCP needs rewards R(s, a, s') that do not depend on the observation; this "
+          "model's rewards do");
+    }
+  }
+  [[nodiscard]] double reward(int s, int a, int s_next) const {
+    return flat_->reward(s, a, s_next, 0);
+  }
+  [[nodiscard]] bool terminal(int s, int a, int s_next) const {
+    return flat_->terminal(s, a, s_next);
+  }
+
+ private:
+  std::shared_ptr<const Flat> flat_;
+};
+
+/// "ba-pomcp" on a flat POMDP: tabular counts from `prior` (e.g.
+/// fbrl::domains::make_tabular_prior(mean_model, C)), whose start distribution is the initial
+/// belief; the rewards, episode ends and discount are `flat`'s (known). InvalidArgument when the
+/// sizes differ or the rewards depend on the observation.
+template <class Flat, class TabularPrior>
+[[nodiscard]] std::unique_ptr<TabularBayesAgent<FlatModelRewardTerminal<Flat>>>
+make_flat_ba_pomcp_agent(std::shared_ptr<const Flat> flat, const TabularPrior& prior,
+                         const AgentOptions& options) {
+  if (!flat) throw InvalidArgument("make_flat_ba_pomcp_agent: no model");
+  if (prior.num_states != flat->num_states() || prior.num_actions != flat->num_actions() ||
+      prior.num_observations != flat->num_observations()) {
+    throw InvalidArgument(
+        "make_flat_ba_pomcp_agent: the prior has " + std::to_string(prior.num_states) +
+        " states, " + std::to_string(prior.num_actions) + " actions and " +
+        std::to_string(prior.num_observations) + " observations; the model " +
+        std::to_string(flat->num_states()) + ", " + std::to_string(flat->num_actions()) + " and " +
+        std::to_string(flat->num_observations()));
+  }
+  const double discount = flat->discount();
+  return std::make_unique<TabularBayesAgent<FlatModelRewardTerminal<Flat>>>(
+      tabular_counts_from(prior), std::vector<double>(prior.start.begin(), prior.start.end()),
+      FlatModelRewardTerminal<Flat>(std::move(flat)), discount, options);
+}
+
 /// The names make_agent_by_name accepts: "fba-pomcp", "no-reinvigoration", "knows-structure",
 /// "ba-pomcp", "pomcp".
 [[nodiscard]] std::span<const std::string_view> agent_names() noexcept;
