@@ -258,6 +258,9 @@ void ForwardBackward::prepare(std::size_t steps, int num_states) {
   const auto s = static_cast<std::size_t>(num_states);
   if (beta_.size() < 2 * s) beta_.resize(2 * s);
   if (tmp_.size() < s) tmp_.resize(s);
+  if (support_.size() < s) support_.resize(s);
+  if (reach_.size() < s) reach_.resize(s, 0U);
+  if (reached_.size() < s) reached_.resize(s);
 }
 
 HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const EpisodeView& ep) {
@@ -283,6 +286,19 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
     }
   };
 
+  // Normalises alpha_t in place and records its support (the states with alpha_t(s) > 0,
+  // ascending) in support_.
+  std::size_t support = 0;
+  auto normalise = [&](double* a, double sum) {
+    const double inv = 1.0 / sum;
+    support = 0;
+    for (std::size_t s = 0; s < n; ++s) {
+      const double v = a[s] * inv;
+      a[s] = v < kNegligible ? 0.0 : v;
+      if (a[s] > 0.0) support_[support++] = static_cast<std::int32_t>(s);
+    }
+  };
+
   // t = 0: the initial distribution.
   double* a0 = alpha_.data();
   double total = 0.0;
@@ -297,13 +313,7 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
   }
   check_total(total, 0);
   if (!(total > 0.0)) return fail(0);
-  {
-    const double inv = 1.0 / total;
-    for (std::size_t s = 0; s < n; ++s) {
-      const double v = a0[s] * inv;
-      a0[s] = v < kNegligible ? 0.0 : v;
-    }
-  }
+  normalise(a0, total);
   scales_[0] = total;
   log_scales_[0] = std::log(total);
   double loglik = log_scales_[0];
@@ -316,13 +326,54 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
     const std::int32_t* rows = k.column_states().data();
     const double* probs = k.column_probabilities().data();
     const int m = ep.emissions.empty() ? -1 : ep.emissions[t - 1];
+    const double* e = m >= 0 ? model.emission(m).data() : nullptr;
+    // When alpha_{t-1} lives on few states (a known or deterministic feature), only the states
+    // one step reaches from it can have mass: gather there, in ascending order, and leave the
+    // rest zero. A state skipped this way, or ruled out by the evidence, would sum only +0.0
+    // terms, so skipping it changes no bit of alpha_t or c_t.
     total = 0.0;
-    if (m >= 0) {
-      const double* e = model.emission(m).data();
+    if (4 * support < n) {
+      if (++stamp_ == 0) {
+        std::fill(reach_.begin(), reach_.end(), 0U);
+        stamp_ = 1;
+      }
+      const std::int64_t* rs = k.row_starts().data();
+      const std::int32_t* succ = k.row_states().data();
+      std::size_t reached = 0;
+      for (std::size_t i = 0; i < support; ++i) {
+        const auto from = static_cast<std::size_t>(support_[i]);
+        for (std::int64_t j = rs[from]; j < rs[from + 1]; ++j) {
+          const auto to = static_cast<std::size_t>(succ[j]);
+          if (reach_[to] == stamp_) continue;
+          reach_[to] = stamp_;
+          reached_[reached++] = succ[j];
+        }
+      }
+      std::sort(reached_.begin(), reached_.begin() + static_cast<std::ptrdiff_t>(reached));
+      std::fill(cur, cur + n, 0.0);
+      for (std::size_t i = 0; i < reached; ++i) {
+        const auto s = static_cast<std::size_t>(reached_[i]);
+        const double es = e != nullptr ? e[s] : 1.0;
+        if (es == 0.0) continue;
+        double acc = 0.0;
+        for (std::int64_t j = cs[s]; j < cs[s + 1]; ++j) acc += prev[rows[j]] * probs[j];
+        acc *= es;
+        cur[s] = acc;
+        total += acc;
+      }
+      check_total(total, t);
+      if (!(total > 0.0)) return fail(t);
+      const double inv = 1.0 / total;
+      support = 0;
+      for (std::size_t i = 0; i < reached; ++i) {
+        const auto s = static_cast<std::size_t>(reached_[i]);
+        const double v = cur[s] * inv;
+        cur[s] = v < kNegligible ? 0.0 : v;
+        if (cur[s] > 0.0) support_[support++] = reached_[i];
+      }
+    } else {
       for (std::size_t s = 0; s < n; ++s) {
-        // A state the evidence rules out (e.g. a fully observed feature) skips its gather: the
-        // result is the same +0.0, so skipping changes no bit of alpha or of the total.
-        const double es = e[s];
+        const double es = e != nullptr ? e[s] : 1.0;
         if (es == 0.0) {
           cur[s] = 0.0;
           continue;
@@ -333,20 +384,9 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
         cur[s] = acc;
         total += acc;
       }
-    } else {
-      for (std::size_t s = 0; s < n; ++s) {
-        double acc = 0.0;
-        for (std::int64_t j = cs[s]; j < cs[s + 1]; ++j) acc += prev[rows[j]] * probs[j];
-        cur[s] = acc;
-        total += acc;
-      }
-    }
-    check_total(total, t);
-    if (!(total > 0.0)) return fail(t);
-    const double inv = 1.0 / total;
-    for (std::size_t s = 0; s < n; ++s) {
-      const double v = cur[s] * inv;
-      cur[s] = v < kNegligible ? 0.0 : v;
+      check_total(total, t);
+      if (!(total > 0.0)) return fail(t);
+      normalise(cur, total);
     }
     scales_[t] = total;
     log_scales_[t] = std::log(total);

@@ -361,8 +361,12 @@ class ForwardBackward {
   std::vector<double> gamma_;   // (T+1) x S smoothing marginals
   std::vector<double> scales_;  // c_t
   std::vector<double> log_scales_;
-  std::vector<double> beta_;  // 2 x S
-  std::vector<double> tmp_;   // S
+  std::vector<double> beta_;           // 2 x S
+  std::vector<double> tmp_;            // S
+  std::vector<std::int32_t> support_;  // S: the states with alpha_{t-1} > 0
+  std::vector<std::uint32_t> reach_;   // S: == stamp_ when one step reaches the state
+  std::vector<std::int32_t> reached_;  // S: the states one step reaches
+  std::uint32_t stamp_ = 0;
 };
 
 }  // namespace fbrl::inference
