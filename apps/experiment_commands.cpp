@@ -3,8 +3,11 @@
 // and `reproduce`. Bad input is thrown as fbrl::InvalidArgument before any work starts, and
 // main() turns it into one line on stderr and exit code 2. An interrupted run (SIGINT, SIGTERM)
 // keeps every finished run and exits with 130.
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <map>
 #include <memory>
 #include <optional>
@@ -141,6 +144,18 @@ struct ExecutionFlags {
     return o;
   }
 };
+
+// `word` as one shell word: unchanged when it is made of safe characters, else single-quoted.
+std::string shell_word(const std::string& word) {
+  const bool safe = !word.empty() && std::all_of(word.begin(), word.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) != 0 ||
+           (c != '\0' && std::strchr("-_./,:=+@", c) != nullptr);
+  });
+  if (safe) return word;
+  std::string quoted = "'";
+  for (char c : word) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return quoted + "'";
+}
 
 // What an incomplete batch says before it exits.
 void report_stop(const ex::BatchOutcome& outcome, const std::string& resume_hint) {
@@ -313,8 +328,15 @@ struct ReproduceCommand {
     const ex::ReproduceOutcome outcome = ex::reproduce(options);
     for (const auto& e : outcome.batch.experiments) std::printf("%s\n", e.closing_line.c_str());
     std::fflush(stdout);
+    // The command that continues this one: the same figure, selection and overrides.
     std::string hint = "fbrl reproduce --figure " + figure + " --preset " + preset + " --out " +
-                       options.out.string();
+                       shell_word(options.out.string());
+    if (!domains.empty()) hint += " --domains " + shell_word(domains);
+    if (!agents.empty()) hint += " --agents " + shell_word(agents);
+    for (const auto& [name, value] : options.overrides) {
+      const ex::ParamSpec* spec = ex::find_param(name);
+      hint += " " + (spec != nullptr ? ex::flag_of(*spec) : "--" + name) + " " + shell_word(value);
+    }
     if (options.shard) hint += " --shard " + options.shard->text();
     report_stop(outcome.batch, hint);
     if (outcome.plot) {

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
@@ -148,6 +149,33 @@ TEST(ExperimentCli, ResumeFromTheCommandLine) {
   EXPECT_EQ(slurp(tmp / "ref" / "summary.csv"), slurp(tmp / "out" / "summary.csv"));
   EXPECT_EQ(without_timing(slurp(tmp / "ref" / "episodes.jsonl")),
             without_timing(slurp(tmp / "out" / "episodes.jsonl")));
+}
+
+TEST(ExperimentCli, ReproduceHintRepeatsTheSelectionAndOverrides) {
+  TempDir tmp;
+  const std::string out = (tmp / "fig").string();
+  Result r = fbrl({"reproduce", "--figure", "selftest", "--agents", "random", "--episodes", "3",
+                   "--run-limit", "1", "--quiet", "--out", out},
+                  tmp.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string marker = "continue with fbrl ";
+  const auto at = r.err.find(marker);
+  ASSERT_NE(at, std::string::npos) << r.err;
+  const std::string hint =
+      r.err.substr(at + marker.size(), r.err.find('\n', at) - at - marker.size());
+  EXPECT_NE(hint.find("--agents random"), std::string::npos) << hint;
+  EXPECT_NE(hint.find("--episodes 3"), std::string::npos) << hint;
+  // The hint, run as it stands (its words hold no quotes here), finishes the figure.
+  std::vector<std::string> words;
+  for (std::size_t b = 0; b < hint.size();) {
+    const std::size_t e = std::min(hint.find(' ', b), hint.size());
+    words.push_back(hint.substr(b, e - b));
+    b = e + 1;
+  }
+  words.push_back("--quiet");
+  r = fbrl(words, tmp.path());
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(fs::exists(fs::path(out) / "figureselftest.png")) << r.err;
 }
 
 TEST(ExperimentCli, SigintKeepsFinishedRunsAndResumes) {
