@@ -201,10 +201,15 @@ struct FactoredHmm {
   fi::EpisodeView view() const { return {initial, kernels, emissions}; }
 };
 
+// known4 = 1: the start pins features 4..7, which no action makes noisy, so alpha lives on at
+// most 16 of the 256 states and the forward pass gathers only where one step reaches.
 void BM_Ffbs256(benchmark::State& state) {
   const int noisy = static_cast<int>(state.range(0));
   const auto steps = static_cast<std::size_t>(state.range(1));
-  const FactoredHmm hmm(noisy, steps);
+  FactoredHmm hmm(noisy, steps);
+  if (state.range(2) != 0) {
+    for (int s = 0; s < FactoredHmm::S; ++s) hmm.initial[s] = (s & 15) == 0 ? 1.0 / 16 : 0.0;
+  }
   fi::ForwardBackward fb;
   std::vector<int> seq(steps + 1);
   fbrl::bn::Rng rng(3);
@@ -217,8 +222,8 @@ void BM_Ffbs256(benchmark::State& state) {
       static_cast<double>(hmm.model.kernel(0).num_nonzeros()) / FactoredHmm::S;
 }
 BENCHMARK(BM_Ffbs256)
-    ->ArgsProduct({{0, 1, 2, 4}, {1000}})
-    ->ArgNames({"noisy", "steps"})
+    ->ArgsProduct({{0, 1, 2, 4}, {1000}, {0, 1}})
+    ->ArgNames({"noisy", "steps", "known4"})
     ->Unit(benchmark::kMicrosecond);
 
 void BM_Smooth256(benchmark::State& state) {

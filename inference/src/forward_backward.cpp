@@ -286,15 +286,18 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
     }
   };
 
-  // Normalises alpha_t in place and records its support (the states with alpha_t(s) > 0,
-  // ascending) in support_.
+  // Normalises a dense alpha_t in place (a loop the compiler vectorises), then lists its support
+  // (the states with alpha_t(s) > 0, ascending) in support_ when it is small enough for the next
+  // step to use: the scan stops as soon as the support is known to be too large.
   std::size_t support = 0;
   auto normalise = [&](double* a, double sum) {
     const double inv = 1.0 / sum;
-    support = 0;
     for (std::size_t s = 0; s < n; ++s) {
       const double v = a[s] * inv;
       a[s] = v < kNegligible ? 0.0 : v;
+    }
+    support = 0;
+    for (std::size_t s = 0; s < n && 4 * support < n; ++s) {
       if (a[s] > 0.0) support_[support++] = static_cast<std::int32_t>(s);
     }
   };
@@ -332,7 +335,8 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
     // rest zero. A state skipped this way, or ruled out by the evidence, would sum only +0.0
     // terms, so skipping it changes no bit of alpha_t or c_t.
     total = 0.0;
-    if (4 * support < n) {
+    const bool dense = 4 * support >= n;
+    if (!dense) {
       if (++stamp_ == 0) {
         std::fill(reach_.begin(), reach_.end(), 0U);
         stamp_ = 1;
@@ -371,19 +375,23 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
         cur[s] = v < kNegligible ? 0.0 : v;
         if (cur[s] > 0.0) support_[support++] = reached_[i];
       }
-    } else {
+    } else if (e != nullptr) {
       for (std::size_t s = 0; s < n; ++s) {
-        const double es = e != nullptr ? e[s] : 1.0;
-        if (es == 0.0) {
-          cur[s] = 0.0;
-          continue;
-        }
         double acc = 0.0;
         for (std::int64_t j = cs[s]; j < cs[s + 1]; ++j) acc += prev[rows[j]] * probs[j];
-        acc *= es;
+        acc *= e[s];
         cur[s] = acc;
         total += acc;
       }
+    } else {
+      for (std::size_t s = 0; s < n; ++s) {
+        double acc = 0.0;
+        for (std::int64_t j = cs[s]; j < cs[s + 1]; ++j) acc += prev[rows[j]] * probs[j];
+        cur[s] = acc;
+        total += acc;
+      }
+    }
+    if (dense) {
       check_total(total, t);
       if (!(total > 0.0)) return fail(t);
       normalise(cur, total);
