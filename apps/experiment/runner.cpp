@@ -202,8 +202,12 @@ struct Job {
     RunResult stored = run_from_jsonl(text, p, result.run, path.string());
     std::lock_guard lock(mutex);
     runs[result.run] = std::move(stored);
-    // Regenerate the aggregates after each run, unless that costs more than ~5% of the time.
-    if (seconds_since(last_write) >= 20.0 * last_write_seconds) write_aggregates_locked();
+    // Regenerate the aggregates after each run, unless that costs more than ~5% of the time; always
+    // after the experiment's last run, so a finished experiment is complete on disk at once.
+    const bool complete = static_cast<std::int64_t>(runs.size()) >= runs_in_shard;
+    if (complete || seconds_since(last_write) >= 20.0 * last_write_seconds) {
+      write_aggregates_locked();
+    }
   }
 
   void write_aggregates_locked() {
