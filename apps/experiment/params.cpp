@@ -158,6 +158,10 @@ std::vector<ParamSpec> make_specs() {
           &P::mcmc_burn_in, 0, big),
       row("mcmc_thinning", "reinvigoration", "iterations between two particles of a chain",
           &P::mcmc_thinning, 1, big),
+      row("mcmc_draws", "reinvigoration",
+          "particles per recorded iteration: sequence sets drawn from one forward pass (1: plain "
+          "chain; more: cheaper, correlated)",
+          &P::mcmc_draws, 1, 1e6),
       row("mcmc_graph_moves", "reinvigoration", "MH graph proposals per Gibbs iteration",
           &P::mcmc_graph_moves, 0, big),
       text_row("mcmc_parameters", "reinvigoration",

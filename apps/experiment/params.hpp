@@ -77,6 +77,7 @@ struct Params {
   std::int64_t mcmc_chains = 4;       ///< MH-within-Gibbs chains per reinvigoration
   std::int64_t mcmc_burn_in = 10;     ///< iterations discarded per chain
   std::int64_t mcmc_thinning = 1;     ///< iterations between two particles of a chain
+  std::int64_t mcmc_draws = 1;        ///< particles per recorded iteration (one forward pass)
   std::int64_t mcmc_graph_moves = 1;  ///< MH graph proposals per iteration
   std::string mcmc_parameters = "dirichlet-draw";  ///< dirichlet-draw (exact) | expected-counts
   std::string mcmc_start = "particles";            ///< particles | prior-sample | prior-required

@@ -240,6 +240,7 @@ planning::AgentOptions agent_options(const Params& p) {
   o.reinvigoration.chains = static_cast<int>(p.mcmc_chains);
   o.reinvigoration.burn_in = static_cast<int>(p.mcmc_burn_in);
   o.reinvigoration.thinning = static_cast<int>(p.mcmc_thinning);
+  o.reinvigoration.draws_per_iteration = static_cast<int>(p.mcmc_draws);
   o.reinvigoration.gibbs.graph_moves_per_iteration = static_cast<int>(p.mcmc_graph_moves);
   o.reinvigoration.gibbs.parameters = p.mcmc_parameters == "expected-counts"
                                           ? inference::ParameterUpdate::expected_counts

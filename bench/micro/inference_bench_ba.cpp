@@ -138,17 +138,20 @@ void BM_BA_Propagate(benchmark::State& state) {
 }
 BENCHMARK(BM_BA_Propagate)->Arg(8)->Arg(7);
 
-// Reinvigoration of a 100-particle belief from a history of `episodes` x (listens + 1) steps.
+// Reinvigoration of a `particles`-particle belief from a history of `episodes` x (listens + 1)
+// steps, `draws` particles per recorded Gibbs iteration.
 void BM_BA_Reinvigorate(benchmark::State& state) {
   const int k = static_cast<int>(state.range(0));
   const int episodes = static_cast<int>(state.range(1));
   const bool parallel = state.range(2) != 0;
+  const auto num_particles = static_cast<std::size_t>(state.range(3));
   auto model = std::make_shared<const BayesAdaptiveModel>(factored_tiger_spec(k));
   bn::Rng rng(44);
   const History h = tiger_history(*model, episodes, 4, rng);
-  auto particles = model->sample_prior_particles(100, PriorGraphs::sample, rng);
+  auto particles = model->sample_prior_particles(num_particles, PriorGraphs::sample, rng);
   ReinvigorationOptions options;
   options.parallel = parallel;
+  options.draws_per_iteration = static_cast<int>(state.range(4));
   std::int64_t iterations = 0;
   for (auto _ : state) {
     const auto r = reinvigorate(*model, h, particles, {}, options, rng);
@@ -160,10 +163,14 @@ void BM_BA_Reinvigorate(benchmark::State& state) {
       static_cast<double>(iterations) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_BA_Reinvigorate)
-    ->Args({7, 20, 0})
-    ->Args({7, 20, 1})
-    ->Args({8, 20, 0})
-    ->Args({8, 20, 1})
+    ->ArgNames({"k", "episodes", "parallel", "particles", "draws"})
+    ->Args({7, 20, 0, 100, 1})
+    ->Args({7, 20, 1, 100, 1})
+    ->Args({8, 20, 0, 100, 1})
+    ->Args({8, 20, 1, 100, 1})
+    ->Args({7, 20, 0, 100, 5})
+    ->Args({7, 20, 0, 1000, 1})
+    ->Args({7, 20, 0, 1000, 10})
     ->Unit(benchmark::kMillisecond);
 
 // One Gibbs iteration (graph move, CPT draw, FFBS of the whole history) for 100 steps.

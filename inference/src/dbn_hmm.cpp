@@ -371,16 +371,32 @@ HmmResult DbnHmm::for_each_segment(int episode, Segment&& segment) {
 }
 
 HmmResult DbnHmm::sample(int episode, bn::Rng& rng, std::span<int> states) {
-  if (episode >= 0 && episode < history_->num_episodes() &&
-      states.size() != static_cast<std::size_t>(history_->episode_length(episode) + 1)) {
-    throw InvalidArgument("DbnHmm::sample: episode " + std::to_string(episode) + " has " +
-                          std::to_string(history_->episode_length(episode) + 1) +
-                          " states, the output " + std::to_string(states.size()));
+  const std::span<int> one[] = {states};
+  return sample_many(episode, rng, one);
+}
+
+HmmResult DbnHmm::sample_many(int episode, bn::Rng& rng, std::span<const std::span<int>> draws) {
+  if (draws.empty()) throw InvalidArgument("DbnHmm::sample_many: no output sequence");
+  if (episode >= 0 && episode < history_->num_episodes()) {
+    const auto len = static_cast<std::size_t>(history_->episode_length(episode) + 1);
+    for (const auto& states : draws) {
+      if (states.size() != len) {
+        throw InvalidArgument("DbnHmm::sample: episode " + std::to_string(episode) + " has " +
+                              std::to_string(len) + " states, the output " +
+                              std::to_string(states.size()));
+      }
+    }
   }
   return for_each_segment(episode, [&](const EpisodeView& view, int b, int e) {
-    return fb_.sample(
-        hmm_, view, rng,
-        states.subspan(static_cast<std::size_t>(b), static_cast<std::size_t>(e - b + 1)));
+    const auto first = static_cast<std::size_t>(b);
+    const auto count = static_cast<std::size_t>(e - b + 1);
+    const HmmResult r = fb_.sample(hmm_, view, rng, draws[0].subspan(first, count));
+    if (r.ok()) {
+      for (std::size_t j = 1; j < draws.size(); ++j) {
+        fb_.sample_backward(hmm_, view, rng, draws[j].subspan(first, count));
+      }
+    }
+    return r;
   });
 }
 

@@ -292,20 +292,33 @@ void BayesAdaptiveGibbs::push_models() {
   }
 }
 
-bool BayesAdaptiveGibbs::sample_sequences(bn::Rng& rng, bool keep_on_failure) {
+bool BayesAdaptiveGibbs::sample_sequences(bn::Rng& rng, bool keep_on_failure, int extra_draws) {
   push_models();
+  if (extra_seq_.size() < static_cast<std::size_t>(extra_draws)) {
+    extra_seq_.resize(static_cast<std::size_t>(extra_draws));
+  }
+  for (int j = 0; j < extra_draws; ++j) extra_seq_[j].resize(seq_.size());
+  outputs_.resize(static_cast<std::size_t>(extra_draws) + 1);
   double ll = 0.0;
   const History& h = *history_;
   for (int e = 0; e < h.num_episodes(); ++e) {
     const auto len = static_cast<std::size_t>(h.episode_length(e) + 1);
-    const std::span<int> dst(seq_scratch_.data(), len);
-    const HmmResult r = hmm_.sample(e, rng, dst);
+    const auto begin = static_cast<std::size_t>(seq_begin_[e]);
+    outputs_[0] = std::span<int>(seq_scratch_.data(), len);
+    for (int j = 0; j < extra_draws; ++j)
+      outputs_[j + 1] = std::span<int>(extra_seq_[j]).subspan(begin, len);
+    const HmmResult r = hmm_.sample_many(e, rng, outputs_);
     if (r.ok()) {
-      std::copy(dst.begin(), dst.end(), seq_.begin() + static_cast<std::ptrdiff_t>(seq_begin_[e]));
+      std::copy(outputs_[0].begin(), outputs_[0].end(),
+                seq_.begin() + static_cast<std::ptrdiff_t>(begin));
       ll += r.log_likelihood;
     } else {
       if (!keep_on_failure) return false;
       ++ffbs_failures_;
+      for (int j = 0; j < extra_draws; ++j) {
+        std::copy_n(seq_.begin() + static_cast<std::ptrdiff_t>(begin), len,
+                    outputs_[j + 1].begin());
+      }
     }
   }
   log_likelihood_ = ll;
@@ -371,8 +384,7 @@ bool BayesAdaptiveGibbs::initialize(const BayesAdaptiveParticle& particle, bn::R
   return start_from(graphs, &particle, rng);
 }
 
-void BayesAdaptiveGibbs::iterate(bn::Rng& rng) {
-  if (!initialized_) throw InvalidArgument("BayesAdaptiveGibbs::iterate: not initialised");
+void BayesAdaptiveGibbs::update_graphs_and_parameters(bn::Rng& rng) {
   // 1. G | sequences.
   if (!model_->actions_with_candidates().empty()) {
     GraphMove move{this};
@@ -382,9 +394,42 @@ void BayesAdaptiveGibbs::iterate(bn::Rng& rng) {
   }
   // 2. theta | G, sequences.
   draw_parameters(rng, options_.parameters == ParameterUpdate::expected_counts);
+}
+
+void BayesAdaptiveGibbs::iterate(bn::Rng& rng) {
+  if (!initialized_) throw InvalidArgument("BayesAdaptiveGibbs::iterate: not initialised");
+  update_graphs_and_parameters(rng);
   // 3. sequences | theta, G, history.
   sample_sequences(rng, true);
   recount();
+  ++iterations_;
+}
+
+void BayesAdaptiveGibbs::iterate_and_draw(bn::Rng& rng, int draws,
+                                          std::vector<BayesAdaptiveParticle>& out) {
+  if (!initialized_) {
+    throw InvalidArgument("BayesAdaptiveGibbs::iterate_and_draw: not initialised");
+  }
+  if (draws < 1) {
+    throw InvalidArgument("BayesAdaptiveGibbs::iterate_and_draw: draws must be >= 1, got " +
+                          std::to_string(draws));
+  }
+  if (draws == 1) {
+    iterate(rng);
+    out.push_back(make_particle(rng));
+    return;
+  }
+  update_graphs_and_parameters(rng);
+  sample_sequences(rng, true, draws - 1);
+  // The extra sets first (each swapped in, counted, turned into a particle), then the chain's own.
+  for (int j = 0; j < draws - 1; ++j) {
+    seq_.swap(extra_seq_[j]);
+    recount();
+    out.push_back(make_particle(rng));
+    seq_.swap(extra_seq_[j]);
+  }
+  recount();
+  out.push_back(make_particle(rng));
   ++iterations_;
 }
 
@@ -430,8 +475,11 @@ ReinvigorationResult reinvigorate(const BayesAdaptiveModel& model, const History
                                   std::span<const BayesAdaptiveParticle> current,
                                   std::span<const double> weights,
                                   const ReinvigorationOptions& options, bn::Rng& rng) {
-  if (options.chains < 1 || options.burn_in < 0 || options.thinning < 1) {
-    throw InvalidArgument("ReinvigorationOptions: need chains >= 1, burn_in >= 0, thinning >= 1");
+  if (options.chains < 1 || options.burn_in < 0 || options.thinning < 1 ||
+      options.draws_per_iteration < 1) {
+    throw InvalidArgument(
+        "ReinvigorationOptions: need chains >= 1, burn_in >= 0, thinning >= 1, "
+        "draws_per_iteration >= 1");
   }
   if (!weights.empty() && weights.size() != current.size()) {
     throw InvalidArgument("reinvigorate: " + std::to_string(weights.size()) + " weights for " +
@@ -500,10 +548,13 @@ ReinvigorationResult reinvigorate(const BayesAdaptiveModel& model, const History
         total / static_cast<std::size_t>(chains) + (static_cast<std::size_t>(c) < total % chains);
     out.particles.reserve(count);
     for (int i = 0; i < options.burn_in; ++i) chain.iterate(engine);
-    for (std::size_t k = 0; k < count; ++k) {
-      for (int t = 0; t < options.thinning; ++t) chain.iterate(engine);
-      out.particles.push_back(chain.make_particle(engine));
-      out.ll_sum += chain.log_likelihood();
+    while (out.particles.size() < count) {
+      for (int t = 1; t < options.thinning; ++t) chain.iterate(engine);
+      const std::size_t left = count - out.particles.size();
+      const int draws = static_cast<int>(
+          std::min<std::size_t>(left, static_cast<std::size_t>(options.draws_per_iteration)));
+      chain.iterate_and_draw(engine, draws, out.particles);
+      out.ll_sum += draws * chain.log_likelihood();
     }
     out.stats = chain.graph_statistics();
     out.iterations = chain.iterations();

@@ -533,6 +533,43 @@ TEST(Reinvigorate, ParticlesMatchTheExactPosterior) {
   EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint), bound);
 }
 
+TEST(Reinvigorate, SeveralDrawsPerIterationMatchTheExactPosterior) {
+  const auto model = tiny_model();
+  const History h = tiny_history();
+  const auto& exact = fbrl::testing::cached_exact_posterior("tiny/plain", *model, h);
+  bn::Rng rng(fbrl::testing::seed(53));
+  const auto current = model->sample_prior_particles(10, PriorGraphs::sample, rng);
+  ReinvigorationOptions options;
+  options.chains = 8;
+  options.num_particles = 2000;
+  options.burn_in = 30;
+  options.draws_per_iteration = 4;
+  const auto r = reinvigorate(*model, h, current, {}, options, rng);
+  ASSERT_EQ(r.particles.size(), 2000u);
+  // 250 particles per chain, 4 per recorded iteration: 63 recorded iterations after burn-in.
+  EXPECT_EQ(r.iterations, 8 * (30 + 63));
+  std::vector<double> hist(exact.joint.size(), 0.0);
+  for (const auto& x : r.particles) {
+    const int g = graph_set_index(exact.graph_sets, x);
+    ASSERT_GE(g, 0);
+    hist[static_cast<std::size_t>(g) * 4 + x.state()[0] * 2 + x.state()[1]] += 1.0 / 2000;
+  }
+  // The 4 particles of one iteration share its graphs: they come in runs of equal graph sets.
+  for (std::size_t i = 0; i + 4 <= 248; i += 4) {
+    const int g = graph_set_index(exact.graph_sets, r.particles[i]);
+    for (std::size_t j = 1; j < 4; ++j) {
+      EXPECT_EQ(graph_set_index(exact.graph_sets, r.particles[i + j]), g);
+    }
+  }
+  // The design effect of these particles, measured over 100 independent runs, is 4.05 (against
+  // 1.68 with one draw per iteration): the draws of an iteration share its graph. Twice that.
+  const double bound = fbrl::testing::design_effect_tv_bound(exact.joint, 2000.0, 8.1);
+  EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint), bound);
+  // Bad options are refused.
+  options.draws_per_iteration = 0;
+  EXPECT_THROW((void)reinvigorate(*model, h, current, {}, options, rng), InvalidArgument);
+}
+
 TEST(Reinvigorate, ImpossibleHistoryIsReportedWithoutParticles) {
   const auto model = tiny_model({.zero_counts = true});
   // Under the zero-count prior a reset forces f0' = 1; o | reset is then either (1, 0) (with the

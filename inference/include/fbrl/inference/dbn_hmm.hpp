@@ -177,6 +177,10 @@ class DbnHmm {
   /// (flat state indices, size episode_length(e) + 1). On HmmStatus::impossible `states` is
   /// unspecified. Throws fbrl::InvalidArgument when an action of the episode has no model yet.
   HmmResult sample(int episode, bn::Rng& rng, std::span<int> states);
+  /// FFBS with several backward draws from each forward pass: independent sequences given the
+  /// same models, one per output (each of episode_length(e) + 1 entries). With one output this
+  /// is sample(). On HmmStatus::impossible the outputs are unspecified.
+  HmmResult sample_many(int episode, bn::Rng& rng, std::span<const std::span<int>> draws);
   /// The log-likelihood log p(o_1..o_T [, evidence] | models) of episode e (forward pass only).
   HmmResult log_likelihood(int episode);
   /// Smoothing marginals p(s_t | everything of episode e) into `marginals`, row-major

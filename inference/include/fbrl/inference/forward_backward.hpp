@@ -27,9 +27,10 @@
 // Cost per step: forward O(nnz(K_t) + S) by gathering over predecessors; when alpha_{t-1} lives
 // on fewer than S/4 states (a feature that is known or moves deterministically), only the states
 // one step reaches from that support gather, in ascending order, which gives the same bits as
-// the full pass (the skipped sums are all +0.0). FFBS backward draws touch one column per step. A ForwardBackward object is a workspace: its buffers grow to the
-// longest episode seen and are reused, so repeated calls allocate nothing. Independent episodes
-// are independent calls (sum their log-likelihoods).
+// the full pass (the skipped sums are all +0.0). FFBS backward draws touch one column per step. A
+// ForwardBackward object is a workspace: its buffers grow to the longest episode seen and are
+// reused, so repeated calls allocate nothing. Independent episodes are independent calls (sum their
+// log-likelihoods).
 //
 // Precision: filtering probabilities (and backward messages) below 1e-280 are set to zero. They
 // are far below double precision relative to the normaliser, and keeping them would push the

@@ -120,6 +120,11 @@ class BayesAdaptiveGibbs {
 
   /// One iteration: graph moves, CPT draw, FFBS (requires initialized()).
   void iterate(bn::Rng& rng);
+  /// One iteration whose FFBS step draws `draws` (>= 1) sequence sets from the same forward
+  /// passes, and a particle from each: they share the iteration's graphs and CPTs and differ in
+  /// their sequences and so their counts. The last set stays the chain's state. Appends `draws`
+  /// particles to `out`. With draws = 1 this is iterate() followed by make_particle().
+  void iterate_and_draw(bn::Rng& rng, int draws, std::vector<BayesAdaptiveParticle>& out);
 
   // -- The chain's state -------------------------------------------------------------------
 
@@ -170,8 +175,12 @@ class BayesAdaptiveGibbs {
   void recount();  // rows_ and counts_ from the current sequences
   void draw_parameters(bn::Rng& rng, bool expected);
   void draw_parameters_from(const BayesAdaptiveParticle& particle, bn::Rng& rng, bool expected);
-  bool sample_sequences(bn::Rng& rng, bool keep_on_failure);
+  // FFBS of every episode into seq_ (and, when extra_draws > 0, as many more sets into
+  // extra_seq_ from the same forward passes). An episode whose FFBS fails keeps its sequence
+  // (when keep_on_failure; else returns false).
+  bool sample_sequences(bn::Rng& rng, bool keep_on_failure, int extra_draws = 0);
   void push_models();
+  void update_graphs_and_parameters(bn::Rng& rng);  // steps 1 and 2 of an iteration
   bool start_from(std::span<const bn::TwoSliceStructure> graphs,
                   const BayesAdaptiveParticle* particle, bn::Rng& rng);
 
@@ -194,7 +203,9 @@ class BayesAdaptiveGibbs {
   std::vector<std::int64_t> seq_begin_;  // per episode: offset into seq_
   std::vector<int> seq_;                 // flat states of every episode
   std::vector<int> seq_scratch_;
-  std::vector<std::vector<int>> rows_;  // per action: [s, s', o] of each step
+  std::vector<std::vector<int>> extra_seq_;  // further sequence sets of iterate_and_draw
+  std::vector<std::span<int>> outputs_;      // one episode's FFBS outputs
+  std::vector<std::vector<int>> rows_;       // per action: [s, s', o] of each step
   std::vector<double> hist_;
   std::vector<double> hist2_;
   std::vector<double> row_scratch_;
@@ -227,6 +238,11 @@ struct ReinvigorationOptions {
   int thinning = 1;
   /// Particles to make; 0 = as many as the current belief holds.
   std::size_t num_particles = 0;
+  /// Particles per recorded iteration (>= 1): each recorded iteration's FFBS draws this many
+  /// sequence sets from one forward pass per episode (BayesAdaptiveGibbs::iterate_and_draw).
+  /// 1 is the plain chain. More is cheaper per particle (the forward pass is most of an
+  /// iteration's cost) but correlates the particles of one iteration: they share its graphs.
+  int draws_per_iteration = 1;
   ChainStart start = ChainStart::particles;
   GibbsOptions gibbs;
   /// Run chains on TBB when fbrl is built with it (the result is the same either way).
