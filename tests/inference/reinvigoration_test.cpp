@@ -508,7 +508,20 @@ TEST(Reinvigorate, ParticleIsLastStateGraphAndPriorPlusSequenceCounts) {
   EXPECT_DOUBLE_EQ(model->count(x, 1, 1, 0, 0), 500.0);
 }
 
-TEST(Reinvigorate, ParticlesMatchTheExactPosterior) {
+// 2000 particles from 8 chains after 30 burn-in iterations, against the exact posterior over
+// (graphs, current state). `design` is at least twice the design effect of the particles,
+// measured over 100 independent runs: 1.7 for one draw per iteration unthinned, 1.1 with
+// thinning 3 (the bound keeps 3.0), 4.05 with 4 draws per iteration (they share its graphs).
+struct ReinvigorateCase {
+  const char* name;
+  int thinning;
+  int draws;
+  double design;
+};
+
+class ReinvigorateExactness : public ::testing::TestWithParam<ReinvigorateCase> {};
+
+TEST_P(ReinvigorateExactness, ParticlesMatchTheExactPosterior) {
   const auto model = tiny_model();
   const History h = tiny_history();
   const auto& exact = fbrl::testing::cached_exact_posterior("tiny/plain", *model, h);
@@ -518,55 +531,46 @@ TEST(Reinvigorate, ParticlesMatchTheExactPosterior) {
   options.chains = 8;
   options.num_particles = 2000;
   options.burn_in = 30;
-  options.thinning = 3;
+  options.thinning = GetParam().thinning;
+  options.draws_per_iteration = GetParam().draws;
   const auto r = reinvigorate(*model, h, current, {}, options, rng);
   ASSERT_EQ(r.particles.size(), 2000u);
+  // 250 particles per chain: ceil(250 / draws) recorded iterations, `thinning` apart.
+  const int recorded = (250 + GetParam().draws - 1) / GetParam().draws;
+  EXPECT_EQ(r.iterations, 8 * (30 + recorded * GetParam().thinning));
   std::vector<double> hist(exact.joint.size(), 0.0);
+  std::vector<int> sets;
   for (const auto& x : r.particles) {
     const int g = graph_set_index(exact.graph_sets, x);
     ASSERT_GE(g, 0);
+    sets.push_back(g);
     hist[static_cast<std::size_t>(g) * 4 + x.state()[0] * 2 + x.state()[1]] += 1.0 / 2000;
   }
-  // Unthinned chains of this problem have a design effect of 1.5 (GibbsExactness); thinning 3
-  // only lowers it. Twice that, as in the other tests.
-  const double bound = fbrl::testing::design_effect_tv_bound(exact.joint, 2000.0, 3.0);
-  EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint), bound);
+  // The particles of one iteration share its graphs (the first chain's 248 = 62 x 4 of them).
+  const auto d = static_cast<std::size_t>(GetParam().draws);
+  for (std::size_t i = 0; i + d <= 248; i += d) {
+    for (std::size_t j = 1; j < d; ++j) EXPECT_EQ(sets[i + j], sets[i]) << i + j;
+  }
+  const double bound =
+      fbrl::testing::design_effect_tv_bound(exact.joint, 2000.0, GetParam().design);
+  EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint), bound) << GetParam().name;
 }
 
-TEST(Reinvigorate, SeveralDrawsPerIterationMatchTheExactPosterior) {
+INSTANTIATE_TEST_SUITE_P(Tiny, ReinvigorateExactness,
+                         ::testing::Values(ReinvigorateCase{"thinned", 3, 1, 3.0},
+                                           ReinvigorateCase{"four_draws", 1, 4, 8.1}),
+                         [](const auto& param_info) { return std::string(param_info.param.name); });
+
+TEST(Reinvigorate, RefusesBadOptions) {
   const auto model = tiny_model();
   const History h = tiny_history();
-  const auto& exact = fbrl::testing::cached_exact_posterior("tiny/plain", *model, h);
   bn::Rng rng(fbrl::testing::seed(53));
   const auto current = model->sample_prior_particles(10, PriorGraphs::sample, rng);
   ReinvigorationOptions options;
-  options.chains = 8;
-  options.num_particles = 2000;
-  options.burn_in = 30;
-  options.draws_per_iteration = 4;
-  const auto r = reinvigorate(*model, h, current, {}, options, rng);
-  ASSERT_EQ(r.particles.size(), 2000u);
-  // 250 particles per chain, 4 per recorded iteration: 63 recorded iterations after burn-in.
-  EXPECT_EQ(r.iterations, 8 * (30 + 63));
-  std::vector<double> hist(exact.joint.size(), 0.0);
-  for (const auto& x : r.particles) {
-    const int g = graph_set_index(exact.graph_sets, x);
-    ASSERT_GE(g, 0);
-    hist[static_cast<std::size_t>(g) * 4 + x.state()[0] * 2 + x.state()[1]] += 1.0 / 2000;
-  }
-  // The 4 particles of one iteration share its graphs: they come in runs of equal graph sets.
-  for (std::size_t i = 0; i + 4 <= 248; i += 4) {
-    const int g = graph_set_index(exact.graph_sets, r.particles[i]);
-    for (std::size_t j = 1; j < 4; ++j) {
-      EXPECT_EQ(graph_set_index(exact.graph_sets, r.particles[i + j]), g);
-    }
-  }
-  // The design effect of these particles, measured over 100 independent runs, is 4.05 (against
-  // 1.68 with one draw per iteration): the draws of an iteration share its graph. Twice that.
-  const double bound = fbrl::testing::design_effect_tv_bound(exact.joint, 2000.0, 8.1);
-  EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint), bound);
-  // Bad options are refused.
   options.draws_per_iteration = 0;
+  EXPECT_THROW((void)reinvigorate(*model, h, current, {}, options, rng), InvalidArgument);
+  options.draws_per_iteration = 1;
+  options.thinning = 0;
   EXPECT_THROW((void)reinvigorate(*model, h, current, {}, options, rng), InvalidArgument);
 }
 
