@@ -20,7 +20,9 @@ std::vector<FigurePreset> make_presets() {
        {{"collision-avoidance", kFigure1Agents, {{"episodes", "500"}}},
         {"gridworld", kFigure1Agents, {{"episodes", "500"}}},
         {"factored-tiger", kFigure1Agents, {{"episodes", "400"}}}},
-       /*moving_average=*/1},
+       // 30 runs leave the per-episode means noisy (a Collision Avoidance episode returns 0 or
+       // about -1000): the curves are drawn as 25-episode moving averages.
+       /*moving_average=*/25},
       // Scaled down to finish in about 10 minutes on 2 cores: the paper's planner (1000
       // simulations) with 100 particles, 20 runs and fewer episodes. 10 runs of 120/120/200
       // episodes took 2 min 17 s on 2 cores; FBA-POMCP's reinvigoration is most of the cost and
