@@ -316,15 +316,39 @@ StoredConfig read_config(const fs::path& dir) {
 }
 
 std::string first_difference(const nlohmann::ordered_json& here,
-                             const nlohmann::ordered_json& there) {
+                             const nlohmann::ordered_json& there,
+                             const nlohmann::ordered_json& defaults) {
+  // A key one side lacks was written by a version of fbrl without that parameter, which behaved
+  // as its default does: it matches the default and nothing else.
+  auto value_of = [&](const nlohmann::ordered_json& side, const std::string& key) {
+    if (side.contains(key)) return side[key];
+    if (defaults.is_object() && defaults.contains(key)) return defaults[key];
+    return nlohmann::ordered_json();
+  };
+  auto text = [](const nlohmann::ordered_json& side, const nlohmann::ordered_json& value,
+                 const std::string& key) { return side.contains(key) ? value.dump() : "missing"; };
   for (const auto& [key, value] : here.items()) {
-    if (!there.contains(key)) return "'" + key + "' (" + value.dump() + " here, missing there)";
-    if (there[key] != value)
-      return "'" + key + "' (" + value.dump() + " here, " + there[key].dump() + " there)";
+    const auto theirs = value_of(there, key);
+    if (theirs != value)
+      return "'" + key + "' (" + value.dump() + " here, " + text(there, theirs, key) + " there)";
   }
-  for (const auto& [key, value] : there.items())
-    if (!here.contains(key)) return "'" + key + "' (missing here, " + value.dump() + " there)";
+  for (const auto& [key, value] : there.items()) {
+    if (here.contains(key)) continue;
+    const auto ours = value_of(here, key);
+    if (ours != value)
+      return "'" + key + "' (" + text(here, ours, key) + " here, " + value.dump() + " there)";
+  }
   return "";
+}
+
+nlohmann::ordered_json default_experiment(const nlohmann::ordered_json& experiment) {
+  try {
+    return to_json(resolve_params(experiment.at("domain").get<std::string>(),
+                                  experiment.at("agent").get<std::string>(), {},
+                                  Applicability::kIgnore));
+  } catch (const std::exception&) {
+    return nlohmann::ordered_json();  // no defaults: every missing key is a difference
+  }
 }
 
 }  // namespace fbrl::apps::experiment

@@ -112,9 +112,16 @@ struct StoredConfig {
 [[nodiscard]] StoredConfig read_config(const fs::path& dir);
 
 /// The first experiment parameter that differs between two to_json() objects, as
-/// "'key' (a here, b there)", or "" when they are equal.
+/// "'key' (a here, b there)", or "" when they are equal. A key that one side lacks (a folder
+/// written before the parameter existed) is taken at its value in `defaults` (e.g.
+/// default_experiment()), so it matches only the default.
 [[nodiscard]] std::string first_difference(const nlohmann::ordered_json& here,
-                                           const nlohmann::ordered_json& there);
+                                           const nlohmann::ordered_json& there,
+                                           const nlohmann::ordered_json& defaults = {});
+
+/// to_json() of the default parameters of `experiment`'s domain and agent (its "domain" and
+/// "agent" keys, nothing else set), or null when they cannot be resolved.
+[[nodiscard]] nlohmann::ordered_json default_experiment(const nlohmann::ordered_json& experiment);
 
 /// A number as the shortest text that reads back to it ("nan" for NaN).
 [[nodiscard]] std::string number_text(double x);

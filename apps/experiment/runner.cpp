@@ -336,7 +336,8 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
                               "choose another --out");
       if (fs::exists(out / "config.json")) {
         const StoredConfig stored = read_config(out);
-        const std::string diff = first_difference(here, stored.json["experiment"]);
+        const std::string diff =
+            first_difference(here, stored.json["experiment"], default_experiment(here));
         if (!diff.empty())
           throw InvalidArgument("cannot resume '" + out.string() +
                                 "': it holds a different experiment, parameter " + diff);
@@ -361,7 +362,8 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
     for (const auto& dir : spec.import_from) {
       if (!fs::exists(dir / "config.json")) continue;
       const StoredConfig other = read_config(dir);
-      const std::string diff = first_difference(here, other.json["experiment"]);
+      const std::string diff =
+          first_difference(here, other.json["experiment"], default_experiment(here));
       if (!diff.empty())
         throw InvalidArgument("cannot gather the runs of '" + dir.string() +
                               "': it holds a different experiment, parameter " + diff);
@@ -501,7 +503,8 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
   std::error_code ec;
   for (std::size_t k = 1; k < configs.size(); ++k) {
     const std::string diff =
-        first_difference(first.json["experiment"], configs[k].json["experiment"]);
+        first_difference(first.json["experiment"], configs[k].json["experiment"],
+                         default_experiment(first.json["experiment"]));
     if (!diff.empty())
       throw InvalidArgument("merge: '" + inputs[0].string() + "' and '" + inputs[k].string() +
                             "' hold different experiments, parameter " + diff);

@@ -428,6 +428,28 @@ TEST(ExperimentRunner, ResumeAfterLosingTheLastRunGivesTheSameFiles) {
   EXPECT_FALSE(fs::exists(out / "runs" / "run-000003.jsonl.tmp-1-1"));
 }
 
+TEST(ExperimentRunner, FolderWrittenBeforeAParameterExistedResumesAtItsDefault) {
+  TempDir tmp;
+  const Params p = coin(3, 2);
+  const fs::path out = tmp / "old";
+  ExecutionOptions limited = quiet(1);
+  limited.run_limit = 1;
+  (void)run_experiments({spec_of(p, out)}, limited);
+  // An older fbrl had no `mcmc_draws`: drop the key from config.json as it would have.
+  auto config = nlohmann::ordered_json::parse(slurp(out / "config.json"));
+  ASSERT_TRUE(config["experiment"].contains("mcmc_draws"));
+  config["experiment"].erase("mcmc_draws");
+  std::ofstream(out / "config.json") << config.dump(2);
+  ExecutionOptions resume = quiet(1);
+  resume.resume = true;
+  Params other = p;
+  other.mcmc_draws = 2;
+  expect_invalid([&] { (void)run_experiments({spec_of(other, out)}, resume); }, "'mcmc_draws'");
+  const BatchOutcome done = run_experiments({spec_of(p, out)}, resume);
+  EXPECT_TRUE(done.experiments[0].complete());
+  EXPECT_EQ(done.experiments[0].runs_resumed, 1);
+}
+
 TEST(ExperimentRunner, RunLimitStopsAndResumeFinishes) {
   TempDir tmp;
   const Params p = coin(5, 2);
