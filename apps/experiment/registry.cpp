@@ -152,8 +152,8 @@ std::string agent_label(std::string_view agent) {
 // `params`; the environment steps the true model (domains::DomainEnvironment) and the agents are
 // planning::make_agent_by_name over the same domain, configured by the belief, reinvigoration
 // and planner groups (agent_options below). A `.pomdp` file is a domains::FlatPomdp: the
-// environment steps it and `pomcp` plans on it (the Bayes-adaptive agents need a factored
-// domain or a tabular prior of the file, not available yet).
+// environment steps it, `pomcp` plans on it and `ba-pomcp` learns its T and O (the factored
+// agents need a factored domain).
 
 namespace {
 

@@ -330,6 +330,12 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
     const double* probs = k.column_probabilities().data();
     const int m = ep.emissions.empty() ? -1 : ep.emissions[t - 1];
     const double* e = m >= 0 ? model.emission(m).data() : nullptr;
+    // sum_s alpha_{t-1}(s) K_t(s, s') over the predecessors s of s'.
+    auto gather = [&](std::size_t s_next) {
+      double acc = 0.0;
+      for (std::int64_t j = cs[s_next]; j < cs[s_next + 1]; ++j) acc += prev[rows[j]] * probs[j];
+      return acc;
+    };
     // When alpha_{t-1} lives on few states (a known or deterministic feature), only the states
     // one step reaches from it can have mass: gather there, in ascending order, and leave the
     // rest zero. A state skipped this way, or ruled out by the evidence, would sum only +0.0
@@ -359,9 +365,7 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
         const auto s = static_cast<std::size_t>(reached_[i]);
         const double es = e != nullptr ? e[s] : 1.0;
         if (es == 0.0) continue;
-        double acc = 0.0;
-        for (std::int64_t j = cs[s]; j < cs[s + 1]; ++j) acc += prev[rows[j]] * probs[j];
-        acc *= es;
+        const double acc = gather(s) * es;
         cur[s] = acc;
         total += acc;
       }
@@ -377,16 +381,13 @@ HmmResult ForwardBackward::forward(const HiddenMarkovModel& model, const Episode
       }
     } else if (e != nullptr) {
       for (std::size_t s = 0; s < n; ++s) {
-        double acc = 0.0;
-        for (std::int64_t j = cs[s]; j < cs[s + 1]; ++j) acc += prev[rows[j]] * probs[j];
-        acc *= e[s];
+        const double acc = gather(s) * e[s];
         cur[s] = acc;
         total += acc;
       }
     } else {
       for (std::size_t s = 0; s < n; ++s) {
-        double acc = 0.0;
-        for (std::int64_t j = cs[s]; j < cs[s + 1]; ++j) acc += prev[rows[j]] * probs[j];
+        const double acc = gather(s);
         cur[s] = acc;
         total += acc;
       }

@@ -414,11 +414,6 @@ void BayesAdaptiveGibbs::iterate_and_draw(bn::Rng& rng, int draws,
     throw InvalidArgument("BayesAdaptiveGibbs::iterate_and_draw: draws must be >= 1, got " +
                           std::to_string(draws));
   }
-  if (draws == 1) {
-    iterate(rng);
-    out.push_back(make_particle(rng));
-    return;
-  }
   update_graphs_and_parameters(rng);
   sample_sequences(rng, true, draws - 1);
   // The extra sets first (each swapped in, counted, turned into a particle), then the chain's own.
