@@ -13,6 +13,7 @@ fbrl_add_module(inference
     src/network_hmm.cpp
     src/dbn_hmm.cpp
     src/bayes_adaptive.cpp
+    src/gibbs_chain.cpp
     src/reinvigoration.cpp
   DEPENDS ${_fbrl_inference_deps})
 if(FBRL_WITH_TBB)

@@ -124,12 +124,6 @@ DbnHmm::DbnHmm(std::span<const int> state_cardinalities,
                           std::to_string(history.num_observation_features()) +
                           " observation features, the model " + std::to_string(m_));
   }
-  if (history.num_actions_used() > num_actions) {
-    throw InvalidArgument("DbnHmm: the history uses action " +
-                          std::to_string(history.num_actions_used() - 1) + " but there are only " +
-                          std::to_string(num_actions) + " actions");
-  }
-
   // Decoded states.
   decoded_.resize(static_cast<std::size_t>(num_states_) * n_);
   for (std::int32_t s = 0; s < num_states_; ++s) {
@@ -145,13 +139,35 @@ DbnHmm::DbnHmm(std::span<const int> state_cardinalities,
   distribution_of_outputs(start, 0, start_);
   initial_.assign(static_cast<std::size_t>(num_states_), 0.0);
 
-  // Kernel and emission ids per step.
-  const std::int64_t steps = history.num_steps();
-  step_kernel_.resize(static_cast<std::size_t>(steps));
-  step_emission_.assign(static_cast<std::size_t>(steps), -1);
+  hmm_ = HiddenMarkovModel(num_states_, num_actions, 0);
+  reset_dist_.assign(static_cast<std::size_t>(num_actions), {});
+  reset_.assign(static_cast<std::size_t>(num_actions), 0);
+  has_transition_.assign(static_cast<std::size_t>(num_actions), 0);
+  has_observation_.assign(static_cast<std::size_t>(num_actions), m_ == 0 ? 1 : 0);
   folded_of_action_.assign(static_cast<std::size_t>(num_actions), {});
-  std::map<std::pair<int, std::vector<int>>, int> emission_ids;
-  for (std::int64_t t = 0; t < steps; ++t) {
+  if (evidence_) base_.resize(static_cast<std::size_t>(num_actions));
+  sync_history();
+}
+
+void DbnHmm::sync_history() {
+  const History& history = *history_;
+  const auto seen = static_cast<std::int64_t>(step_kernel_.size());
+  const std::int64_t steps = history.num_steps();
+  if (steps < seen) {
+    throw InvalidArgument("DbnHmm::sync_history: the history has " + std::to_string(steps) +
+                          " steps, fewer than the " + std::to_string(seen) +
+                          " already read (it was cleared: build a new DbnHmm)");
+  }
+  if (history.num_actions_used() > num_actions_) {
+    throw InvalidArgument("DbnHmm: the history uses action " +
+                          std::to_string(history.num_actions_used() - 1) + " but there are only " +
+                          std::to_string(num_actions_) + " actions");
+  }
+  // Kernel and emission ids of the steps not seen yet. A new emission row or folded kernel of
+  // action a makes a's model unset until set_action_model fills it.
+  step_kernel_.resize(static_cast<std::size_t>(steps));
+  step_emission_.resize(static_cast<std::size_t>(steps), -1);
+  for (std::int64_t t = seen; t < steps; ++t) {
     const int a = history.action(t);
     const auto obs = history.observation(t);
     for (int k = 0; k < m_; ++k) {
@@ -163,11 +179,12 @@ DbnHmm::DbnHmm(std::span<const int> state_cardinalities,
       }
     }
     if (m_ > 0) {
-      auto [it, inserted] = emission_ids.try_emplace({a, std::vector<int>(obs.begin(), obs.end())},
-                                                     static_cast<int>(emission_action_.size()));
+      auto [it, inserted] = emission_ids_.try_emplace({a, std::vector<int>(obs.begin(), obs.end())},
+                                                      static_cast<int>(emission_action_.size()));
       if (inserted) {
         emission_action_.push_back(a);
         emission_step_.push_back(t);
+        has_observation_[a] = 0;
       }
       step_emission_[t] = it->second;
     }
@@ -186,17 +203,13 @@ DbnHmm::DbnHmm(std::span<const int> state_cardinalities,
         folded_reward_.push_back(r);
         folded_terminal_.push_back(term);
         folded_of_action_[a].push_back(id);
+        has_transition_[a] = 0;
       }
-      step_kernel_[t] = num_actions + id;
+      step_kernel_[t] = num_actions_ + id;
     }
   }
-  hmm_ = HiddenMarkovModel(num_states_, num_actions + static_cast<int>(folded_action_.size()),
-                           static_cast<int>(emission_action_.size()));
-  reset_dist_.assign(static_cast<std::size_t>(num_actions), {});
-  reset_.assign(static_cast<std::size_t>(num_actions), 0);
-  has_transition_.assign(static_cast<std::size_t>(num_actions), 0);
-  has_observation_.assign(static_cast<std::size_t>(num_actions), m_ == 0 ? 1 : 0);
-  if (evidence_) base_.resize(static_cast<std::size_t>(num_actions));
+  hmm_.set_num_kernels(num_actions_ + static_cast<int>(folded_action_.size()));
+  hmm_.set_num_emissions(static_cast<int>(emission_action_.size()));
 }
 
 void DbnHmm::distribution_of_outputs(const bn::Network& network, int num_inputs,

@@ -9,4 +9,5 @@ fbrl_add_test(fbrl_inference_tests
     metropolis_hastings_test.cpp
     bayes_adaptive_test.cpp
     reinvigoration_test.cpp
+    gibbs_chain_test.cpp
   DEPENDS fbrl::inference)

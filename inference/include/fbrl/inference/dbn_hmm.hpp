@@ -46,6 +46,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <span>
 #include <vector>
 
@@ -149,8 +150,9 @@ class History {
 
 /// The HMM of a History under per-action networks (see the file comment). A workspace: set the
 /// action models (again after they change), then run forward-backward or FFBS per episode.
-/// Keeps a pointer to the history, which must outlive it and not change while it is used (build
-/// a new DbnHmm after adding steps). Not thread-safe: one per thread or chain.
+/// Keeps a pointer to the history, which must outlive it. The history may grow (steps and
+/// episodes appended): call sync_history() after it did, then set the models of the actions
+/// whose model it unset. Not thread-safe: one per thread or chain.
 class DbnHmm {
  public:
   /// `state_cardinalities` (feature 0 most significant), the observation features'
@@ -166,6 +168,16 @@ class DbnHmm {
   [[nodiscard]] int num_state_features() const noexcept { return n_; }
   [[nodiscard]] int num_actions() const noexcept { return num_actions_; }
   [[nodiscard]] const History& history() const noexcept { return *history_; }
+  /// Reads the steps appended to the history since construction or the last sync (O(new steps)).
+  /// A step with an (action, observation) pair, or with evidence an (action, reward, terminal)
+  /// triple, not seen before unsets that action's model: has_model(a) is then false until
+  /// set_action_model fills the new row. Throws fbrl::InvalidArgument when the history shrank
+  /// (was cleared) or uses an action or observation value out of range.
+  void sync_history();
+  /// Whether action a's transition and observation models are set for every step read so far.
+  [[nodiscard]] bool has_model(int action) const {
+    return has_transition_[action] != 0 && has_observation_[action] != 0;
+  }
 
   /// Sets action a's transition (when `transitions`) and observation (when `observations`)
   /// model from `network` (layout of the file comment; read through expected CPTs). Rebuilding
@@ -237,6 +249,7 @@ class DbnHmm {
   // Per history step: kernel id and emission id (-1 = none), and the action.
   std::vector<int> step_kernel_;
   std::vector<int> step_emission_;
+  std::map<std::pair<int, std::vector<int>>, int> emission_ids_;  // (action, observation) -> id
   // Emission id -> (action, a step whose observation it is).
   std::vector<int> emission_action_;
   std::vector<std::int64_t> emission_step_;

@@ -1,31 +1,14 @@
-// MH-within-Gibbs reinvigoration of a factored Bayes-adaptive belief from the whole history.
+// Bayes-adaptive reinvigoration: replacing a depleted particle belief by fresh samples of the
+// posterior of the whole history.
 //
 // Importance sampling never changes a particle's graph and resampling keeps copying the few
 // that explain the data best, so the belief collapses onto one structure (particle depletion).
-// Reinvigoration replaces the particles by fresh samples of the exact posterior
+// Reinvigoration replaces the particles by samples of the exact posterior
 //
 //     p(G, s-sequences | h, b_0)   over every episode of the history h,
 //
-// drawn by a Markov chain on (G, theta, sequences). One iteration:
-//
-//   1. G | sequences. Metropolis-Hastings with the spec's structure proposal (one action, one
-//      edge). With theta integrated out the target is p(G) prod_families BD(family), so a move
-//      that changes one family (two for a reversal) is accepted with probability
-//          min(1, BD(G') p(G') q(G | G') / (BD(G) p(G) q(G' | G))),
-//      where BD(family) = prod_e G(a_e)/G(a_e + N_e) prod_v G(a_ev + N_ev)/G(a_ev) with prior
-//      counts a from the spec's callback and N counted from the current sequences and the real
-//      observations.
-//   2. theta | G, sequences. Each learned CPT row ~ Dirichlet(prior(G) + N) (unlearned rows keep
-//      their known CPT).
-//   3. sequences | theta, G, history. FFBS per episode (DbnHmm over ForwardBackward): each
-//      episode starts from the start distribution; the emission of step t is the probability of
-//      the REAL observation o_t (and the evidence factor, when enabled).
-// The blocked sampler (G, sequences) -> theta -> sequences is an exact Gibbs sampler with an MH
-// step inside; its stationary distribution is the posterior. ParameterUpdate::expected_counts
-// replaces the Dirichlet draw in step 2 by the expected CPTs (prior + N) / total, as the paper
-// describes. That is an approximation: the sequences are then drawn under counts that include
-// the sequences themselves, which over-weights self-consistent explanations (the chain's
-// stationary distribution is not the posterior; tests/inference measures the bias).
+// drawn by MH-within-Gibbs chains (BayesAdaptiveGibbs, gibbs_chain.hpp, which states the
+// iteration and why it is exact).
 //
 // A particle made from a chain state is (the last state of the last episode, G, prior(G) +
 // counts of the sampled sequences and real observations): the theta-collapsed hyper-state, the
@@ -34,10 +17,16 @@
 //
 // Chains: `chains` independent chains (in parallel with TBB when fbrl is built with it, serially
 // otherwise; chain c uses the engine derive_seed(r, c), r one draw of the caller's engine, so the
-// result does not depend on the thread count). Each runs `burn_in` iterations, then records a
-// particle every `thinning` iterations until it has made its share of the particles. Chains
-// start from a current particle's graph and counts (ChainStart::particles: theta is first drawn
-// from the particle's counts, then the sequences by FFBS) or from the prior.
+// result does not depend on the thread count). Each records a particle every `thinning`
+// iterations until it has made its share of the particles.
+//   * Cold start: the chain starts from a current particle's graph and counts
+//     (ChainStart::particles: theta is first drawn from the particle's counts, then the
+//     sequences by FFBS) or from the prior, and runs `burn_in` iterations before recording.
+//   * Warm start (Reinvigorator with `persistent`, the belief's default): a chain kept from the
+//     previous reinvigoration is extended with the steps since (BayesAdaptiveGibbs::extend) and
+//     runs `warm_burn_in` iterations before recording. With random-scan blocks
+//     (GibbsOptions::episodes_per_iteration) nothing in a warm reinvigoration grows with the
+//     history except one pass over an action's rows per graph proposal.
 //
 // Failure modes:
 //   * Slow mixing: the graph moves one edge at a time and the sequences depend strongly on the
@@ -45,178 +34,25 @@
 //     burn-in, more chains, or graph_moves_per_iteration > 1 (cheap: one family per move).
 //   * A history of probability zero under a chain's starting point (every FFBS fails): the chain
 //     tries other particles and then the prior; when nothing works the result has status
-//     `impossible` and no particles (the caller keeps or resets its belief).
+//     `impossible` and no particles (the caller keeps or resets its belief). A kept chain whose
+//     extension is impossible under its CPTs starts cold.
 //   * A Dirichlet draw can underflow to an exact zero for tiny counts, making an FFBS impossible
 //     in one iteration: that episode keeps its previous sequence (counted in ffbs_failures).
-//   * Cost: one iteration is one FFBS sweep over the whole history, O(sum_t nnz(K_t) + |S|) plus
-//     the counting, so it grows linearly with the history; transitions that reset the state
-//     (Tiger's door openings) cost O(|S|), not O(|S|^2).
-//
-// Zero prior counts. A cell with prior count 0 is a structural zero: data there makes BD = 0
-// (the graph is impossible), and the Dirichlet draw keeps it 0. A whole row of zero prior counts
-// (an improper Dirichlet) is read in its a -> 0 limit, consistently with CountTable's "an empty
-// row predicts uniformly": its marginal likelihood is 1 without data, 1/K when all its data share
-// one value and 0 otherwise, and its Dirichlet draw is a uniformly chosen vertex (a deterministic
-// row) when it has no data.
 #pragma once
 
 #include <cstdint>
 #include <memory>
 #include <span>
-#include <unordered_map>
 #include <vector>
 
-#include "fbrl/bn/network.hpp"
 #include "fbrl/bn/random.hpp"
-#include "fbrl/bn/statistics.hpp"
-#include "fbrl/bn/structure.hpp"
-#include "fbrl/bn/table.hpp"
 #include "fbrl/inference/bayes_adaptive.hpp"
 #include "fbrl/inference/dbn_hmm.hpp"
+#include "fbrl/inference/gibbs_chain.hpp"
 #include "fbrl/inference/metropolis_hastings.hpp"
 #include "fbrl/inference/particle_filter.hpp"
 
 namespace fbrl::inference {
-
-// ---- Building blocks --------------------------------------------------------------------
-
-/// One Dirichlet draw per row of `counts` into `out` (resized to the same shape when needed):
-/// bn::dirichlet_variate for rows with a positive total (zero cells stay exactly 0), a
-/// uniformly chosen vertex for an all-zero row (the a -> 0 limit).
-void sample_dirichlet_rows(const bn::CountTable& counts, bn::Rng& rng, bn::CountTable& out);
-
-// ---- One chain --------------------------------------------------------------------------
-
-/// How step 2 of an iteration sets the CPTs.
-enum class ParameterUpdate {
-  dirichlet_draw,   ///< theta ~ Dirichlet(prior + N): the exact Gibbs step (default)
-  expected_counts,  ///< theta = (prior + N) / total: the paper's variant, an approximation
-};
-
-/// Options of one MH-within-Gibbs chain.
-struct GibbsOptions {
-  ParameterUpdate parameters = ParameterUpdate::dirichlet_draw;
-  /// Metropolis-Hastings graph proposals per iteration (each changes one family; >= 0).
-  int graph_moves_per_iteration = 1;
-};
-
-/// An MH-within-Gibbs chain over (graphs, theta, sequences) given a history (see the file
-/// comment). A workspace: construct once per (model, history), initialise, iterate, read the
-/// state or turn it into a particle. Keeps pointers to the model and the history, which must
-/// outlive it and stay unchanged. Not thread-safe; independent chains may run concurrently.
-class BayesAdaptiveGibbs {
- public:
-  BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const History& history,
-                     GibbsOptions options = {});
-
-  /// Starts from `graphs` (one per action; admitted by the structure priors, InvalidArgument
-  /// otherwise): theta ~ Dirichlet(prior(G)) (or its expectation), then the sequences by FFBS.
-  /// Retries the theta draw a few times; returns false when no sequence fits the history.
-  bool initialize(std::span<const bn::TwoSliceStructure> graphs, bn::Rng& rng);
-  /// Starts from a particle: its graphs, theta drawn from its counts, then FFBS. Falls back to
-  /// the expected CPTs of its counts and then to prior draws; false when nothing fits.
-  bool initialize(const BayesAdaptiveParticle& particle, bn::Rng& rng);
-  [[nodiscard]] bool initialized() const noexcept { return initialized_; }
-
-  /// One iteration: graph moves, CPT draw, FFBS (requires initialized()).
-  void iterate(bn::Rng& rng);
-  /// One iteration whose FFBS step draws `draws` (>= 1) sequence sets from the same forward
-  /// passes, and a particle from each: they share the iteration's graphs and CPTs and differ in
-  /// their sequences and so their counts. The last set stays the chain's state. Appends `draws`
-  /// particles to `out`. With draws = 1 this is iterate() followed by make_particle().
-  void iterate_and_draw(bn::Rng& rng, int draws, std::vector<BayesAdaptiveParticle>& out);
-
-  // -- The chain's state -------------------------------------------------------------------
-
-  [[nodiscard]] std::span<const bn::TwoSliceStructure> graphs() const noexcept { return graphs_; }
-  /// Flat state indices s_0..s_T of episode e.
-  [[nodiscard]] std::span<const int> states(int episode) const;
-  /// Action a's counts prior(G) + N(current sequences and real observations).
-  [[nodiscard]] const bn::Network& counts(int action) const { return counts_[action]; }
-  /// Action a's CPTs used by the last FFBS.
-  [[nodiscard]] const bn::Network& parameters(int action) const { return theta_[action]; }
-  /// log p(history | theta, G) of the last FFBS sweep.
-  [[nodiscard]] double log_likelihood() const noexcept { return log_likelihood_; }
-  /// The flat current state (last state of the last episode), or -1 when the history's last
-  /// episode is empty (or there is none): the state is then a start draw.
-  [[nodiscard]] std::int32_t current_state() const;
-  /// Graph-move statistics so far.
-  [[nodiscard]] const MhStatistics& graph_statistics() const noexcept { return stats_; }
-  /// Episodes whose FFBS failed and kept their previous sequence.
-  [[nodiscard]] std::int64_t ffbs_failures() const noexcept { return ffbs_failures_; }
-  [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
-  [[nodiscard]] const DbnHmm& hmm() const noexcept { return hmm_; }
-
-  /// The current state as a particle (see the file comment); rng draws the start state when the
-  /// last episode is empty. Networks of actions without learned outputs are shared between the
-  /// particles a chain makes.
-  [[nodiscard]] BayesAdaptiveParticle make_particle(bn::Rng& rng);
-
-  /// The log BD score of (action, output) under `parents` on the current sequences (for tests
-  /// and diagnostics).
-  [[nodiscard]] double family_score(int action, int output, std::span<const int> parents);
-
- private:
-  struct GraphEdit {
-    int action = 0;
-    bn::EdgeEdit edit;
-  };
-  struct GraphMove;  // the MhMove over graphs_ (defined in the .cpp)
-  friend struct GraphMove;
-
-  const bn::CountTable& prior_table(int action, int output, std::span<const int> parents);
-  void count_family(int action, int output, std::span<const int> parents,
-                    std::vector<double>& hist) const;
-  void add_row(bn::Network& network, int action, std::span<const int> row) const;
-  // counts_ and theta_ of `action` for graphs_[action] (theta_ = the prior until redrawn); marks
-  // the HMM's kernel / emissions of the action for rebuilding when they changed.
-  void rebuild_networks(int action, bool transitions_changed = true,
-                        bool observations_changed = true);
-  void recount();  // rows_ and counts_ from the current sequences
-  void draw_parameters(bn::Rng& rng, bool expected);
-  void draw_parameters_from(const BayesAdaptiveParticle& particle, bn::Rng& rng, bool expected);
-  // FFBS of every episode into seq_ (and, when extra_draws > 0, as many more sets into
-  // extra_seq_ from the same forward passes). An episode whose FFBS fails keeps its sequence
-  // (when keep_on_failure; else returns false).
-  bool sample_sequences(bn::Rng& rng, bool keep_on_failure, int extra_draws = 0);
-  void push_models();
-  void update_graphs_and_parameters(bn::Rng& rng);  // steps 1 and 2 of an iteration
-  bool start_from(std::span<const bn::TwoSliceStructure> graphs,
-                  const BayesAdaptiveParticle* particle, bn::Rng& rng);
-
-  const BayesAdaptiveModel* model_;
-  const History* history_;
-  GibbsOptions options_;
-  DbnHmm hmm_;
-  int n_ = 0;
-  int m_ = 0;
-  int num_actions_ = 0;
-  bool initialized_ = false;
-
-  std::vector<bn::TwoSliceStructure> graphs_;
-  std::vector<bn::Network> counts_;
-  std::vector<bn::Network> theta_;
-  std::vector<char> kernel_dirty_;
-  std::vector<char> emission_dirty_;
-  std::unordered_map<bn::FamilyKey, bn::CountTable, bn::FamilyHash, bn::FamilyEqual> priors_;
-
-  std::vector<std::int64_t> seq_begin_;  // per episode: offset into seq_
-  std::vector<int> seq_;                 // flat states of every episode
-  std::vector<int> seq_scratch_;
-  std::vector<std::vector<int>> extra_seq_;  // further sequence sets of iterate_and_draw
-  std::vector<std::span<int>> outputs_;      // one episode's FFBS outputs
-  std::vector<std::vector<int>> rows_;       // per action: [s, s', o] of each step
-  std::vector<double> hist_;
-  std::vector<double> hist2_;
-  std::vector<double> row_scratch_;
-  std::vector<int> parents_scratch_;
-  std::vector<SharedCounts> fixed_;  // per action without learned outputs
-
-  double log_likelihood_ = 0.0;
-  MhStatistics stats_;
-  std::int64_t ffbs_failures_ = 0;
-  std::int64_t iterations_ = 0;
-};
 
 // ---- Reinvigoration ---------------------------------------------------------------------
 
@@ -245,6 +81,12 @@ struct ReinvigorationOptions {
   int draws_per_iteration = 1;
   ChainStart start = ChainStart::particles;
   GibbsOptions gibbs;
+  /// Keep the chains between reinvigorations and extend them with the new steps (warm start);
+  /// false starts every reinvigoration cold. Only a Reinvigorator (and so the belief) keeps
+  /// chains; reinvigorate() always starts cold.
+  bool persistent = true;
+  /// Iterations discarded after extending a kept chain, before its first particle (>= 0).
+  int warm_burn_in = 0;
   /// Run chains on TBB when fbrl is built with it (the result is the same either way).
   bool parallel = true;
 };
@@ -262,7 +104,11 @@ struct ReinvigorationResult {
   /// Graph moves of all chains.
   MhStatistics graph_moves;
   std::int64_t iterations = 0;
+  /// Episode sequences drawn by FFBS (the cost: an iteration draws its block of episodes).
+  std::int64_t episodes_drawn = 0;
   std::int64_t ffbs_failures = 0;
+  /// Chains continued from a kept state (the others started cold).
+  int warm_chains = 0;
   /// Mean over the recorded states of log p(history | theta, G) (a mixing diagnostic).
   double mean_log_likelihood = 0.0;
 };
@@ -276,6 +122,49 @@ struct ReinvigorationResult {
                                                 std::span<const BayesAdaptiveParticle> current,
                                                 std::span<const double> weights,
                                                 const ReinvigorationOptions& options, bn::Rng& rng);
+
+/// Reinvigoration that keeps its chains (ReinvigorationOptions::persistent): each run()
+/// extends the chains of the previous run with the history's new steps and continues them,
+/// starting a chain cold only when it has none, when its extension failed, or when the model or
+/// the history object changed. Copies and moves start cold (they keep the options only). Not
+/// thread-safe.
+class Reinvigorator {
+ public:
+  /// Throws fbrl::InvalidArgument on bad options.
+  explicit Reinvigorator(ReinvigorationOptions options = {});
+  Reinvigorator(const Reinvigorator& other) : Reinvigorator(other.options_) {}
+  Reinvigorator(Reinvigorator&& other) noexcept : options_(other.options_) {}
+  Reinvigorator& operator=(const Reinvigorator& other) {
+    if (this != &other) {
+      options_ = other.options_;
+      clear();
+    }
+    return *this;
+  }
+  Reinvigorator& operator=(Reinvigorator&& other) noexcept {
+    options_ = other.options_;
+    clear();
+    return *this;
+  }
+  ~Reinvigorator();
+
+  /// New particles for a belief of `history` (see reinvigorate()). The history must be the one
+  /// of the previous run grown by appending, or the chains start cold.
+  ReinvigorationResult run(const BayesAdaptiveModel& model, const History& history,
+                           std::span<const BayesAdaptiveParticle> current,
+                           std::span<const double> weights, bn::Rng& rng);
+  /// Forgets the kept chains (the next run starts cold).
+  void clear() noexcept;
+  [[nodiscard]] const ReinvigorationOptions& options() const noexcept { return options_; }
+  /// Chains kept for the next run.
+  [[nodiscard]] int num_kept_chains() const noexcept;
+
+ private:
+  ReinvigorationOptions options_;
+  const BayesAdaptiveModel* model_ = nullptr;
+  const History* history_ = nullptr;
+  std::vector<std::unique_ptr<BayesAdaptiveGibbs>> chains_;
+};
 
 // ---- The belief an agent keeps ----------------------------------------------------------
 
@@ -315,7 +204,8 @@ struct BeliefUpdateResult {
 ///     }
 ///
 /// When an update leaves the accumulated log-likelihood below the threshold, the particles are
-/// replaced by reinvigorate() (chains started from the current particles); if that finds
+/// replaced by its Reinvigorator's run (chains kept from the previous reinvigoration when
+/// options.reinvigoration.persistent, else started from the current particles); if that finds
 /// nothing, the particles stay and the accumulated log-likelihood is reset (so it is not retried
 /// every step). Not thread-safe.
 class BayesAdaptiveBelief {
@@ -349,6 +239,7 @@ class BayesAdaptiveBelief {
   BayesAdaptiveBeliefOptions options_;
   BayesAdaptiveFilter filter_;
   History history_;
+  Reinvigorator reinvigorator_;
   std::size_t reinvigorations_ = 0;
 };
 

@@ -1,0 +1,655 @@
+#include "fbrl/inference/gibbs_chain.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <string>
+#include <utility>
+
+#include "fbrl/bn/edit.hpp"
+#include "fbrl/bn/error.hpp"
+#include "fbrl/bn/score.hpp"
+#include "fbrl/bn/structure_prior.hpp"
+#include "fbrl/inference/log_math.hpp"
+
+namespace fbrl::inference {
+
+void sample_dirichlet_rows(const bn::CountTable& counts, bn::Rng& rng, bn::CountTable& out) {
+  counts.sample_dirichlet(rng, out);
+  for (int e = 0; e < counts.num_configs(); ++e) {
+    if (counts.total(e) > 0.0) continue;
+    const int k = counts.cardinality();
+    const int vertex = static_cast<int>(rng.below(static_cast<std::uint64_t>(k)));
+    for (int v = 0; v < k; ++v) out.set(e, v, v == vertex ? 1.0 : 0.0);
+  }
+}
+
+// ---- The graph move ---------------------------------------------------------------------
+
+struct BayesAdaptiveGibbs::GraphMove {
+  using edit_type = GraphEdit;
+  BayesAdaptiveGibbs* chain;
+
+  MhProposal<GraphEdit> propose(const BayesAdaptiveGibbs&, bn::Rng& rng) {
+    const auto actions = chain->model_->actions_with_candidates();
+    const int a = actions[static_cast<std::size_t>(rng.below(actions.size()))];
+    const auto& spec = chain->model_->spec();
+    const auto& prior = spec.structure_prior[a];
+    const double p_reverse = spec.proposal.reverse_probability;
+    const bool reverse = p_reverse > 0.0 && rng.uniform() < p_reverse;
+    const bn::Proposal p = reverse ? bn::propose_reverse(chain->graphs_[a], prior, rng)
+                                   : bn::propose_toggle(chain->graphs_[a], prior, rng);
+    MhProposal<GraphEdit> out;
+    out.edit = GraphEdit{a, p.edit};
+    out.log_proposal_ratio = p.log_proposal_ratio;
+    out.valid = p.legal;
+    return out;
+  }
+
+  // One family's BD change when `output`'s parents go from its current set to the current set
+  // with `add` added (add >= 0) and `remove` removed (remove >= 0). The current family's score
+  // reads the maintained data counts; the proposed family is counted into `hist` (kept for
+  // apply()).
+  double family_delta(int action, int output, int add, int remove, std::vector<double>& hist) {
+    const auto old_parents = chain->graphs_[action].parents(output);
+    auto& fresh = chain->parents_scratch_;
+    fresh.clear();
+    for (int p : old_parents) {
+      if (p != remove) fresh.push_back(p);
+    }
+    if (add >= 0) fresh.insert(std::upper_bound(fresh.begin(), fresh.end(), add), add);
+    const auto& current = chain->data_[action][chain->learned_slot_[action][output]];
+    const double before =
+        bn::bd_family_score(chain->prior_table(action, output, old_parents), current);
+    chain->count_family(action, output, fresh, hist);
+    const double after = bn::bd_family_score(chain->prior_table(action, output, fresh), hist);
+    return log_ratio(after, before);
+  }
+
+  double log_target_delta(const BayesAdaptiveGibbs&, const GraphEdit& e) {
+    const int a = e.action;
+    const auto& graph = chain->graphs_[a];
+    const double prior_delta =
+        chain->model_->spec().structure_prior[a].log_prior_delta(graph, e.edit);
+    if (prior_delta == kLogZero) return kLogZero;
+    double delta = prior_delta;
+    switch (e.edit.kind) {
+      case bn::EditKind::kAdd:
+        delta += family_delta(a, e.edit.child, e.edit.parent, -1, chain->hist_);
+        break;
+      case bn::EditKind::kRemove:
+        delta += family_delta(a, e.edit.child, -1, e.edit.parent, chain->hist_);
+        break;
+      case bn::EditKind::kReverse: {
+        // parent -> child becomes child -> parent (both outputs).
+        const int n = graph.num_inputs();
+        delta += family_delta(a, e.edit.child, -1, e.edit.parent, chain->hist_);
+        delta +=
+            family_delta(a, e.edit.parent - n, graph.output_node(e.edit.child), -1, chain->hist2_);
+        break;
+      }
+    }
+    return delta;
+  }
+
+  void apply(BayesAdaptiveGibbs&, const GraphEdit& e) {
+    const int n = chain->n_;
+    const int a = e.action;
+    bool next_state = e.edit.child < n;
+    bool observation = e.edit.child >= n;
+    // The proposed families' data counts were counted by log_target_delta.
+    auto& slots = chain->learned_slot_[a];
+    chain->data_[a][slots[e.edit.child]].swap(chain->hist_);
+    if (e.edit.kind == bn::EditKind::kReverse) {
+      const int other = e.edit.parent - n;  // the parent is an output node
+      next_state = next_state || other < n;
+      observation = observation || other >= n;
+      chain->data_[a][slots[other]].swap(chain->hist2_);
+    }
+    bn::apply_edit(chain->graphs_[a], e.edit);
+    chain->rebuild_networks(a, next_state, observation);
+  }
+};
+
+// ---- BayesAdaptiveGibbs -----------------------------------------------------------------
+
+BayesAdaptiveGibbs::BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const History& history,
+                                       GibbsOptions options)
+    : model_(&model),
+      history_(&history),
+      options_(options),
+      hmm_(model.state_cardinalities(), model.observation_cardinalities(), model.num_actions(),
+           model.spec().start, history, model.spec().evidence),
+      n_(model.num_state_features()),
+      m_(model.num_observation_features()),
+      width_(2 * model.num_state_features() + model.num_observation_features()),
+      num_actions_(model.num_actions()) {
+  if (options.graph_moves_per_iteration < 0) {
+    throw InvalidArgument("GibbsOptions::graph_moves_per_iteration must be >= 0");
+  }
+  if (options.episodes_per_iteration < 0 || options.episodes_per_iteration == 1) {
+    throw InvalidArgument(
+        "GibbsOptions::episodes_per_iteration must be 0 (every episode) or >= 2 (the last "
+        "episode alone would never redraw the others), got " +
+        std::to_string(options.episodes_per_iteration));
+  }
+  const auto actions = static_cast<std::size_t>(num_actions_);
+  rows_.assign(actions, {});
+  graphs_.resize(actions);
+  counts_.resize(actions);
+  counts_stale_.assign(actions, 1);
+  theta_.resize(actions);
+  kernel_dirty_.assign(actions, 1);
+  emission_dirty_.assign(actions, 1);
+  fixed_.resize(actions);
+  data_.resize(actions);
+  learned_slot_.assign(actions, std::vector<int>(static_cast<std::size_t>(n_ + m_), -1));
+  for (int a = 0; a < num_actions_; ++a) {
+    const auto learned = model.learned_outputs(a);
+    data_[a].resize(learned.size());
+    for (std::size_t i = 0; i < learned.size(); ++i) learned_slot_[a][learned[i]] = int(i);
+  }
+  grow_layout();
+}
+
+int BayesAdaptiveGibbs::node_cardinality(int node) const {
+  if (node < 2 * n_) return model_->state_cardinalities()[node % n_];
+  return model_->observation_cardinalities()[node - 2 * n_];
+}
+
+const bn::CountTable& BayesAdaptiveGibbs::prior_table(int action, int output,
+                                                      std::span<const int> parents) {
+  const int key = action * model_->num_outputs() + output;
+  auto it = priors_.find(bn::FamilyView{key, parents});
+  if (it != priors_.end()) return it->second;
+  bn::CountTable table;
+  model_->prior_counts(action, output, parents, table);
+  auto [pos, inserted] = priors_.emplace(
+      bn::FamilyKey{key, std::vector<int>(parents.begin(), parents.end())}, std::move(table));
+  return pos->second;
+}
+
+void BayesAdaptiveGibbs::count_family(int action, int output, std::span<const int> parents,
+                                      std::vector<double>& hist) const {
+  const int card = node_cardinality(n_ + output);
+  int configs = 1;
+  for (int p : parents) configs *= node_cardinality(p);
+  hist.assign(static_cast<std::size_t>(configs) * card, 0.0);
+  const auto& rows = rows_[action];
+  const auto width = static_cast<std::size_t>(width_);
+  const std::size_t num_parents = parents.size();
+  // Mixed-radix strides, first parent most significant (bn's convention).
+  int strides[64];
+  std::vector<int> big;
+  int* stride = strides;
+  if (num_parents > 64) {
+    big.resize(num_parents);
+    stride = big.data();
+  }
+  int s = 1;
+  for (std::size_t k = num_parents; k-- > 0;) {
+    stride[k] = s;
+    s *= node_cardinality(parents[k]);
+  }
+  const int node = n_ + output;
+  for (std::size_t r = 0; r + width <= rows.size(); r += width) {
+    const int* row = rows.data() + r;
+    int config = 0;
+    for (std::size_t k = 0; k < num_parents; ++k) config += row[parents[k]] * stride[k];
+    hist[static_cast<std::size_t>(config) * card + row[node]] += 1.0;
+  }
+}
+
+double BayesAdaptiveGibbs::family_score(int action, int output, std::span<const int> parents) {
+  const bn::CountTable& prior = prior_table(action, output, parents);
+  count_family(action, output, parents, hist_);
+  return bn::bd_family_score(prior, hist_);
+}
+
+void BayesAdaptiveGibbs::count_row(int action, const int* row, double amount) {
+  const auto& graph = graphs_[action];
+  const std::span<const int> values(row, static_cast<std::size_t>(width_));
+  auto& data = data_[action];
+  const auto learned = model_->learned_outputs(action);
+  for (std::size_t i = 0; i < learned.size(); ++i) {
+    const int j = learned[i];
+    const int card = node_cardinality(n_ + j);
+    data[i][static_cast<std::size_t>(graph.parent_config(j, values)) * card + row[n_ + j]] +=
+        amount;
+  }
+  counts_stale_[action] = 1;
+}
+
+void BayesAdaptiveGibbs::uncount_episode(int episode) {
+  if (!counted_[episode]) return;
+  const History& h = *history_;
+  // Only the steps laid out so far were counted (the episode may have grown since).
+  const std::int64_t end = std::min(h.episode_end(episode), synced_steps_);
+  for (std::int64_t g = h.episode_begin(episode); g < end; ++g) {
+    const std::int64_t slot = row_slot_[g];
+    if (slot < 0) continue;
+    const int a = h.action(g);
+    count_row(a, rows_[a].data() + slot * width_, -1.0);
+  }
+  counted_[episode] = 0;
+}
+
+void BayesAdaptiveGibbs::count_episode(int episode) {
+  const History& h = *history_;
+  const std::int64_t g0 = h.episode_begin(episode);
+  const std::int64_t steps = h.episode_length(episode);
+  const int* seq = seq_.data() + seq_begin_[episode];
+  for (std::int64_t i = 0; i < steps; ++i) {
+    const std::int64_t g = g0 + i;
+    const std::int64_t slot = row_slot_[g];
+    if (slot < 0) continue;
+    const int a = h.action(g);
+    int* row = rows_[a].data() + slot * width_;
+    const auto s = hmm_.decode(seq[i]);
+    const auto s_next = hmm_.decode(seq[i + 1]);
+    const auto o = h.observation(g);
+    std::copy(s.begin(), s.end(), row);
+    std::copy(s_next.begin(), s_next.end(), row + n_);
+    std::copy(o.begin(), o.end(), row + 2 * n_);
+    count_row(a, row, 1.0);
+  }
+  counted_[episode] = 1;
+}
+
+void BayesAdaptiveGibbs::set_episode(int episode, std::span<const int> states) {
+  uncount_episode(episode);
+  std::copy(states.begin(), states.end(),
+            seq_.begin() + static_cast<std::ptrdiff_t>(seq_begin_[episode]));
+  count_episode(episode);
+}
+
+void BayesAdaptiveGibbs::grow_layout() {
+  const History& h = *history_;
+  const int episodes = h.num_episodes();
+  seq_begin_.resize(static_cast<std::size_t>(episodes));
+  counted_.resize(static_cast<std::size_t>(episodes), 0);
+  episode_ll_.resize(static_cast<std::size_t>(episodes), 0.0);
+  std::int64_t longest = static_cast<std::int64_t>(seq_scratch_.size());
+  // Only the last episode seen so far can have grown; its states are at the end of seq_.
+  for (int e = std::max(synced_episodes_ - 1, 0); e < episodes; ++e) {
+    seq_begin_[e] = e == 0 ? 0 : seq_begin_[e - 1] + h.episode_length(e - 1) + 1;
+    longest = std::max(longest, h.episode_length(e) + 1);
+  }
+  const std::int64_t total =
+      episodes == 0 ? 0 : seq_begin_[episodes - 1] + h.episode_length(episodes - 1) + 1;
+  seq_.resize(static_cast<std::size_t>(total), 0);
+  seq_scratch_.resize(static_cast<std::size_t>(longest), 0);
+  for (int e = std::max(synced_episodes_ - 1, 0); e + 1 < episodes; ++e) others_.push_back(e);
+  row_slot_.resize(static_cast<std::size_t>(h.num_steps()), -1);
+  for (std::int64_t g = synced_steps_; g < h.num_steps(); ++g) {
+    const int a = h.action(g);
+    if (model_->learned_outputs(a).empty()) continue;
+    row_slot_[g] = static_cast<std::int64_t>(rows_[a].size()) / width_;
+    rows_[a].resize(rows_[a].size() + static_cast<std::size_t>(width_), 0);
+  }
+  synced_steps_ = h.num_steps();
+  synced_episodes_ = episodes;
+}
+
+bool BayesAdaptiveGibbs::behind_history() const noexcept {
+  return history_->num_steps() != synced_steps_ || history_->num_episodes() != synced_episodes_;
+}
+
+void BayesAdaptiveGibbs::clear_counts() {
+  for (int a = 0; a < num_actions_; ++a) {
+    for (auto& d : data_[a]) std::fill(d.begin(), d.end(), 0.0);
+    counts_stale_[a] = 1;
+  }
+  std::fill(counted_.begin(), counted_.end(), 0);
+}
+
+void BayesAdaptiveGibbs::rebuild_networks(int action, bool transitions_changed,
+                                          bool observations_changed) {
+  const bn::TwoSliceStructure& graph = graphs_[action];
+  counts_[action] = bn::Network(graph);
+  theta_[action] = bn::Network(graph);
+  const int outputs = model_->num_outputs();
+  for (int j = 0; j < outputs; ++j) {
+    const bn::CountTable& prior = prior_table(action, j, graph.parents(j));
+    counts_[action].table(j) = prior;
+    theta_[action].table(j) = prior;
+    const int slot = learned_slot_[action][j];
+    if (slot >= 0) {
+      data_[action][slot].resize(static_cast<std::size_t>(prior.num_configs()) *
+                                     prior.cardinality(),
+                                 0.0);
+    }
+  }
+  counts_stale_[action] = 1;
+  if (transitions_changed) kernel_dirty_[action] = 1;
+  if (observations_changed) emission_dirty_[action] = 1;
+}
+
+void BayesAdaptiveGibbs::materialise_counts(int action) {
+  if (!counts_stale_[action]) return;
+  const auto& graph = graphs_[action];
+  const auto learned = model_->learned_outputs(action);
+  for (std::size_t i = 0; i < learned.size(); ++i) {
+    const int j = learned[i];
+    bn::CountTable& table = counts_[action].table(j);
+    table = prior_table(action, j, graph.parents(j));
+    const auto& data = data_[action][i];
+    const int card = table.cardinality();
+    for (int c = 0; c < table.num_configs(); ++c) {
+      for (int v = 0; v < card; ++v) {
+        const double x = data[static_cast<std::size_t>(c) * card + v];
+        if (x != 0.0) table.add(c, v, x);
+      }
+    }
+  }
+  counts_stale_[action] = 0;
+}
+
+const bn::Network& BayesAdaptiveGibbs::counts(int action) {
+  materialise_counts(action);
+  return counts_[action];
+}
+
+void BayesAdaptiveGibbs::draw_parameters(bn::Rng& rng, bool expected) {
+  for (int a = 0; a < num_actions_; ++a) {
+    if (model_->learned_outputs(a).empty()) continue;
+    materialise_counts(a);
+    for (int j : model_->learned_outputs(a)) {
+      if (expected) {
+        theta_[a].table(j) = counts_[a].table(j);
+      } else {
+        sample_dirichlet_rows(counts_[a].table(j), rng, theta_[a].table(j));
+      }
+      (j < n_ ? kernel_dirty_ : emission_dirty_)[a] = 1;
+    }
+  }
+}
+
+void BayesAdaptiveGibbs::draw_parameters_from(const BayesAdaptiveParticle& particle, bn::Rng& rng,
+                                              bool expected) {
+  for (int a = 0; a < num_actions_; ++a) {
+    for (int j : model_->learned_outputs(a)) {
+      const bn::CountTable source = model_->table(particle, a, j);
+      if (expected) {
+        theta_[a].table(j) = source;
+      } else {
+        sample_dirichlet_rows(source, rng, theta_[a].table(j));
+      }
+      (j < n_ ? kernel_dirty_ : emission_dirty_)[a] = 1;
+    }
+  }
+}
+
+void BayesAdaptiveGibbs::mark_all_dirty() {
+  std::fill(kernel_dirty_.begin(), kernel_dirty_.end(), 1);
+  std::fill(emission_dirty_.begin(), emission_dirty_.end(), 1);
+}
+
+void BayesAdaptiveGibbs::push_models() {
+  const int used = history_->num_actions_used();
+  for (int a = 0; a < used; ++a) {
+    if (!kernel_dirty_[a] && !emission_dirty_[a] && hmm_.has_model(a)) continue;
+    const bool kernel = kernel_dirty_[a] != 0 || !hmm_.has_model(a);
+    const bool emission = emission_dirty_[a] != 0 || !hmm_.has_model(a);
+    hmm_.set_action_model(a, theta_[a], kernel, emission);
+    kernel_dirty_[a] = 0;
+    emission_dirty_[a] = 0;
+  }
+}
+
+bool BayesAdaptiveGibbs::sample_block(std::span<const int> block, bn::Rng& rng,
+                                      bool keep_on_failure, int extra_draws) {
+  push_models();
+  const History& h = *history_;
+  std::size_t total = 0;
+  for (int e : block) total += static_cast<std::size_t>(h.episode_length(e) + 1);
+  if (extra_seq_.size() < static_cast<std::size_t>(extra_draws)) {
+    extra_seq_.resize(static_cast<std::size_t>(extra_draws));
+  }
+  for (int j = 0; j < extra_draws; ++j) extra_seq_[j].resize(total);
+  outputs_.resize(static_cast<std::size_t>(extra_draws) + 1);
+  const bool sweep = block.size() == static_cast<std::size_t>(h.num_episodes());
+  std::size_t offset = 0;
+  for (int e : block) {
+    const auto len = static_cast<std::size_t>(h.episode_length(e) + 1);
+    outputs_[0] = std::span<int>(seq_scratch_.data(), len);
+    for (int j = 0; j < extra_draws; ++j) {
+      outputs_[j + 1] = std::span<int>(extra_seq_[j]).subspan(offset, len);
+    }
+    const HmmResult r = hmm_.sample_many(e, rng, outputs_);
+    ++episodes_drawn_;
+    if (r.ok()) {
+      set_episode(e, outputs_[0]);
+      log_likelihood_ += r.log_likelihood - episode_ll_[e];
+      episode_ll_[e] = r.log_likelihood;
+    } else {
+      if (!keep_on_failure) return false;
+      ++ffbs_failures_;
+      const auto current = states(e);
+      for (int j = 0; j < extra_draws; ++j) {
+        std::copy(current.begin(), current.end(), outputs_[j + 1].begin());
+      }
+    }
+    offset += len;
+  }
+  // A full sweep re-adds the terms in order, so the running sum does not drift.
+  if (sweep) log_likelihood_ = std::accumulate(episode_ll_.begin(), episode_ll_.end(), 0.0);
+  return true;
+}
+
+void BayesAdaptiveGibbs::choose_block(bn::Rng& rng) {
+  const int episodes = history_->num_episodes();
+  const int k = options_.episodes_per_iteration;
+  block_.clear();
+  if (k <= 0 || k >= episodes) {
+    for (int e = 0; e < episodes; ++e) block_.push_back(e);
+    return;
+  }
+  // k - 1 of the earlier episodes, uniformly without replacement (a partial Fisher-Yates
+  // shuffle of others_, which stays a permutation of 0..E-2), then the last one.
+  const auto others = static_cast<std::uint64_t>(others_.size());
+  for (int i = 0; i + 1 < k; ++i) {
+    const auto j = static_cast<std::size_t>(i) + static_cast<std::size_t>(rng.below(others - i));
+    std::swap(others_[static_cast<std::size_t>(i)], others_[j]);
+    block_.push_back(others_[static_cast<std::size_t>(i)]);
+  }
+  std::sort(block_.begin(), block_.end());
+  block_.push_back(episodes - 1);
+}
+
+bool BayesAdaptiveGibbs::start_from(std::span<const bn::TwoSliceStructure> graphs,
+                                    const BayesAdaptiveParticle* particle, bn::Rng& rng) {
+  if (graphs.size() != static_cast<std::size_t>(num_actions_)) {
+    throw InvalidArgument("BayesAdaptiveGibbs::initialize: " + std::to_string(graphs.size()) +
+                          " graphs for " + std::to_string(num_actions_) + " actions");
+  }
+  if (model_->log_structure_prior(graphs) == kLogZero) {
+    throw InvalidArgument(
+        "BayesAdaptiveGibbs::initialize: a graph is not admitted by its structure prior");
+  }
+  initialized_ = false;
+  if (behind_history()) {
+    hmm_.sync_history();
+    grow_layout();
+  }
+  for (int a = 0; a < num_actions_; ++a) {
+    graphs_[a] = graphs[a];
+    rebuild_networks(a);
+  }
+  const int episodes = history_->num_episodes();
+  block_.resize(static_cast<std::size_t>(episodes));
+  std::iota(block_.begin(), block_.end(), 0);
+  const bool expected = options_.parameters == ParameterUpdate::expected_counts;
+  const auto attempt = [&](auto&& set_parameters) {
+    // The parameters come from the prior (or the particle): no sequence is counted yet.
+    clear_counts();
+    set_parameters();
+    if (!sample_block(block_, rng, false)) return false;
+    // The sequences fit theta, but the chain must start where the collapsed posterior is
+    // positive: no datum in a cell of prior count 0 and no mixed data in an all-zero prior row
+    // (an expected-CPT fallback reads such a row as uniform).
+    for (int a = 0; a < num_actions_; ++a) {
+      for (int j : model_->learned_outputs(a)) {
+        const auto& prior = prior_table(a, j, graphs_[a].parents(j));
+        if (bn::bd_family_score(prior, data_[a][learned_slot_[a][j]]) == kLogZero) return false;
+      }
+    }
+    initialized_ = true;
+    return true;
+  };
+  if (particle != nullptr) {
+    if (attempt([&] { draw_parameters_from(*particle, rng, expected); })) return true;
+    if (!expected && attempt([&] { draw_parameters_from(*particle, rng, true); })) return true;
+  }
+  for (int k = 0; k < 4; ++k) {
+    if (attempt([&] { draw_parameters(rng, expected); })) return true;
+  }
+  return attempt([&] { draw_parameters(rng, true); });
+}
+
+bool BayesAdaptiveGibbs::initialize(std::span<const bn::TwoSliceStructure> graphs, bn::Rng& rng) {
+  return start_from(graphs, nullptr, rng);
+}
+
+bool BayesAdaptiveGibbs::initialize(const BayesAdaptiveParticle& particle, bn::Rng& rng) {
+  if (particle.num_actions() != num_actions_) {
+    throw InvalidArgument("BayesAdaptiveGibbs::initialize: the particle has " +
+                          std::to_string(particle.num_actions()) + " networks for " +
+                          std::to_string(num_actions_) + " actions");
+  }
+  std::vector<bn::TwoSliceStructure> graphs;
+  graphs.reserve(static_cast<std::size_t>(num_actions_));
+  for (int a = 0; a < num_actions_; ++a) graphs.push_back(particle.graph(a));
+  return start_from(graphs, &particle, rng);
+}
+
+bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
+  if (!initialized_) throw InvalidArgument("BayesAdaptiveGibbs::extend: not initialised");
+  const History& h = *history_;
+  if (h.num_steps() < synced_steps_ || h.num_episodes() < synced_episodes_) {
+    initialized_ = false;
+    return false;
+  }
+  if (!behind_history()) return true;
+  // The last episode seen may have grown: it is redrawn whole, with the new episodes.
+  const int first = std::max(synced_episodes_ - 1, 0);
+  if (first < synced_episodes_) uncount_episode(first);
+  hmm_.sync_history();
+  grow_layout();
+  block_.clear();
+  for (int e = first; e < h.num_episodes(); ++e) block_.push_back(e);
+  if (!sample_block(block_, rng, false)) {
+    initialized_ = false;
+    return false;
+  }
+  return true;
+}
+
+void BayesAdaptiveGibbs::update_graphs_and_parameters(bn::Rng& rng) {
+  // 1. G | sequences.
+  if (!model_->actions_with_candidates().empty()) {
+    GraphMove move{this};
+    for (int k = 0; k < options_.graph_moves_per_iteration; ++k) {
+      metropolis_hastings_step(*this, move, rng, stats_);
+    }
+  }
+  // 2. theta | G, sequences.
+  draw_parameters(rng, options_.parameters == ParameterUpdate::expected_counts);
+}
+
+void BayesAdaptiveGibbs::iterate(bn::Rng& rng) {
+  if (!initialized_) throw InvalidArgument("BayesAdaptiveGibbs::iterate: not initialised");
+  if (behind_history()) {
+    throw InvalidArgument("BayesAdaptiveGibbs::iterate: the history grew; extend() first");
+  }
+  update_graphs_and_parameters(rng);
+  // 3. sequences of a block | theta, G, history.
+  choose_block(rng);
+  sample_block(block_, rng, true);
+  ++iterations_;
+}
+
+void BayesAdaptiveGibbs::iterate_and_draw(bn::Rng& rng, int draws,
+                                          std::vector<BayesAdaptiveParticle>& out) {
+  if (!initialized_) {
+    throw InvalidArgument("BayesAdaptiveGibbs::iterate_and_draw: not initialised");
+  }
+  if (draws < 1) {
+    throw InvalidArgument("BayesAdaptiveGibbs::iterate_and_draw: draws must be >= 1, got " +
+                          std::to_string(draws));
+  }
+  if (behind_history()) {
+    throw InvalidArgument("BayesAdaptiveGibbs::iterate_and_draw: the history grew; extend() first");
+  }
+  update_graphs_and_parameters(rng);
+  choose_block(rng);
+  sample_block(block_, rng, true, draws - 1);
+  out.push_back(make_particle(rng));
+  if (draws == 1) {
+    ++iterations_;
+    return;
+  }
+  // The further sets: swapped into the block's episodes, turned into a particle, swapped out.
+  const History& h = *history_;
+  saved_seq_.resize(extra_seq_[0].size());
+  std::size_t offset = 0;
+  for (int e : block_) {
+    const auto s = states(e);
+    std::copy(s.begin(), s.end(), saved_seq_.begin() + static_cast<std::ptrdiff_t>(offset));
+    offset += s.size();
+  }
+  const auto swap_in = [&](const std::vector<int>& sets) {
+    std::size_t at = 0;
+    for (int e : block_) {
+      const auto len = static_cast<std::size_t>(h.episode_length(e) + 1);
+      set_episode(e, std::span<const int>(sets).subspan(at, len));
+      at += len;
+    }
+  };
+  for (int j = 0; j < draws - 1; ++j) {
+    swap_in(extra_seq_[j]);
+    out.push_back(make_particle(rng));
+  }
+  swap_in(saved_seq_);
+  ++iterations_;
+}
+
+std::span<const int> BayesAdaptiveGibbs::states(int episode) const {
+  if (episode < 0 || episode >= synced_episodes_) {
+    throw InvalidArgument("BayesAdaptiveGibbs::states: episode " + std::to_string(episode) +
+                          " out of range");
+  }
+  const std::int64_t end = episode + 1 < synced_episodes_
+                               ? seq_begin_[episode + 1]
+                               : static_cast<std::int64_t>(seq_.size());
+  return {seq_.data() + seq_begin_[episode], static_cast<std::size_t>(end - seq_begin_[episode])};
+}
+
+std::int32_t BayesAdaptiveGibbs::current_state() const {
+  if (synced_episodes_ == 0) return -1;
+  const auto s = states(synced_episodes_ - 1);
+  if (s.size() <= 1) return -1;
+  return s.back();
+}
+
+BayesAdaptiveParticle BayesAdaptiveGibbs::make_particle(bn::Rng& rng) {
+  if (!initialized_) throw InvalidArgument("BayesAdaptiveGibbs::make_particle: not initialised");
+  for (int a = 0; a < num_actions_; ++a) materialise_counts(a);
+  BayesAdaptiveParticle x = model_->make_particle(counts_);
+  for (int a = 0; a < num_actions_; ++a) {
+    if (!model_->learned_outputs(a).empty()) continue;
+    // Actions without learned outputs have one graph and no counts: share one handle.
+    if (!fixed_[a]) fixed_[a] = x.shared_counts(a);
+    x.shared_counts(a) = fixed_[a];
+  }
+  const std::int32_t s = current_state();
+  if (s < 0) {
+    model_->sample_start_state(x.mutable_state(), rng);
+  } else {
+    const auto values = hmm_.decode(s);
+    std::copy(values.begin(), values.end(), x.mutable_state().begin());
+  }
+  return x;
+}
+
+}  // namespace fbrl::inference

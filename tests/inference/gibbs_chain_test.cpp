@@ -1,0 +1,329 @@
+// Tests of the chain's scaling machinery against exact answers: a DbnHmm synced with a grown
+// history, random-scan blocks of episodes, chains extended with new steps and episodes, the
+// incrementally kept counts, and the Reinvigorator's kept chains.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "exact_posterior.hpp"
+#include "fbrl/inference/reinvigoration.hpp"
+#include "fbrl_test.hpp"
+
+namespace fbrl::inference {
+namespace {
+
+using fbrl::testing::ExactPosterior;
+using fbrl::testing::graph_set_index;
+using fbrl::testing::make_history;
+using fbrl::testing::TinyStep;
+
+std::shared_ptr<const BayesAdaptiveModel> tiny_model(const fbrl::testing::TinyOptions& o = {}) {
+  return std::make_shared<const BayesAdaptiveModel>(fbrl::testing::tiny_spec(o));
+}
+
+std::vector<bn::TwoSliceStructure> required_graphs(const BayesAdaptiveModel& model) {
+  return {model.required_structure(0), model.required_structure(1)};
+}
+
+// The episodes of the tests below: four, ten hidden states in all (4^10 sequences enumerated).
+const std::vector<std::vector<TinyStep>> kEpisodes = {
+    {{0, 1, 0.0}, {1, 0}}, {{0, 0, 1.0}}, {{0, 0, 0.0}, {0, 1, 1.0}}, {{0, 1, 1.0}}};
+
+const ExactPosterior& four_episode_posterior(const BayesAdaptiveModel& model) {
+  return fbrl::testing::cached_exact_posterior("tiny/four-episodes", model,
+                                               make_history(kEpisodes));
+}
+
+// Steps [from, to) of kEpisodes, numbered in order (0-1 episode 0, 2 episode 1, 3-4 episode 2,
+// 5 episode 3), appended to h; a step of a later episode opens it.
+constexpr std::size_t kSteps = 6;
+void add_steps(History& h, std::size_t from, std::size_t to) {
+  std::size_t k = 0;
+  for (std::size_t e = 0; e < kEpisodes.size(); ++e) {
+    for (const auto& st : kEpisodes[e]) {
+      if (k >= from && k < to) {
+        while (h.num_episodes() <= static_cast<int>(e)) h.begin_episode();
+        const int o = st.observation;
+        h.add(st.action, Percept{std::span<const int>(&o, 1), st.reward, st.action == 1});
+      }
+      ++k;
+    }
+  }
+}
+
+// The pooled histogram over (graph set, current state) of `chains` chains (each made by
+// `make`), `samples` recorded iterations each, and its total-variation bound from the spread
+// between chains: the between-chain variance of each cell estimates the pooled estimate's
+// variance including autocorrelation (9 degrees of freedom: the bound uses twice it).
+struct Pooled {
+  double tv = 0.0;
+  double bound = 0.0;
+  double design = 0.0;  // mean variance over that of independent draws
+};
+
+template <class Make>
+Pooled pooled_against(const ExactPosterior& exact, const BayesAdaptiveModel& model, int chains,
+                      int samples, std::uint64_t seed, Make&& make) {
+  const std::size_t cells = exact.joint.size();
+  std::vector<std::vector<double>> per_chain(static_cast<std::size_t>(chains),
+                                             std::vector<double>(cells, 0.0));
+  for (int c = 0; c < chains; ++c) {
+    bn::Rng rng(bn::derive_seed(seed, static_cast<std::uint64_t>(c)));
+    make(rng, [&](BayesAdaptiveGibbs& chain) {
+      const int g = graph_set_index(exact.graph_sets, chain.graphs());
+      EXPECT_GE(g, 0);
+      std::int32_t s = chain.current_state();
+      EXPECT_GE(s, 0);
+      per_chain[c][static_cast<std::size_t>(g) * exact.num_states + s] += 1.0 / samples;
+      (void)model;
+    });
+  }
+  std::vector<double> mean(cells, 0.0), variance(cells, 0.0);
+  for (std::size_t k = 0; k < cells; ++k) {
+    for (int c = 0; c < chains; ++c) mean[k] += per_chain[c][k] / chains;
+    for (int c = 0; c < chains; ++c) {
+      variance[k] += (per_chain[c][k] - mean[k]) * (per_chain[c][k] - mean[k]);
+    }
+    variance[k] /= double(chains - 1) * chains;
+  }
+  Pooled out;
+  out.tv = fbrl::testing::total_variation(mean, exact.joint);
+  double var_sum = 0.0, iid_sum = 0.0;
+  for (std::size_t k = 0; k < cells; ++k) {
+    var_sum += variance[k];
+    iid_sum += exact.joint[k] * (1 - exact.joint[k]) / (double(chains) * samples);
+  }
+  out.design = var_sum / iid_sum;
+  // Twice the estimated design effect (never below 1) in the 5-sigma bound of exact_posterior.
+  out.bound = fbrl::testing::design_effect_tv_bound(exact.joint, double(chains) * samples,
+                                                    2.0 * std::max(out.design, 1.0));
+  return out;
+}
+
+// ---- DbnHmm::sync_history ---------------------------------------------------------------
+
+TEST(DbnHmmSync, AGrownHistoryGivesWhatAFreshHmmGives) {
+  for (const bool evidence : {false, true}) {
+    const auto model = tiny_model({.evidence = evidence});
+    bn::Rng rng(fbrl::testing::seed(60));
+    std::vector<bn::Network> nets;
+    for (int a = 0; a < 2; ++a) {
+      auto g = model->required_structure(a);
+      if (a == 0) g.set_parents(2, {2});
+      const bn::Network counts = model->prior_network(a, g);
+      bn::Network theta = counts;
+      for (int j = 0; j < model->num_outputs(); ++j) {
+        sample_dirichlet_rows(counts.table(j), rng, theta.table(j));
+      }
+      nets.push_back(std::move(theta));
+    }
+    History grown(1);
+    add_steps(grown, 0, kSteps);
+    History h(1);
+    add_steps(h, 0, 1);
+    DbnHmm hmm(model->state_cardinalities(), model->observation_cardinalities(), 2,
+               model->spec().start, h, model->spec().evidence);
+    hmm.set_action_model(0, nets[0]);
+    ASSERT_TRUE(hmm.log_likelihood(0).ok());
+    add_steps(h, 1, kSteps);  // the rest of episode 0, then episodes 1-3
+    hmm.sync_history();
+    EXPECT_FALSE(hmm.has_model(1));  // action 1 appears for the first time
+    for (int a = 0; a < 2; ++a) {
+      if (!hmm.has_model(a)) hmm.set_action_model(a, nets[a]);
+    }
+    DbnHmm fresh(model->state_cardinalities(), model->observation_cardinalities(), 2,
+                 model->spec().start, grown, model->spec().evidence);
+    for (int a = 0; a < 2; ++a) fresh.set_action_model(a, nets[a]);
+    for (int e = 0; e < h.num_episodes(); ++e) {
+      EXPECT_DOUBLE_EQ(hmm.log_likelihood(e).log_likelihood, fresh.log_likelihood(e).log_likelihood)
+          << "episode " << e << " evidence " << evidence;
+    }
+  }
+  // A cleared history cannot be synced.
+  const auto model = tiny_model();
+  History h = make_history(kEpisodes);
+  DbnHmm hmm(model->state_cardinalities(), model->observation_cardinalities(), 2,
+             model->spec().start, h);
+  h.clear();
+  EXPECT_THROW(hmm.sync_history(), InvalidArgument);
+}
+
+// ---- Random scan and kept counts --------------------------------------------------------
+
+// The data counts N kept incrementally equal a count from scratch of the chain's sequences
+// after every iteration (exactly: integer counts in doubles), over many random-scan
+// iterations with graph moves, through extensions of the history.
+TEST(GibbsChain, IncrementalCountsEqualARecountAfterEveryIteration) {
+  const auto model = tiny_model();
+  History h(1);
+  add_steps(h, 0, 1);
+  BayesAdaptiveGibbs chain(*model, h, {.graph_moves_per_iteration = 2, .episodes_per_iteration = 2});
+  bn::Rng rng(fbrl::testing::seed(61));
+  ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
+  const auto check = [&] {
+    for (int a = 0; a < 2; ++a) {
+      const auto& g = chain.graphs()[a];
+      for (int j : model->learned_outputs(a)) {
+        bn::CountTable expected;
+        model->prior_counts(a, j, g.parents(j), expected);
+        std::vector<double> data(expected.data().size(), 0.0);
+        std::vector<int> node(5);
+        for (int e = 0; e < h.num_episodes(); ++e) {
+          const auto seq = chain.states(e);
+          ASSERT_EQ(seq.size(), static_cast<std::size_t>(h.episode_length(e) + 1));
+          for (std::int64_t t = h.episode_begin(e); t < h.episode_end(e); ++t) {
+            if (h.action(t) != a) continue;
+            const auto i = static_cast<std::size_t>(t - h.episode_begin(e));
+            node = {seq[i] >> 1, seq[i] & 1, seq[i + 1] >> 1, seq[i + 1] & 1, h.observation(t)[0]};
+            data[static_cast<std::size_t>(g.parent_config(j, node)) * 2 + node[2 + j]] += 1.0;
+          }
+        }
+        const auto& actual = chain.counts(a).table(j);
+        for (int c = 0; c < expected.num_configs(); ++c) {
+          for (int v = 0; v < 2; ++v) {
+            ASSERT_EQ(actual.count(c, v), expected.count(c, v) + data[std::size_t(c) * 2 + v])
+                << "action " << a << " output " << j << " config " << c;
+          }
+        }
+      }
+    }
+  };
+  // Grown in stages: step 0, then 1-2 (episode 0 ends, episode 1 opens), 3-4, 5.
+  const std::size_t stages[] = {1, 3, 5, kSteps};
+  for (std::size_t k = 0; k < 4; ++k) {
+    if (k > 0) {
+      add_steps(h, stages[k - 1], stages[k]);
+      ASSERT_TRUE(chain.behind_history());
+      ASSERT_TRUE(chain.extend(rng));
+      check();
+    }
+    for (int i = 0; i < 150; ++i) {
+      chain.iterate(rng);
+      check();
+    }
+  }
+  EXPECT_GT(chain.graph_statistics().accepted, 0u);
+}
+
+// Random-scan blocks of 2 and 3 episodes (the last one and 1 or 2 others) against the exact posterior over
+// (graphs, current state); 10 chains x 1500 recorded iterations after 50 of burn-in.
+class RandomScan : public ::testing::TestWithParam<int> {};
+
+TEST_P(RandomScan, MatchesTheExactPosterior) {
+  const auto model = tiny_model();
+  const History h = make_history(kEpisodes);
+  const auto& exact = four_episode_posterior(*model);
+  const int samples = 1500;
+  const auto pooled = pooled_against(
+      exact, *model, 10, samples, fbrl::testing::seed(62), [&](bn::Rng& rng, auto&& record) {
+        BayesAdaptiveGibbs chain(*model, h, {.episodes_per_iteration = GetParam()});
+        ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
+        for (int i = 0; i < 50; ++i) chain.iterate(rng);
+        for (int i = 0; i < samples; ++i) {
+          chain.iterate(rng);
+          record(chain);
+        }
+        // Each iteration draws the block (the last episode and GetParam() - 1 others).
+        EXPECT_EQ(chain.episodes_drawn(), 4 + (50 + samples) * GetParam());
+      });
+  EXPECT_LT(pooled.tv, pooled.bound) << "design " << pooled.design;
+  RecordProperty("design", std::to_string(pooled.design));
+}
+
+INSTANTIATE_TEST_SUITE_P(Blocks, RandomScan, ::testing::Values(2, 3));
+
+TEST(RandomScan, RefusesABlockOfTheLastEpisodeAlone) {
+  const auto model = tiny_model();
+  const History h = make_history(kEpisodes);
+  EXPECT_THROW(BayesAdaptiveGibbs(*model, h, {.episodes_per_iteration = 1}), InvalidArgument);
+  EXPECT_THROW(BayesAdaptiveGibbs(*model, h, {.episodes_per_iteration = -1}), InvalidArgument);
+}
+
+// A chain started on the first step only, extended three times as steps and episodes arrive,
+// with iterations between: after the last extension its states follow the exact posterior of
+// the whole history (the warm start only moves where the chain starts).
+TEST(PersistentChain, ExtendedByStepsAndEpisodesMatchesTheExactPosterior) {
+  const auto model = tiny_model();
+  const auto& exact = four_episode_posterior(*model);
+  const int samples = 1500;
+  std::vector<std::unique_ptr<History>> histories;
+  const auto pooled = pooled_against(
+      exact, *model, 10, samples, fbrl::testing::seed(63), [&](bn::Rng& rng, auto&& record) {
+        histories.push_back(std::make_unique<History>(1));
+        History& h = *histories.back();
+        add_steps(h, 0, 1);
+        BayesAdaptiveGibbs chain(*model, h, {.episodes_per_iteration = 2});
+        ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
+        for (std::size_t k : {3u, 5u, 6u}) {
+          for (int i = 0; i < 10; ++i) chain.iterate(rng);
+          add_steps(h, k == 3 ? 1 : (k == 5 ? 3 : 5), k);
+          ASSERT_TRUE(chain.extend(rng));
+        }
+        for (int i = 0; i < samples; ++i) {
+          chain.iterate(rng);
+          record(chain);
+        }
+      });
+  EXPECT_LT(pooled.tv, pooled.bound) << "design " << pooled.design;
+  RecordProperty("design", std::to_string(pooled.design));
+}
+
+// ---- Reinvigorator ----------------------------------------------------------------------
+
+// Kept chains: the second run extends them (no burn-in), its particles follow the exact
+// posterior of the grown history, and copies, moves and a cleared history start cold.
+TEST(Reinvigorator, KeepsItsChainsAndTheirParticlesMatchTheExactPosterior) {
+  const auto model = tiny_model();
+  const auto& exact = four_episode_posterior(*model);
+  History h(1);
+  add_steps(h, 0, 3);
+  ReinvigorationOptions options;
+  options.chains = 8;
+  options.num_particles = 4000;
+  options.burn_in = 30;
+  options.gibbs.episodes_per_iteration = 2;
+  Reinvigorator reinvigorator(options);
+  bn::Rng rng(fbrl::testing::seed(64));
+  const auto first = reinvigorator.run(*model, h, {}, {}, rng);
+  ASSERT_EQ(first.status, ReinvigorationStatus::ok);
+  EXPECT_EQ(first.warm_chains, 0);
+  EXPECT_EQ(reinvigorator.num_kept_chains(), 8);
+  add_steps(h, 3, kSteps);
+  const auto second = reinvigorator.run(*model, h, first.particles, {}, rng);
+  ASSERT_EQ(second.status, ReinvigorationStatus::ok);
+  EXPECT_EQ(second.warm_chains, 8);
+  EXPECT_EQ(second.iterations, 4000);  // warm_burn_in 0: one iteration per particle
+  std::vector<double> hist(exact.joint.size(), 0.0);
+  for (const auto& x : second.particles) {
+    const int g = graph_set_index(exact.graph_sets, x);
+    ASSERT_GE(g, 0);
+    hist[static_cast<std::size_t>(g) * 4 + x.state()[0] * 2 + x.state()[1]] += 1.0 / 4000;
+  }
+  // 500 consecutive states per chain: the RandomScan and PersistentChain tests measure design
+  // effects of 1.3-1.7 for such runs (8 root seeds); the bound uses 4.
+  EXPECT_LT(fbrl::testing::total_variation(hist, exact.joint),
+            fbrl::testing::design_effect_tv_bound(exact.joint, 4000.0, 4.0));
+
+  Reinvigorator copy = reinvigorator;
+  EXPECT_EQ(copy.num_kept_chains(), 0);
+  Reinvigorator moved = std::move(reinvigorator);
+  EXPECT_EQ(moved.num_kept_chains(), 0);
+  // A history that shrank (cleared, then shorter) cannot extend the kept chains.
+  (void)copy.run(*model, h, {}, {}, rng);
+  EXPECT_EQ(copy.num_kept_chains(), 8);
+  h.clear();
+  add_steps(h, 0, 2);
+  const auto after_clear = copy.run(*model, h, {}, {}, rng);
+  EXPECT_EQ(after_clear.status, ReinvigorationStatus::ok);
+  EXPECT_EQ(after_clear.warm_chains, 0);
+  options.persistent = false;
+  Reinvigorator cold(options);
+  (void)cold.run(*model, h, {}, {}, rng);
+  EXPECT_EQ(cold.num_kept_chains(), 0);
+}
+
+}  // namespace
+}  // namespace fbrl::inference
