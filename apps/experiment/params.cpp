@@ -169,6 +169,21 @@ std::vector<ParamSpec> make_specs() {
                &P::mcmc_parameters, {"dirichlet-draw", "expected-counts"}),
       text_row("mcmc_start", "reinvigoration", "where chains start", &P::mcmc_start,
                {"particles", "prior-sample", "prior-required"}),
+      bool_row("mcmc_persistent", "reinvigoration",
+               "keep the chains between reinvigorations and extend them with the new steps (false: "
+               "every reinvigoration starts cold)",
+               &P::mcmc_persistent),
+      row("mcmc_warm_burn_in", "reinvigoration",
+          "iterations discarded after extending a kept chain, before its first particle",
+          &P::mcmc_warm_burn_in, 0, big),
+      bool_row("mcmc_resample_chains", "reinvigoration",
+               "resample the kept chains by the likelihood of the new observations when it is "
+               "uneven (resample-move)",
+               &P::mcmc_resample_chains),
+      row("mcmc_episodes", "reinvigoration",
+          "episodes whose sequences one Gibbs iteration redraws: the current one and k - 1 drawn "
+          "at random (0: every episode; 1 is refused)",
+          &P::mcmc_episodes, 0, big),
       // planner
       row("simulations", "planner", "POMCP simulations per real step", &P::simulations, 1, big),
       row("planning_seconds", "planner", "wall-clock budget per step in seconds (0: none)",

@@ -77,10 +77,14 @@ struct Params {
   std::int64_t mcmc_chains = 4;       ///< MH-within-Gibbs chains per reinvigoration
   std::int64_t mcmc_burn_in = 10;     ///< iterations discarded per chain
   std::int64_t mcmc_thinning = 1;     ///< iterations between two particles of a chain
-  std::int64_t mcmc_draws = 1;        ///< particles per recorded iteration (one forward pass)
+  std::int64_t mcmc_draws = 4;        ///< particles per recorded iteration (one forward pass)
   std::int64_t mcmc_graph_moves = 1;  ///< MH graph proposals per iteration
   std::string mcmc_parameters = "dirichlet-draw";  ///< dirichlet-draw (exact) | expected-counts
   std::string mcmc_start = "particles";            ///< particles | prior-sample | prior-required
+  bool mcmc_persistent = true;         ///< keep the chains between reinvigorations (warm start)
+  std::int64_t mcmc_warm_burn_in = 0;  ///< iterations discarded after extending a kept chain
+  bool mcmc_resample_chains = true;    ///< resample kept chains by the new observations' likelihood
+  std::int64_t mcmc_episodes = 8;      ///< episodes redrawn per iteration (0: all; else >= 2)
 
   // --- planner ----------------------------------------------------------------------------
   std::int64_t simulations = 1000;     ///< POMCP simulations per real step

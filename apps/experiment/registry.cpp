@@ -249,6 +249,15 @@ planning::AgentOptions agent_options(const Params& p) {
                            : p.mcmc_start == "prior-required"
                                ? inference::ChainStart::prior_required
                                : inference::ChainStart::particles;
+  o.reinvigoration.persistent = p.mcmc_persistent;
+  o.reinvigoration.warm_burn_in = static_cast<int>(p.mcmc_warm_burn_in);
+  o.reinvigoration.resample_chains = p.mcmc_resample_chains;
+  if (p.mcmc_episodes == 1) {
+    throw InvalidArgument(
+        "--mcmc-episodes 1: a block of the current episode alone never redraws the others; use 0 "
+        "(every episode) or at least 2");
+  }
+  o.reinvigoration.gibbs.episodes_per_iteration = static_cast<int>(p.mcmc_episodes);
   o.counts = planning::parse_fba_counts(p.counts);
   return o;
 }

@@ -67,9 +67,8 @@ BayesAdaptiveSpec factored_tiger_spec(int k) {
   return spec;
 }
 
-/// A real history: episodes of `listens` listens (hear = tiger w.p. 0.85) then an opening.
-History tiger_history(const BayesAdaptiveModel& model, int episodes, int listens, bn::Rng& rng) {
-  History h(1);
+/// Appends `episodes` episodes of `listens` listens (hear = tiger w.p. 0.85) then an opening.
+void add_tiger_episodes(History& h, int episodes, int listens, bn::Rng& rng) {
   for (int e = 0; e < episodes; ++e) {
     h.begin_episode();
     const int tiger = static_cast<int>(rng.below(2));
@@ -81,6 +80,12 @@ History tiger_history(const BayesAdaptiveModel& model, int episodes, int listens
     h.add(rng.below(2) == 0 ? kOpenLeft : kOpenRight,
           Percept{std::span<const int>(&o, 1), 10.0, true});
   }
+}
+
+/// A real history of `episodes` such episodes.
+History tiger_history(const BayesAdaptiveModel& model, int episodes, int listens, bn::Rng& rng) {
+  History h(1);
+  add_tiger_episodes(h, episodes, listens, rng);
   (void)model;
   return h;
 }
@@ -226,6 +231,43 @@ BENCHMARK(BM_BA_BeliefPerRealStep)
     ->Args({7, 20, 0})
     ->Args({7, 60, 0})
     ->Args({7, 60, 1})
+    ->Unit(benchmark::kMillisecond);
+
+// A kept-chain reinvigoration (Reinvigorator, persistent) of 100 particles after one more
+// episode of 4 listens, from a history of `episodes` episodes: each benchmark iteration appends
+// an episode and reinvigorates, so the history grows by the (fixed) 40 iterations. `block` is
+// GibbsOptions::episodes_per_iteration (0: every episode). The growth between 50 and 450
+// episodes is what the random scan removes.
+void BM_BA_ReinvigorateWarm(benchmark::State& state) {
+  const int episodes = static_cast<int>(state.range(0));
+  auto model = std::make_shared<const BayesAdaptiveModel>(factored_tiger_spec(7));
+  bn::Rng rng(45);
+  History h(1);
+  add_tiger_episodes(h, episodes, 4, rng);
+  ReinvigorationOptions options;
+  options.parallel = false;
+  options.num_particles = 100;
+  options.gibbs.episodes_per_iteration = static_cast<int>(state.range(1));
+  Reinvigorator reinvigorator(options);
+  auto particles = model->sample_prior_particles(100, PriorGraphs::sample, rng);
+  particles = reinvigorator.run(*model, h, particles, {}, rng).particles;
+  std::int64_t drawn = 0;
+  for (auto _ : state) {
+    add_tiger_episodes(h, 1, 4, rng);
+    const auto r = reinvigorator.run(*model, h, particles, {}, rng);
+    drawn += r.episodes_drawn;
+    benchmark::DoNotOptimize(r.particles.data());
+  }
+  state.counters["episodes_drawn"] =
+      static_cast<double>(drawn) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_BA_ReinvigorateWarm)
+    ->ArgNames({"episodes", "block"})
+    ->Args({50, 0})
+    ->Args({450, 0})
+    ->Args({50, 8})
+    ->Args({450, 8})
+    ->Iterations(40)
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

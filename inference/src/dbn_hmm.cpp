@@ -327,14 +327,19 @@ std::size_t DbnHmm::num_kernel_nonzeros() const noexcept {
 }
 
 template <class Segment>
-HmmResult DbnHmm::for_each_segment(int episode, Segment&& segment) {
+HmmResult DbnHmm::for_each_segment(int episode, Segment&& segment, std::int64_t max_steps) {
   if (episode < 0 || episode >= history_->num_episodes()) {
     throw InvalidArgument("DbnHmm: episode " + std::to_string(episode) + " outside 0.." +
                           std::to_string(history_->num_episodes() - 1));
   }
   const History& h = *history_;
   const std::int64_t g0 = h.episode_begin(episode);
-  const auto steps = static_cast<int>(h.episode_length(episode));
+  const auto steps = static_cast<int>(
+      max_steps >= 0 ? std::min(max_steps, h.episode_length(episode)) : h.episode_length(episode));
+  if (g0 + steps > static_cast<std::int64_t>(step_kernel_.size())) {
+    throw InvalidArgument("DbnHmm: episode " + std::to_string(episode) +
+                          " has steps not read yet (call sync_history)");
+  }
   for (int i = 0; i < steps; ++i) {
     const int a = h.action(g0 + i);
     if (!has_transition_[a] || !has_observation_[a]) {
@@ -413,9 +418,13 @@ HmmResult DbnHmm::sample_many(int episode, bn::Rng& rng, std::span<const std::sp
   });
 }
 
-HmmResult DbnHmm::log_likelihood(int episode) {
+HmmResult DbnHmm::log_likelihood(int episode, std::int64_t steps) {
+  if (steps < -1) {
+    throw InvalidArgument("DbnHmm::log_likelihood: steps must be >= 0 (or -1: all), got " +
+                          std::to_string(steps));
+  }
   return for_each_segment(
-      episode, [&](const EpisodeView& view, int, int) { return fb_.forward(hmm_, view); });
+      episode, [&](const EpisodeView& view, int, int) { return fb_.forward(hmm_, view); }, steps);
 }
 
 HmmResult DbnHmm::smooth(int episode, std::span<double> marginals) {

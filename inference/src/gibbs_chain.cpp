@@ -315,9 +315,8 @@ void BayesAdaptiveGibbs::rebuild_networks(int action, bool transitions_changed,
     theta_[action].table(j) = prior;
     const int slot = learned_slot_[action][j];
     if (slot >= 0) {
-      data_[action][slot].resize(static_cast<std::size_t>(prior.num_configs()) *
-                                     prior.cardinality(),
-                                 0.0);
+      data_[action][slot].resize(
+          static_cast<std::size_t>(prior.num_configs()) * prior.cardinality(), 0.0);
     }
   }
   counts_stale_[action] = 1;
@@ -530,10 +529,18 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
     initialized_ = false;
     return false;
   }
+  extension_log_weight_ = 0.0;
   if (!behind_history()) return true;
-  // The last episode seen may have grown: it is redrawn whole, with the new episodes.
+  // The last episode seen may have grown: it is redrawn whole, with the new episodes. Its part
+  // seen so far, under the current CPTs, is what the weight divides out.
   const int first = std::max(synced_episodes_ - 1, 0);
-  if (first < synced_episodes_) uncount_episode(first);
+  double seen = 0.0;
+  if (first < synced_episodes_) {
+    push_models();
+    const HmmResult r = hmm_.log_likelihood(first, synced_steps_ - h.episode_begin(first));
+    seen = r.ok() ? r.log_likelihood : 0.0;
+    uncount_episode(first);
+  }
   hmm_.sync_history();
   grow_layout();
   block_.clear();
@@ -542,6 +549,9 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
     initialized_ = false;
     return false;
   }
+  double now = 0.0;
+  for (int e : block_) now += episode_ll_[e];
+  extension_log_weight_ = now - seen;
   return true;
 }
 
@@ -619,9 +629,8 @@ std::span<const int> BayesAdaptiveGibbs::states(int episode) const {
     throw InvalidArgument("BayesAdaptiveGibbs::states: episode " + std::to_string(episode) +
                           " out of range");
   }
-  const std::int64_t end = episode + 1 < synced_episodes_
-                               ? seq_begin_[episode + 1]
-                               : static_cast<std::int64_t>(seq_.size());
+  const std::int64_t end = episode + 1 < synced_episodes_ ? seq_begin_[episode + 1]
+                                                          : static_cast<std::int64_t>(seq_.size());
   return {seq_.data() + seq_begin_[episode], static_cast<std::size_t>(end - seq_begin_[episode])};
 }
 

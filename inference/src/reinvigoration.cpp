@@ -130,11 +130,23 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
     return ok;
   };
 
-  const auto run_chain = [&](int c) {
-    bn::Rng engine(bn::derive_seed(root, static_cast<std::uint64_t>(c)));
+  // Phase 1: extend the kept chains (each with its own engine, kept for phase 3).
+  std::vector<bn::Rng> engines;
+  engines.reserve(static_cast<std::size_t>(chains));
+  for (int c = 0; c < chains; ++c) engines.emplace_back(bn::derive_seed(root, std::uint64_t(c)));
+  std::vector<double> log_weights(static_cast<std::size_t>(chains), 0.0);
+  const auto extend_chain = [&](int c) {
     auto& chain = chains_[static_cast<std::size_t>(c)];
     ChainOutput& out = outputs[static_cast<std::size_t>(c)];
-    out.warm = options.persistent && chain && chain->initialized() && chain->extend(engine);
+    out.warm = options.persistent && chain && chain->initialized() &&
+               chain->extend(engines[static_cast<std::size_t>(c)]);
+    if (out.warm) log_weights[static_cast<std::size_t>(c)] = chain->extension_log_weight();
+  };
+  // Phase 3: start the chains that were not extended, then burn in and record.
+  const auto run_chain = [&](int c) {
+    bn::Rng& engine = engines[static_cast<std::size_t>(c)];
+    auto& chain = chains_[static_cast<std::size_t>(c)];
+    ChainOutput& out = outputs[static_cast<std::size_t>(c)];
     if (!out.warm) {
       chain = std::make_unique<BayesAdaptiveGibbs>(model, history, options.gibbs);
       if (!cold_start(*chain, engine)) {
@@ -169,16 +181,64 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
     out.episodes = chain->episodes_drawn() - episodes_before;
     out.failures = chain->ffbs_failures() - failures_before;
   };
-
+  const auto for_each_chain = [&](auto&& f) {
 #if defined(FBRL_WITH_TBB)
-  if (options.parallel && chains > 1) {
-    tbb::parallel_for(0, chains, [&](int c) { run_chain(c); });
-  } else {
-    for (int c = 0; c < chains; ++c) run_chain(c);
-  }
-#else
-  for (int c = 0; c < chains; ++c) run_chain(c);
+    if (options.parallel && chains > 1) {
+      tbb::parallel_for(0, chains, [&](int c) { f(c); });
+      return;
+    }
 #endif
+    for (int c = 0; c < chains; ++c) f(c);
+  };
+
+  for_each_chain(extend_chain);
+  // Phase 2: resample the extended chains by their extension weights (resample-move), so that
+  // a chain the new observations speak against is replaced by a copy of one they favour.
+  int resampled = 0;
+  std::vector<int> warm;
+  for (int c = 0; c < chains; ++c) {
+    if (outputs[static_cast<std::size_t>(c)].warm) warm.push_back(c);
+  }
+  if (options.resample_chains && warm.size() >= 2) {
+    double top = kLogZero;
+    for (int c : warm) top = std::max(top, log_weights[static_cast<std::size_t>(c)]);
+    std::vector<double> w;
+    double sum = 0.0, sum2 = 0.0;
+    for (int c : warm) {
+      const double x = std::exp(log_weights[static_cast<std::size_t>(c)] - top);
+      w.push_back(x);
+      sum += x;
+      sum2 += x * x;
+    }
+    const auto k = static_cast<double>(warm.size());
+    // Resample only when the weights are uneven (effective sample size below half), so that
+    // chains that agree with each other keep their own histories.
+    if (std::isfinite(top) && sum * sum / sum2 < 0.5 * k) {
+      bn::Rng engine(bn::derive_seed(root, static_cast<std::uint64_t>(chains)));
+      const double u0 = engine.uniform();
+      std::vector<int> ancestor(warm.size());
+      double acc = w[0];
+      std::size_t j = 0;
+      for (std::size_t i = 0; i < warm.size(); ++i) {  // systematic resampling
+        const double u = (u0 + static_cast<double>(i)) / k * sum;
+        while (j + 1 < warm.size() && u >= acc) acc += w[++j];
+        ancestor[i] = warm[j];
+      }
+      // Copies first (from the chains as they were), then the slots are overwritten.
+      std::vector<std::unique_ptr<BayesAdaptiveGibbs>> copies(warm.size());
+      for (std::size_t i = 0; i < warm.size(); ++i) {
+        if (ancestor[i] == warm[i]) continue;
+        copies[i] =
+            std::make_unique<BayesAdaptiveGibbs>(*chains_[static_cast<std::size_t>(ancestor[i])]);
+      }
+      for (std::size_t i = 0; i < warm.size(); ++i) {
+        if (!copies[i]) continue;
+        chains_[static_cast<std::size_t>(warm[i])] = std::move(copies[i]);
+        ++resampled;
+      }
+    }
+  }
+  for_each_chain(run_chain);
   if (!options.persistent) clear();
 
   ReinvigorationResult result;
@@ -197,6 +257,7 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
     result.warm_chains += out.warm ? 1 : 0;
     ll_sum += out.ll_sum;
   }
+  result.resampled_chains = resampled;
   result.status = failed == 0        ? ReinvigorationStatus::ok
                   : failed == chains ? ReinvigorationStatus::impossible
                                      : ReinvigorationStatus::partial;

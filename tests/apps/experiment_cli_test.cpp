@@ -112,6 +112,8 @@ TEST(ExperimentCli, BadInputIsOneLineAndExitTwoBeforeAnyWork) {
       {"run", "--domain", "collision-avoidance", "--agent", "fba-pomcp", "--ca-height", "6",
        "--runs", "1", "--episodes", "1", "--out", out},
       {"run", "--domain", "coin", "--agent", "random", "--episodes", "1", "--out", out},
+      {"run", "--domain", "factored-tiger", "--agent", "fba-pomcp", "--mcmc-episodes", "1",
+       "--runs", "1", "--episodes", "1", "--out", out},
       {"merge", (tmp / "nothing").string(), "--out", out},
       {"plot", (tmp / "nothing").string(), "--out", (tmp / "x.png").string()},
       {"reproduce", "--figure", "7", "--out", out},

@@ -160,7 +160,8 @@ TEST(GibbsChain, IncrementalCountsEqualARecountAfterEveryIteration) {
   const auto model = tiny_model();
   History h(1);
   add_steps(h, 0, 1);
-  BayesAdaptiveGibbs chain(*model, h, {.graph_moves_per_iteration = 2, .episodes_per_iteration = 2});
+  BayesAdaptiveGibbs chain(*model, h,
+                           {.graph_moves_per_iteration = 2, .episodes_per_iteration = 2});
   bn::Rng rng(fbrl::testing::seed(61));
   ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
   const auto check = [&] {
@@ -208,8 +209,8 @@ TEST(GibbsChain, IncrementalCountsEqualARecountAfterEveryIteration) {
   EXPECT_GT(chain.graph_statistics().accepted, 0u);
 }
 
-// Random-scan blocks of 2 and 3 episodes (the last one and 1 or 2 others) against the exact posterior over
-// (graphs, current state); 10 chains x 1500 recorded iterations after 50 of burn-in.
+// Random-scan blocks of 2 and 3 episodes (the last one and 1 or 2 others) against the exact
+// posterior over (graphs, current state); 10 chains x 1500 recorded iterations after 50 of burn-in.
 class RandomScan : public ::testing::TestWithParam<int> {};
 
 TEST_P(RandomScan, MatchesTheExactPosterior) {
@@ -285,6 +286,7 @@ TEST(Reinvigorator, KeepsItsChainsAndTheirParticlesMatchTheExactPosterior) {
   options.num_particles = 4000;
   options.burn_in = 30;
   options.gibbs.episodes_per_iteration = 2;
+  options.draws_per_iteration = 1;
   Reinvigorator reinvigorator(options);
   bn::Rng rng(fbrl::testing::seed(64));
   const auto first = reinvigorator.run(*model, h, {}, {}, rng);

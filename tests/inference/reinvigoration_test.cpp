@@ -453,6 +453,7 @@ TEST(Reinvigorate, SerialAndParallelChainsGiveTheSameParticles) {
   options.num_particles = 40;
   options.burn_in = 5;
   options.thinning = 2;
+  options.draws_per_iteration = 1;
   bn::Rng r1(7), r2(7);
   options.parallel = false;
   const auto a = reinvigorate(*model, h, current, {}, options, r1);
@@ -598,6 +599,7 @@ TEST(BayesAdaptiveBelief, ReinvigorationRecoversWhenEveryParticleIsImpossible) {
   options.reinvigoration.chains = 4;
   options.reinvigoration.burn_in = 30;
   options.reinvigoration.thinning = 3;
+  options.reinvigoration.draws_per_iteration = 1;  // the design effect below assumes one draw
   BayesAdaptiveBelief belief(model, options);
   bn::Rng rng(fbrl::testing::seed(54));
   belief.reset(rng);

@@ -194,7 +194,9 @@ class DbnHmm {
   /// is sample(). On HmmStatus::impossible the outputs are unspecified.
   HmmResult sample_many(int episode, bn::Rng& rng, std::span<const std::span<int>> draws);
   /// The log-likelihood log p(o_1..o_T [, evidence] | models) of episode e (forward pass only).
-  HmmResult log_likelihood(int episode);
+  /// With `steps` >= 0, of the episode's first `steps` steps only (the whole episode when it is
+  /// shorter; -1: all of it).
+  HmmResult log_likelihood(int episode, std::int64_t steps = -1);
   /// Smoothing marginals p(s_t | everything of episode e) into `marginals`, row-major
   /// (episode_length(e) + 1) x num_states().
   HmmResult smooth(int episode, std::span<double> marginals);
@@ -220,7 +222,9 @@ class DbnHmm {
 
  private:
   template <class Segment>
-  HmmResult for_each_segment(int episode, Segment&& segment);
+  // Calls segment(view, first, last) for each independent segment of the episode's first
+  // max_steps steps (-1: all).
+  HmmResult for_each_segment(int episode, Segment&& segment, std::int64_t max_steps = -1);
   void distribution_of_outputs(const bn::Network& network, int num_inputs, std::span<double> out);
   void rebuild_folded(int action);
 

@@ -91,9 +91,9 @@ struct GibbsOptions {
   int graph_moves_per_iteration = 1;
   /// Episodes whose sequences one iteration redraws: 0 redraws every episode (the systematic
   /// sweep, whose cost grows with the history); k >= 2 redraws the last episode and k - 1 others
-  /// chosen uniformly at random (all of them when there are at most k). 1 is refused: the last
-  /// episode alone would never redraw the others, and the chain would not be ergodic.
-  int episodes_per_iteration = 0;
+  /// chosen uniformly at random (all of them when there are at most k; default 8). 1 is refused:
+  /// the last episode alone would never redraw the others, and the chain would not be ergodic.
+  int episodes_per_iteration = 8;
 };
 
 /// An MH-within-Gibbs chain over (graphs, theta, sequences) given a history (see the file
@@ -121,6 +121,11 @@ class BayesAdaptiveGibbs {
   /// when the history shrank or a new observation is impossible under the current CPTs: start
   /// the chain again then. Requires initialized().
   bool extend(bn::Rng& rng);
+  /// log p(new observations | G, theta, the history seen before) of the last extend(), under
+  /// the CPTs it drew the new sequences with (0 when it took in nothing): the importance weight
+  /// that turns the extended state into a draw of the longer history's posterior (up to a
+  /// constant), which Reinvigorator uses to resample its chains.
+  [[nodiscard]] double extension_log_weight() const noexcept { return extension_log_weight_; }
   /// Whether the history gained steps or episodes that extend() has not taken in yet.
   [[nodiscard]] bool behind_history() const noexcept;
 
@@ -237,7 +242,7 @@ class BayesAdaptiveGibbs {
   // Sequences: episode e's states s_0..s_T at seq_[seq_begin_[e] ...].
   std::vector<std::int64_t> seq_begin_;
   std::vector<int> seq_;
-  std::vector<char> counted_;      // per episode: its rows are in data_
+  std::vector<char> counted_;       // per episode: its rows are in data_
   std::vector<double> episode_ll_;  // per episode: log-likelihood of its last FFBS
   std::int64_t synced_steps_ = 0;
   int synced_episodes_ = 0;
@@ -259,6 +264,7 @@ class BayesAdaptiveGibbs {
   std::vector<SharedCounts> fixed_;  // per action without learned outputs
 
   double log_likelihood_ = 0.0;
+  double extension_log_weight_ = 0.0;
   MhStatistics stats_;
   std::int64_t ffbs_failures_ = 0;
   std::int64_t iterations_ = 0;

@@ -23,8 +23,10 @@
 //     (ChainStart::particles: theta is first drawn from the particle's counts, then the
 //     sequences by FFBS) or from the prior, and runs `burn_in` iterations before recording.
 //   * Warm start (Reinvigorator with `persistent`, the belief's default): a chain kept from the
-//     previous reinvigoration is extended with the steps since (BayesAdaptiveGibbs::extend) and
-//     runs `warm_burn_in` iterations before recording. With random-scan blocks
+//     previous reinvigoration is extended with the steps since (BayesAdaptiveGibbs::extend),
+//     the extended chains are resampled by the likelihood of the new observations when those
+//     weights are uneven (`resample_chains`), and each runs `warm_burn_in` iterations before
+//     recording. With random-scan blocks
 //     (GibbsOptions::episodes_per_iteration) nothing in a warm reinvigoration grows with the
 //     history except one pass over an action's rows per graph proposal.
 //
@@ -76,9 +78,10 @@ struct ReinvigorationOptions {
   std::size_t num_particles = 0;
   /// Particles per recorded iteration (>= 1): each recorded iteration's FFBS draws this many
   /// sequence sets from one forward pass per episode (BayesAdaptiveGibbs::iterate_and_draw).
-  /// 1 is the plain chain. More is cheaper per particle (the forward pass is most of an
-  /// iteration's cost) but correlates the particles of one iteration: they share its graphs.
-  int draws_per_iteration = 1;
+  /// 1 is the plain chain. More is cheaper per particle (the graph move, the CPT draw and the
+  /// kernel build are most of an iteration's cost) but correlates the particles of one
+  /// iteration: they share its graphs and every sequence outside its block. Default 4.
+  int draws_per_iteration = 4;
   ChainStart start = ChainStart::particles;
   GibbsOptions gibbs;
   /// Keep the chains between reinvigorations and extend them with the new steps (warm start);
@@ -87,6 +90,11 @@ struct ReinvigorationOptions {
   bool persistent = true;
   /// Iterations discarded after extending a kept chain, before its first particle (>= 0).
   int warm_burn_in = 0;
+  /// After extending the kept chains, resample them by their extension weights
+  /// (BayesAdaptiveGibbs::extension_log_weight) when the weights' effective sample size is
+  /// below half the chains: resample-move, so that a chain the new observations speak against
+  /// (e.g. stuck without an edge the data need) is replaced by a copy of one they favour.
+  bool resample_chains = true;
   /// Run chains on TBB when fbrl is built with it (the result is the same either way).
   bool parallel = true;
 };
@@ -109,6 +117,8 @@ struct ReinvigorationResult {
   std::int64_t ffbs_failures = 0;
   /// Chains continued from a kept state (the others started cold).
   int warm_chains = 0;
+  /// Kept chains replaced by a copy of another by resampling.
+  int resampled_chains = 0;
   /// Mean over the recorded states of log p(history | theta, G) (a mixing diagnostic).
   double mean_log_likelihood = 0.0;
 };
