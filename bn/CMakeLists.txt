@@ -11,6 +11,10 @@ fbrl_add_module(bn
     src/score.cpp
     src/structure_prior.cpp
     src/structure_mcmc.cpp
+    src/score_cache.cpp
+    src/search.cpp
+    src/order_mcmc.cpp
+    src/compare.cpp
     src/bif.cpp
     src/csv.cpp
   DEPENDS Eigen3::Eigen Boost::headers)

@@ -6,6 +6,7 @@ fbrl_add_test(fbrl_bn_tests
     score_test.cpp
     proposal_test.cpp
     mcmc_test.cpp
+    search_test.cpp
     io_test.cpp
   DEPENDS fbrl::bn)
 target_compile_definitions(fbrl_bn_tests PRIVATE
