@@ -7,6 +7,7 @@ fbrl_add_test(fbrl_bn_tests
     proposal_test.cpp
     mcmc_test.cpp
     search_test.cpp
+    order_mcmc_test.cpp
     io_test.cpp
   DEPENDS fbrl::bn)
 target_compile_definitions(fbrl_bn_tests PRIVATE
