@@ -2,8 +2,13 @@
 //   BM_BDFamilyScoreHeldCounts   BD family score from counts already held (8 configs x 2 values)
 //   BM_FreshLocalScore           a local score counted afresh from 1000 rows (37 columns)
 //   BM_SampleDbnStep             sampling all output nodes of a DBN step (per node: items/s)
+//   BM_HillClimbAlarmSized       a whole hill-climbing search, 37 variables, 1000 rows
+//   BM_OrderMcmcPrecompute       order MCMC's family tables, 37 variables, in-degree 3
+//   BM_OrderMcmcStep             one order-MCMC swap step after precomputation
+//   BM_Recovery/rows             not a speed figure: SHD of hill climbing against the truth
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <vector>
 
 #include "fbrl/bn/bn.hpp"
@@ -158,5 +163,141 @@ static void BM_StructureMcmcStep(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_StructureMcmcStep);
+
+// A random network of alarm's size: 37 nodes of 2-4 states; node j takes min(j, U{0..3})
+// distinct parents among the earlier nodes (about 50 edges), CPTs drawn from Dirichlet(0.5).
+Network alarm_sized_network(std::uint64_t seed) {
+  Rng rng(seed);
+  std::vector<int> cards(37);
+  for (auto& c : cards) c = 2 + static_cast<int>(rng.below(3));
+  TwoSliceStructure s({}, cards);
+  for (int j = 1; j < 37; ++j) {
+    const int k = std::min<int>(j, static_cast<int>(rng.below(4)));
+    std::vector<int> ps;
+    while (static_cast<int>(ps.size()) < k) {
+      const int p = static_cast<int>(rng.below(static_cast<std::uint64_t>(j)));
+      if (std::find(ps.begin(), ps.end(), p) == ps.end()) ps.push_back(p);
+    }
+    s.set_parents(j, ps);
+  }
+  Network prior(s, 0.5);
+  Network net(s);
+  for (int j = 0; j < 37; ++j) prior.table(j).sample_dirichlet(rng, net.table(j));
+  return net;
+}
+
+Dataset sample_network(const Network& net, int rows, std::uint64_t seed) {
+  Rng rng(seed);
+  const auto cards = net.structure().cardinalities();
+  Dataset d(FactoredSpace::from_cardinalities(std::vector<int>(cards.begin(), cards.end())));
+  std::vector<int> v(cards.size());
+  for (int r = 0; r < rows; ++r) {
+    net.sample_outputs(v, rng);
+    d.add_row(v);
+  }
+  return d;
+}
+
+// The whole search from the empty graph, no restarts, no family score cached: every local score
+// it needs is counted from the 1000 rows inside the timed region. Arg 0: a fresh BDScore per
+// search, so the log-gamma tables of BDeu (one per distinct prior count and cardinality) are built
+// inside the timed region too. Arg 1: the tables kept from a previous search (clear_cache), i.e.
+// the search itself.
+static void BM_HillClimbAlarmSized(benchmark::State& state) {
+  const Network truth = alarm_sized_network(11);
+  const Dataset data = sample_network(truth, 1000, 12);
+  const StructurePrior prior(0, 37);
+  const bool warm_tables = state.range(0) != 0;
+  Rng rng(13);
+  BDScore kept(data, PriorCounts::bdeu(1.0));
+  (void)hill_climb(kept, prior, {}, rng);
+  double families = 0.0, moves = 0.0;
+  for (auto _ : state) {
+    if (warm_tables) {
+      kept.clear_cache();
+      const SearchResult r = hill_climb(kept, prior, {}, rng);
+      benchmark::DoNotOptimize(r.objective);
+      families = static_cast<double>(kept.cache_size());
+      moves = static_cast<double>(r.moves);
+    } else {
+      BDScore score(data, PriorCounts::bdeu(1.0));
+      const SearchResult r = hill_climb(score, prior, {}, rng);
+      benchmark::DoNotOptimize(r.objective);
+      families = static_cast<double>(score.cache_size());
+      moves = static_cast<double>(r.moves);
+    }
+  }
+  state.counters["families_scored"] = families;
+  state.counters["moves"] = moves;
+}
+BENCHMARK(BM_HillClimbAlarmSized)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+static void BM_OrderMcmcPrecompute(benchmark::State& state) {
+  const Network truth = alarm_sized_network(11);
+  const Dataset data = sample_network(truth, 1000, 12);
+  const StructurePrior prior(0, 37);
+  BDScore score(data, PriorCounts::bdeu(1.0));
+  double sets = 0.0;
+  for (auto _ : state) {
+    const OrderScores scores(score, prior, 3);
+    sets = static_cast<double>(scores.sets_per_output()) * 37.0;
+  }
+  state.counters["family_scores"] = sets;
+}
+BENCHMARK(BM_OrderMcmcPrecompute)->Unit(benchmark::kMillisecond);
+
+static void BM_OrderMcmcStep(benchmark::State& state) {
+  const Network truth = alarm_sized_network(11);
+  const Dataset data = sample_network(truth, 1000, 12);
+  const StructurePrior prior(0, 37);
+  BDScore score(data, PriorCounts::bdeu(1.0));
+  const OrderScores scores(score, prior, 3);
+  std::vector<int> order(37);
+  for (int i = 0; i < 37; ++i) order[i] = i;
+  OrderSampler sampler(scores, order);
+  Rng rng(14);
+  for (int i = 0; i < 2000; ++i) (void)sampler.step(rng);  // leave the starting order
+  std::int64_t accepted = 0;
+  for (auto _ : state) accepted += sampler.step(rng) ? 1 : 0;
+  state.counters["acceptance"] = static_cast<double>(accepted) /
+                                 static_cast<double>(std::max<std::int64_t>(1, state.iterations()));
+}
+BENCHMARK(BM_OrderMcmcStep)->Unit(benchmark::kMicrosecond);
+
+// Structure recovery on the alarm-sized network: hill climbing (BDeu(1), 10 restarts of 5 moves)
+// on state.range(0) rows. Counters: SHD against the true DAG, its parts, and the CPDAG distance
+// (the fair one for a score-equivalent score). One run per size; the time is incidental.
+static void BM_Recovery(benchmark::State& state) {
+  const Network truth = alarm_sized_network(11);
+  const Dataset data = sample_network(truth, static_cast<int>(state.range(0)), 15);
+  const StructurePrior prior(0, 37);
+  StructureDifference d;
+  int cpdag_shd = 0;
+  for (auto _ : state) {
+    BDScore score(data, PriorCounts::bdeu(1.0));
+    Rng rng(16);
+    HillClimbOptions options;
+    options.restarts = 10;
+    options.perturbation = 5;
+    const SearchResult r = hill_climb(score, prior, options, rng);
+    d = compare_structures(truth.structure(), r.structure);
+    cpdag_shd = cpdag_hamming_distance(truth.structure(), r.structure);
+  }
+  state.counters["true_edges"] = truth.structure().num_edges();
+  state.counters["shd"] = d.shd();
+  state.counters["extra"] = d.extra;
+  state.counters["missing"] = d.missing;
+  state.counters["reversed"] = d.reversed;
+  state.counters["cpdag_shd"] = cpdag_shd;
+}
+BENCHMARK(BM_Recovery)
+    ->Arg(100)
+    ->Arg(300)
+    ->Arg(1000)
+    ->Arg(3000)
+    ->Arg(10000)
+    ->Arg(30000)
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace

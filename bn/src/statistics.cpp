@@ -46,13 +46,44 @@ int SufficientStatistics::num_configs(std::span<const int> parents) const {
   return static_cast<int>(q);
 }
 
+namespace {
+
+// histogram[bin(r)] += 1 for every row. Small histograms are counted into four interleaved copies
+// so that consecutive rows falling into the same bin do not wait on each other's increment.
+template <class Bin>
+void accumulate(std::int64_t n, std::span<std::int32_t> histogram, Bin bin) {
+  constexpr std::size_t kSmall = 256;
+  const std::size_t size = histogram.size();
+  if (size > kSmall || n < 64) {
+    for (std::int64_t r = 0; r < n; ++r) ++histogram[bin(r)];
+    return;
+  }
+  std::int32_t copies[4 * kSmall];
+  std::fill(copies, copies + 4 * size, 0);
+  std::int32_t* h0 = copies;
+  std::int32_t* h1 = copies + size;
+  std::int32_t* h2 = copies + 2 * size;
+  std::int32_t* h3 = copies + 3 * size;
+  std::int64_t r = 0;
+  for (; r + 4 <= n; r += 4) {
+    ++h0[bin(r)];
+    ++h1[bin(r + 1)];
+    ++h2[bin(r + 2)];
+    ++h3[bin(r + 3)];
+  }
+  for (; r < n; ++r) ++h0[bin(r)];
+  for (std::size_t i = 0; i < size; ++i) histogram[i] = h0[i] + h1[i] + h2[i] + h3[i];
+}
+
+}  // namespace
+
 void SufficientStatistics::count_histogram(int node, std::span<const int> parents,
                                            std::span<std::int32_t> histogram) {
   std::fill(histogram.begin(), histogram.end(), 0);
   const std::int64_t n = rows_;
   const std::int32_t* child = columns_.data() + node * n;
   if (parents.empty()) {
-    for (std::int64_t r = 0; r < n; ++r) ++histogram[child[r]];
+    accumulate(n, histogram, [child](std::int64_t r) { return child[r]; });
     return;
   }
   std::int32_t* idx = scratch_.data();
@@ -66,7 +97,7 @@ void SufficientStatistics::count_histogram(int node, std::span<const int> parent
     for (std::int64_t r = 0; r < n; ++r) idx[r] = idx[r] * card + col[r];
   }
   const std::int32_t k = cards_[node];
-  for (std::int64_t r = 0; r < n; ++r) ++histogram[idx[r] * k + child[r]];
+  accumulate(n, histogram, [idx, k, child](std::int64_t r) { return idx[r] * k + child[r]; });
 }
 
 void SufficientStatistics::count(int node, std::span<const int> parents, CountTable& out) {
