@@ -1,6 +1,8 @@
 add_executable(fbrl
   main.cpp
   bn_commands.cpp
+  bn_cli_util.cpp
+  bn_learn_commands.cpp
   experiment_commands.cpp)
 target_link_libraries(fbrl PRIVATE fbrl::planning fbrl::domains fbrl::inference fbrl::bn
   CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "bn_cli_util.hpp"
 #include "commands.hpp"
 #include "fbrl/bn/bn.hpp"
 
@@ -52,55 +53,9 @@ struct McmcOptions {
   std::uint64_t seed = 1;
   int max_parents = -1;
   double reverse_probability = 0.2;
+  std::string sampler = "edge";
   bool json = false;
 };
-
-// Is the text a BIF file (first word network/variable/probability)? Otherwise a parent list.
-bool looks_like_bif(const std::string& path, const std::string& text) {
-  std::string lower = path;
-  std::transform(lower.begin(), lower.end(), lower.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (lower.size() >= 4 && lower.compare(lower.size() - 4, 4, ".bif") == 0) return true;
-  std::size_t i = 0;
-  while (i < text.size()) {
-    if (std::isspace(static_cast<unsigned char>(text[i]))) {
-      ++i;
-    } else if (text.compare(i, 2, "//") == 0) {
-      while (i < text.size() && text[i] != '\n') ++i;
-    } else if (text.compare(i, 2, "/*") == 0) {
-      const auto end = text.find("*/", i + 2);
-      i = end == std::string::npos ? text.size() : end + 2;
-    } else {
-      break;
-    }
-  }
-  for (const char* word : {"network", "variable", "probability"}) {
-    const std::string w(word);
-    if (text.compare(i, w.size(), w) == 0) return true;
-  }
-  return false;
-}
-
-PriorCounts make_prior(const std::string& kind, double ess, const BayesNet* prior_net) {
-  if (kind == "bdeu") return PriorCounts::bdeu(ess);
-  if (kind == "k2") return PriorCounts::k2();
-  if (prior_net == nullptr) {
-    throw InvalidArgument("--score bde needs a prior network (--prior N.bif, or a BIF structure)");
-  }
-  return PriorCounts::bde(prior_net->network, ess);
-}
-
-std::string format(double v) {
-  if (v == -HUGE_VAL) return "-inf";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6f", v);
-  return buf;
-}
-
-nlohmann::ordered_json json_number(double v) {
-  if (std::isfinite(v)) return v;
-  return nullptr;  // JSON has no infinity: an impossible structure scores null
-}
 
 void run_score(const ScoreOptions& o) {
   const std::string text = read_text_file(o.structure);
@@ -183,7 +138,9 @@ void run_mcmc(const McmcOptions& o) {
   options.burn_in = o.burn_in;
   options.reverse_probability = o.reverse_probability;
   Rng rng(o.seed);
-  const auto result = run_structure_mcmc(score, prior, start, options, rng);
+  const auto result = o.sampler == "order"
+                          ? run_order_sampler(score, prior, options, o.max_parents, rng)
+                          : run_structure_mcmc(score, prior, start, options, rng);
   struct EdgeProb {
     int from, to;
     double p;
@@ -200,6 +157,7 @@ void run_mcmc(const McmcOptions& o) {
   const auto& names = data.space;
   if (o.json) {
     nlohmann::ordered_json j;
+    j["sampler"] = o.sampler;
     j["iterations"] = o.iterations;
     j["burn_in"] = o.burn_in;
     j["acceptance_rate"] = result.acceptance_rate();
@@ -221,8 +179,9 @@ void run_mcmc(const McmcOptions& o) {
     std::cout << j.dump(2) << '\n';
     return;
   }
-  std::cout << "# structure MCMC: " << o.iterations << " iterations after " << o.burn_in
-            << " burn-in, acceptance rate " << format(result.acceptance_rate()) << '\n';
+  std::cout << "# " << (o.sampler == "order" ? "order" : "structure") << " MCMC: " << o.iterations
+            << " iterations after " << o.burn_in << " burn-in, acceptance rate "
+            << format(result.acceptance_rate()) << '\n';
   std::cout << "# posterior edge probabilities (from -> to), edges with probability > 0\n";
   for (const auto& e : edges) {
     if (e.p <= 0.0) continue;
@@ -279,8 +238,14 @@ void add_bn_commands(CLI::App& app) {
   mcmc->add_option("--reverse-probability", mcmc_opts->reverse_probability,
                    "chance of an edge-reversal proposal per iteration")
       ->check(CLI::Range(0.0, 1.0));
+  mcmc->add_option("--sampler", mcmc_opts->sampler,
+                   "edge: single-edge moves over DAGs; order: order MCMC (max parents 3 unless "
+                   "--max-parents)")
+      ->check(CLI::IsMember({"edge", "order"}));
   mcmc->add_flag("--json", mcmc_opts->json, "print the result as JSON");
   mcmc->callback([mcmc_opts] { run_mcmc(*mcmc_opts); });
+
+  add_bn_learn_commands(*bn);
 }
 
 }  // namespace fbrl::apps

@@ -15,6 +15,7 @@ endif()
 fbrl_add_test(fbrl_bn_cli_tests
   SOURCES
     bn_cli_test.cpp
+    bn_learn_cli_test.cpp
   DEPENDS fbrl::bn nlohmann_json::nlohmann_json)
 target_compile_definitions(fbrl_bn_cli_tests PRIVATE
   FBRL_EXE="$<TARGET_FILE:fbrl>"
