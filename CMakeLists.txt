@@ -13,6 +13,8 @@ option(FBRL_WITH_TBB "Use oneTBB for parallel runs, chains and particle batches"
 option(FBRL_SANITIZE "Instrument every fbrl target with AddressSanitizer and UBSan" OFF)
 option(FBRL_WERROR "Treat compiler warnings as errors" OFF)
 option(FBRL_FUZZ "Build libFuzzer targets for the file readers (needs clang)" OFF)
+option(FBRL_BUILD_PYTHON
+  "Build the Python package fbrl (pybind11 + numpy; built when they and the apps are found)" ON)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(FbrlHelpers)
@@ -40,6 +42,18 @@ endif()
 
 if(FBRL_BUILD_TESTS)
   enable_testing()
+endif()
+
+# The Python package: needs the experiment runner (apps) and is left out under sanitizers (an
+# instrumented extension needs the sanitizer runtime preloaded into the interpreter; see
+# docs/python.md). python/CMakeLists.txt turns it off with a message when pybind11, Python's
+# headers or numpy are missing.
+set(FBRL_PYTHON_ENABLED OFF)
+if(FBRL_BUILD_PYTHON AND FBRL_BUILD_APPS AND NOT FBRL_SANITIZE)
+  add_subdirectory(python)
+endif()
+
+if(FBRL_BUILD_TESTS)
   find_package(GTest REQUIRED CONFIG)
   add_subdirectory(tests)
 endif()

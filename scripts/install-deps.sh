@@ -9,6 +9,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev
   gnuplot-nox
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
 )
 if [[ "${1:-}" == "--dev" ]]; then
   # Tools of the CI: formatting check and the clang build of the fuzzers.

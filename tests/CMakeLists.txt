@@ -13,6 +13,9 @@ add_subdirectory(planning)
 if(FBRL_BUILD_APPS)
   add_subdirectory(apps)
 endif()
+if(FBRL_PYTHON_ENABLED)
+  add_subdirectory(python)
+endif()
 
 # The outside consumer project, built against an installed copy of fbrl in a temporary prefix.
 # Skipped under sanitizers: the installed libraries would need the consumer to link the runtimes.

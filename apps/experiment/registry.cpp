@@ -155,8 +155,6 @@ std::string agent_label(std::string_view agent) {
 // environment steps it, `pomcp` plans on it and `ba-pomcp` learns its T and O (the factored
 // agents need a factored domain).
 
-namespace {
-
 domains::FactoredDomain make_factored_domain(const Params& p) {
   if (p.domain == "tiger" || p.domain == "factored-tiger") {
     domains::TigerParams t;
@@ -205,10 +203,12 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
   throw InvalidArgument("domain '" + p.domain + "' is not a factored domain");
 }
 
-bool is_factored(const std::string& domain) {
+bool is_factored(std::string_view domain) {
   return domain == "tiger" || domain == "factored-tiger" || domain == "collision-avoidance" ||
          domain == "gridworld";
 }
+
+namespace {
 
 domains::FlatPomdp read_model_file(const std::string& path, const Params* p) {
   domains::PomdpReadOptions options;

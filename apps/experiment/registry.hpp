@@ -23,6 +23,7 @@
 #include <string>
 #include <string_view>
 
+#include "fbrl/domains/factored_domain.hpp"
 #include "fbrl/planning/agent.hpp"
 #include "params.hpp"
 
@@ -39,6 +40,13 @@ struct RegistryEntry {
 [[nodiscard]] std::span<const RegistryEntry> domain_entries();
 /// The known agents, in the paper's order.
 [[nodiscard]] std::span<const RegistryEntry> agent_entries();
+
+/// True for the paper's factored domains (tiger, factored-tiger, collision-avoidance, gridworld).
+[[nodiscard]] bool is_factored(std::string_view domain);
+
+/// The factored domain `params.domain` configured by `params` (what make_environment steps and
+/// make_agent learns). Throws fbrl::InvalidArgument when the domain is not factored.
+[[nodiscard]] domains::FactoredDomain make_factored_domain(const Params& params);
 
 /// True for a domain given as a Cassandra `.pomdp` file path.
 [[nodiscard]] bool is_model_file(std::string_view domain);

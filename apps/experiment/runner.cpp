@@ -263,12 +263,17 @@ void check_writable_folder(const fs::path& dir) {
   fs::remove(probe, ec);
 }
 
+RunSeeds run_seeds(std::uint64_t seed, std::int64_t run) {
+  const std::uint64_t run_seed = bn::derive_seed(seed, static_cast<std::uint64_t>(run));
+  return {bn::derive_seed(run_seed, 0), bn::derive_seed(run_seed, 1)};
+}
+
 std::optional<RunResult> play_run(const Params& params, std::int64_t run,
                                   const std::function<bool()>& stop,
                                   const std::function<void()>& on_episode) {
-  const std::uint64_t run_seed = bn::derive_seed(params.seed, static_cast<std::uint64_t>(run));
-  bn::Rng env_rng(bn::derive_seed(run_seed, 0));
-  bn::Rng agent_rng(bn::derive_seed(run_seed, 1));
+  const RunSeeds seeds = run_seeds(params.seed, run);
+  bn::Rng env_rng(seeds.environment);
+  bn::Rng agent_rng(seeds.agent);
   auto env = make_environment(params.domain, params);
   auto agent = make_agent(params.agent, params.domain, params);
   const double gamma = env->discount();

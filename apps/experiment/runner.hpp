@@ -89,6 +89,16 @@ BatchOutcome execute(Batch& batch);
 /// prepare() then execute().
 BatchOutcome run_experiments(std::vector<ExperimentSpec> specs, const ExecutionOptions& options);
 
+/// The seeds of the two engines of run `run` of an experiment with root seed `seed`: the
+/// environment's and the agent's. Each engine is seeded once, at the start of the run, and used
+/// for every episode of the run (the environment's resets and steps, the agent's act, observe and
+/// end_episode), so a loop outside the runner that does the same reproduces the run exactly.
+struct RunSeeds {
+  std::uint64_t environment = 0;
+  std::uint64_t agent = 0;
+};
+[[nodiscard]] RunSeeds run_seeds(std::uint64_t seed, std::int64_t run);
+
 /// One run of an experiment, as the workers play it (exposed for tests). `stop` is polled between
 /// steps; nullopt if it was set. `on_episode` is called after each episode.
 [[nodiscard]] std::optional<RunResult> play_run(const Params& params, std::int64_t run,

@@ -1,0 +1,49 @@
+"""Bayes nets: networks with named variables and states, BIF files, sampling, BD scores,
+structure MCMC, and the 2-slice structure with its edits and Metropolis-Hastings proposals.
+
+Everything here is fbrl's C++ (``fbrl bn score|sample|mcmc`` compute the same numbers)::
+
+    net = fbrl.bn.read_bif("asia.bif")
+    data = net.sample(1000, seed=1)            # int array, 1000 x variables
+    total, families = fbrl.bn.bd_score(data, net, prior=net)
+    post = fbrl.bn.structure_mcmc(data, iterations=5000, seed=2, prior=net)
+    post.edge_probability                      # [parent, child]
+"""
+
+from ._fbrl.bn import (  # noqa: F401
+    Edit,
+    McmcResult,
+    Network,
+    Proposal,
+    Rng,
+    ScoreResult,
+    Structure,
+    StructurePrior,
+    bd_score,
+    parse_bif,
+    propose_reverse,
+    propose_toggle,
+    read_bif,
+    structure_mcmc,
+    toggle_proposal,
+    write_bif,
+)
+
+__all__ = [
+    "Edit",
+    "McmcResult",
+    "Network",
+    "Proposal",
+    "Rng",
+    "ScoreResult",
+    "Structure",
+    "StructurePrior",
+    "bd_score",
+    "parse_bif",
+    "propose_reverse",
+    "propose_toggle",
+    "read_bif",
+    "structure_mcmc",
+    "toggle_proposal",
+    "write_bif",
+]

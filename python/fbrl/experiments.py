@@ -1,0 +1,218 @@
+"""The experiment runner of ``fbrl run``, its result folders, and plots.
+
+``run(domain, agent, runs, episodes, out, **params)`` calls the runner the command line calls
+(same parameters, parallel runs over ``threads`` threads, the progress line on stderr, the
+folder written as runs finish, ``resume=True`` to continue one). ``load(folder)`` reads a folder
+back: the configuration and a runs x episodes numpy array of returns. ``plot(folders)`` draws
+learning curves with matplotlib.
+"""
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._fbrl import experiments as _core
+from ._fbrl.experiments import run_seeds  # noqa: F401
+
+__all__ = ["Results", "load", "plot", "run", "run_seeds"]
+
+
+def run(domain: str, agent: str, runs: int, episodes: int, out, threads: int = 0,
+        resume: bool = False, progress: bool = True, **params) -> dict:
+    """Runs an experiment exactly as ``fbrl run`` does and writes it to the folder ``out``.
+
+    ``params``: every other flag of ``fbrl run`` in snake_case (``seed``, ``particles``,
+    ``simulations``, ``tiger_features``, ...). ``threads=0`` uses every core; the results do not
+    depend on it. Releases the GIL while the runs play. Returns a summary dict (``out``,
+    ``runs_finished``, ``mean_return``, ``ci95``, ``closing_line``, ...). Raises
+    fbrl.InvalidArgumentError with the runner's message before any run starts on bad input.
+    """
+    return _core.run(str(domain), str(agent), int(runs), int(episodes), os.fspath(out),
+                     int(threads), bool(resume), bool(progress), params)
+
+
+@dataclass
+class Results:
+    """An experiment folder read back by :func:`load`.
+
+    ``returns[run, episode]`` and ``steps``, ``seconds_per_step``, ``reinvigorations``,
+    ``belief_failures`` of the same shape; ``runs`` holds the run indices of the rows (the
+    finished runs, ascending). ``config`` is config.json; ``params`` its ``experiment`` object.
+    """
+
+    folder: str
+    config: dict
+    runs: np.ndarray
+    returns: np.ndarray
+    steps: np.ndarray
+    seconds_per_step: np.ndarray
+    reinvigorations: np.ndarray
+    belief_failures: np.ndarray
+    params: dict = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        """'<domain> / <agent>' of the experiment."""
+        return f"{self.params.get('domain', '?')} / {self.params.get('agent', '?')}"
+
+    def mean_curve(self) -> "tuple[np.ndarray, np.ndarray, np.ndarray]":
+        """Per episode: the mean return over runs and its 95% Student-t interval (low, high).
+
+        With one run the interval is NaN (as summary.csv).
+        """
+        n = self.returns.shape[0]
+        mean = self.returns.mean(axis=0)
+        if n < 2:
+            nan = np.full_like(mean, np.nan)
+            return mean, nan, nan
+        se = self.returns.std(axis=0, ddof=1) / math.sqrt(n)
+        t = _t_quantile_975(n - 1)
+        return mean, mean - t * se, mean + t * se
+
+
+def _t_quantile_975(dof: int) -> float:
+    """The 97.5% quantile of Student's t with ``dof`` degrees of freedom (bisection on the CDF,
+    computed with the regularized incomplete beta function's continued fraction)."""
+
+    def betacf(a, b, x):
+        qab, qap, qam = a + b, a + 1.0, a - 1.0
+        c, d = 1.0, 1.0 - qab * x / qap
+        d = 1.0 / (d if abs(d) > 1e-300 else 1e-300)
+        h = d
+        for m in range(1, 300):
+            m2 = 2 * m
+            aa = m * (b - m) * x / ((qam + m2) * (a + m2))
+            d = 1.0 + aa * d
+            d = 1.0 / (d if abs(d) > 1e-300 else 1e-300)
+            c = 1.0 + aa / c if abs(1.0 + aa / c) > 1e-300 else 1e-300
+            h *= d * c
+            aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
+            d = 1.0 + aa * d
+            d = 1.0 / (d if abs(d) > 1e-300 else 1e-300)
+            c = 1.0 + aa / c if abs(1.0 + aa / c) > 1e-300 else 1e-300
+            delta = d * c
+            h *= delta
+            if abs(delta - 1.0) < 1e-15:
+                break
+        return h
+
+    def ibeta(a, b, x):
+        if x <= 0.0:
+            return 0.0
+        if x >= 1.0:
+            return 1.0
+        lbeta = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b)
+        front = math.exp(lbeta + a * math.log(x) + b * math.log(1.0 - x))
+        if x < (a + 1.0) / (a + b + 2.0):
+            return front * betacf(a, b, x) / a
+        return 1.0 - front * betacf(b, a, 1.0 - x) / b
+
+    def cdf(t):
+        x = dof / (dof + t * t)
+        tail = 0.5 * ibeta(dof / 2.0, 0.5, x)
+        return 1.0 - tail if t > 0 else tail
+
+    lo, hi = 0.0, 1000.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if cdf(mid) < 0.975:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def load(folder) -> Results:
+    """Reads an experiment folder written by ``fbrl run`` or :func:`run`.
+
+    Every finished run under ``folder/runs/`` becomes a row (ascending run index). Raises
+    fbrl.FileNotFoundError when the folder holds no config.json, and fbrl.ParseError for a run
+    file that does not parse or whose episodes are not 0, 1, ... in order.
+    """
+    from . import FileNotFoundError as _Missing, ParseError
+
+    folder = os.fspath(folder)
+    config_path = os.path.join(folder, "config.json")
+    if not os.path.isfile(config_path):
+        raise _Missing(f"cannot open file '{config_path}'")
+    with open(config_path, encoding="utf-8") as f:
+        config = json.load(f)
+    params = config.get("experiment", {})
+    episodes = int(params.get("episodes", 0))
+    runs_dir = os.path.join(folder, "runs")
+    files = sorted(n for n in os.listdir(runs_dir) if n.startswith("run-") and n.endswith(".jsonl")) \
+        if os.path.isdir(runs_dir) else []
+    rows = {k: [] for k in ("return", "steps", "seconds_per_step", "reinvigorations",
+                            "belief_failures")}
+    run_ids = []
+    for name in files:
+        path = os.path.join(runs_dir, name)
+        with open(path, encoding="utf-8") as f:
+            lines = [ln for ln in f.read().splitlines() if ln.strip()]
+        if len(lines) != episodes:
+            raise ParseError(f"{path}:0: {len(lines)} episodes, expected {episodes}")
+        per = {k: [] for k in rows}
+        for i, line in enumerate(lines):
+            try:
+                e = json.loads(line)
+            except json.JSONDecodeError as err:
+                raise ParseError(f"{path}:{i + 1}: {err}") from None
+            if e.get("episode") != i:
+                raise ParseError(f"{path}:{i + 1}: episode {e.get('episode')}, expected {i}")
+            for k in per:
+                per[k].append(e[k])
+        run_ids.append(int(json.loads(lines[0])["run"]) if lines else int(name[4:-6]))
+        for k in rows:
+            rows[k].append(per[k])
+
+    def arr(key, dtype):
+        return np.array(rows[key], dtype=dtype).reshape(len(run_ids), episodes)
+
+    return Results(folder=folder, config=config, runs=np.array(run_ids, dtype=np.int64),
+                   returns=arr("return", np.float64), steps=arr("steps", np.int64),
+                   seconds_per_step=arr("seconds_per_step", np.float64),
+                   reinvigorations=arr("reinvigorations", np.int64),
+                   belief_failures=arr("belief_failures", np.int64), params=params)
+
+
+def plot(folders, ax=None, labels=None, window: int = 1, band: bool = True, output=None):
+    """Learning curves of experiment folders: mean return per episode with its 95% interval.
+
+    ``folders``: one folder or several (a :class:`Results` works too). ``window`` > 1 smooths
+    each run's returns with a trailing moving average first. ``output``: a file to save the
+    figure to (any format matplotlib writes). Returns the matplotlib Axes.
+    """
+    import matplotlib
+
+    if ax is None and output is not None:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if isinstance(folders, (str, os.PathLike, Results)):
+        folders = [folders]
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4))
+    for i, folder in enumerate(folders):
+        res = folder if isinstance(folder, Results) else load(folder)
+        r = res.returns
+        if window > 1 and r.shape[1] >= window:
+            kernel = np.ones(window) / window
+            r = np.array([np.convolve(row, kernel, mode="valid") for row in r])
+        smoothed = Results(res.folder, res.config, res.runs, r, res.steps, res.seconds_per_step,
+                           res.reinvigorations, res.belief_failures, res.params)
+        mean, low, high = smoothed.mean_curve()
+        x = np.arange(len(mean)) + (window if window > 1 and r.shape[1] != res.returns.shape[1]
+                                    else 1)
+        label = labels[i] if labels is not None else res.label
+        (line,) = ax.plot(x, mean, label=label)
+        if band and not np.all(np.isnan(low)):
+            ax.fill_between(x, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
+    ax.set_xlabel("episode")
+    ax.set_ylabel("discounted return" + (f" ({window}-episode mean)" if window > 1 else ""))
+    ax.legend()
+    if output is not None:
+        ax.figure.savefig(os.fspath(output), bbox_inches="tight")
+    return ax

@@ -1,0 +1,359 @@
+// fbrl.bn: networks with named variables and states, BIF files, sampling, BD scores of a
+// structure on data, structure MCMC, the 2-slice structure with its edits and proposals.
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <variant>
+
+#include "common.hpp"
+#include "fbrl/bn/bn.hpp"
+#include "network_view.hpp"
+
+namespace fbrl::python {
+namespace {
+
+using bn::TwoSliceStructure;
+
+// ---- data and parent sets -------------------------------------------------------------------
+
+/// `data` as a Dataset: a CSV path (read by bn::read_csv, header = variable names) or a 2-D int
+/// array whose columns are `schema`'s variables (or X0, X1, ... with cardinality max + 1).
+bn::Dataset to_dataset(const py::object& data, const NetworkView* schema) {
+  const bn::FactoredSpace* space = schema != nullptr ? &schema->nodes : nullptr;
+  if (py::isinstance<py::str>(data) || py::hasattr(data, "__fspath__")) {
+    const auto path = py::module_::import("os").attr("fspath")(data).cast<std::string>();
+    require_file(path);
+    return bn::read_csv(path, space);
+  }
+  return dataset_from_array(int_array(data, "data"), space);
+}
+
+int node_index(const bn::FactoredSpace& space, const py::handle& node) {
+  if (py::isinstance<py::str>(node)) return space.index_of(node.cast<std::string>());
+  const int i = node.cast<int>();
+  if (i < 0 || i >= space.num_variables())
+    throw InvalidArgument("variable " + std::to_string(i) + " outside [0, " +
+                          std::to_string(space.num_variables()) + ")");
+  return i;
+}
+
+/// The structure `parents` describes on the variables of `space` (a static network: no inputs):
+/// a Structure, a Network (its structure), a dict {child: [parents]} or a list of parent lists,
+/// with variables as names or indices.
+TwoSliceStructure to_structure(const py::object& parents, const bn::FactoredSpace& space) {
+  const std::vector<int> cards(space.cardinalities().begin(), space.cardinalities().end());
+  if (py::isinstance<TwoSliceStructure>(parents)) return parents.cast<TwoSliceStructure>();
+  if (py::isinstance<NetworkView>(parents))
+    return parents.cast<const NetworkView&>().network.structure();
+  std::vector<std::vector<int>> lists(cards.size());
+  if (py::isinstance<py::dict>(parents)) {
+    for (const auto& [child, ps] : parents.cast<py::dict>()) {
+      auto& list = lists[static_cast<std::size_t>(node_index(space, child))];
+      for (const auto& p : ps) list.push_back(node_index(space, p));
+    }
+  } else {
+    const auto seq = parents.cast<py::sequence>();
+    if (seq.size() != cards.size())
+      throw InvalidArgument("parents: " + std::to_string(seq.size()) + " parent lists for " +
+                            std::to_string(cards.size()) + " variables");
+    for (std::size_t c = 0; c < cards.size(); ++c)
+      for (const auto& p : seq[c].cast<py::sequence>()) lists[c].push_back(node_index(space, p));
+  }
+  TwoSliceStructure s({}, cards);
+  // Each intermediate structure holds a subset of the final edges, so it is acyclic when the
+  // final one is; a cycle is reported by the set_parents that closes it.
+  for (std::size_t c = 0; c < lists.size(); ++c) s.set_parents(static_cast<int>(c), lists[c]);
+  return s;
+}
+
+bn::PriorCounts make_prior(const std::string& kind, double ess, const NetworkView* prior) {
+  if (kind == "bdeu") return bn::PriorCounts::bdeu(ess);
+  if (kind == "k2") return bn::PriorCounts::k2();
+  if (kind == "bde") {
+    if (prior == nullptr) throw InvalidArgument("score 'bde' needs a prior network (prior=...)");
+    return bn::PriorCounts::bde(prior->network, ess);
+  }
+  throw InvalidArgument("unknown score '" + kind + "' (known: bdeu, k2, bde)");
+}
+
+struct ScoreResult {
+  double total = 0.0;
+  py::array_t<double> families;
+  std::vector<std::string> variables;
+};
+
+ScoreResult bd_score(const py::object& data, const py::object& parents, const std::string& score,
+                     double ess, const NetworkView* prior) {
+  const bn::Dataset d = to_dataset(data, prior);
+  const TwoSliceStructure s = to_structure(parents, d.space);
+  std::vector<double> families;
+  {
+    py::gil_scoped_release release;
+    bn::BDScore scorer(d, make_prior(score, ess, prior));
+    families = scorer.families(s);
+  }
+  ScoreResult r;
+  for (double f : families) r.total += f;
+  r.families = py::array_t<double>(static_cast<py::ssize_t>(families.size()), families.data());
+  for (const auto& v : d.space.variables()) r.variables.push_back(v.name);
+  return r;
+}
+
+struct McmcResult {
+  py::array_t<double> edge_probability;
+  TwoSliceStructure best;
+  double best_log_posterior = 0.0;
+  double best_score = 0.0;
+  double acceptance_rate = 0.0;
+  std::int64_t samples = 0;
+  std::vector<std::string> variables;
+};
+
+McmcResult structure_mcmc(const py::object& data, std::int64_t iterations, std::int64_t burn_in,
+                          std::uint64_t seed, const std::string& score, double ess,
+                          const NetworkView* prior, int max_parents, double reverse_probability,
+                          std::int64_t thin) {
+  if (iterations < 0 || burn_in < 0) throw InvalidArgument("iterations and burn_in must be >= 0");
+  const bn::Dataset d = to_dataset(data, prior);
+  const int n = d.num_columns();
+  McmcResult r;
+  bn::StructureMcmcResult result;
+  {
+    py::gil_scoped_release release;
+    bn::BDScore scorer(d, make_prior(score, ess, prior));
+    bn::StructurePrior structure_prior(0, n);
+    if (max_parents >= 0) structure_prior.set_max_in_degree(max_parents);
+    TwoSliceStructure start(
+        {}, std::vector<int>(d.space.cardinalities().begin(), d.space.cardinalities().end()));
+    bn::StructureMcmcOptions options;
+    options.iterations = iterations;
+    options.burn_in = burn_in;
+    options.thin = thin;
+    options.reverse_probability = reverse_probability;
+    bn::Rng rng(seed);
+    result = bn::run_structure_mcmc(scorer, structure_prior, start, options, rng);
+    r.best_score = scorer.total(result.best);
+  }
+  r.edge_probability = py::array_t<double>({n, n});
+  std::copy(result.edge_probability.begin(), result.edge_probability.end(),
+            r.edge_probability.mutable_data());
+  r.best = result.best;
+  r.best_log_posterior = result.best_log_posterior;
+  r.acceptance_rate = result.acceptance_rate();
+  r.samples = result.samples;
+  for (const auto& v : d.space.variables()) r.variables.push_back(v.name);
+  return r;
+}
+
+std::vector<std::vector<int>> parent_lists(const TwoSliceStructure& s) {
+  std::vector<std::vector<int>> out;
+  for (int c = 0; c < s.num_outputs(); ++c)
+    out.emplace_back(s.parents(c).begin(), s.parents(c).end());
+  return out;
+}
+
+bn::EditKind parse_kind(const std::string& kind) {
+  if (kind == "add") return bn::EditKind::kAdd;
+  if (kind == "remove") return bn::EditKind::kRemove;
+  if (kind == "reverse") return bn::EditKind::kReverse;
+  throw InvalidArgument("unknown edit kind '" + kind + "' (known: add, remove, reverse)");
+}
+const char* kind_name(bn::EditKind k) {
+  return k == bn::EditKind::kAdd ? "add" : k == bn::EditKind::kRemove ? "remove" : "reverse";
+}
+
+}  // namespace
+
+void register_bn(py::module_& m) {
+  py::class_<bn::Rng>(m, "Rng",
+                      "The engine of fbrl's random draws (xoshiro256++), seeded "
+                      "explicitly. Passed to the proposals below.")
+      .def(py::init<std::uint64_t>(), py::arg("seed"))
+      .def("uniform", &bn::Rng::uniform, "A uniform double in [0, 1).")
+      .def("below", &bn::Rng::below, py::arg("n"), "A uniform integer in [0, n).");
+
+  py::class_<bn::EdgeEdit>(m, "Edit",
+                           "One edge edit: kind 'add', 'remove' or 'reverse' of the edge "
+                           "parent (a node id) -> child (an OUTPUT index).")
+      .def(py::init([](const std::string& kind, int parent, int child) {
+             return bn::EdgeEdit{parse_kind(kind), parent, child};
+           }),
+           py::arg("kind"), py::arg("parent"), py::arg("child"))
+      .def_property_readonly("kind", [](const bn::EdgeEdit& e) { return kind_name(e.kind); })
+      .def_readonly("parent", &bn::EdgeEdit::parent)
+      .def_readonly("child", &bn::EdgeEdit::child)
+      .def("__eq__", [](const bn::EdgeEdit& a, const bn::EdgeEdit& b) { return a == b; })
+      .def("__repr__", [](const bn::EdgeEdit& e) {
+        return "Edit('" + std::string(kind_name(e.kind)) + "', " + std::to_string(e.parent) + ", " +
+               std::to_string(e.child) + ")";
+      });
+
+  py::class_<TwoSliceStructure>(
+      m, "Structure",
+      "A 2-slice structure: input nodes 0..I-1 (no parents) and output nodes I..I+O-1 whose "
+      "parents are inputs or earlier outputs (acyclic). A static Bayes net has I = 0. Outputs are "
+      "addressed by output index, parents by node id.")
+      .def(py::init<std::vector<int>, std::vector<int>>(), py::arg("input_cardinalities"),
+           py::arg("output_cardinalities"),
+           "An edgeless structure on nodes of these cardinalities.")
+      .def_property_readonly("num_inputs", &TwoSliceStructure::num_inputs)
+      .def_property_readonly("num_outputs", &TwoSliceStructure::num_outputs)
+      .def_property_readonly("num_nodes", &TwoSliceStructure::num_nodes)
+      .def_property_readonly("num_edges", &TwoSliceStructure::num_edges)
+      .def_property_readonly(
+          "cardinalities",
+          [](const TwoSliceStructure& s) {
+            return std::vector<int>(s.cardinalities().begin(), s.cardinalities().end());
+          },
+          "Cardinality of every node (inputs first).")
+      .def(
+          "parents",
+          [](const TwoSliceStructure& s, int output) {
+            if (output < 0 || output >= s.num_outputs())
+              throw InvalidArgument("output " + std::to_string(output) + " outside [0, " +
+                                    std::to_string(s.num_outputs()) + ")");
+            return std::vector<int>(s.parents(output).begin(), s.parents(output).end());
+          },
+          py::arg("output"), "The parents (node ids, ascending) of output `output`.")
+      .def("parent_lists", &parent_lists, "Every output's parents.")
+      .def(
+          "edges",
+          [](const TwoSliceStructure& s) {
+            std::vector<std::pair<int, int>> out;
+            for (int c = 0; c < s.num_outputs(); ++c)
+              for (int p : s.parents(c)) out.emplace_back(p, c);
+            return out;
+          },
+          "Every edge as (parent node, child output), by child then parent.")
+      .def("set_parents", &TwoSliceStructure::set_parents, py::arg("output"), py::arg("parents"),
+           "Replaces the parents of `output` (InvalidArgumentError on a bad id or a cycle).")
+      .def("has_edge", &TwoSliceStructure::has_edge, py::arg("parent"), py::arg("output"))
+      .def("creates_cycle", &TwoSliceStructure::creates_cycle, py::arg("parent"), py::arg("output"),
+           "Would adding parent -> output close a cycle?")
+      .def(
+          "can_apply",
+          [](const TwoSliceStructure& s, const bn::EdgeEdit& e) { return bn::is_applicable(s, e); },
+          py::arg("edit"), "Is `edit` legal here (edge present/absent as needed, no cycle)?")
+      .def("apply", &bn::apply_edit, py::arg("edit"),
+           "Applies `edit` in place (InvalidArgumentError, unchanged, when it is not legal).")
+      .def("copy", [](const TwoSliceStructure& s) { return s; })
+      .def("__eq__",
+           [](const TwoSliceStructure& a, const TwoSliceStructure& b) {
+             return a.cardinalities().size() == b.cardinalities().size() &&
+                    std::equal(a.cardinalities().begin(), a.cardinalities().end(),
+                               b.cardinalities().begin()) &&
+                    a.num_inputs() == b.num_inputs() && parent_lists(a) == parent_lists(b);
+           })
+      .def("__repr__", [](const TwoSliceStructure& s) {
+        return "<fbrl.bn.Structure " + std::to_string(s.num_inputs()) + " inputs, " +
+               std::to_string(s.num_outputs()) + " outputs, " + std::to_string(s.num_edges()) +
+               " edges>";
+      });
+
+  py::class_<bn::StructurePrior>(
+      m, "StructurePrior",
+      "A prior over structures: an independent probability per edge (0 forbidden, 1 required, "
+      "else a candidate) and an optional in-degree bound.")
+      .def(py::init<int, int, double, bool>(), py::arg("num_inputs"), py::arg("num_outputs"),
+           py::arg("edge_probability") = 0.5, py::arg("allow_intra_slice") = true)
+      .def("edge_probability", &bn::StructurePrior::edge_probability, py::arg("parent"),
+           py::arg("child"))
+      .def("set_edge_probability", &bn::StructurePrior::set_edge_probability, py::arg("parent"),
+           py::arg("child"), py::arg("p"))
+      .def("set_max_in_degree", &bn::StructurePrior::set_max_in_degree, py::arg("k"))
+      .def("admits", &bn::StructurePrior::admits, py::arg("structure"))
+      .def("log_prior", &bn::StructurePrior::log_prior, py::arg("structure"),
+           "log P(structure) up to a constant (-inf when not admitted).")
+      .def(
+          "candidates",
+          [](const bn::StructurePrior& p) {
+            std::vector<std::pair<int, int>> out;
+            for (const auto& e : p.candidates()) out.emplace_back(e.parent, e.child);
+            return out;
+          },
+          "The candidate edges (parent node, child output), by (child, parent).");
+
+  py::class_<bn::Proposal>(m, "Proposal",
+                           "A proposed edit, whether it is legal, and its log proposal ratio "
+                           "log q(G | G') - log q(G' | G).")
+      .def_readonly("edit", &bn::Proposal::edit)
+      .def_readonly("legal", &bn::Proposal::legal)
+      .def_readonly("log_proposal_ratio", &bn::Proposal::log_proposal_ratio);
+  m.def("propose_toggle", &bn::propose_toggle, py::arg("structure"), py::arg("prior"),
+        py::arg("rng"), "Toggles a uniformly drawn candidate edge of `prior`.");
+  m.def("propose_reverse", &bn::propose_reverse, py::arg("structure"), py::arg("prior"),
+        py::arg("rng"), "Reverses a uniformly drawn reversible edge.");
+  m.def("toggle_proposal", &bn::toggle_proposal, py::arg("structure"), py::arg("prior"),
+        py::arg("index"), "The toggle of candidate number `index`.");
+
+  register_network(m);
+
+  m.def(
+      "read_bif",
+      [](const std::string& path) {
+        require_file(path);
+        return NetworkView::from(bn::read_bif(path));
+      },
+      py::arg("path"), "Reads a BIF file into a Network (ParseError naming the line).");
+  m.def(
+      "parse_bif", [](const std::string& text) { return NetworkView::from(bn::parse_bif(text)); },
+      py::arg("text"), "Parses BIF text into a Network.");
+  m.def(
+      "write_bif",
+      [](const NetworkView& net, const std::string& path) {
+        const std::string text = bn::to_bif(net.bayes_net());
+        bn::BayesNet check = bn::parse_bif(text);  // fails loudly rather than write a bad file
+        (void)check;
+        std::ofstream out(path);
+        if (!out) throw InvalidArgument("cannot write file '" + path + "'");
+        out << text;
+        if (!out) throw InvalidArgument("error writing file '" + path + "'");
+      },
+      py::arg("network"), py::arg("path"), "Writes a static Network as a BIF file.");
+
+  py::class_<ScoreResult>(m, "ScoreResult", "A BD score: the total and one score per family.")
+      .def_readonly("total", &ScoreResult::total, "log P(data | structure), the sum of families.")
+      .def_readonly("families", &ScoreResult::families,
+                    "Per variable: the log marginal likelihood of its family.")
+      .def_readonly("variables", &ScoreResult::variables)
+      .def("__iter__",
+           [](const ScoreResult& r) { return py::iter(py::make_tuple(r.total, r.families)); })
+      .def("__repr__", [](const ScoreResult& r) {
+        return "<fbrl.bn.ScoreResult total=" + std::to_string(r.total) + ">";
+      });
+  m.def("bd_score", &bd_score, py::arg("data"), py::arg("parents"), py::arg("score") = "bdeu",
+        py::arg("ess") = 1.0, py::arg("prior") = nullptr,
+        R"(The Bayesian-Dirichlet score of a structure on complete discrete data.
+
+data: a 2-D int array (rows x variables) or a CSV path (header = variable names). With an array
+  the variables are `prior`'s when given, else X0, X1, ... with cardinality max + 1 per column.
+parents: a Structure, a Network, a dict {child: [parents]} or a list of parent lists (variables
+  as names or indices).
+score: 'bdeu' (equivalent sample size `ess`), 'k2', or 'bde' (prior counts ess x P_prior,
+  needs `prior`).
+Returns a ScoreResult (total, families); it unpacks as `total, families = bd_score(...)`.
+The same computation as `fbrl bn score`. Releases the GIL.)");
+
+  py::class_<McmcResult>(m, "McmcResult", "What structure MCMC found.")
+      .def_readonly("edge_probability", &McmcResult::edge_probability,
+                    "n x n: [parent, child] = posterior probability of the edge.")
+      .def_readonly("best", &McmcResult::best, "The structure of highest log posterior seen.")
+      .def_readonly("best_log_posterior", &McmcResult::best_log_posterior)
+      .def_readonly("best_score", &McmcResult::best_score, "BD score of `best`.")
+      .def_readonly("acceptance_rate", &McmcResult::acceptance_rate)
+      .def_readonly("samples", &McmcResult::samples)
+      .def_readonly("variables", &McmcResult::variables);
+  m.def("structure_mcmc", &structure_mcmc, py::arg("data"), py::arg("iterations") = 10000,
+        py::arg("burn_in") = 1000, py::arg("seed") = 1, py::arg("score") = "bdeu",
+        py::arg("ess") = 1.0, py::arg("prior") = nullptr, py::arg("max_parents") = -1,
+        py::arg("reverse_probability") = 0.2, py::arg("thin") = 1,
+        R"(Structure MCMC (add/remove/reverse proposals, uniform structure prior) on data.
+
+The same chain as `fbrl bn mcmc` with the same arguments and seed. data as for bd_score.
+Returns an McmcResult whose edge_probability[parent, child] is the posterior edge probability.
+Releases the GIL.)");
+}
+
+}  // namespace fbrl::python

@@ -1,0 +1,296 @@
+// fbrl.domains: the domains of `fbrl run` through the runner's registry, as environments in the
+// Gymnasium calling convention, with their names and true models.
+#include <cmath>
+#include <sstream>
+
+#include "experiment/registry.hpp"
+#include "fbrl/domains/pomdp_reader.hpp"
+#include "network_view.hpp"
+#include "objects.hpp"
+
+namespace fbrl::python {
+
+experiment::Overrides to_overrides(const py::dict& kwargs) {
+  experiment::Overrides out;
+  for (const auto& [key, value] : kwargs) {
+    std::string name = key.cast<std::string>();
+    for (char& c : name)
+      if (c == '-') c = '_';
+    std::string text;
+    if (py::isinstance<py::bool_>(value)) {
+      text = value.cast<bool>() ? "true" : "false";
+    } else if (py::isinstance<py::int_>(value)) {
+      text = py::str(value).cast<std::string>();
+    } else if (py::isinstance<py::float_>(value)) {
+      text = py::repr(value).cast<std::string>();
+    } else if (py::isinstance<py::str>(value)) {
+      text = value.cast<std::string>();
+    } else if (py::hasattr(value, "__fspath__")) {
+      text = py::module_::import("os").attr("fspath")(value).cast<std::string>();
+    } else {
+      // numpy scalars and other numbers: their Python number.
+      try {
+        const auto obj = py::reinterpret_borrow<py::object>(value);
+        text = py::repr(py::float_(obj)).cast<std::string>();
+        if (py::hasattr(obj, "dtype") &&
+            py::str(obj.attr("dtype").attr("kind")).cast<std::string>() != "f")
+          text = py::str(py::int_(obj)).cast<std::string>();
+      } catch (const py::error_already_set&) {
+        throw InvalidArgument("parameter '" + name + "': cannot use a value of type " +
+                              py::str(value.get_type().attr("__name__")).cast<std::string>());
+      }
+    }
+    out[name] = text;
+  }
+  return out;
+}
+
+void check_groups(const experiment::Overrides& overrides,
+                  std::initializer_list<std::string_view> groups, const std::string& where) {
+  for (const auto& [name, value] : overrides) {
+    const experiment::ParamSpec* s = experiment::find_param(name);
+    if (s == nullptr) throw InvalidArgument("unknown parameter '" + name + "'");
+    bool ok = false;
+    for (auto g : groups) ok = ok || s->group == g;
+    if (s->name == "runs" || s->name == "episodes" || s->name == "seed") ok = false;
+    if (!ok)
+      throw InvalidArgument("parameter '" + name + "' (group " + std::string(s->group) +
+                            ") is not a parameter of " + where);
+  }
+}
+
+namespace {
+
+std::shared_ptr<PyDomain> make_domain(const std::string& name, const py::dict& kwargs) {
+  auto d = std::make_shared<PyDomain>();
+  d->name = name;
+  d->overrides = to_overrides(kwargs);
+  check_groups(d->overrides, {"experiment", "domain"},
+               "a domain (give belief, reinvigoration and planner parameters to "
+               "fbrl.agents.make)");
+  if (experiment::is_model_file(name)) require_file(name);
+  d->params = experiment::resolve_params(name, "random", d->overrides);
+  d->env = experiment::make_environment(name, d->params);
+  if (experiment::is_factored(name)) {
+    d->factored = std::make_shared<const domains::FactoredDomain>(
+        experiment::make_factored_domain(d->params));
+    d->num_observations = d->factored->observation_space.size();
+  } else if (experiment::is_model_file(name)) {
+    domains::PomdpReadOptions options;
+    options.discount = d->params.discount;
+    options.discount_overrides_file = true;
+    d->flat = std::make_shared<const domains::FlatPomdp>(domains::read_pomdp_file(name, options));
+    d->num_observations = d->flat->num_observations();
+  } else {
+    d->num_observations = 0;  // test domains: unknown
+  }
+  return d;
+}
+
+const domains::FactoredDomain& factored(const PyDomain& d) {
+  if (!d.factored) throw InvalidArgument("domain '" + d.name + "' is not a factored domain");
+  return *d.factored;
+}
+
+std::vector<std::pair<std::string, std::vector<std::string>>> variables_of(
+    const bn::FactoredSpace& space) {
+  std::vector<std::pair<std::string, std::vector<std::string>>> out;
+  for (const auto& v : space.variables()) {
+    std::vector<std::string> s;
+    for (int k = 0; k < v.cardinality; ++k) s.push_back(v.state_name(k));
+    out.emplace_back(v.name, std::move(s));
+  }
+  return out;
+}
+
+/// The node space of a domain's 2-slice networks: s (t), s' (t+1, named with a trailing '),
+/// o (t+1).
+bn::FactoredSpace node_space(const domains::FactoredDomain& f) {
+  std::vector<bn::Variable> vars;
+  for (const auto& v : f.state_space.variables()) vars.push_back(v);
+  for (const auto& v : f.state_space.variables())
+    vars.push_back({v.name + "'", v.cardinality, v.states});
+  for (const auto& v : f.observation_space.variables()) vars.push_back(v);
+  return bn::FactoredSpace(std::move(vars));
+}
+
+py::dict info_of(const PyDomain& d, std::int64_t observation) {
+  py::dict info;
+  info["steps"] = d.steps;
+  if (d.factored && observation >= 0) {
+    const auto& space = d.factored->observation_space;
+    py::array_t<int> features(space.num_variables());
+    space.decode(observation, std::span<int>(features.mutable_data(),
+                                             static_cast<std::size_t>(space.num_variables())));
+    info["observation_features"] = features;
+  }
+  return info;
+}
+
+}  // namespace
+
+void register_domains(py::module_& m) {
+  py::class_<PyDomain, std::shared_ptr<PyDomain>>(
+      m, "Domain",
+      R"(A domain of `fbrl run` as an environment (the Gymnasium calling convention, without
+Gymnasium): reset(seed=...) -> (observation, info); step(action) -> (observation, reward,
+terminated, truncated, info). An observation is the flat index of the observation features
+(feature 0 most significant; info['observation_features'] holds the features of a factored
+domain) -- the index agents observe. reset() returns observation None: an episode starts without
+one. An episode is truncated after `horizon` steps. The engine is seeded by reset(seed=s) and
+then carries over between episodes (the first reset without a seed uses seed 0).)")
+      .def_readonly("name", &PyDomain::name, "The registry name or the .pomdp path.")
+      .def_property_readonly("num_actions", [](const PyDomain& d) { return d.env->num_actions(); })
+      .def_property_readonly(
+          "num_observations", [](const PyDomain& d) { return d.num_observations; },
+          "Size of the observation space (0 when unknown: test domains).")
+      .def_property_readonly(
+          "horizon", [](const PyDomain& d) { return d.params.horizon; },
+          "Steps after which an episode is truncated.")
+      .def_property_readonly("discount", [](const PyDomain& d) { return d.env->discount(); })
+      .def_property_readonly(
+          "params",
+          [](const PyDomain& d) {
+            auto j = experiment::to_json(d.params);
+            py::dict out;
+            for (const auto& s : experiment::param_specs()) {
+              if (!experiment::applies_to(s, d.params.domain)) continue;
+              if (s.group != "domain" && s.name != "horizon" && s.name != "discount") continue;
+              out[py::str(std::string(s.name))] =
+                  py::module_::import("json").attr("loads")(j[std::string(s.name)].dump());
+            }
+            return out;
+          },
+          "The resolved domain parameters (and horizon, discount), as `fbrl run` records them.")
+      .def_property_readonly("action_names",
+                             [](const PyDomain& d) {
+                               std::vector<std::string> out;
+                               if (d.factored) return d.factored->action_names;
+                               for (int a = 0; a < d.env->num_actions(); ++a)
+                                 out.push_back(d.flat ? d.flat->action_name(a) : std::to_string(a));
+                               return out;
+                             })
+      .def_property_readonly(
+          "state_variables",
+          [](const PyDomain& d) { return variables_of(factored(d).state_space); },
+          "[(name, [value names])] of the state features (factored domains).")
+      .def_property_readonly(
+          "observation_variables",
+          [](const PyDomain& d) { return variables_of(factored(d).observation_space); },
+          "[(name, [value names])] of the observation features (factored domains).")
+      .def_property_readonly(
+          "state_names",
+          [](const PyDomain& d) {
+            if (!d.flat)
+              throw InvalidArgument("state_names: domain '" + d.name + "' is not a .pomdp file");
+            std::vector<std::string> out;
+            for (int s = 0; s < d.flat->num_states(); ++s) out.push_back(d.flat->state_name(s));
+            return out;
+          })
+      .def_property_readonly("observation_names",
+                             [](const PyDomain& d) {
+                               if (!d.flat)
+                                 throw InvalidArgument("observation_names: domain '" + d.name +
+                                                       "' is not a .pomdp file");
+                               std::vector<std::string> out;
+                               for (int o = 0; o < d.flat->num_observations(); ++o)
+                                 out.push_back(d.flat->observation_name(o));
+                               return out;
+                             })
+      .def(
+          "true_model",
+          [](const PyDomain& d, int action) {
+            const auto& f = factored(d);
+            if (action < 0 || action >= f.num_actions)
+              throw InvalidArgument("action " + std::to_string(action) + " outside [0, " +
+                                    std::to_string(f.num_actions) + ")");
+            return NetworkView{f.name + " / " + f.action_names[static_cast<std::size_t>(action)],
+                               node_space(f), f.true_model[static_cast<std::size_t>(action)]};
+          },
+          py::arg("action"),
+          "The true 2-slice network of `action` (factored domains): inputs s, outputs s' "
+          "(named with a trailing ') and o; its cpt(node) are read-only arrays.")
+      .def(
+          "start_model",
+          [](const PyDomain& d) {
+            const auto& f = factored(d);
+            return NetworkView{f.name + " / start", f.state_space, f.start};
+          },
+          "The start distribution as a static network over the state features.")
+      .def(
+          "transition_matrix",
+          [](const PyDomain& d) {
+            if (!d.flat)
+              throw InvalidArgument("transition_matrix: domain '" + d.name +
+                                    "' is not a .pomdp file");
+            const auto& f = *d.flat;
+            py::array_t<double> t({f.num_actions(), f.num_states(), f.num_states()});
+            auto r = t.mutable_unchecked<3>();
+            for (int a = 0; a < f.num_actions(); ++a)
+              for (int s = 0; s < f.num_states(); ++s)
+                for (int n = 0; n < f.num_states(); ++n)
+                  r(a, s, n) = f.transition_probability(s, a, n);
+            return read_only(t);
+          },
+          "T[a, s, s'] of a .pomdp domain (read-only).")
+      .def(
+          "observation_matrix",
+          [](const PyDomain& d) {
+            if (!d.flat)
+              throw InvalidArgument("observation_matrix: domain '" + d.name +
+                                    "' is not a .pomdp file");
+            const auto& f = *d.flat;
+            py::array_t<double> o({f.num_actions(), f.num_states(), f.num_observations()});
+            auto r = o.mutable_unchecked<3>();
+            for (int a = 0; a < f.num_actions(); ++a)
+              for (int s = 0; s < f.num_states(); ++s)
+                for (int k = 0; k < f.num_observations(); ++k)
+                  r(a, s, k) = f.observation_probability(a, s, k);
+            return read_only(o);
+          },
+          "O[a, s', o] of a .pomdp domain (read-only).")
+      .def(
+          "reset",
+          [](PyDomain& d, std::optional<std::uint64_t> seed, const py::object& options) {
+            (void)options;
+            if (seed) d.rng = bn::Rng(*seed);
+            d.env->reset(d.rng);
+            d.steps = 0;
+            d.started = true;
+            d.done = false;
+            return py::make_tuple(py::none(), info_of(d, -1));
+          },
+          py::kw_only(), py::arg("seed") = py::none(), py::arg("options") = py::none(),
+          "Starts an episode: (None, info). With `seed` the engine is reseeded first.")
+      .def(
+          "step",
+          [](PyDomain& d, int action) {
+            if (!d.started) throw InvalidArgument("step() before reset()");
+            if (d.done) throw InvalidArgument("step() after the episode ended: call reset()");
+            if (action < 0 || action >= d.env->num_actions())
+              throw InvalidArgument("action " + std::to_string(action) + " outside 0.." +
+                                    std::to_string(d.env->num_actions() - 1));
+            const planning::EnvironmentStep s = d.env->step(action, d.rng);
+            ++d.steps;
+            const bool truncated = !s.terminal && d.steps >= d.params.horizon;
+            d.done = s.terminal || truncated;
+            return py::make_tuple(s.observation, s.reward, s.terminal, truncated,
+                                  info_of(d, s.observation));
+          },
+          py::arg("action"), "One real step: (observation, reward, terminated, truncated, info).")
+      .def("__repr__", [](const PyDomain& d) { return "<fbrl.domains.Domain '" + d.name + "'>"; });
+
+  m.def("make", &make_domain, py::arg("name"), py::arg("params"),
+        "Internal: use fbrl.domains.make(name, **params).");
+  m.def(
+      "names",
+      [] {
+        std::vector<std::string> out;
+        for (const auto& e : experiment::domain_entries())
+          if (!e.test_only) out.emplace_back(e.name);
+        return out;
+      },
+      "The built-in domain names (a .pomdp path is accepted too).");
+}
+
+}  // namespace fbrl::python

@@ -1,0 +1,114 @@
+"""fbrl.agents: a Python loop reproduces `fbrl run` bit for bit; the belief is readable."""
+
+import numpy as np
+import pytest
+
+import fbrl
+import fbrl.agents as agents
+import fbrl.domains as domains
+import fbrl.experiments as experiments
+
+# A small experiment of each learning agent: seconds, not minutes.
+DOMAIN = {"tiger_features": 1, "horizon": 10}
+AGENT = {"particles": 40, "simulations": 40}
+SEED = 424242
+
+
+def python_loop(agent_name, runs, episodes, domain="factored-tiger", seed=SEED,
+                domain_params=DOMAIN, agent_params=AGENT):
+    returns = np.zeros((runs, episodes))
+    for r in range(runs):
+        env_seed, agent_seed = experiments.run_seeds(seed, r)
+        env = domains.make(domain, **domain_params)
+        agent = agents.make(agent_name, env, seed=agent_seed, **agent_params)
+        for e in range(episodes):
+            returns[r, e] = agents.run_episode(agent, env, seed=env_seed if e == 0 else None)
+    return returns
+
+
+@pytest.mark.parametrize("agent_name", ["fba-pomcp", "knows-structure", "ba-pomcp", "pomcp"])
+def test_python_loop_equals_fbrl_run(agent_name, cli, tmp_path):
+    runs, episodes = 2, 4
+    out = tmp_path / agent_name
+    cli("run", "--domain", "factored-tiger", "--agent", agent_name, "--runs", runs, "--episodes",
+        episodes, "--seed", SEED, "--tiger-features", 1, "--horizon", 10, "--particles", 40,
+        "--simulations", 40, "--threads", 2, "--quiet", "--out", out)
+    expected = experiments.load(out).returns
+    got = python_loop(agent_name, runs, episodes)
+    assert got.tolist() == expected.tolist()  # bit for bit, not approximately
+
+
+def test_fba_pomcp_with_reinvigoration_equals_fbrl_run(cli, tmp_path):
+    # A threshold that fires often, so reinvigoration (MCMC in parallel chains) is exercised.
+    params = dict(AGENT, threshold=-2.0, mcmc_chains=2, mcmc_burn_in=3)
+    out = tmp_path / "reinvigorate"
+    cli("run", "--domain", "factored-tiger", "--agent", "fba-pomcp", "--runs", 1, "--episodes", 5,
+        "--seed", 7, "--tiger-features", 1, "--horizon", 10, "--particles", 40,
+        "--simulations", 40, "--threshold", -2, "--mcmc-chains", 2, "--mcmc-burn-in", 3,
+        "--quiet", "--out", out)
+    res = experiments.load(out)
+    assert res.reinvigorations.sum() > 0
+    got = python_loop("fba-pomcp", 1, 5, seed=7, agent_params=params)
+    assert got.tolist() == res.returns.tolist()
+
+
+def test_belief_access():
+    env = domains.make("factored-tiger", **DOMAIN)
+    agent = agents.make("fba-pomcp", env, seed=3, **AGENT)
+    assert agent.has_model_belief and agent.num_particles == 40
+    w = agent.weights()
+    assert w.shape == (40,) and abs(w.sum() - 1.0) < 1e-12
+    agents.run_episode(agent, env, seed=1)
+    listen = env.action_names.index("listen")
+    edges = agent.edge_probabilities(listen)
+    n = len(env.state_variables)
+    m = len(env.observation_variables)
+    assert edges.shape == (2 * n + m, 2 * n + m)
+    assert np.all((edges >= 0) & (edges <= 1 + 1e-12))
+    # the weighted fraction of particles with each edge, computed here from their graphs
+    w = agent.weights()
+    obs_output = n  # output index of the observation node
+    manual = np.zeros(2 * n + m)
+    for i in range(agent.num_particles):
+        for p in agent.particle_graphs(i)[listen].parents(obs_output):
+            manual[p] += w[i]
+    np.testing.assert_allclose(edges[:, 2 * n], manual, rtol=0, atol=1e-12)
+    parents, cpt = agent.expected_cpt(0, listen, 2 * n)
+    assert cpt.shape[:-1] == tuple(2 for _ in parents)
+    np.testing.assert_allclose(cpt.sum(axis=-1), 1.0, atol=1e-12)
+    parents2, counts = agent.counts(0, listen, 2 * n)
+    assert parents2 == parents and np.all(counts >= 0)
+    np.testing.assert_allclose(cpt, counts / counts.sum(axis=-1, keepdims=True))
+    with pytest.raises(ValueError, match="particle 40 outside"):
+        agent.particle_graphs(40)
+    pomcp = agents.make("pomcp", env, seed=1, **AGENT)
+    with pytest.raises(ValueError, match="has no factored model belief"):
+        pomcp.weights()
+
+
+def test_reading_the_belief_first_changes_nothing():
+    def returns(peek):
+        env = domains.make("factored-tiger", **DOMAIN)
+        agent = agents.make("fba-pomcp", env, seed=11, **AGENT)
+        if peek:
+            agent.weights()
+        return [agents.run_episode(agent, env, seed=2 if e == 0 else None) for e in range(3)]
+
+    assert returns(True) == returns(False)
+
+
+def test_bad_agent_arguments():
+    env = domains.make("factored-tiger", **DOMAIN)
+    with pytest.raises(ValueError, match="unknown agent 'nosuch'"):
+        agents.make("nosuch", env)
+    with pytest.raises(ValueError, match="is not a parameter of an agent"):
+        agents.make("fba-pomcp", env, tiger_features=3)
+    with pytest.raises(ValueError, match="--particles"):
+        agents.make("fba-pomcp", env, particles=0)
+    agent = agents.make("pomcp", env, seed=1, **AGENT)
+    with pytest.raises(ValueError, match="action 5 outside"):
+        agent.observe(5, 0, 0.0, False)
+    with pytest.raises(ValueError, match="observation 99 outside"):
+        agent.observe(0, 99, 0.0, False)
+    with pytest.raises(TypeError):
+        agents.make("pomcp", "factored-tiger")

@@ -1,0 +1,175 @@
+"""fbrl.bn against the C++ command line (`fbrl bn sample|score|mcmc`) on the same data."""
+
+import csv
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+
+import fbrl
+import fbrl.bn as bn
+
+
+@pytest.fixture(scope="module")
+def asia(asia_path):
+    return bn.read_bif(asia_path)
+
+
+def csv_to_array(text, net):
+    rows = list(csv.reader(io.StringIO(text)))
+    header, body = rows[0], rows[1:]
+    assert header == net.variables
+    states = net.states
+    return np.array([[states[j].index(v) for j, v in enumerate(r)] for r in body], dtype=np.int32)
+
+
+def test_network_names_and_cpts(asia):
+    assert asia.variables == ["asia", "tub", "smoke", "lung", "bronc", "either", "xray", "dysp"]
+    assert asia.states[0] == ["yes", "no"]
+    either = asia.index("either")
+    assert asia.parents(either) == [asia.index("tub"), asia.index("lung")]
+    cpt = asia.cpt("either")
+    assert cpt.shape == (2, 2, 2)
+    # axes follow parents(): tub then lung; either = yes whenever tub or lung is yes
+    assert cpt[0, 1, 0] == 1.0 and cpt[1, 0, 0] == 1.0 and cpt[1, 1, 0] == 0.0
+    np.testing.assert_allclose(cpt.sum(axis=-1), 1.0, rtol=0, atol=1e-12)
+    assert not cpt.flags.writeable
+    with pytest.raises(ValueError):
+        cpt[0, 0, 0] = 0.5
+
+
+def test_sample_equals_cli(asia, asia_path, cli):
+    data = asia.sample(300, seed=7)
+    assert data.shape == (300, 8) and np.issubdtype(data.dtype, np.integer)
+    out = cli("bn", "sample", "--network", asia_path, "--rows", 300, "--seed", 7).stdout
+    np.testing.assert_array_equal(data, csv_to_array(out, asia))
+    np.testing.assert_array_equal(data, asia.sample(300, seed=7))  # same seed, same rows
+    assert not np.array_equal(data, asia.sample(300, seed=8))
+
+
+def same_double(a, b):
+    return abs(a - b) <= 2 * math.ulp(b)
+
+
+def write_csv(path, data, net):
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(net.variables)
+        for r in data:
+            w.writerow([net.states[j][v] for j, v in enumerate(r)])
+
+
+@pytest.mark.parametrize("score,ess", [("bdeu", 1.0), ("bdeu", 10.0), ("k2", 1.0), ("bde", 5.0)])
+def test_bd_score_equals_cli(asia, asia_path, cli, tmp_path, score, ess):
+    data = asia.sample(500, seed=3)
+    csv_path = tmp_path / "asia.csv"
+    write_csv(csv_path, data, asia)
+    parents = {"tub": ["asia"], "lung": ["smoke"], "either": ["tub", "lung"], "dysp": ["bronc"],
+               "xray": ["either", "smoke"]}
+    structure = tmp_path / "structure.txt"
+    structure.write_text("".join(f"{c}: {' '.join(p)}\n" for c, p in parents.items()))
+    args = ["bn", "score", "--data", csv_path, "--structure", structure, "--score", score,
+            "--ess", ess, "--json"]
+    if score == "bde":
+        args += ["--prior", asia_path]
+    expected = json.loads(cli(*args).stdout)
+    prior = asia if score == "bde" else None
+    for source in (str(csv_path), csv_path, data):  # CSV path (str, PathLike) and numpy array
+        total, families = bn.bd_score(source, parents, score=score, ess=ess,
+                                      prior=prior if prior is not None or source is not data else asia)
+        # The same C++ computation on the same counts. The CLI prints JSON numbers with
+        # nlohmann's shortest-digits algorithm, which is not always round-trip exact (we saw
+        # -101.02883122413792 printed as -101.0288312241379, one ulp off), so the printed value
+        # is compared to within 2 ulp, not bit for bit.
+        assert same_double(total, expected["score"])
+        for f, v in zip(families.tolist(), asia.variables):
+            assert same_double(f, expected["families"][v]), v
+        assert total == sum(families.tolist())
+
+
+def test_bd_score_structure_forms_agree(asia):
+    data = asia.sample(200, seed=1)
+    by_name = bn.bd_score(data, {"lung": ["smoke"]}, prior=asia).total
+    by_index = bn.bd_score(data, {3: [2]}, prior=asia).total
+    lists = [[], [], [], [2], [], [], [], []]
+    assert by_name == by_index == bn.bd_score(data, lists, prior=asia).total
+    # the network itself as the structure
+    assert bn.bd_score(data, asia, prior=asia).total == bn.bd_score(data, asia.structure,
+                                                                     prior=asia).total
+
+
+def test_structure_mcmc_equals_cli(asia, tmp_path, cli):
+    data = asia.sample(400, seed=11)
+    csv_path = tmp_path / "asia.csv"
+    write_csv(csv_path, data, asia)
+    res = bn.structure_mcmc(data, iterations=2000, burn_in=200, seed=5, prior=asia)
+    out = json.loads(cli("bn", "mcmc", "--data", csv_path, "--iterations", 2000, "--burn-in", 200,
+                         "--seed", 5, "--json").stdout)
+    assert res.edge_probability.shape == (8, 8)
+    names = asia.variables
+    for e in out["edges"]:
+        assert same_double(res.edge_probability[names.index(e["from"]), names.index(e["to"])],
+                           e["probability"])
+    assert same_double(res.acceptance_rate, out["acceptance_rate"])
+    assert same_double(res.best_score, out["best"]["score"])
+    assert np.all(np.diag(res.edge_probability) == 0.0)
+
+
+def test_bif_round_trip(asia, tmp_path):
+    path = tmp_path / "copy.bif"
+    bn.write_bif(asia, str(path))
+    back = bn.read_bif(str(path))
+    assert back.variables == asia.variables and back.states == asia.states
+    for v in asia.variables:
+        assert back.parents(v) == asia.parents(v)
+        np.testing.assert_array_equal(back.cpt(v), asia.cpt(v))
+    assert bn.parse_bif(asia.to_bif()).variables == asia.variables
+
+
+def test_structure_edits_and_proposals():
+    s = bn.Structure([2, 2], [2, 2, 3])  # 2 inputs, 3 outputs (nodes 2, 3, 4)
+    s.apply(bn.Edit("add", 0, 0))
+    s.apply(bn.Edit("add", 2, 1))  # output 0 -> output 1
+    assert s.parents(1) == [2] and s.num_edges == 2
+    assert s.edges() == [(0, 0), (2, 1)]
+    cyc = bn.Edit("add", 3, 0)  # output 1 -> output 0 closes a cycle
+    assert not s.can_apply(cyc)
+    with pytest.raises(fbrl.InvalidArgumentError):
+        s.apply(cyc)
+    assert s.parents(0) == [0]  # unchanged
+    prior = bn.StructurePrior(2, 3)
+    rng = bn.Rng(1)
+    for _ in range(20):
+        p = bn.propose_toggle(s, prior, rng)
+        assert p.edit.kind in ("add", "remove")
+        if p.legal:
+            t = s.copy()
+            t.apply(p.edit)
+            assert t.num_edges == s.num_edges + (1 if p.edit.kind == "add" else -1)
+
+
+def test_bad_input_raises_with_message(asia, tmp_path):
+    with pytest.raises(FileNotFoundError, match="cannot open file '/nonexistent.bif'"):
+        bn.read_bif("/nonexistent.bif")
+    with pytest.raises(fbrl.Error):
+        bn.read_bif("/nonexistent.bif")
+    bad = tmp_path / "bad.bif"
+    bad.write_text("variable x { type discrete [ 2 ] { a, b }; }\nprobability ( y ) { table 1; }\n")
+    with pytest.raises(fbrl.ParseError, match="bad.bif:2"):
+        bn.read_bif(str(bad))
+    data = asia.sample(10, seed=1)
+    data[4, 2] = 5
+    with pytest.raises(ValueError, match=r"row 4, column 2 \('smoke'\): value 5 outside \[0, 2\)"):
+        bn.bd_score(data, {}, prior=asia)
+    with pytest.raises(ValueError, match="unknown score 'bogus'"):
+        bn.bd_score(asia.sample(5, seed=1), {}, score="bogus")
+    with pytest.raises(ValueError, match="2-D array"):
+        bn.bd_score(np.zeros(5, dtype=int), {})
+    with pytest.raises(ValueError, match="needs a prior network"):
+        bn.bd_score(asia.sample(5, seed=1), {}, score="bde")
+    with pytest.raises(ValueError):
+        bn.bd_score(asia.sample(5, seed=1), {"nosuch": []}, prior=asia)
+    with pytest.raises(ValueError, match="data: expected integers, got an array of dtype float64"):
+        bn.bd_score(np.zeros((3, 2)) + 0.5, {})  # floats are not silently truncated
