@@ -1,6 +1,7 @@
 // Micro-benchmarks of the bn hot paths.
 //   BM_BDFamilyScoreHeldCounts   BD family score from counts already held (8 configs x 2 values)
 //   BM_FreshLocalScore           a local score counted afresh from 1000 rows (37 columns)
+//   BM_BDScoreAlarmSized         a whole structure's BD score on 1000 x 37 rows (fresh scorer)
 //   BM_SampleDbnStep             sampling all output nodes of a DBN step (per node: items/s)
 #include <benchmark/benchmark.h>
 
@@ -83,6 +84,30 @@ static void BM_FreshLocalScore(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_FreshLocalScore)->Arg(0)->Arg(1)->Arg(2)->Arg(3);
+
+// A whole BD score as one call of fbrl.bn.bd_score does it: a fresh BDScore on 1000 x 37 rows
+// (alarm-sized) and the families of a structure where node i has parents i+1..i+3.
+// bench/python/bd_score_overhead.py times the Python call on the same data and structure.
+static void BM_BDScoreAlarmSized(benchmark::State& state) {
+  const Dataset data = alarm_like_data(1000);
+  const auto cards = data.space.cardinalities();
+  TwoSliceStructure s({}, std::vector<int>(cards.begin(), cards.end()));
+  for (int i = 0; i < 37; ++i) {
+    std::vector<int> ps;
+    for (int k = 1; k <= 3 && i + k < 37; ++k) ps.push_back(i + k);
+    s.set_parents(i, ps);
+  }
+  double total = 0.0;
+  for (auto _ : state) {
+    BDScore score(data, PriorCounts::bdeu(1.0));
+    const auto families = score.families(s);
+    total = 0.0;
+    for (double f : families) total += f;
+    benchmark::DoNotOptimize(total);
+  }
+  state.counters["total"] = total;
+}
+BENCHMARK(BM_BDScoreAlarmSized);
 
 // A DBN step: 8 binary inputs, 8 binary outputs each with 3 parents (2 inputs, 1 output).
 static void BM_SampleDbnStep(benchmark::State& state) {
