@@ -18,8 +18,8 @@ import fbrl
 from fbrl import agents, domains, experiments
 
 DOMAIN = dict(tiger_features=2)
-AGENT = dict(particles=100, simulations=300)
-RUNS, EPISODES = 8, 40
+AGENT = dict(particles=100, simulations=200)
+RUNS, EPISODES = 6, 30
 
 
 def main(out_dir: str) -> None:

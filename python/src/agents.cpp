@@ -107,8 +107,8 @@ void register_agents(py::module_& m) {
 act() -> action; observe(action, observation, reward, terminal); end_episode(). The agent's
 engine is seeded once (fbrl.agents.make(..., seed=...)) and used by every call, as the runner
 does. act, observe and end_episode release the GIL.)")
-      .def_readonly("name", &PyAgent::name)
-      .def_readonly("domain", &PyAgent::domain)
+      .def_readonly("name", &PyAgent::name, "The registry name.")
+      .def_readonly("domain", &PyAgent::domain, "The domain it was made for.")
       .def_property_readonly(
           "params",
           [](const PyAgent& a) {
@@ -161,8 +161,9 @@ does. act, observe and end_episode release the GIL.)")
           "has_model_belief", [](const PyAgent& a) { return a.factored != nullptr; },
           "True for the factored Bayes-adaptive agents (fba-pomcp, no-reinvigoration, "
           "knows-structure), whose belief the methods below read.")
-      .def_property_readonly("num_particles",
-                             [](PyAgent& a) { return factored(a).belief().filter().size(); })
+      .def_property_readonly(
+          "num_particles", [](PyAgent& a) { return factored(a).belief().filter().size(); },
+          "Particles of the belief.")
       .def(
           "weights",
           [](PyAgent& a) {

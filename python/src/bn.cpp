@@ -170,7 +170,7 @@ void register_bn(py::module_& m) {
   py::class_<bn::Rng>(m, "Rng",
                       "The engine of fbrl's random draws (xoshiro256++), seeded "
                       "explicitly. Passed to the proposals below.")
-      .def(py::init<std::uint64_t>(), py::arg("seed"))
+      .def(py::init<std::uint64_t>(), py::arg("seed"), "An engine seeded with `seed`.")
       .def("uniform", &bn::Rng::uniform, "A uniform double in [0, 1).")
       .def("below", &bn::Rng::below, py::arg("n"), "A uniform integer in [0, n).");
 
@@ -180,10 +180,13 @@ void register_bn(py::module_& m) {
       .def(py::init([](const std::string& kind, int parent, int child) {
              return bn::EdgeEdit{parse_kind(kind), parent, child};
            }),
-           py::arg("kind"), py::arg("parent"), py::arg("child"))
-      .def_property_readonly("kind", [](const bn::EdgeEdit& e) { return kind_name(e.kind); })
-      .def_readonly("parent", &bn::EdgeEdit::parent)
-      .def_readonly("child", &bn::EdgeEdit::child)
+           py::arg("kind"), py::arg("parent"), py::arg("child"),
+           "Edit('add'|'remove'|'reverse', parent node, child output).")
+      .def_property_readonly(
+          "kind", [](const bn::EdgeEdit& e) { return kind_name(e.kind); },
+          "'add', 'remove' or 'reverse'.")
+      .def_readonly("parent", &bn::EdgeEdit::parent, "The parent, a node id.")
+      .def_readonly("child", &bn::EdgeEdit::child, "The child, an output index.")
       .def("__eq__", [](const bn::EdgeEdit& a, const bn::EdgeEdit& b) { return a == b; })
       .def("__repr__", [](const bn::EdgeEdit& e) {
         return "Edit('" + std::string(kind_name(e.kind)) + "', " + std::to_string(e.parent) + ", " +
@@ -198,10 +201,10 @@ void register_bn(py::module_& m) {
       .def(py::init<std::vector<int>, std::vector<int>>(), py::arg("input_cardinalities"),
            py::arg("output_cardinalities"),
            "An edgeless structure on nodes of these cardinalities.")
-      .def_property_readonly("num_inputs", &TwoSliceStructure::num_inputs)
-      .def_property_readonly("num_outputs", &TwoSliceStructure::num_outputs)
-      .def_property_readonly("num_nodes", &TwoSliceStructure::num_nodes)
-      .def_property_readonly("num_edges", &TwoSliceStructure::num_edges)
+      .def_property_readonly("num_inputs", &TwoSliceStructure::num_inputs, "Input nodes (I).")
+      .def_property_readonly("num_outputs", &TwoSliceStructure::num_outputs, "Output nodes (O).")
+      .def_property_readonly("num_nodes", &TwoSliceStructure::num_nodes, "I + O.")
+      .def_property_readonly("num_edges", &TwoSliceStructure::num_edges, "Edges in all.")
       .def_property_readonly(
           "cardinalities",
           [](const TwoSliceStructure& s) {
@@ -229,7 +232,8 @@ void register_bn(py::module_& m) {
           "Every edge as (parent node, child output), by child then parent.")
       .def("set_parents", &TwoSliceStructure::set_parents, py::arg("output"), py::arg("parents"),
            "Replaces the parents of `output` (InvalidArgumentError on a bad id or a cycle).")
-      .def("has_edge", &TwoSliceStructure::has_edge, py::arg("parent"), py::arg("output"))
+      .def("has_edge", &TwoSliceStructure::has_edge, py::arg("parent"), py::arg("output"),
+           "Is node `parent` a parent of output `output`?")
       .def("creates_cycle", &TwoSliceStructure::creates_cycle, py::arg("parent"), py::arg("output"),
            "Would adding parent -> output close a cycle?")
       .def(
@@ -238,7 +242,8 @@ void register_bn(py::module_& m) {
           py::arg("edit"), "Is `edit` legal here (edge present/absent as needed, no cycle)?")
       .def("apply", &bn::apply_edit, py::arg("edit"),
            "Applies `edit` in place (InvalidArgumentError, unchanged, when it is not legal).")
-      .def("copy", [](const TwoSliceStructure& s) { return s; })
+      .def(
+          "copy", [](const TwoSliceStructure& s) { return s; }, "An independent copy.")
       .def("__eq__",
            [](const TwoSliceStructure& a, const TwoSliceStructure& b) {
              return a.cardinalities().size() == b.cardinalities().size() &&
@@ -257,13 +262,17 @@ void register_bn(py::module_& m) {
       "A prior over structures: an independent probability per edge (0 forbidden, 1 required, "
       "else a candidate) and an optional in-degree bound.")
       .def(py::init<int, int, double, bool>(), py::arg("num_inputs"), py::arg("num_outputs"),
-           py::arg("edge_probability") = 0.5, py::arg("allow_intra_slice") = true)
+           py::arg("edge_probability") = 0.5, py::arg("allow_intra_slice") = true,
+           "Every input -> output edge (and output -> output when allow_intra_slice) gets "
+           "`edge_probability`; self-loops are impossible.")
       .def("edge_probability", &bn::StructurePrior::edge_probability, py::arg("parent"),
-           py::arg("child"))
+           py::arg("child"), "Prior probability of parent node -> child output.")
       .def("set_edge_probability", &bn::StructurePrior::set_edge_probability, py::arg("parent"),
-           py::arg("child"), py::arg("p"))
-      .def("set_max_in_degree", &bn::StructurePrior::set_max_in_degree, py::arg("k"))
-      .def("admits", &bn::StructurePrior::admits, py::arg("structure"))
+           py::arg("child"), py::arg("p"), "Sets it (0: forbidden, 1: required).")
+      .def("set_max_in_degree", &bn::StructurePrior::set_max_in_degree, py::arg("k"),
+           "At most k parents per output.")
+      .def("admits", &bn::StructurePrior::admits, py::arg("structure"),
+           "Required edges present, no forbidden edge, in-degree bound respected?")
       .def("log_prior", &bn::StructurePrior::log_prior, py::arg("structure"),
            "log P(structure) up to a constant (-inf when not admitted).")
       .def(
@@ -278,9 +287,10 @@ void register_bn(py::module_& m) {
   py::class_<bn::Proposal>(m, "Proposal",
                            "A proposed edit, whether it is legal, and its log proposal ratio "
                            "log q(G | G') - log q(G' | G).")
-      .def_readonly("edit", &bn::Proposal::edit)
-      .def_readonly("legal", &bn::Proposal::legal)
-      .def_readonly("log_proposal_ratio", &bn::Proposal::log_proposal_ratio);
+      .def_readonly("edit", &bn::Proposal::edit, "The proposed Edit.")
+      .def_readonly("legal", &bn::Proposal::legal, "False when nothing could be proposed.")
+      .def_readonly("log_proposal_ratio", &bn::Proposal::log_proposal_ratio,
+                    "log q(G | G') - log q(G' | G).");
   m.def("propose_toggle", &bn::propose_toggle, py::arg("structure"), py::arg("prior"),
         py::arg("rng"), "Toggles a uniformly drawn candidate edge of `prior`.");
   m.def("propose_reverse", &bn::propose_reverse, py::arg("structure"), py::arg("prior"),
@@ -317,7 +327,7 @@ void register_bn(py::module_& m) {
       .def_readonly("total", &ScoreResult::total, "log P(data | structure), the sum of families.")
       .def_readonly("families", &ScoreResult::families,
                     "Per variable: the log marginal likelihood of its family.")
-      .def_readonly("variables", &ScoreResult::variables)
+      .def_readonly("variables", &ScoreResult::variables, "The variables of `families`.")
       .def("__iter__",
            [](const ScoreResult& r) { return py::iter(py::make_tuple(r.total, r.families)); })
       .def("__repr__", [](const ScoreResult& r) {
@@ -342,9 +352,9 @@ The same computation as `fbrl bn score`. Releases the GIL.)");
       .def_readonly("best", &McmcResult::best, "The structure of highest log posterior seen.")
       .def_readonly("best_log_posterior", &McmcResult::best_log_posterior)
       .def_readonly("best_score", &McmcResult::best_score, "BD score of `best`.")
-      .def_readonly("acceptance_rate", &McmcResult::acceptance_rate)
-      .def_readonly("samples", &McmcResult::samples)
-      .def_readonly("variables", &McmcResult::variables);
+      .def_readonly("acceptance_rate", &McmcResult::acceptance_rate, "Accepted / proposed.")
+      .def_readonly("samples", &McmcResult::samples, "States recorded.")
+      .def_readonly("variables", &McmcResult::variables, "The variables, in matrix order.");
   m.def("structure_mcmc", &structure_mcmc, py::arg("data"), py::arg("iterations") = 10000,
         py::arg("burn_in") = 1000, py::arg("seed") = 1, py::arg("score") = "bdeu",
         py::arg("ess") = 1.0, py::arg("prior") = nullptr, py::arg("max_parents") = -1,

@@ -140,14 +140,16 @@ domain) -- the index agents observe. reset() returns observation None: an episod
 one. An episode is truncated after `horizon` steps. The engine is seeded by reset(seed=s) and
 then carries over between episodes (the first reset without a seed uses seed 0).)")
       .def_readonly("name", &PyDomain::name, "The registry name or the .pomdp path.")
-      .def_property_readonly("num_actions", [](const PyDomain& d) { return d.env->num_actions(); })
+      .def_property_readonly(
+          "num_actions", [](const PyDomain& d) { return d.env->num_actions(); }, "Actions.")
       .def_property_readonly(
           "num_observations", [](const PyDomain& d) { return d.num_observations; },
           "Size of the observation space (0 when unknown: test domains).")
       .def_property_readonly(
           "horizon", [](const PyDomain& d) { return d.params.horizon; },
           "Steps after which an episode is truncated.")
-      .def_property_readonly("discount", [](const PyDomain& d) { return d.env->discount(); })
+      .def_property_readonly(
+          "discount", [](const PyDomain& d) { return d.env->discount(); }, "The discount gamma.")
       .def_property_readonly(
           "params",
           [](const PyDomain& d) {
@@ -162,14 +164,16 @@ then carries over between episodes (the first reset without a seed uses seed 0).
             return out;
           },
           "The resolved domain parameters (and horizon, discount), as `fbrl run` records them.")
-      .def_property_readonly("action_names",
-                             [](const PyDomain& d) {
-                               std::vector<std::string> out;
-                               if (d.factored) return d.factored->action_names;
-                               for (int a = 0; a < d.env->num_actions(); ++a)
-                                 out.push_back(d.flat ? d.flat->action_name(a) : std::to_string(a));
-                               return out;
-                             })
+      .def_property_readonly(
+          "action_names",
+          [](const PyDomain& d) {
+            std::vector<std::string> out;
+            if (d.factored) return d.factored->action_names;
+            for (int a = 0; a < d.env->num_actions(); ++a)
+              out.push_back(d.flat ? d.flat->action_name(a) : std::to_string(a));
+            return out;
+          },
+          "The actions' names.")
       .def_property_readonly(
           "state_variables",
           [](const PyDomain& d) { return variables_of(factored(d).state_space); },
@@ -186,17 +190,20 @@ then carries over between episodes (the first reset without a seed uses seed 0).
             std::vector<std::string> out;
             for (int s = 0; s < d.flat->num_states(); ++s) out.push_back(d.flat->state_name(s));
             return out;
-          })
-      .def_property_readonly("observation_names",
-                             [](const PyDomain& d) {
-                               if (!d.flat)
-                                 throw InvalidArgument("observation_names: domain '" + d.name +
-                                                       "' is not a .pomdp file");
-                               std::vector<std::string> out;
-                               for (int o = 0; o < d.flat->num_observations(); ++o)
-                                 out.push_back(d.flat->observation_name(o));
-                               return out;
-                             })
+          },
+          "The states' names (.pomdp domains).")
+      .def_property_readonly(
+          "observation_names",
+          [](const PyDomain& d) {
+            if (!d.flat)
+              throw InvalidArgument("observation_names: domain '" + d.name +
+                                    "' is not a .pomdp file");
+            std::vector<std::string> out;
+            for (int o = 0; o < d.flat->num_observations(); ++o)
+              out.push_back(d.flat->observation_name(o));
+            return out;
+          },
+          "The observations' names (.pomdp domains).")
       .def(
           "true_model",
           [](const PyDomain& d, int action) {

@@ -39,7 +39,7 @@ void register_network(py::module_& m) {
       "inputs; a domain's transition network per action has the state features at t as inputs "
       "(no CPT) and the features at t+1 and the observation features as outputs. Nodes are "
       "addressed by index or name.")
-      .def_readonly("name", &NetworkView::name)
+      .def_readonly("name", &NetworkView::name, "The network's name.")
       .def_property_readonly(
           "variables",
           [](const NetworkView& n) {
@@ -60,15 +60,18 @@ void register_network(py::module_& m) {
             return out;
           },
           "State names of every node (\"0\", \"1\", ... when unnamed).")
-      .def_property_readonly("cardinalities",
-                             [](const NetworkView& n) {
-                               return std::vector<int>(n.nodes.cardinalities().begin(),
-                                                       n.nodes.cardinalities().end());
-                             })
       .def_property_readonly(
-          "num_inputs", [](const NetworkView& n) { return n.network.structure().num_inputs(); })
+          "cardinalities",
+          [](const NetworkView& n) {
+            return std::vector<int>(n.nodes.cardinalities().begin(), n.nodes.cardinalities().end());
+          },
+          "Cardinality of every node.")
       .def_property_readonly(
-          "num_outputs", [](const NetworkView& n) { return n.network.structure().num_outputs(); })
+          "num_inputs", [](const NetworkView& n) { return n.network.structure().num_inputs(); },
+          "Input nodes (no CPT): 0 for a static network.")
+      .def_property_readonly(
+          "num_outputs", [](const NetworkView& n) { return n.network.structure().num_outputs(); },
+          "Nodes with a CPT.")
       .def_property_readonly(
           "structure", [](const NetworkView& n) { return n.network.structure(); },
           "A copy of the structure.")
