@@ -7,7 +7,7 @@ back: the configuration and a runs x episodes numpy array of returns. ``plot(fol
 learning curves with matplotlib.
 """
 
-import json
+import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
@@ -40,7 +40,8 @@ class Results:
 
     ``returns[run, episode]`` and ``steps``, ``seconds_per_step``, ``reinvigorations``,
     ``belief_failures`` of the same shape; ``runs`` holds the run indices of the rows (the
-    finished runs, ascending). ``config`` is config.json; ``params`` its ``experiment`` object.
+    finished runs, ascending). ``config`` is config.json; ``params`` its ``experiment`` object;
+    ``problems`` the run files that were left out, with the reason.
     """
 
     folder: str
@@ -52,6 +53,7 @@ class Results:
     reinvigorations: np.ndarray
     belief_failures: np.ndarray
     params: dict = field(default_factory=dict)
+    problems: list = field(default_factory=list)
 
     @property
     def label(self) -> str:
@@ -126,56 +128,20 @@ def _t_quantile_975(dof: int) -> float:
 
 
 def load(folder) -> Results:
-    """Reads an experiment folder written by ``fbrl run`` or :func:`run`.
+    """Reads an experiment folder written by ``fbrl run`` or :func:`run`, with the runner's own
+    readers (the checks ``--resume`` makes).
 
-    Every finished run under ``folder/runs/`` becomes a row (ascending run index). Raises
-    fbrl.FileNotFoundError when the folder holds no config.json, and fbrl.ParseError for a run
-    file that does not parse or whose episodes are not 0, 1, ... in order.
+    Every finished run under ``folder/runs/`` becomes a row (ascending run index); a run file
+    that does not parse or does not match the configuration is left out and named in
+    ``problems`` (the runner would compute that run again). Raises fbrl.FileNotFoundError when
+    the folder holds no config.json and fbrl.ParseError when config.json is malformed.
     """
-    from . import FileNotFoundError as _Missing, ParseError
-
-    folder = os.fspath(folder)
-    config_path = os.path.join(folder, "config.json")
-    if not os.path.isfile(config_path):
-        raise _Missing(f"cannot open file '{config_path}'")
-    with open(config_path, encoding="utf-8") as f:
-        config = json.load(f)
-    params = config.get("experiment", {})
-    episodes = int(params.get("episodes", 0))
-    runs_dir = os.path.join(folder, "runs")
-    files = sorted(n for n in os.listdir(runs_dir) if n.startswith("run-") and n.endswith(".jsonl")) \
-        if os.path.isdir(runs_dir) else []
-    rows = {k: [] for k in ("return", "steps", "seconds_per_step", "reinvigorations",
-                            "belief_failures")}
-    run_ids = []
-    for name in files:
-        path = os.path.join(runs_dir, name)
-        with open(path, encoding="utf-8") as f:
-            lines = [ln for ln in f.read().splitlines() if ln.strip()]
-        if len(lines) != episodes:
-            raise ParseError(f"{path}:0: {len(lines)} episodes, expected {episodes}")
-        per = {k: [] for k in rows}
-        for i, line in enumerate(lines):
-            try:
-                e = json.loads(line)
-            except json.JSONDecodeError as err:
-                raise ParseError(f"{path}:{i + 1}: {err}") from None
-            if e.get("episode") != i:
-                raise ParseError(f"{path}:{i + 1}: episode {e.get('episode')}, expected {i}")
-            for k in per:
-                per[k].append(e[k])
-        run_ids.append(int(json.loads(lines[0])["run"]) if lines else int(name[4:-6]))
-        for k in rows:
-            rows[k].append(per[k])
-
-    def arr(key, dtype):
-        return np.array(rows[key], dtype=dtype).reshape(len(run_ids), episodes)
-
-    return Results(folder=folder, config=config, runs=np.array(run_ids, dtype=np.int64),
-                   returns=arr("return", np.float64), steps=arr("steps", np.int64),
-                   seconds_per_step=arr("seconds_per_step", np.float64),
-                   reinvigorations=arr("reinvigorations", np.int64),
-                   belief_failures=arr("belief_failures", np.int64), params=params)
+    d = _core.load(os.fspath(folder))
+    return Results(folder=os.fspath(folder), config=d["config"], runs=d["runs"],
+                   returns=d["returns"], steps=d["steps"],
+                   seconds_per_step=d["seconds_per_step"],
+                   reinvigorations=d["reinvigorations"], belief_failures=d["belief_failures"],
+                   params=d["config"].get("experiment", {}), problems=list(d["problems"]))
 
 
 def plot(folders, ax=None, labels=None, window: int = 1, band: bool = True, output=None):
@@ -201,8 +167,7 @@ def plot(folders, ax=None, labels=None, window: int = 1, band: bool = True, outp
         if window > 1 and r.shape[1] >= window:
             kernel = np.ones(window) / window
             r = np.array([np.convolve(row, kernel, mode="valid") for row in r])
-        smoothed = Results(res.folder, res.config, res.runs, r, res.steps, res.seconds_per_step,
-                           res.reinvigorations, res.belief_failures, res.params)
+        smoothed = dataclasses.replace(res, returns=r)
         mean, low, high = smoothed.mean_curve()
         x = np.arange(len(mean)) + (window if window > 1 and r.shape[1] != res.returns.shape[1]
                                     else 1)

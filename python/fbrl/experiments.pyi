@@ -23,6 +23,7 @@ class Results:
     reinvigorations: npt.NDArray[np.int64]
     belief_failures: npt.NDArray[np.int64]
     params: dict[str, Any]
+    problems: list[str]
     @property
     def label(self) -> str: ...
     def mean_curve(

@@ -199,11 +199,9 @@ does. act, observe and end_episode release the GIL.)")
           "expected_cpt",
           [](PyAgent& a, std::int64_t i, int action, int node) {
             auto [parents, counts] = particle_counts(a, i, action, node);
-            auto r = counts.mutable_unchecked();
             const py::ssize_t k = counts.shape(counts.ndim() - 1);
             double* d = counts.mutable_data();
             const py::ssize_t rows = counts.size() / k;
-            (void)r;
             for (py::ssize_t row = 0; row < rows; ++row) {
               double total = 0.0;
               for (py::ssize_t v = 0; v < k; ++v) total += d[row * k + v];

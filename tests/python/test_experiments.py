@@ -64,3 +64,15 @@ def test_run_seeds_are_the_runners():
     assert len(a) == 2 and a[0] != a[1]
     with pytest.raises(ValueError):
         experiments.run_seeds(1, -1)
+
+
+def test_load_leaves_out_a_broken_run_file(tmp_path):
+    out = tmp_path / "broken"
+    experiments.run("tiger", "random", 3, 2, out, progress=False)
+    (out / "runs" / "run-000001.jsonl").write_text("{not json\n")
+    res = experiments.load(out)
+    assert res.runs.tolist() == [0, 2] and res.returns.shape == (2, 2)
+    assert len(res.problems) == 1 and "run-000001.jsonl" in res.problems[0]
+    (out / "config.json").write_text("[]")
+    with pytest.raises(fbrl.ParseError, match="config.json:0: not a JSON object"):
+        experiments.load(out)
