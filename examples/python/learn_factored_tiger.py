@@ -8,7 +8,8 @@ probability of every possible parent of the observation node after listening.
 
     PYTHONPATH=build/release/python python3 examples/python/learn_factored_tiger.py [OUT_DIR]
 
-Takes about a minute on one core (OUT_DIR defaults to ./factored-tiger-example).
+Takes about ten seconds on two cores (OUT_DIR defaults to ./factored-tiger-example); raise
+RUNS, EPISODES and the simulations for a clearer picture.
 """
 
 import os
