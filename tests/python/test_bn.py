@@ -173,3 +173,21 @@ def test_bad_input_raises_with_message(asia, tmp_path):
         bn.bd_score(asia.sample(5, seed=1), {"nosuch": []}, prior=asia)
     with pytest.raises(ValueError, match="data: expected integers, got an array of dtype float64"):
         bn.bd_score(np.zeros((3, 2)) + 0.5, {})  # floats are not silently truncated
+
+
+def test_numpy_arrays_in_and_out(asia):
+    data = asia.sample(200, seed=4)
+    assert data.dtype == np.int32 and data.flags.c_contiguous
+    original = data.copy()
+    ref = bn.bd_score(data, asia, prior=asia).total
+    # any integer dtype and layout is accepted and gives the same score; the input is not changed
+    for variant in (data.astype(np.int64), data.astype(np.uint8), np.asfortranarray(data),
+                    data.tolist()):
+        assert bn.bd_score(variant, asia, prior=asia).total == ref
+    np.testing.assert_array_equal(data, original)
+    # families come back as a float64 array, one per variable, that the caller owns
+    fam = bn.bd_score(data, asia, prior=asia).families
+    assert fam.dtype == np.float64 and fam.shape == (8,) and fam.flags.writeable
+    # structure MCMC's matrix is indexed [parent, child] by the data's columns
+    res = bn.structure_mcmc(data, iterations=100, burn_in=0, seed=1, prior=asia)
+    assert res.variables == asia.variables and res.edge_probability.shape == (8, 8)
