@@ -145,18 +145,6 @@ struct ExecutionFlags {
   }
 };
 
-// `word` as one shell word: unchanged when it is made of safe characters, else single-quoted.
-std::string shell_word(const std::string& word) {
-  const bool safe = !word.empty() && std::all_of(word.begin(), word.end(), [](char c) {
-    return std::isalnum(static_cast<unsigned char>(c)) != 0 ||
-           (c != '\0' && std::strchr("-_./,:=+@", c) != nullptr);
-  });
-  if (safe) return word;
-  std::string quoted = "'";
-  for (char c : word) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return quoted + "'";
-}
-
 // What an incomplete batch says before it exits.
 void report_stop(const ex::BatchOutcome& outcome, const std::string& resume_hint) {
   if (outcome.interrupted) {
@@ -230,20 +218,16 @@ struct MergeCommand {
 
   void add_to(CLI::App& app) {
     auto* sub = app.add_subcommand("merge", "Join the shards of one experiment into one folder");
-    sub->add_option("inputs", inputs, "experiment folders (shards) to join")->required();
-    sub->add_option("--out", out, "output folder (must not hold an experiment yet)")->required();
+    sub->add_option("inputs", inputs, "the folders of shards 1/N .. N/N, each complete")
+        ->required();
+    sub->add_option("--out", out, "output folder (empty, or an earlier merge of the same shards)")
+        ->required();
     sub->callback([this] { execute(); });
   }
 
   void execute() {
     std::vector<fs::path> dirs(inputs.begin(), inputs.end());
     const ex::ExperimentOutcome e = ex::merge_experiments(dirs, out);
-    if (!e.complete())
-      std::fprintf(stderr,
-                   "fbrl: warning: %lld of %lld runs are missing; finish them with fbrl run "
-                   "--resume --out %s\n",
-                   static_cast<long long>(e.runs_in_shard - e.runs_finished),
-                   static_cast<long long>(e.runs_in_shard), out.c_str());
     std::printf("%s\n", e.closing_line.c_str());
   }
 };
@@ -289,6 +273,8 @@ struct ReproduceCommand {
   std::string agents;
   std::int64_t moving_average = 0;
   bool resume = true;
+  bool slurm = false;
+  ex::SlurmOptions slurm_options;
   ParamFlags params;
   ExecutionFlags execution;
 
@@ -310,7 +296,80 @@ struct ReproduceCommand {
                   "continue in --out (reproduce always does: finished runs are kept and skipped)");
     params.add_to(sub);
     execution.add_to(sub);
+    const char* g = "Slurm (with --slurm)";
+    sub->add_flag("--slurm", slurm,
+                  "submit to Slurm instead of running: a job array (task i runs --shard i/N) and "
+                  "a job after it that merges the shards and draws the figure")
+        ->group(g);
+    sub->add_option("--array-size", slurm_options.array_size,
+                    "N, the array tasks and shards (default: the most runs of an experiment)")
+        ->group(g);
+    sub->add_option("--partition", slurm_options.partition, "sbatch --partition")->group(g);
+    sub->add_option("--time", slurm_options.time, "sbatch --time of each job (e.g. 24:00:00)")
+        ->group(g);
+    sub->add_option("--cpus-per-task", slurm_options.cpus_per_task,
+                    "sbatch --cpus-per-task; each task runs that many threads (default 1)")
+        ->group(g);
+    sub->add_option("--mem", slurm_options.mem, "sbatch --mem of each job (e.g. 4G)")->group(g);
+    sub->add_option("--sbatch", slurm_options.sbatch, "the sbatch command (default sbatch)")
+        ->group(g);
     sub->callback([this] { execute(); });
+  }
+
+  // `fbrl reproduce` with the arguments that select the experiments (for hints and job scripts).
+  std::string selection(const ex::ReproduceOptions& options) const {
+    std::string words = "--figure " + figure + " --preset " + preset + " --out " +
+                        ex::shell_word(options.out.string());
+    if (!domains.empty()) words += " --domains " + ex::shell_word(domains);
+    if (!agents.empty()) words += " --agents " + ex::shell_word(agents);
+    for (const auto& [name, value] : options.overrides) {
+      const ex::ParamSpec* spec = ex::find_param(name);
+      words +=
+          " " + (spec != nullptr ? ex::flag_of(*spec) : "--" + name) + " " + ex::shell_word(value);
+    }
+    if (moving_average > 0) words += " --moving-average " + std::to_string(moving_average);
+    return words;
+  }
+
+  void submit(ex::ReproduceOptions options) {
+    if (!execution.shard.empty())
+      throw InvalidArgument(
+          "--slurm: the array chooses the shards; "
+          "do not pass --shard");
+    if (execution.threads != 0 || execution.run_limit != 0)
+      throw InvalidArgument(
+          "--slurm: use --cpus-per-task instead of --threads; --run-limit does "
+          "not apply");
+    options.shard.reset();
+    options.out = fs::absolute(options.out).lexically_normal();
+    slurm_options.reproduce_arguments = selection(options);
+    const ex::SlurmSubmission s = ex::submit_to_slurm(options, slurm_options);
+    std::printf("fbrl: wrote %s and %s\n", s.array_script.string().c_str(),
+                s.merge_script.string().c_str());
+    std::string watch = s.merge_job;
+    if (!s.array_job.empty()) {
+      std::printf("fbrl: submitted array job %s: %zu of %lld shards (tasks %s)\n",
+                  s.array_job.c_str(), s.pending.size(), static_cast<long long>(s.shards),
+                  s.array.c_str());
+      std::printf(
+          "fbrl: submitted merge job %s: after every task of %s succeeded, it merges the "
+          "shards and draws %s\n",
+          s.merge_job.c_str(), s.array_job.c_str(),
+          (options.out / ("figure" + figure + ".png")).string().c_str());
+      watch = s.array_job + "," + s.merge_job;
+    } else {
+      std::printf(
+          "fbrl: every one of the %lld shards is complete; submitted merge job %s: it "
+          "merges them and draws %s\n",
+          static_cast<long long>(s.shards), s.merge_job.c_str(),
+          (options.out / ("figure" + figure + ".png")).string().c_str());
+    }
+    std::printf("fbrl: watch with: squeue -j %s   (finished: sacct -j %s)\n", watch.c_str(),
+                watch.c_str());
+    std::printf(
+        "fbrl: logs in %s; if a task fails, run the same fbrl reproduce --slurm again: it "
+        "resubmits the incomplete shards and the merge\n",
+        (s.array_script.parent_path() / "logs").string().c_str());
   }
 
   void execute() {
@@ -322,21 +381,15 @@ struct ReproduceCommand {
     options.overrides = params.collect();
     options.domains = split_list(domains);
     options.agents = split_list(agents);
+    options.moving_average = moving_average;
+    if (slurm) return submit(std::move(options));
     options.shard = execution.shard_option();
     options.execution = execution.options();
-    options.moving_average = moving_average;
     const ex::ReproduceOutcome outcome = ex::reproduce(options);
     for (const auto& e : outcome.batch.experiments) std::printf("%s\n", e.closing_line.c_str());
     std::fflush(stdout);
     // The command that continues this one: the same figure, selection and overrides.
-    std::string hint = "fbrl reproduce --figure " + figure + " --preset " + preset + " --out " +
-                       shell_word(options.out.string());
-    if (!domains.empty()) hint += " --domains " + shell_word(domains);
-    if (!agents.empty()) hint += " --agents " + shell_word(agents);
-    for (const auto& [name, value] : options.overrides) {
-      const ex::ParamSpec* spec = ex::find_param(name);
-      hint += " " + (spec != nullptr ? ex::flag_of(*spec) : "--" + name) + " " + shell_word(value);
-    }
+    std::string hint = "fbrl reproduce " + selection(options);
     if (options.shard) hint += " --shard " + options.shard->text();
     report_stop(outcome.batch, hint);
     if (outcome.plot) {

@@ -11,8 +11,9 @@ packages=(
   gnuplot-nox
 )
 if [[ "${1:-}" == "--dev" ]]; then
-  # Tools of the CI: formatting check and the clang build of the fuzzers.
-  packages+=(clang clang-format libclang-rt-14-dev)
+  # Tools of the CI: formatting check, the clang build of the fuzzers, and Slurm with munge for
+  # the test cluster of tests/slurm (no service is started or configured by installing them).
+  packages+=(clang clang-format libclang-rt-14-dev slurm-wlm munge)
 fi
 
 missing=()

@@ -12,6 +12,10 @@ add_subdirectory(domains)
 add_subdirectory(planning)
 if(FBRL_BUILD_APPS)
   add_subdirectory(apps)
+  # Real Slurm; not under sanitizers (the jobs would be slow, the code is tested above).
+  if(NOT FBRL_SANITIZE)
+    add_subdirectory(slurm)
+  endif()
 endif()
 
 # The outside consumer project, built against an installed copy of fbrl in a temporary prefix.

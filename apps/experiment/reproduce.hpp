@@ -36,6 +36,41 @@ struct ReproduceOutcome {
   std::optional<PlotOutcome> plot;  ///< unless sharded, interrupted or limited
 };
 
+/// What `fbrl reproduce --slurm` submits (see submit_to_slurm).
+struct SlurmOptions {
+  std::int64_t array_size = 0;    ///< N array tasks = N shards; 0: the most runs of an experiment
+  std::string partition;          ///< sbatch --partition (empty: the cluster's default)
+  std::string time;               ///< sbatch --time of each task and of the merge job
+  std::string mem;                ///< sbatch --mem of each task and of the merge job
+  int cpus_per_task = 1;          ///< sbatch --cpus-per-task; each task runs that many threads
+  std::string sbatch = "sbatch";  ///< the sbatch command (a path, for tests)
+  fs::path fbrl;                  ///< the fbrl executable the jobs run (empty: this one)
+  /// The arguments that select the experiments, as shell words after `fbrl reproduce`: figure,
+  /// preset, --out (absolute), --domains, --agents, parameter overrides.
+  std::string reproduce_arguments;
+};
+
+struct SlurmSubmission {
+  fs::path array_script;              ///< OUT/slurm/array.sh
+  fs::path merge_script;              ///< OUT/slurm/merge.sh
+  std::int64_t shards = 0;            ///< N
+  std::vector<std::int64_t> pending;  ///< the shards submitted (those not complete on disk)
+  std::string array;                  ///< pending as sbatch --array ranges, e.g. "1-3,5"
+  std::string array_job;              ///< its job id, empty when every shard was complete
+  std::string merge_job;
+};
+
+/// Writes OUT/slurm/array.sh (array task i runs `fbrl reproduce ... --shard i/N`) and
+/// OUT/slurm/merge.sh (`fbrl merge` of every experiment's shards, then `fbrl plot`), then submits
+/// the array for the shards that are not complete on disk and the merge job after it
+/// (--dependency=afterok). Throws fbrl::InvalidArgument for bad options and fbrl::Error when
+/// sbatch fails.
+[[nodiscard]] SlurmSubmission submit_to_slurm(const ReproduceOptions& options,
+                                              const SlurmOptions& slurm);
+
+/// `word` as one shell word: unchanged when it is made of safe characters, else single-quoted.
+[[nodiscard]] std::string shell_word(const std::string& word);
+
 /// The experiment folder of (domain, agent) under `out`, for a shard or the whole.
 [[nodiscard]] fs::path experiment_folder(const fs::path& out, const std::string& domain,
                                          const std::string& agent,

@@ -508,24 +508,77 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
     if (!diff.empty())
       throw InvalidArgument("merge: '" + inputs[0].string() + "' and '" + inputs[k].string() +
                             "' hold different experiments, parameter " + diff);
+    // Runs of two builds may differ in more than their parameters say.
     if (configs[k].json.value("git_revision", "") != first.json.value("git_revision", ""))
-      warn("'" + inputs[k].string() + "' was made by fbrl " +
-           configs[k].json.value("git_revision", "?") + ", '" + inputs[0].string() + "' by " +
-           first.json.value("git_revision", "?"));
+      throw InvalidArgument("merge: '" + inputs[k].string() + "' was made by fbrl " +
+                            configs[k].json.value("git_revision", "?") + ", '" +
+                            inputs[0].string() + "' by " + first.json.value("git_revision", "?") +
+                            ": shards of different revisions are not merged");
   }
+  // The inputs must be every shard i/N, i = 1..N, of one split, each once.
+  const std::int64_t count = first.shard.count;
+  std::vector<std::size_t> shard_input(static_cast<std::size_t>(count) + 1, inputs.size());
+  for (std::size_t k = 0; k < inputs.size(); ++k) {
+    const Shard& s = configs[k].shard;
+    if (s.count != count)
+      throw InvalidArgument("merge: '" + inputs[0].string() + "' is shard " + first.shard.text() +
+                            " but '" + inputs[k].string() + "' is shard " + s.text() +
+                            ": the inputs must be the shards of one split");
+    auto& owner_of_index = shard_input[static_cast<std::size_t>(s.index)];
+    if (owner_of_index != inputs.size())
+      throw InvalidArgument("merge: '" + inputs[owner_of_index].string() + "' and '" +
+                            inputs[k].string() + "' are both shard " + s.text());
+    owner_of_index = k;
+  }
+  std::string missing_shards;
+  int missing_count = 0;
+  for (std::int64_t i = 1; i <= count; ++i)
+    if (shard_input[static_cast<std::size_t>(i)] == inputs.size()) {
+      missing_shards += (missing_shards.empty() ? "" : ", ") + Shard{i, count}.text();
+      ++missing_count;
+    }
+  if (missing_count > 0)
+    throw InvalidArgument("merge: " +
+                          (missing_count == 1 ? "shard " + missing_shards + " is"
+                                              : "shards " + missing_shards + " are") +
+                          " missing from the inputs");
   const auto out_key = fs::weakly_canonical(out);
   for (const auto& dir : inputs)
     if (fs::weakly_canonical(dir) == out_key)
       throw InvalidArgument("merge: --out '" + out.string() + "' is one of the inputs");
-  if (holds_experiment(out))
-    throw InvalidArgument("merge: the output folder '" + out.string() +
-                          "' already holds an experiment");
+  // A folder holding this very experiment, whole (an earlier merge), is merged into again: the
+  // result is the same files. Anything else there is refused.
+  if (holds_experiment(out)) {
+    bool same = false;
+    if (fs::exists(out / "config.json")) {
+      const StoredConfig there = read_config(out);
+      same = there.shard == Shard{} &&
+             first_difference(first.json["experiment"], there.json["experiment"],
+                              default_experiment(first.json["experiment"]))
+                 .empty();
+    }
+    if (!same)
+      throw InvalidArgument("merge: the output folder '" + out.string() +
+                            "' already holds another experiment");
+  }
   const Params& params = first.params;
   RunMap runs;
   std::map<std::int64_t, std::size_t> owner;
   for (std::size_t k = 0; k < inputs.size(); ++k) {
     LoadedRuns loaded = load_runs(inputs[k], params);
     if (!loaded.problems.empty()) throw InvalidArgument("merge: " + loaded.problems.front());
+    const Shard& s = configs[k].shard;
+    std::string missing_runs;
+    std::int64_t missing = 0;
+    for (std::int64_t r = 0; r < params.runs; ++r)
+      if (s.contains(r) && loaded.runs.count(r) == 0) {
+        if (++missing <= 10) missing_runs += (missing_runs.empty() ? "" : ", ") + std::to_string(r);
+      }
+    if (missing > 0)
+      throw InvalidArgument("merge: shard " + s.text() + " ('" + inputs[k].string() +
+                            "') is incomplete: " + std::to_string(missing) +
+                            " of its runs missing (run " + missing_runs +
+                            (missing > 10 ? ", ..." : "") + "); resume it first");
     for (auto& [index, run] : loaded.runs) {
       auto [it, fresh] = owner.emplace(index, k);
       if (!fresh)
@@ -539,7 +592,8 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
   nlohmann::ordered_json execution;
   execution["command"] = "merge";
   nlohmann::ordered_json from = nlohmann::ordered_json::array();
-  for (const auto& dir : inputs) from.push_back(dir.string());
+  for (std::int64_t i = 1; i <= count; ++i)  // in shard order: the same files for any input order
+    from.push_back(inputs[shard_input[static_cast<std::size_t>(i)]].string());
   execution["merged_from"] = from;
   for (const auto& [index, run] : runs)
     write_file_atomically(run_file(out, index), run_to_jsonl(params, run), true);

@@ -178,6 +178,90 @@ TEST(ExperimentCli, ReproduceHintRepeatsTheSelectionAndOverrides) {
   EXPECT_TRUE(fs::exists(fs::path(out) / "figureselftest.png")) << r.err;
 }
 
+// `reproduce --slurm` with a stand-in for sbatch that records its arguments and prints job ids;
+// the scripts it writes are then run here the way Slurm would run them (the real cluster is
+// tests/slurm).
+TEST(ExperimentCli, ReproduceSlurmWritesAndSubmitsTheArrayAndTheMerge) {
+  TempDir tmp;
+  const fs::path sbatch = tmp / "sbatch";
+  std::ofstream(sbatch) << "#!/bin/bash\n"
+                           "n=$(( $(cat \"$0.count\" 2>/dev/null || echo 100) + 1 ))\n"
+                           "echo $n > \"$0.count\"\n"
+                           "echo \"$*\" >> \"$0.log\"\n"
+                           "echo \"$n;testcluster\"\n";
+  fs::permissions(sbatch, fs::perms::owner_all);
+  const fs::path out = tmp / "fig";
+  const std::vector<std::string> submit = {
+      "reproduce",  "--slurm", "--figure", "selftest",   "--agents",     "random,bayes-coin",
+      "--episodes", "4",       "--out",    out.string(), "--array-size", "3",
+      "--time",     "1:00:00", "--mem",    "1G",         "--sbatch",     sbatch.string()};
+  Result r = fbrl(submit, tmp.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("submitted array job 101: 3 of 3 shards (tasks 1-3)"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("submitted merge job 102"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("squeue -j 101,102"), std::string::npos) << r.out;
+  const fs::path array = out / "slurm" / "array.sh";
+  const fs::path merge = out / "slurm" / "merge.sh";
+  EXPECT_EQ(slurp(tmp / "sbatch.log"),
+            "--parsable --array=1-3 " + array.string() +
+                "\n--parsable --dependency=afterok:101 --kill-on-invalid-dep=yes " +
+                merge.string() + "\n");
+  const std::string script = slurp(array);
+  EXPECT_NE(script.find("#SBATCH --time=1:00:00\n"), std::string::npos) << script;
+  EXPECT_NE(script.find("#SBATCH --mem=1G\n"), std::string::npos) << script;
+  EXPECT_NE(script.find("--shard \"${SLURM_ARRAY_TASK_ID}/3\""), std::string::npos) << script;
+  EXPECT_NE(script.find("--episodes 4"), std::string::npos) << script;
+
+  // Tasks 1 and 3 run; the resubmission then asks for task 2 only.
+  for (int task : {1, 3}) {
+    const std::string run = "cd " + tmp.path().string() +
+                            " && SLURM_ARRAY_TASK_ID=" + std::to_string(task) +
+                            " SLURM_CPUS_PER_TASK=1 bash " + array.string() + " >/dev/null 2>&1";
+    ASSERT_EQ(std::system(run.c_str()), 0) << run;
+  }
+  EXPECT_NE(std::system(("bash " + merge.string() + " >/dev/null 2>&1").c_str()), 0)
+      << "the merge must refuse the missing shard 2/3";
+  r = fbrl(submit, tmp.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("submitted array job 103: 1 of 3 shards (tasks 2)"), std::string::npos)
+      << r.out;
+  const std::string task2 = "SLURM_ARRAY_TASK_ID=2 bash " + array.string() + " >/dev/null 2>&1";
+  ASSERT_EQ(std::system(task2.c_str()), 0);
+  ASSERT_EQ(std::system(("bash " + merge.string() + " >/dev/null 2>&1").c_str()), 0);
+  EXPECT_TRUE(fs::exists(out / "figureselftest.png"));
+  // The same as one local run.
+  r = fbrl({"reproduce", "--figure", "selftest", "--agents", "random,bayes-coin", "--episodes", "4",
+            "--quiet", "--out", (tmp / "local").string()},
+           tmp.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const char* agent : {"random", "bayes-coin"}) {
+    const fs::path a = tmp / "local" / "coin" / agent;
+    const fs::path b = out / "coin" / agent;
+    EXPECT_EQ(without_timing(slurp(a / "episodes.jsonl")),
+              without_timing(slurp(b / "episodes.jsonl")));
+    EXPECT_EQ(slurp(a / "summary.csv"), slurp(b / "summary.csv"));
+  }
+  // Everything complete: only a merge job.
+  r = fbrl(submit, tmp.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("every one of the 3 shards is complete; submitted merge job 105"),
+            std::string::npos)
+      << r.out;
+  // Bad Slurm options are refused before anything is submitted.
+  std::vector<std::string> bad = submit;
+  bad.insert(bad.end(), {"--shard", "1/2"});
+  r = fbrl(bad, tmp.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--shard"), std::string::npos) << r.err;
+  bad = submit;
+  bad.insert(bad.end(), {"--cpus-per-task", "0"});
+  r = fbrl(bad, tmp.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--cpus-per-task"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(tmp / "sbatch.count"), "105\n");
+}
+
 TEST(ExperimentCli, SigintKeepsFinishedRunsAndResumes) {
   TempDir tmp;
   const fs::path out = tmp / "long";

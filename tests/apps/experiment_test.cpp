@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "experiment/params.hpp"
@@ -381,18 +382,28 @@ TEST(ExperimentRunner, MergeRefusesDuplicatesAndDifferentExperiments) {
   TempDir tmp;
   const Params p = coin(4, 2);
   (void)run_experiments({spec_of(p, tmp / "s1", {1, 2})}, quiet());
+  (void)run_experiments({spec_of(p, tmp / "s2", {2, 2})}, quiet());
   (void)run_experiments({spec_of(p, tmp / "whole")}, quiet());
   expect_invalid(
       [&] {
         (void)merge_experiments({tmp / "s1", tmp / "whole"}, tmp / "m1");
       },
-      "run 0 is in both");
+      "the shards of one split");
+  expect_invalid(
+      [&] {
+        (void)merge_experiments({tmp / "s1", tmp / "s1"}, tmp / "m1");
+      },
+      "are both shard 1/2");
   Params other = p;
   other.seed += 1;
-  (void)run_experiments({spec_of(other, tmp / "s2", {2, 2})}, quiet());
-  expect_invalid([&] { (void)merge_experiments({tmp / "s1", tmp / "s2"}, tmp / "m2"); }, "'seed'");
-  expect_invalid([&] { (void)merge_experiments({tmp / "s1"}, tmp / "whole"); },
-                 "already holds an experiment");
+  (void)run_experiments({spec_of(other, tmp / "o2", {2, 2})}, quiet());
+  (void)run_experiments({spec_of(other, tmp / "other")}, quiet());
+  expect_invalid([&] { (void)merge_experiments({tmp / "s1", tmp / "o2"}, tmp / "m2"); }, "'seed'");
+  expect_invalid(
+      [&] {
+        (void)merge_experiments({tmp / "s1", tmp / "s2"}, tmp / "other");
+      },
+      "already holds another experiment");
   expect_invalid(
       [&] {
         (void)merge_experiments({tmp / "s1", tmp / "nothing"}, tmp / "m3");
@@ -400,6 +411,62 @@ TEST(ExperimentRunner, MergeRefusesDuplicatesAndDifferentExperiments) {
       "not an experiment folder");
   EXPECT_FALSE(fs::exists(tmp / "m1"));
   EXPECT_FALSE(fs::exists(tmp / "m2"));
+  EXPECT_FALSE(fs::exists(tmp / "m3"));
+}
+
+TEST(ExperimentRunner, MergeRefusesAMissingOrIncompleteShardNamingIt) {
+  TempDir tmp;
+  const Params p = coin(7, 2);
+  for (std::int64_t i = 1; i <= 3; ++i)
+    (void)run_experiments({spec_of(p, tmp / ("s" + std::to_string(i)), {i, 3})}, quiet());
+  expect_invalid(
+      [&] {
+        (void)merge_experiments({tmp / "s1", tmp / "s3"}, tmp / "m");
+      },
+      "shard 2/3 is missing");
+  expect_invalid([&] { (void)merge_experiments({tmp / "s2"}, tmp / "m"); },
+                 "shards 1/3, 3/3 are missing");
+  fs::remove(run_file(tmp / "s2", 4));  // shard 2/3 holds runs 1 and 4
+  expect_invalid(
+      [&] {
+        (void)merge_experiments({tmp / "s1", tmp / "s2", tmp / "s3"}, tmp / "m");
+      },
+      "shard 2/3 ('" + (tmp / "s2").string() + "') is incomplete: 1 of its runs missing (run 4)");
+  EXPECT_FALSE(fs::exists(tmp / "m"));
+}
+
+TEST(ExperimentRunner, MergeRefusesShardsOfAnotherRevision) {
+  TempDir tmp;
+  const Params p = coin(4, 2);
+  (void)run_experiments({spec_of(p, tmp / "s1", {1, 2})}, quiet());
+  (void)run_experiments({spec_of(p, tmp / "s2", {2, 2})}, quiet());
+  auto config = nlohmann::ordered_json::parse(slurp(tmp / "s2" / "config.json"));
+  config["git_revision"] = "0000000-elsewhere";
+  std::ofstream(tmp / "s2" / "config.json") << config.dump(2) << "\n";
+  expect_invalid(
+      [&] {
+        (void)merge_experiments({tmp / "s1", tmp / "s2"}, tmp / "m");
+      },
+      "0000000-elsewhere");
+  EXPECT_FALSE(fs::exists(tmp / "m"));
+}
+
+TEST(ExperimentRunner, MergingAgainGivesTheSameFiles) {
+  TempDir tmp;
+  const Params p = coin(5, 3);
+  (void)run_experiments({spec_of(p, tmp / "s1", {1, 2})}, quiet());
+  (void)run_experiments({spec_of(p, tmp / "s2", {2, 2})}, quiet());
+  (void)merge_experiments({tmp / "s1", tmp / "s2"}, tmp / "m");
+  std::map<std::string, std::string> first;
+  for (const auto& e : fs::recursive_directory_iterator(tmp / "m"))
+    if (e.is_regular_file()) first[fs::relative(e.path(), tmp / "m").string()] = slurp(e.path());
+  EXPECT_EQ(first.size(), 3u + 5u);  // config, episodes, summary, 5 runs
+  const ExperimentOutcome again = merge_experiments({tmp / "s2", tmp / "s1"}, tmp / "m");
+  EXPECT_TRUE(again.complete());
+  std::map<std::string, std::string> second;
+  for (const auto& e : fs::recursive_directory_iterator(tmp / "m"))
+    if (e.is_regular_file()) second[fs::relative(e.path(), tmp / "m").string()] = slurp(e.path());
+  EXPECT_EQ(first, second);  // byte for byte, config.json included
 }
 
 TEST(ExperimentRunner, ResumeAfterLosingTheLastRunGivesTheSameFiles) {
