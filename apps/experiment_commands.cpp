@@ -275,6 +275,7 @@ struct ReproduceCommand {
   bool resume = true;
   bool slurm = false;
   ex::SlurmOptions slurm_options;
+  std::vector<CLI::Option*> slurm_flags;  ///< those that need --slurm
   ParamFlags params;
   ExecutionFlags execution;
 
@@ -301,18 +302,16 @@ struct ReproduceCommand {
                   "submit to Slurm instead of running: a job array (task i runs --shard i/N) and "
                   "a job after it that merges the shards and draws the figure")
         ->group(g);
-    sub->add_option("--array-size", slurm_options.array_size,
-                    "N, the array tasks and shards (default: the most runs of an experiment)")
-        ->group(g);
-    sub->add_option("--partition", slurm_options.partition, "sbatch --partition")->group(g);
-    sub->add_option("--time", slurm_options.time, "sbatch --time of each job (e.g. 24:00:00)")
-        ->group(g);
-    sub->add_option("--cpus-per-task", slurm_options.cpus_per_task,
-                    "sbatch --cpus-per-task; each task runs that many threads (default 1)")
-        ->group(g);
-    sub->add_option("--mem", slurm_options.mem, "sbatch --mem of each job (e.g. 4G)")->group(g);
-    sub->add_option("--sbatch", slurm_options.sbatch, "the sbatch command (default sbatch)")
-        ->group(g);
+    slurm_flags = {
+        sub->add_option("--array-size", slurm_options.array_size,
+                        "N, the array tasks and shards (default: the most runs of an experiment)"),
+        sub->add_option("--partition", slurm_options.partition, "sbatch --partition"),
+        sub->add_option("--time", slurm_options.time, "sbatch --time of each job (e.g. 24:00:00)"),
+        sub->add_option("--cpus-per-task", slurm_options.cpus_per_task,
+                        "sbatch --cpus-per-task; each task runs that many threads (default 1)"),
+        sub->add_option("--mem", slurm_options.mem, "sbatch --mem of each job (e.g. 4G)"),
+        sub->add_option("--sbatch", slurm_options.sbatch, "the sbatch command (default sbatch)")};
+    for (auto* flag : slurm_flags) flag->group(g);
     sub->callback([this] { execute(); });
   }
 
@@ -333,13 +332,10 @@ struct ReproduceCommand {
 
   void submit(ex::ReproduceOptions options) {
     if (!execution.shard.empty())
-      throw InvalidArgument(
-          "--slurm: the array chooses the shards; "
-          "do not pass --shard");
+      throw InvalidArgument("--slurm: the array chooses the shards; do not pass --shard");
     if (execution.threads != 0 || execution.run_limit != 0)
       throw InvalidArgument(
-          "--slurm: use --cpus-per-task instead of --threads; --run-limit does "
-          "not apply");
+          "--slurm: use --cpus-per-task instead of --threads; --run-limit does not apply");
     options.shard.reset();
     options.out = fs::absolute(options.out).lexically_normal();
     slurm_options.reproduce_arguments = selection(options);
@@ -383,6 +379,8 @@ struct ReproduceCommand {
     options.agents = split_list(agents);
     options.moving_average = moving_average;
     if (slurm) return submit(std::move(options));
+    for (const auto* flag : slurm_flags)
+      if (flag->count() > 0) throw InvalidArgument(flag->get_name() + " needs --slurm");
     options.shard = execution.shard_option();
     options.execution = execution.options();
     const ex::ReproduceOutcome outcome = ex::reproduce(options);

@@ -115,6 +115,7 @@ TEST(ExperimentCli, BadInputIsOneLineAndExitTwoBeforeAnyWork) {
       {"merge", (tmp / "nothing").string(), "--out", out},
       {"plot", (tmp / "nothing").string(), "--out", (tmp / "x.png").string()},
       {"reproduce", "--figure", "7", "--out", out},
+      {"reproduce", "--figure", "selftest", "--partition", "short", "--out", out},
   };
   for (const auto& args : cases) {
     std::string shown;

@@ -136,8 +136,8 @@ case "$case_name" in
   scancel_resume)
     # Kill one task of a 2-task array after its first finished run, resubmit, compare.
     # Runs of about a second each, so that one can be cut in the middle.
-    exp=(--figure 1 --preset quick --domains gridworld --agents fba-pomcp --runs 6 --episodes 16
-      --simulations 200 --particles 100)
+    exp=(--figure 1 --preset quick --domains gridworld --agents fba-pomcp --runs 6 --episodes 10
+      --simulations 150 --particles 100)
     "$FBRL" reproduce "${exp[@]}" --out "$work/local" --threads "$(nproc)" --quiet >/dev/null
     submit "${exp[@]}" --out "$work/cluster" --array-size 2
     first_array=$array_job
