@@ -226,7 +226,7 @@ SlurmSubmission submit_to_slurm(const ReproduceOptions& options, const SlurmOpti
            "resubmitted\n# subset of the tasks (--array=2,4) keeps the same shards.\n";
   array += "set -euo pipefail\n";
   array += "exec " + exe + " reproduce " + slurm.reproduce_arguments +
-           " --threads \"${SLURM_CPUS_PER_TASK:-1}\" --quiet --shard \"${SLURM_ARRAY_TASK_ID}/" +
+           " --threads \"${SLURM_CPUS_PER_TASK:-1}\" --shard \"${SLURM_ARRAY_TASK_ID}/" +
            std::to_string(n) + "\"\n";
 
   sub.merge_script = dir / "merge.sh";
