@@ -99,6 +99,11 @@ munged --force --key-file="$dir/munge/munge.key" --socket="$dir/munge/munge.sock
 record_pidfile "$dir/run/munged.pid"
 
 port=${FBRL_SLURM_PORT:-16817}
+if command -v ss >/dev/null 2>&1 &&
+  [[ -n "$(ss -Hltn "( sport = :$port or sport = :$((port + 1)) )" 2>/dev/null)" ]]; then
+  echo "slurm test: port $port or $((port + 1)) is in use; choose others with FBRL_SLURM_PORT" >&2
+  exit 1
+fi
 node=fbrltest
 cpus=$(nproc)
 mem_mb=$(awk '/^MemTotal:/ { print int($2 / 1024 * 0.9) }' /proc/meminfo)
