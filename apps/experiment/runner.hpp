@@ -98,8 +98,8 @@ BatchOutcome run_experiments(std::vector<ExperimentSpec> specs, const ExecutionO
 /// Joins the shards 1/N .. N/N of one experiment into `out` and writes the same files as an
 /// unsharded run. Refused (fbrl::InvalidArgument naming the shard or folder): a shard missing or
 /// given twice, shards of different splits, a shard with runs missing, inputs that differ in a
-/// parameter or in the git revision that made them, a run in two inputs. `out` may hold an earlier
-/// merge of the same experiment (merging again writes the same files), nothing else.
+/// parameter or in the git revision that made them, a run in two inputs. `out` may hold the same
+/// experiment whole, e.g. an earlier merge (merging again writes the same files), nothing else.
 [[nodiscard]] ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs,
                                                   const fs::path& out);
 
