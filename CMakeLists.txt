@@ -23,6 +23,7 @@ endif()
 
 find_package(Eigen3 3.4 REQUIRED CONFIG)
 find_package(Boost 1.74 REQUIRED CONFIG)
+find_package(pugixml 1.13 REQUIRED CONFIG)
 if(FBRL_WITH_TBB)
   find_package(TBB REQUIRED CONFIG)
 endif()

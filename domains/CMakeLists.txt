@@ -10,4 +10,7 @@ fbrl_add_module(domains
     src/simulator.cpp
     src/flat_pomdp.cpp
     src/pomdp_reader.cpp
-  DEPENDS fbrl::bn)
+    src/pomdpx_reader.cpp
+    src/pomdpx_writer.cpp
+  DEPENDS fbrl::bn
+  PRIVATE_DEPENDS pugixml::pugixml)

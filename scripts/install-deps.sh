@@ -7,7 +7,7 @@ packages=(
   cmake ninja-build g++ git
   libeigen3-dev libboost-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev nlohmann-json3-dev
+  libcli11-dev nlohmann-json3-dev libpugixml-dev
   gnuplot-nox
 )
 if [[ "${1:-}" == "--dev" ]]; then

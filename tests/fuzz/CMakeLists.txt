@@ -93,3 +93,4 @@ fbrl_add_fuzzer(fuzz_structure SOURCE fuzz_structure.cpp CORPUS corpus_structure
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_pomdp.cpp)
   fbrl_add_fuzzer(fuzz_pomdp SOURCE fuzz_pomdp.cpp CORPUS corpus_pomdp MODULES domains)
 endif()
+fbrl_add_fuzzer(fuzz_pomdpx SOURCE fuzz_pomdpx.cpp CORPUS corpus_pomdpx MODULES domains)

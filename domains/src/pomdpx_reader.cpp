@@ -1,0 +1,905 @@
+// The PomdpX reader: pugixml parses the XML (Debian's libpugixml-dev; chosen because it is small,
+// has a DOM with the byte offset of every node, which gives the line numbers of the error
+// messages, and reads a file in one pass without a schema); everything after that is here: the
+// variables, the dense tables of every <CondProb> and <Func>, and the FactoredDomain built from
+// them.
+#include <pugixml.hpp>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string_view>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "build_util.hpp"
+#include "fbrl/bn/error.hpp"
+#include "fbrl/domains/pomdpx.hpp"
+
+namespace fbrl::domains {
+
+namespace {
+
+// A variable of the file, as a position of a table.
+enum class Kind : std::uint8_t { kAction, kPrev, kCurr, kObs, kReward };
+
+struct Ref {
+  Kind kind = Kind::kAction;
+  int index = 0;  // state, observation or reward variable number
+};
+
+struct StateVarInfo {
+  std::string prev;
+  std::string curr;
+  bn::Variable variable;
+  bool fully_observed = false;
+};
+
+std::vector<std::string_view> split_words(std::string_view text) {
+  std::vector<std::string_view> out;
+  std::size_t k = 0;
+  auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; };
+  while (k < text.size()) {
+    while (k < text.size() && blank(text[k])) ++k;
+    const std::size_t start = k;
+    while (k < text.size() && !blank(text[k])) ++k;
+    if (k > start) out.push_back(text.substr(start, k - start));
+  }
+  return out;
+}
+
+std::string quote(std::string_view text) {
+  std::string out = "'";
+  for (std::size_t k = 0; k < text.size() && k < 40; ++k) {
+    const auto c = static_cast<unsigned char>(text[k]);
+    out += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  if (text.size() > 40) out += "...";
+  return out + "'";
+}
+
+bool parse_int(std::string_view text, std::int64_t& out) {
+  const char* end = text.data() + text.size();
+  const auto r = std::from_chars(text.data(), end, out);
+  return r.ec == std::errc() && r.ptr == end;
+}
+
+bool parse_double(std::string_view text, double& out) {
+  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
+  const char* end = text.data() + text.size();
+  const auto r = std::from_chars(text.data(), end, out);
+  return r.ec == std::errc() && r.ptr == end && std::isfinite(out);
+}
+
+// How one Instance position is given.
+struct Slot {
+  enum Mode : std::uint8_t { kFixed, kStar, kDash } mode = kFixed;
+  int value = 0;
+};
+
+// A dense table over positions (the last fastest), built from <Entry> elements.
+struct DenseTable {
+  std::vector<Ref> positions;
+  std::vector<int> cards;
+  std::vector<std::int64_t> strides;
+  std::vector<double> cells;
+  pugi::xml_node element;  // the <CondProb> or <Func>
+  // Per action: the parents an fbrl-parents attribute gave that action's entries (if any).
+  std::vector<std::optional<std::vector<Ref>>> action_parents;
+};
+
+class Reader {
+ public:
+  Reader(std::string_view text, std::string source, const PomdpxReadOptions& options)
+      : text_(text), source_(std::move(source)), options_(options) {
+    for (std::size_t k = 0; k < text.size(); ++k) {
+      if (text[k] == '\n') newlines_.push_back(static_cast<std::ptrdiff_t>(k));
+    }
+  }
+
+  FactoredDomain read();
+
+ private:
+  [[nodiscard]] int line_of(std::ptrdiff_t offset) const {
+    if (offset < 0) return 0;
+    return 1 + static_cast<int>(std::lower_bound(newlines_.begin(), newlines_.end(), offset) -
+                                newlines_.begin());
+  }
+  [[nodiscard]] int line_of(pugi::xml_node node) const { return line_of(node.offset_debug()); }
+
+  [[noreturn]] void fail(pugi::xml_node node, const std::string& what) const {
+    throw ParseError(source_, node ? line_of(node) : 0,
+                     node ? "<" + std::string(node.name()) + ">: " + what : what);
+  }
+
+  pugi::xml_node child(pugi::xml_node parent, const char* name, bool required) const {
+    pugi::xml_node found;
+    for (pugi::xml_node c : parent.children(name)) {
+      if (found) fail(c, "appears twice in <" + std::string(parent.name()) + ">");
+      found = c;
+    }
+    if (!found && required) fail(parent, "has no <" + std::string(name) + ">");
+    return found;
+  }
+
+  void read_variables(pugi::xml_node root);
+  bn::Variable read_values(pugi::xml_node var, const std::string& name) const;
+  [[nodiscard]] Ref lookup(pugi::xml_node where, std::string_view name) const;
+  [[nodiscard]] int card_of(Ref r) const;
+  [[nodiscard]] const bn::Variable& variable_of(Ref r) const;
+  [[nodiscard]] std::string name_of(Ref r) const;
+  [[nodiscard]] int value_of(pugi::xml_node where, Ref r, std::string_view token) const;
+  DenseTable read_table(pugi::xml_node function, bool conditional);
+  // Returns the action value the entry's <Instance> fixes, or -1.
+  int fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) const;
+  void check_rows(const DenseTable& t) const;
+
+  std::string_view text_;
+  std::string source_;
+  PomdpxReadOptions options_;
+  std::vector<std::ptrdiff_t> newlines_;
+  std::int64_t total_cells_ = 0;
+
+  std::vector<StateVarInfo> states_;
+  std::vector<bn::Variable> observations_;
+  bn::Variable action_;
+  std::string action_name_;
+  std::vector<std::string> rewards_;
+  std::unordered_map<std::string, Ref> names_;
+};
+
+bn::Variable Reader::read_values(pugi::xml_node var, const std::string& name) const {
+  const pugi::xml_node num = var.child("NumValues");
+  const pugi::xml_node en = var.child("ValueEnum");
+  if (static_cast<bool>(num) == static_cast<bool>(en))
+    fail(var, "needs exactly one of <NumValues> and <ValueEnum>");
+  bn::Variable v;
+  v.name = name;
+  if (num) {
+    std::int64_t k = 0;
+    if (!parse_int(split_words(num.text().get()).empty() ? "" : split_words(num.text().get())[0],
+                   k) ||
+        split_words(num.text().get()).size() != 1 || k < 1 || k > 1'000'000)
+      fail(num, "expected a count in 1..1000000, got " + quote(num.text().get()));
+    v.cardinality = static_cast<int>(k);
+    return v;
+  }
+  for (std::string_view w : split_words(en.text().get())) v.states.emplace_back(w);
+  if (v.states.empty()) fail(en, "lists no values");
+  for (std::size_t i = 0; i < v.states.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j) {
+      if (v.states[i] == v.states[j]) fail(en, "lists the value " + quote(v.states[i]) + " twice");
+    }
+  }
+  v.cardinality = static_cast<int>(v.states.size());
+  return v;
+}
+
+void Reader::read_variables(pugi::xml_node root) {
+  const pugi::xml_node vars = child(root, "Variable", true);
+  auto declare = [&](pugi::xml_node where, const std::string& name, Ref r) {
+    if (name.empty()) fail(where, "a variable without a name");
+    if (name == "null" || name == "*" || name == "-") fail(where, "reserved name " + quote(name));
+    if (!names_.emplace(name, r).second) fail(where, "the name " + quote(name) + " is used twice");
+  };
+  for (pugi::xml_node v : vars.children()) {
+    if (v.type() != pugi::node_element) continue;
+    const std::string tag = v.name();
+    if (tag == "StateVar") {
+      StateVarInfo info;
+      info.prev = v.attribute("vnamePrev").value();
+      info.curr = v.attribute("vnameCurr").value();
+      const std::string fo = v.attribute("fullyObs").value();
+      if (!fo.empty() && fo != "true" && fo != "false")
+        fail(v, "fullyObs must be true or false, not " + quote(fo));
+      info.fully_observed = fo == "true";
+      // x_0 / x_1 (the usual convention) is the feature x.
+      std::string name = info.curr;
+      if (info.prev.size() > 2 && info.curr.size() == info.prev.size() &&
+          info.prev.ends_with("_0") && info.curr.ends_with("_1") &&
+          info.prev.substr(0, info.prev.size() - 2) == info.curr.substr(0, info.curr.size() - 2))
+        name = info.prev.substr(0, info.prev.size() - 2);
+      info.variable = read_values(v, name);
+      const int index = static_cast<int>(states_.size());
+      declare(v, info.prev, {Kind::kPrev, index});
+      declare(v, info.curr, {Kind::kCurr, index});
+      states_.push_back(std::move(info));
+    } else if (tag == "ObsVar") {
+      const std::string name = v.attribute("vname").value();
+      declare(v, name, {Kind::kObs, static_cast<int>(observations_.size())});
+      observations_.push_back(read_values(v, name));
+    } else if (tag == "ActionVar") {
+      if (!action_name_.empty()) fail(v, "a second <ActionVar> (fbrl reads one action variable)");
+      action_name_ = v.attribute("vname").value();
+      declare(v, action_name_, {Kind::kAction, 0});
+      action_ = read_values(v, action_name_);
+    } else if (tag == "RewardVar") {
+      const std::string name = v.attribute("vname").value();
+      declare(v, name, {Kind::kReward, static_cast<int>(rewards_.size())});
+      rewards_.push_back(name);
+    } else {
+      fail(v, "unknown element in <Variable>");
+    }
+  }
+  if (states_.empty()) fail(vars, "declares no <StateVar>");
+  if (action_name_.empty()) fail(vars, "declares no <ActionVar>");
+  if (rewards_.empty()) fail(vars, "declares no <RewardVar>");
+}
+
+Ref Reader::lookup(pugi::xml_node where, std::string_view name) const {
+  const auto it = names_.find(std::string(name));
+  if (it == names_.end()) fail(where, "unknown variable " + quote(name));
+  return it->second;
+}
+
+const bn::Variable& Reader::variable_of(Ref r) const {
+  switch (r.kind) {
+    case Kind::kAction:
+      return action_;
+    case Kind::kObs:
+      return observations_[static_cast<std::size_t>(r.index)];
+    default:
+      return states_[static_cast<std::size_t>(r.index)].variable;
+  }
+}
+
+int Reader::card_of(Ref r) const { return variable_of(r).cardinality; }
+
+std::string Reader::name_of(Ref r) const {
+  switch (r.kind) {
+    case Kind::kAction:
+      return action_name_;
+    case Kind::kPrev:
+      return states_[static_cast<std::size_t>(r.index)].prev;
+    case Kind::kCurr:
+      return states_[static_cast<std::size_t>(r.index)].curr;
+    case Kind::kObs:
+      return observations_[static_cast<std::size_t>(r.index)].name;
+    case Kind::kReward:
+      return rewards_[static_cast<std::size_t>(r.index)];
+  }
+  return {};
+}
+
+int Reader::value_of(pugi::xml_node where, Ref r, std::string_view token) const {
+  const bn::Variable& v = variable_of(r);
+  for (std::size_t k = 0; k < v.states.size(); ++k) {
+    if (v.states[k] == token) return static_cast<int>(k);
+  }
+  std::string_view digits = token;
+  const char prefix = r.kind == Kind::kAction ? 'a' : r.kind == Kind::kObs ? 'o' : 's';
+  if (v.states.empty() && digits.size() > 1 && digits.front() == prefix) digits.remove_prefix(1);
+  std::int64_t k = 0;
+  if (parse_int(digits, k) && k >= 0 && k < v.cardinality) return static_cast<int>(k);
+  fail(where, quote(token) + " is not a value of " + quote(name_of(r)));
+}
+
+int Reader::fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) const {
+  const pugi::xml_node inst = child(entry, "Instance", true);
+  const pugi::xml_node table = child(entry, conditional ? "ProbTable" : "ValueTable", true);
+  const auto tokens = split_words(inst.text().get());
+  const std::size_t np = t.positions.size();
+  if (tokens.size() != np)
+    fail(inst, "has " + std::to_string(tokens.size()) + " values, expected " + std::to_string(np) +
+                   " (one per " + (conditional ? "parent and one for the variable)" : "parent)"));
+  std::vector<Slot> slots(np);
+  std::int64_t dash_count = 1;
+  for (std::size_t k = 0; k < np; ++k) {
+    if (tokens[k] == "*") {
+      slots[k].mode = Slot::kStar;
+    } else if (tokens[k] == "-") {
+      slots[k].mode = Slot::kDash;
+      dash_count *= t.cards[k];
+    } else {
+      slots[k].value = value_of(inst, t.positions[k], tokens[k]);
+    }
+  }
+  const auto words = split_words(table.text().get());
+  enum class Fill : std::uint8_t { kNumbers, kIdentity, kUniform } fill = Fill::kNumbers;
+  std::vector<double> numbers;
+  if (conditional && words.size() == 1 && words[0] == "identity") {
+    fill = Fill::kIdentity;
+    int card = -1;
+    for (std::size_t k = 0; k < np; ++k) {
+      if (slots[k].mode != Slot::kDash) continue;
+      if (card >= 0 && t.cards[k] != card)
+        fail(table, "identity needs '-' positions with equal numbers of values");
+      card = t.cards[k];
+    }
+    if (slots[np - 1].mode != Slot::kDash) fail(table, "identity needs '-' for the variable");
+  } else if (conditional && words.size() == 1 && words[0] == "uniform") {
+    fill = Fill::kUniform;
+    if (slots[np - 1].mode != Slot::kDash) fail(table, "uniform needs '-' for the variable");
+  } else {
+    for (std::string_view w : words) {
+      double x = 0.0;
+      if (!parse_double(w, x)) fail(table, quote(w) + " is not a finite number");
+      if (conditional && x < 0.0) fail(table, "a negative probability " + quote(w));
+      numbers.push_back(x);
+    }
+    if (static_cast<std::int64_t>(numbers.size()) != dash_count)
+      fail(table, "has " + std::to_string(numbers.size()) + " numbers, expected " +
+                      std::to_string(dash_count) + " (the product of the '-' positions' sizes)");
+  }
+  // Odometer over the free (star and dash) positions, the last fastest.
+  int action = -1;
+  for (std::size_t k = 0; k < np; ++k) {
+    if (t.positions[k].kind == Kind::kAction && slots[k].mode == Slot::kFixed)
+      action = slots[k].value;
+  }
+  std::vector<std::size_t> free;
+  std::vector<int> v(np, 0);
+  for (std::size_t k = 0; k < np; ++k) {
+    if (slots[k].mode == Slot::kFixed) {
+      v[k] = slots[k].value;
+    } else {
+      free.push_back(k);
+    }
+  }
+  while (true) {
+    std::int64_t cell = 0;
+    std::int64_t dash = 0;
+    bool same = true;
+    int first_dash = -1;
+    for (std::size_t k = 0; k < np; ++k) {
+      cell += v[k] * t.strides[k];
+      if (slots[k].mode == Slot::kDash) {
+        dash = dash * t.cards[k] + v[k];
+        if (first_dash < 0) first_dash = v[k];
+        same = same && v[k] == first_dash;
+      }
+    }
+    double& target = t.cells[static_cast<std::size_t>(cell)];
+    switch (fill) {
+      case Fill::kNumbers:
+        target = numbers[static_cast<std::size_t>(dash)];
+        break;
+      case Fill::kIdentity:
+        target = same ? 1.0 : 0.0;
+        break;
+      case Fill::kUniform:
+        target = 1.0 / t.cards[np - 1];
+        break;
+    }
+    std::size_t q = free.size();
+    while (q > 0) {
+      const std::size_t k = free[q - 1];
+      if (++v[k] < t.cards[k]) break;
+      v[k] = 0;
+      --q;
+    }
+    if (q == 0) return action;
+  }
+}
+
+DenseTable Reader::read_table(pugi::xml_node function, bool conditional) {
+  DenseTable t;
+  t.element = function;
+  const pugi::xml_node var = child(function, "Var", true);
+  const auto var_words = split_words(var.text().get());
+  if (var_words.size() != 1)
+    fail(var, "expected one variable name, got " + quote(var.text().get()));
+  const Ref self = lookup(var, var_words[0]);
+  const pugi::xml_node parent = child(function, "Parent", true);
+  const auto parent_words = split_words(parent.text().get());
+  if (!(parent_words.size() == 1 && parent_words[0] == "null")) {
+    for (std::string_view w : parent_words) {
+      const Ref r = lookup(parent, w);
+      if (r.kind == Kind::kReward || r.kind == Kind::kObs)
+        fail(parent, quote(w) + " cannot be a parent (it is a " +
+                         (r.kind == Kind::kObs ? "n observation" : " reward") + " variable)");
+      for (const Ref& q : t.positions) {
+        if (q.kind == r.kind && q.index == r.index) fail(parent, "lists " + quote(w) + " twice");
+      }
+      if (r.kind == self.kind && r.index == self.index)
+        fail(parent, quote(w) + " is a parent of itself");
+      t.positions.push_back(r);
+    }
+  }
+  if (conditional) t.positions.push_back(self);
+  std::int64_t size = 1;
+  for (const Ref& r : t.positions) {
+    t.cards.push_back(card_of(r));
+    size *= t.cards.back();
+    if (size > options_.max_entries)
+      fail(function, "its table has more than " + std::to_string(options_.max_entries) + " cells");
+  }
+  total_cells_ += size;
+  if (total_cells_ > options_.max_entries)
+    fail(function, "the tables of the file have more than " + std::to_string(options_.max_entries) +
+                       " cells");
+  t.strides.assign(t.positions.size(), 1);
+  for (std::size_t k = t.positions.size(); k-- > 1;) t.strides[k - 1] = t.strides[k] * t.cards[k];
+  t.cells.assign(static_cast<std::size_t>(size), 0.0);
+  const pugi::xml_node param = child(function, "Parameter", true);
+  const std::string type = param.attribute("type").value();
+  if (type == "DD") fail(param, "type=\"DD\" (decision diagrams) is not supported; use TBL");
+  if (!type.empty() && type != "TBL") fail(param, "unknown type " + quote(type));
+  for (pugi::xml_node c : param.children()) {
+    if (c.type() != pugi::node_element) continue;
+    if (std::string_view(c.name()) != "Entry") fail(c, "unknown element in <Parameter>");
+    const int action = fill_entry(t, c, conditional);
+    const pugi::xml_attribute own = c.attribute("fbrl-parents");
+    if (!own) continue;
+    if (!conditional || action < 0)
+      fail(c, "fbrl-parents needs an <Instance> that gives the action variable a value");
+    std::vector<Ref> refs;
+    for (std::string_view w : split_words(own.value())) {
+      const Ref r = lookup(c, w);
+      const bool declared = r.kind != Kind::kAction &&
+                            std::any_of(t.positions.begin(), t.positions.end() - 1, [&](Ref q) {
+                              return q.kind == r.kind && q.index == r.index;
+                            });
+      if (!declared) fail(c, quote(w) + " in fbrl-parents is not a declared parent");
+      refs.push_back(r);
+    }
+    t.action_parents.resize(static_cast<std::size_t>(action_.cardinality));
+    t.action_parents[static_cast<std::size_t>(action)] = std::move(refs);
+  }
+  if (conditional) check_rows(t);
+  return t;
+}
+
+void Reader::check_rows(const DenseTable& t) const {
+  const auto card = static_cast<std::size_t>(t.cards.back());
+  const std::size_t rows = t.cells.size() / card;
+  for (std::size_t r = 0; r < rows; ++r) {
+    double sum = 0.0;
+    for (std::size_t v = 0; v < card; ++v) sum += t.cells[r * card + v];
+    if (std::abs(sum - 1.0) <= options_.tolerance) continue;
+    std::string where;
+    std::size_t rest = r;
+    for (std::size_t k = t.positions.size() - 1; k-- > 0;) {
+      const int value = static_cast<int>(rest % static_cast<std::size_t>(t.cards[k]));
+      rest /= static_cast<std::size_t>(t.cards[k]);
+      where = name_of(t.positions[k]) + "=" + variable_of(t.positions[k]).state_name(value) +
+              (where.empty() ? "" : " ") + where;
+    }
+    std::ostringstream msg;
+    msg << "the row of " << quote(name_of(t.positions.back()))
+        << (where.empty() ? "" : " given " + where) << " sums to " << sum << ", not 1";
+    fail(t.element, msg.str());
+  }
+}
+
+// One (action, node) table of the model: the dense table restricted to the action, over the
+// node ids of its parents.
+struct NodeTable {
+  std::vector<int> parents;  // node ids, sorted
+  std::vector<int> cards;
+  std::vector<double> cells;  // configs (first parent most significant) x card
+  int card = 0;
+};
+
+// The table of `t` (conditional: last position the variable) under `action`, its positions
+// mapped to node ids by `node_of` (the action position dropped). When `keep` is given, only the
+// parents it lists are kept; `dropped_but_used` is then set to the first parent dropped although
+// the rows depend on it (-1 when there is none).
+template <class NodeOf>
+NodeTable node_table(const DenseTable& t, int action, NodeOf&& node_of,
+                     const std::vector<int>* keep, int& dropped_but_used) {
+  dropped_but_used = -1;
+  const std::size_t np = t.positions.size() - 1;
+  std::vector<std::size_t> order;  // positions of the parents, sorted by node id
+  for (std::size_t k = 0; k < np; ++k) {
+    if (t.positions[k].kind != Kind::kAction) order.push_back(k);
+  }
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return node_of(t.positions[a]) < node_of(t.positions[b]);
+  });
+  std::int64_t action_offset = 0;
+  for (std::size_t k = 0; k < np; ++k) {
+    if (t.positions[k].kind == Kind::kAction) action_offset = action * t.strides[k];
+  }
+  NodeTable out;
+  out.card = t.cards.back();
+  for (std::size_t k : order) {
+    out.parents.push_back(node_of(t.positions[k]));
+    out.cards.push_back(t.cards[k]);
+  }
+  std::int64_t configs = 1;
+  for (int c : out.cards) configs *= c;
+  out.cells.resize(static_cast<std::size_t>(configs * out.card));
+  std::vector<int> v(order.size(), 0);
+  for (std::int64_t c = 0; c < configs; ++c) {
+    std::int64_t rest = c;
+    std::int64_t base = action_offset;
+    for (std::size_t q = order.size(); q-- > 0;) {
+      v[q] = static_cast<int>(rest % out.cards[q]);
+      rest /= out.cards[q];
+      base += v[q] * t.strides[order[q]];
+    }
+    for (int x = 0; x < out.card; ++x)
+      out.cells[static_cast<std::size_t>(c * out.card + x)] =
+          t.cells[static_cast<std::size_t>(base + x)];
+  }
+  if (keep == nullptr) return out;
+  // Drop, one at a time, each parent `keep` does not list (the rows must not depend on it).
+  for (std::size_t q = out.parents.size(); q-- > 0;) {
+    if (std::find(keep->begin(), keep->end(), out.parents[q]) != keep->end()) continue;
+    std::int64_t inner = out.card;  // cells per value of parent q
+    for (std::size_t r = q + 1; r < out.cards.size(); ++r) inner *= out.cards[r];
+    const std::int64_t block = inner * out.cards[q];
+    const auto n = static_cast<std::int64_t>(out.cells.size());
+    bool depends = false;
+    for (std::int64_t b = 0; b < n && !depends; b += block) {
+      for (std::int64_t i = 0; i < inner && !depends; ++i) {
+        for (int x = 1; x < out.cards[q]; ++x) {
+          if (out.cells[static_cast<std::size_t>(b + x * inner + i)] !=
+              out.cells[static_cast<std::size_t>(b + i)]) {
+            depends = true;
+            break;
+          }
+        }
+      }
+    }
+    if (depends) {
+      dropped_but_used = out.parents[q];
+      return out;
+    }
+    std::vector<double> reduced;
+    reduced.reserve(static_cast<std::size_t>(n / out.cards[q]));
+    for (std::int64_t b = 0; b < n; b += block) {
+      reduced.insert(reduced.end(), out.cells.begin() + b, out.cells.begin() + b + inner);
+    }
+    out.cells = std::move(reduced);
+    out.parents.erase(out.parents.begin() + static_cast<std::ptrdiff_t>(q));
+    out.cards.erase(out.cards.begin() + static_cast<std::ptrdiff_t>(q));
+  }
+  return out;
+}
+
+void set_table(bn::Network& net, int output, const NodeTable& nt) {
+  bn::CountTable& table = net.table(output);
+  const int configs = table.num_configs();
+  for (int c = 0; c < configs; ++c) {
+    table.set_row(c, std::span<const double>(nt.cells).subspan(
+                         static_cast<std::size_t>(c) * static_cast<std::size_t>(nt.card),
+                         static_cast<std::size_t>(nt.card)));
+  }
+}
+
+// A reward or terminal table over (action, s, s') positions.
+struct ScopedFunction {
+  std::vector<int> nodes;  // node id in 0..2n-1, or -1 for the action
+  std::vector<std::int64_t> strides;
+  std::vector<double> values;
+
+  [[nodiscard]] double operator()(std::span<const int> s, int a, std::span<const int> s2) const {
+    std::int64_t index = 0;
+    const auto n = static_cast<int>(s.size());
+    for (std::size_t k = 0; k < nodes.size(); ++k) {
+      const int node = nodes[k];
+      const int value = node < 0   ? a
+                        : node < n ? s[static_cast<std::size_t>(node)]
+                                   : s2[static_cast<std::size_t>(node - n)];
+      index += value * strides[k];
+    }
+    return values[static_cast<std::size_t>(index)];
+  }
+};
+
+FactoredDomain Reader::read() {
+  pugi::xml_document doc;
+  const pugi::xml_parse_result parsed =
+      doc.load_buffer(text_.data(), text_.size(), pugi::parse_default, pugi::encoding_utf8);
+  if (!parsed) throw ParseError(source_, line_of(parsed.offset), parsed.description());
+  const pugi::xml_node root = doc.child("pomdpx");
+  if (!root) throw ParseError(source_, 0, "no <pomdpx> root element");
+  read_variables(root);
+  const int n = static_cast<int>(states_.size());
+
+  FactoredDomain d;
+  d.name = root.attribute("id").value();
+  if (d.name.empty()) d.name = "pomdpx";
+
+  // Discount.
+  const pugi::xml_node disc = child(root, "Discount", false);
+  if (disc) {
+    const auto w = split_words(disc.text().get());
+    if (w.size() != 1 || !parse_double(w[0], d.discount) || !(d.discount > 0.0) || d.discount > 1.0)
+      fail(disc, "expected a number in (0, 1], got " + quote(disc.text().get()));
+  } else if (!options_.discount) {
+    fail(root, "has no <Discount>");
+  }
+  if (options_.discount && (!disc || options_.discount_overrides_file))
+    d.discount = *options_.discount;
+
+  // Variables -> spaces.
+  std::vector<bn::Variable> svars;
+  for (const auto& s : states_) svars.push_back(s.variable);
+  std::vector<bn::Variable> ovars = observations_;
+  std::vector<int> observed_state;  // per extra observation feature: its state variable
+  for (int i = 0; i < n; ++i) {
+    if (!states_[static_cast<std::size_t>(i)].fully_observed) continue;
+    bn::Variable v = states_[static_cast<std::size_t>(i)].variable;
+    v.name = states_[static_cast<std::size_t>(i)].curr;
+    for (const auto& o : ovars) {
+      if (o.name == v.name)
+        throw ParseError(source_, 0,
+                         "the observation of fully observed " + quote(v.name) +
+                             " clashes with an <ObsVar> of that name");
+    }
+    ovars.push_back(std::move(v));
+    observed_state.push_back(i);
+  }
+  const int m = static_cast<int>(ovars.size());
+  const int m_declared = static_cast<int>(observations_.size());
+  try {
+    d.state_space = bn::FactoredSpace(std::move(svars));
+    d.observation_space = bn::FactoredSpace(std::move(ovars));
+  } catch (const InvalidArgument& e) {
+    throw ParseError(source_, 0, e.what());
+  }
+  d.num_actions = action_.cardinality;
+  for (int a = 0; a < d.num_actions; ++a) {
+    std::string name = std::to_string(a);
+    if (action_.states.empty()) {
+      name.insert(name.begin(), 'a');
+    } else {
+      name = action_.states[static_cast<std::size_t>(a)];
+    }
+    d.action_names.push_back(std::move(name));
+  }
+  d.horizon = options_.horizon;
+
+  // Functions.
+  auto section = [&](const char* name, bool required) { return child(root, name, required); };
+  const pugi::xml_node init = section("InitialStateBelief", true);
+  const pugi::xml_node trans = section("StateTransitionFunction", true);
+  const pugi::xml_node obs = section("ObsFunction", m_declared > 0);
+  const pugi::xml_node rew = section("RewardFunction", true);
+  const pugi::xml_node term = section("TerminalFunction", false);
+
+  auto collect = [&](pugi::xml_node sec, const char* tag, bool conditional) {
+    std::vector<DenseTable> tables;
+    if (!sec) return tables;
+    for (pugi::xml_node c : sec.children()) {
+      if (c.type() != pugi::node_element) continue;
+      if (std::string_view(c.name()) != tag)
+        fail(c, "unexpected in <" + std::string(sec.name()) + "> (expected <" + tag + ">)");
+      tables.push_back(read_table(c, conditional));
+    }
+    return tables;
+  };
+  const std::vector<DenseTable> init_tables = collect(init, "CondProb", true);
+  const std::vector<DenseTable> trans_tables = collect(trans, "CondProb", true);
+  const std::vector<DenseTable> obs_tables = collect(obs, "CondProb", true);
+  const std::vector<DenseTable> reward_tables = collect(rew, "Func", false);
+  const std::vector<DenseTable> terminal_tables = collect(term, "Func", false);
+
+  // Which table defines which variable; checks of the allowed parents.
+  auto state_name = [&](int i) { return states_[static_cast<std::size_t>(i)].curr; };
+  auto obs_name = [&](int k) { return observations_[static_cast<std::size_t>(k)].name; };
+  auto assign = [&](const std::vector<DenseTable>& tables, pugi::xml_node sec, int count,
+                    auto&& accepts_var, auto&& accepts_parent, const std::string& what,
+                    auto&& name_at) {
+    std::vector<const DenseTable*> of(static_cast<std::size_t>(count), nullptr);
+    for (const DenseTable& t : tables) {
+      const Ref self = t.positions.back();
+      const int index = accepts_var(self);
+      if (index < 0) fail(t.element, quote(name_of(self)) + " is not " + what + " variable");
+      if (of[static_cast<std::size_t>(index)] != nullptr)
+        fail(t.element, quote(name_of(self)) + " is defined twice");
+      for (std::size_t k = 0; k + 1 < t.positions.size(); ++k) {
+        const std::string why = accepts_parent(t.positions[k]);
+        if (!why.empty())
+          fail(t.element, quote(name_of(t.positions[k])) + " cannot be a parent of " +
+                              quote(name_of(self)) + ": " + why);
+      }
+      of[static_cast<std::size_t>(index)] = &t;
+    }
+    for (int i = 0; i < count; ++i) {
+      if (of[static_cast<std::size_t>(i)] == nullptr)
+        fail(sec, "missing the <CondProb> of " + what + " variable " + quote(name_at(i)));
+    }
+    return of;
+  };
+  const auto init_of = assign(
+      init_tables, init, n,
+      [](Ref r) { return r.kind == Kind::kPrev || r.kind == Kind::kCurr ? r.index : -1; },
+      [](Ref r) -> std::string {
+        return r.kind == Kind::kAction ? "the start distribution does not depend on the action"
+                                       : "";
+      },
+      "a state", state_name);
+  const auto trans_of = assign(
+      trans_tables, trans, n, [](Ref r) { return r.kind == Kind::kCurr ? r.index : -1; },
+      [](Ref) -> std::string { return ""; }, "a current-slice state", state_name);
+  std::vector<const DenseTable*> obs_of;
+  if (m_declared > 0) {
+    obs_of = assign(
+        obs_tables, obs, m_declared, [](Ref r) { return r.kind == Kind::kObs ? r.index : -1; },
+        [](Ref r) -> std::string {
+          return r.kind == Kind::kPrev ? "observations depend on the current slice only" : "";
+        },
+        "an observation", obs_name);
+  }
+
+  // Networks, one per action.
+  auto node_of = [n](Ref r) {
+    switch (r.kind) {
+      case Kind::kPrev:
+        return r.index;
+      case Kind::kCurr:
+        return n + r.index;
+      default:
+        return -1;
+    }
+  };
+  std::vector<int> in_cards(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) in_cards[static_cast<std::size_t>(i)] = d.state_space.cardinality(i);
+  std::vector<int> out_cards = in_cards;
+  for (int k = 0; k < m; ++k) out_cards.push_back(d.observation_space.cardinality(k));
+  // The table of `t` under action `a`, restricted to the parents fbrl-parents gives it.
+  auto action_table = [&](const DenseTable& t, int a) {
+    std::vector<int> keep;
+    const bool restricted = static_cast<std::size_t>(a) < t.action_parents.size() &&
+                            t.action_parents[static_cast<std::size_t>(a)].has_value();
+    if (restricted) {
+      for (Ref r : *t.action_parents[static_cast<std::size_t>(a)]) keep.push_back(node_of(r));
+    }
+    int used = -1;
+    NodeTable nt = node_table(t, a, node_of, restricted ? &keep : nullptr, used);
+    if (used >= 0) {
+      const Ref r = used < n ? Ref{Kind::kPrev, used} : Ref{Kind::kCurr, used - n};
+      fail(t.element, "under action " + quote(d.action_names[static_cast<std::size_t>(a)]) +
+                          " the table depends on " + quote(name_of(r)) +
+                          ", which fbrl-parents leaves out");
+    }
+    return nt;
+  };
+  for (int a = 0; a < d.num_actions; ++a) {
+    std::vector<NodeTable> tables;
+    std::vector<const DenseTable*> sources;
+    for (int i = 0; i < n; ++i) {
+      const DenseTable& t = *trans_of[static_cast<std::size_t>(i)];
+      tables.push_back(action_table(t, a));
+      sources.push_back(&t);
+    }
+    for (int k = 0; k < m_declared; ++k) {
+      const DenseTable& t = *obs_of[static_cast<std::size_t>(k)];
+      tables.push_back(action_table(t, a));
+      sources.push_back(&t);
+    }
+    for (int i : observed_state) {
+      NodeTable nt;
+      nt.card = d.state_space.cardinality(i);
+      nt.parents = {n + i};
+      nt.cards = {nt.card};
+      nt.cells.assign(static_cast<std::size_t>(nt.card * nt.card), 0.0);
+      for (int x = 0; x < nt.card; ++x) nt.cells[static_cast<std::size_t>(x * nt.card + x)] = 1.0;
+      tables.push_back(std::move(nt));
+      sources.push_back(nullptr);
+    }
+    bn::TwoSliceStructure st(in_cards, out_cards);
+    for (int j = 0; j < n + m; ++j) {
+      if (tables[static_cast<std::size_t>(j)].parents.empty()) continue;
+      try {
+        st.set_parents(j, tables[static_cast<std::size_t>(j)].parents);
+      } catch (const InvalidArgument& e) {
+        const pugi::xml_node where = sources[static_cast<std::size_t>(j)]
+                                         ? sources[static_cast<std::size_t>(j)]->element
+                                         : root;
+        fail(where, "a cycle among current-slice variables under action " +
+                        quote(d.action_names[static_cast<std::size_t>(a)]) + " (" + e.what() + ")");
+      }
+    }
+    bn::Network net(st);
+    for (int j = 0; j < n + m; ++j) set_table(net, j, tables[static_cast<std::size_t>(j)]);
+    bn::StructurePrior sp(n, n + m, 0.0);
+    for (int j = 0; j < n + m; ++j) {
+      for (int q : st.parents(j)) sp.require_edge(q, j);
+    }
+    bn::Network prior = net;
+    detail::add_action(d, std::move(net), std::move(sp), std::move(prior),
+                       std::vector<bool>(static_cast<std::size_t>(n + m), false),
+                       std::vector<double>(static_cast<std::size_t>(n + m), options_.known_count));
+  }
+
+  // Start distribution: a static network over the state features.
+  {
+    auto start_node = [](Ref r) { return r.index; };
+    bn::TwoSliceStructure st({}, in_cards);
+    std::vector<NodeTable> tables;
+    for (int i = 0; i < n; ++i) {
+      int unused = -1;
+      tables.push_back(
+          node_table(*init_of[static_cast<std::size_t>(i)], 0, start_node, nullptr, unused));
+      if (tables.back().parents.empty()) continue;
+      try {
+        st.set_parents(i, tables.back().parents);
+      } catch (const InvalidArgument& e) {
+        fail(init_of[static_cast<std::size_t>(i)]->element,
+             std::string("a cycle in the initial belief (") + e.what() + ")");
+      }
+    }
+    d.start = bn::Network(st);
+    for (int i = 0; i < n; ++i) set_table(d.start, i, tables[static_cast<std::size_t>(i)]);
+  }
+
+  // Rewards (summed) and the terminal condition.
+  auto scoped = [&](const DenseTable& t) {
+    ScopedFunction f;
+    for (std::size_t k = 0; k < t.positions.size(); ++k) {
+      f.nodes.push_back(t.positions[k].kind == Kind::kAction ? -1 : node_of(t.positions[k]));
+      f.strides.push_back(t.strides[k]);
+    }
+    f.values = t.cells;
+    return f;
+  };
+  auto rewards = std::make_shared<std::vector<ScopedFunction>>();
+  std::vector<bool> reward_defined(rewards_.size(), false);
+  double max_sum = 0.0;
+  double min_sum = 0.0;
+  for (const DenseTable& t : reward_tables) {
+    const Ref self = lookup(t.element, split_words(t.element.child("Var").text().get())[0]);
+    if (self.kind != Kind::kReward) fail(t.element, quote(name_of(self)) + " is not a RewardVar");
+    if (reward_defined[static_cast<std::size_t>(self.index)])
+      fail(t.element, quote(name_of(self)) + " is defined twice");
+    reward_defined[static_cast<std::size_t>(self.index)] = true;
+    for (const Ref& r : t.positions) {
+      if (r.kind == Kind::kObs) fail(t.element, "rewards cannot depend on observations");
+    }
+    rewards->push_back(scoped(t));
+    max_sum += *std::max_element(t.cells.begin(), t.cells.end());
+    min_sum += *std::min_element(t.cells.begin(), t.cells.end());
+  }
+  for (std::size_t r = 0; r < rewards_.size(); ++r) {
+    if (!reward_defined[r])
+      fail(rew, "missing the <Func> of reward variable " + quote(rewards_[r]));
+  }
+  d.reward_range = std::max(0.0, max_sum - min_sum);
+  d.reward = [rewards](std::span<const int> s, int a, std::span<const int> s2) {
+    double sum = 0.0;
+    for (const ScopedFunction& f : *rewards) sum += f(s, a, s2);
+    return sum;
+  };
+  if (terminal_tables.size() > 1) fail(term, "has more than one <Func>");
+  if (terminal_tables.empty()) {
+    d.terminal = [](std::span<const int>, int, std::span<const int>) { return false; };
+  } else {
+    const DenseTable& t = terminal_tables.front();
+    for (double x : t.cells) {
+      if (x != 0.0 && x != 1.0) fail(t.element, "terminal values must be 0 or 1");
+    }
+    auto f = std::make_shared<ScopedFunction>(scoped(t));
+    d.terminal = [f](std::span<const int> s, int a, std::span<const int> s2) {
+      return (*f)(s, a, s2) != 0.0;
+    };
+  }
+  d.prior_counts = prior_counts_from_model(d.prior_model, d.prior_totals);
+  try {
+    validate(d);
+  } catch (const InvalidArgument& e) {
+    throw ParseError(source_, 0, e.what());
+  }
+  return d;
+}
+
+}  // namespace
+
+FactoredDomain read_pomdpx_string(std::string_view text, const std::string& source_name,
+                                  const PomdpxReadOptions& options) {
+  return Reader(text, source_name, options).read();
+}
+
+FactoredDomain read_pomdpx_file(const std::string& path, const PomdpxReadOptions& options) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ParseError(path, 0, "cannot open the file");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw ParseError(path, 0, "read error");
+  FactoredDomain d = read_pomdpx_string(text, path, options);
+  d.name = std::filesystem::path(path).stem().string();
+  return d;
+}
+
+}  // namespace fbrl::domains

@@ -1,0 +1,242 @@
+// The PomdpX reader and writer: a hand-written Tiger file against its definition, the fully
+// observed and summed-reward corners, the errors (element and line), and the round trip of every
+// built-in factored domain, CPT by CPT.
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "fbrl/bn/error.hpp"
+#include "fbrl/domains/collision_avoidance.hpp"
+#include "fbrl/domains/gridworld.hpp"
+#include "fbrl/domains/pomdpx.hpp"
+#include "fbrl/domains/tiger.hpp"
+
+namespace {
+
+using fbrl::ParseError;
+using fbrl::domains::FactoredDomain;
+using fbrl::domains::pomdpx_string;
+using fbrl::domains::read_pomdpx_file;
+using fbrl::domains::read_pomdpx_string;
+
+std::string corpus(const std::string& name) {
+  return std::string(FBRL_SOURCE_DIR) + "/tests/fuzz/corpus_pomdpx/" + name;
+}
+
+double cpt(const FactoredDomain& d, int action, int output, std::vector<int> values) {
+  const fbrl::bn::Network& net = d.true_model[static_cast<std::size_t>(action)];
+  const int config = net.structure().parent_config(output, values);
+  return net.table(output).expected(
+      config, values[static_cast<std::size_t>(d.num_state_features() + output)]);
+}
+
+TEST(Pomdpx, TigerFileMatchesItsDefinition) {
+  const FactoredDomain d = read_pomdpx_file(corpus("tiger.pomdpx"));
+  EXPECT_EQ(d.name, "tiger");
+  ASSERT_EQ(d.num_state_features(), 1);
+  EXPECT_EQ(d.state_space.variable(0).name, "tiger");  // tiger_0 / tiger_1
+  EXPECT_EQ(d.observation_space.variable(0).name, "obs_sensor");
+  EXPECT_EQ(d.action_names, (std::vector<std::string>{"listen", "open-left", "open-right"}));
+  EXPECT_DOUBLE_EQ(d.discount, 0.95);
+  // Nodes: 0 tiger, 1 tiger', 2 hear. Listen keeps the tiger, the doors reset it.
+  for (int t = 0; t < 2; ++t) {
+    for (int t2 = 0; t2 < 2; ++t2) {
+      EXPECT_DOUBLE_EQ(cpt(d, 0, 0, {t, t2, 0}), t == t2 ? 1.0 : 0.0);
+      EXPECT_DOUBLE_EQ(cpt(d, 1, 0, {t, t2, 0}), 0.5);
+      EXPECT_DOUBLE_EQ(cpt(d, 2, 0, {t, t2, 0}), 0.5);
+      EXPECT_DOUBLE_EQ(cpt(d, 0, 1, {0, t, t2}), t == t2 ? 0.85 : 0.15);
+      EXPECT_DOUBLE_EQ(cpt(d, 1, 1, {0, t, t2}), 0.5);
+    }
+  }
+  // Without fbrl-parents every action has the declared parents.
+  EXPECT_EQ(d.true_structure[0].parents(0).size(), 1U);
+  EXPECT_EQ(d.true_structure[1].parents(0).size(), 1U);
+  EXPECT_EQ(d.true_structure[1].parents(1).size(), 1U);
+  const std::vector<int> left{0};
+  const std::vector<int> right{1};
+  EXPECT_DOUBLE_EQ(d.reward(left, 0, left), -1.0);
+  EXPECT_DOUBLE_EQ(d.reward(left, 1, right), -100.0);
+  EXPECT_DOUBLE_EQ(d.reward(right, 1, right), 10.0);
+  EXPECT_DOUBLE_EQ(d.reward(left, 2, left), 10.0);
+  EXPECT_DOUBLE_EQ(d.reward(right, 2, left), -100.0);
+  EXPECT_FALSE(d.terminal(left, 1, left));
+  EXPECT_DOUBLE_EQ(d.reward_range, 110.0);
+  EXPECT_DOUBLE_EQ(d.start.table(0).expected(0, 0), 0.5);
+}
+
+TEST(Pomdpx, FullyObservedVariablesAndSummedRewards) {
+  const FactoredDomain d = read_pomdpx_file(corpus("fully_observed.pomdpx"));
+  // pos is fully observed: an observation feature `pos_1` with an identity CPT after `o`.
+  ASSERT_EQ(d.num_observation_features(), 2);
+  EXPECT_EQ(d.observation_space.variable(1).name, "pos_1");
+  EXPECT_EQ(d.action_names, (std::vector<std::string>{"a0", "a1"}));
+  // Nodes: 0 pos, 1 rock, 2 pos', 3 rock', 4 o, 5 pos observed.
+  EXPECT_DOUBLE_EQ(cpt(d, 1, 3, {0, 0, 2, 1, 0, 2}), 1.0);
+  EXPECT_DOUBLE_EQ(cpt(d, 1, 3, {0, 0, 2, 0, 0, 0}), 0.0);
+  EXPECT_DOUBLE_EQ(cpt(d, 0, 1, {0, 0, 0, 0, 0, 0}), 0.9);  // rock stays good at s0 w.p. 0.9
+  EXPECT_DOUBLE_EQ(cpt(d, 0, 1, {0, 1, 0, 1, 0, 0}), 1.0);  // bad stays bad
+  EXPECT_DOUBLE_EQ(cpt(d, 0, 2, {0, 0, 0, 1, 1, 0}), 0.7);  // o = ob | rock' = bad
+  // The start: pos = s1, rock uniform given pos.
+  EXPECT_DOUBLE_EQ(d.start.table(0).expected(0, 1), 1.0);
+  EXPECT_EQ(d.start.structure().parents(1).size(), 1U);
+  // r1 + r2: -1 for a1, +10 when pos' = 2 and rock = good.
+  const std::vector<int> s{1, 0};
+  const std::vector<int> s2{2, 0};
+  EXPECT_DOUBLE_EQ(d.reward(s, 1, s2), 9.0);
+  EXPECT_DOUBLE_EQ(d.reward(s, 0, s), 0.0);
+}
+
+// Replaces the first occurrence of `from` in the Tiger file by `to` and expects a ParseError
+// whose message contains `expected` (the element and the line).
+void expect_error(const std::string& from, const std::string& to, const std::string& expected) {
+  std::string text;
+  {
+    std::FILE* f = std::fopen(corpus("tiger.pomdpx").c_str(), "rb");
+    ASSERT_NE(f, nullptr);
+    char buffer[4096];
+    std::size_t got = 0;
+    while ((got = std::fread(buffer, 1, sizeof buffer, f)) > 0) text.append(buffer, got);
+    std::fclose(f);
+  }
+  const auto at = text.find(from);
+  ASSERT_NE(at, std::string::npos) << from;
+  text.replace(at, from.size(), to);
+  try {
+    (void)read_pomdpx_string(text, "t.pomdpx");
+    FAIL() << "accepted: " << to;
+  } catch (const ParseError& e) {
+    EXPECT_NE(std::string(e.what()).find(expected), std::string::npos)
+        << "message: " << e.what() << "\nexpected: " << expected;
+  }
+}
+
+TEST(Pomdpx, ErrorsNameTheFileLineAndElement) {
+  // A row that does not sum to one (line 38 opens the observation table).
+  expect_error("0.15 0.85", "0.15 0.80",
+               "t.pomdpx:38: <CondProb>: the row of 'obs_sensor' given action_agent=listen "
+               "tiger_1=tiger-right sums to 0.95");
+  expect_error("<Parent>action_agent tiger_1</Parent>", "<Parent>action_agent tigre_1</Parent>",
+               "t.pomdpx:40: <Parent>: unknown variable 'tigre_1'");
+  expect_error("listen tiger-left hear-left", "listen tiger-middle hear-left",
+               "t.pomdpx:42: <Instance>: 'tiger-middle' is not a value of 'tiger_1'");
+  expect_error("<Instance>open-right -</Instance>", "<Instance>open-right</Instance>",
+               "<Instance>: has 1 values, expected 2");
+  expect_error("<Parent>action_agent tiger_0</Parent>", "<Parent>action_agent tiger_1</Parent>",
+               "t.pomdpx:29: <Parent>: 'tiger_1' is a parent of itself");
+  expect_error("<Parent>action_agent tiger_1</Parent>", "<Parent>action_agent tiger_0</Parent>",
+               "'tiger_0' cannot be a parent of 'obs_sensor'");
+  expect_error("<StateTransitionFunction>\n  <CondProb>",
+               "<StateTransitionFunction>\n  <Foo/><CondProb>",
+               "t.pomdpx:27: <Foo>: unexpected in <StateTransitionFunction>");
+  expect_error("<Var>tiger_1</Var>", "<Var>obs_sensor</Var>",
+               "'obs_sensor' is not a current-slice state variable");
+  expect_error("<Parameter type=\"TBL\">\n      <Entry><Instance>-</Instance>",
+               "<Parameter type=\"DD\">\n      <Entry><Instance>-</Instance>",
+               "t.pomdpx:21: <Parameter>: type=\"DD\" (decision diagrams) is not supported");
+  expect_error("<ObsFunction>", "<ObsFunctio>", "t.pomdpx:49: Start-end tags mismatch");
+  expect_error("<Discount>0.95</Discount>", "", "<pomdpx>: has no <Discount>");
+  expect_error("<RewardFunction>", "<RewardFunction></RewardFunction><Foo>", "");
+}
+
+// A two-variable model whose transition section is `transitions`.
+std::string two_variables(const std::string& transitions) {
+  return R"(<pomdpx><Discount>0.9</Discount><Variable>
+  <StateVar vnamePrev="x_0" vnameCurr="x_1"><NumValues>2</NumValues></StateVar>
+  <StateVar vnamePrev="y_0" vnameCurr="y_1"><NumValues>2</NumValues></StateVar>
+  <ActionVar vname="a"><NumValues>1</NumValues></ActionVar><RewardVar vname="r"/></Variable>
+<InitialStateBelief>
+  <CondProb><Var>x_0</Var><Parent>null</Parent><Parameter><Entry><Instance>-</Instance><ProbTable>uniform</ProbTable></Entry></Parameter></CondProb>
+  <CondProb><Var>y_0</Var><Parent>null</Parent><Parameter><Entry><Instance>-</Instance><ProbTable>uniform</ProbTable></Entry></Parameter></CondProb>
+</InitialStateBelief>
+<StateTransitionFunction>
+)" + transitions +
+         R"(
+</StateTransitionFunction>
+<RewardFunction><Func><Var>r</Var><Parent>null</Parent><Parameter><Entry><Instance></Instance><ValueTable>1</ValueTable></Entry></Parameter></Func></RewardFunction>
+</pomdpx>)";
+}
+
+std::string error_of(const std::string& text) {
+  try {
+    (void)read_pomdpx_string(text, "m.pomdpx");
+  } catch (const ParseError& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+TEST(Pomdpx, MissingFunctionsAndCyclesAreNamed) {
+  const std::string x_from_x =
+      R"(<CondProb><Var>x_1</Var><Parent>x_0</Parent><Parameter><Entry><Instance>- -</Instance><ProbTable>identity</ProbTable></Entry></Parameter></CondProb>)";
+  EXPECT_EQ(error_of(two_variables(x_from_x)),
+            "m.pomdpx:9: <StateTransitionFunction>: missing the <CondProb> of a current-slice "
+            "state variable 'y_1'");
+  const std::string x_from_y =
+      R"(<CondProb><Var>x_1</Var><Parent>y_1</Parent><Parameter><Entry><Instance>- -</Instance><ProbTable>identity</ProbTable></Entry></Parameter></CondProb>)";
+  const std::string y_from_x =
+      "\n"
+      R"(<CondProb><Var>y_1</Var><Parent>x_1</Parent><Parameter><Entry><Instance>- -</Instance><ProbTable>identity</ProbTable></Entry></Parameter></CondProb>)";
+  const std::string cycle = error_of(two_variables(x_from_y + y_from_x));
+  EXPECT_NE(cycle.find("m.pomdpx:11: <CondProb>: a cycle among current-slice variables"),
+            std::string::npos)
+      << cycle;
+  EXPECT_EQ(error_of(two_variables(x_from_x + y_from_x.substr(0, 1) + x_from_x)),
+            "m.pomdpx:11: <CondProb>: 'x_1' is defined twice");
+}
+
+void expect_same_model(const FactoredDomain& a, const FactoredDomain& b) {
+  EXPECT_TRUE(a.state_space == b.state_space);
+  EXPECT_TRUE(a.observation_space == b.observation_space);
+  EXPECT_EQ(a.action_names, b.action_names);
+  EXPECT_EQ(a.discount, b.discount);
+  ASSERT_EQ(a.true_model.size(), b.true_model.size());
+  for (std::size_t act = 0; act < a.true_model.size(); ++act) {
+    for (int j = 0; j < a.true_model[act].num_outputs(); ++j) {
+      SCOPED_TRACE("action " + std::to_string(act) + " output " + std::to_string(j));
+      const auto pa = a.true_model[act].structure().parents(j);
+      const auto pb = b.true_model[act].structure().parents(j);
+      EXPECT_TRUE(std::equal(pa.begin(), pa.end(), pb.begin(), pb.end()));
+      EXPECT_TRUE(a.true_model[act].table(j) == b.true_model[act].table(j));
+    }
+    EXPECT_TRUE(a.true_structure[act] == b.true_structure[act]);
+  }
+  EXPECT_TRUE(a.start == b.start);
+  // Reward and terminal over every (s, a, s').
+  const std::int64_t S = a.state_space.size();
+  std::vector<int> s(static_cast<std::size_t>(a.num_state_features()));
+  std::vector<int> s2 = s;
+  int differences = 0;
+  for (std::int64_t x = 0; x < S; ++x) {
+    a.state_space.decode(x, s);
+    for (std::int64_t y = 0; y < S; ++y) {
+      a.state_space.decode(y, s2);
+      for (int act = 0; act < a.num_actions; ++act) {
+        differences += a.reward(s, act, s2) != b.reward(s, act, s2);
+        differences += a.terminal(s, act, s2) != b.terminal(s, act, s2);
+      }
+    }
+  }
+  EXPECT_EQ(differences, 0);
+}
+
+TEST(Pomdpx, BuiltInDomainsRoundTripCptByCpt) {
+  std::vector<FactoredDomain> domains;
+  domains.push_back(fbrl::domains::make_tiger());
+  domains.push_back(fbrl::domains::make_factored_tiger());
+  domains.push_back(fbrl::domains::make_tiger({.k = 2, .episodic = false}));
+  domains.push_back(fbrl::domains::make_collision_avoidance());
+  domains.push_back(fbrl::domains::make_gridworld());
+  for (const FactoredDomain& d : domains) {
+    SCOPED_TRACE(d.name);
+    const std::string text = pomdpx_string(d);
+    fbrl::domains::PomdpxReadOptions options;
+    options.horizon = d.horizon;
+    const FactoredDomain back = read_pomdpx_string(text, d.name + ".pomdpx", options);
+    expect_same_model(d, back);
+    // Writing the result again gives the same text.
+    EXPECT_EQ(pomdpx_string(back), text);
+  }
+}
+
+}  // namespace
