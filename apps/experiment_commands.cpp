@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <iostream>
 #include <map>
 #include <memory>
 #include <optional>
@@ -22,6 +24,7 @@
 #include "experiment/reproduce.hpp"
 #include "experiment/runner.hpp"
 #include "fbrl/bn/error.hpp"
+#include "fbrl/domains/pomdpx.hpp"
 
 namespace fbrl::apps {
 namespace {
@@ -181,7 +184,7 @@ struct RunCommand {
     auto* sub = app.add_subcommand(
         "run", "Run an agent on a domain: runs x episodes, in parallel, resumable");
     sub->add_option("--domain", domain,
-                    "domain: " + names(ex::domain_entries()) + ", or a .pomdp file");
+                    "domain: " + names(ex::domain_entries()) + ", or a .pomdp or .pomdpx file");
     sub->add_option("--agent", agent, "agent: " + names(ex::agent_entries()));
     sub->add_option("--out", out, "output folder (config.json, episodes.jsonl, summary.csv, runs/)")
         ->required();
@@ -354,16 +357,59 @@ struct ReproduceCommand {
 
 }  // namespace
 
+// `fbrl export --domain D --format pomdpx`: a built-in factored domain's true model as a file.
+struct ExportCommand {
+  std::string domain;
+  std::string format = "pomdpx";
+  std::string out;
+  ParamFlags params;
+
+  void add_to(CLI::App& app) {
+    auto* sub = app.add_subcommand(
+        "export", "Write the true model of a factored domain as a PomdpX file (docs/domains.md)");
+    sub->add_option("--domain", domain,
+                    "domain: tiger, factored-tiger, collision-avoidance, gridworld")
+        ->required();
+    sub->add_option("--format", format, "file format {pomdpx} (default pomdpx)");
+    sub->add_option("--out", out, "output file (default: standard output)");
+    params.add_to(sub);
+    sub->callback([this] { execute(); });
+  }
+
+  void execute() {
+    if (format != "pomdpx") throw InvalidArgument("export: unknown --format '" + format + "'");
+    const ex::Params p =
+        ex::resolve_params(domain, "pomcp", params.collect(), ex::Applicability::kStrict);
+    const domains::FactoredDomain d = ex::make_factored_domain(p);
+    if (out.empty()) {
+      domains::write_pomdpx(d, std::cout);
+      return;
+    }
+    // Written next to the target, then renamed: a failed export leaves no partial file.
+    const fs::path target(out);
+    const fs::path partial = target.string() + ".partial";
+    {
+      std::ofstream file(partial, std::ios::binary | std::ios::trunc);
+      if (!file) throw InvalidArgument("export: cannot write '" + partial.string() + "'");
+      domains::write_pomdpx(d, file);
+      if (!file.flush()) throw InvalidArgument("export: cannot write '" + partial.string() + "'");
+    }
+    fs::rename(partial, target);
+  }
+};
+
 void add_experiment_commands(CLI::App& app) {
   // The commands live as long as the application (main() parses once, then exits).
   static RunCommand run;
   static MergeCommand merge;
   static PlotCommand plot;
   static ReproduceCommand reproduce;
+  static ExportCommand export_command;
   run.add_to(app);
   merge.add_to(app);
   plot.add_to(app);
   reproduce.add_to(app);
+  export_command.add_to(app);
 }
 
 }  // namespace fbrl::apps

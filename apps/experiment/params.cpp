@@ -25,6 +25,10 @@ const std::vector<std::string_view> kGrid = {"gridworld"};
 const std::vector<std::string_view> kCoin = {"coin"};
 // A domains entry that stands for every `.pomdp` file.
 constexpr std::string_view kModelFiles = "*.pomdp";
+// A domains entry that stands for every `.pomdpx` file.
+constexpr std::string_view kPomdpxFiles = "*.pomdpx";
+const std::vector<std::string_view> kKnownCountDomains = {
+    "tiger", "factored-tiger", "collision-avoidance", "gridworld", kPomdpxFiles};
 const std::vector<std::string_view> kPriorDomains = {
     "tiger", "factored-tiger", "collision-avoidance", "gridworld", kModelFiles};
 
@@ -129,7 +133,7 @@ std::vector<ParamSpec> make_specs() {
                "the domain file itself)",
                &P::prior_pomdp, {}, {kModelFiles}),
       row("known_count", "domain", "prior count of the CPTs the agent knows", &P::known_count, 0,
-          big, true, false, kPaperDomains),
+          big, true, false, kKnownCountDomains),
       row("coin_bias", "domain", "built-in test domain: probability of heads", &P::coin_bias, 0, 1,
           false, false, kCoin),
       row("coin_flips", "domain", "built-in test domain: flips per episode", &P::coin_flips, 1, big,
@@ -318,7 +322,9 @@ std::string flag_of(const ParamSpec& spec) {
 
 bool applies_to(const ParamSpec& spec, std::string_view domain) {
   if (spec.domains.empty()) return true;
-  const std::string_view key = is_model_file(domain) ? kModelFiles : domain;
+  const std::string_view key = is_model_file(domain)    ? kModelFiles
+                               : is_pomdpx_file(domain) ? kPomdpxFiles
+                                                        : domain;
   return std::find(spec.domains.begin(), spec.domains.end(), key) != spec.domains.end();
 }
 

@@ -12,6 +12,7 @@
 #include "fbrl/domains/flat_pomdp.hpp"
 #include "fbrl/domains/gridworld.hpp"
 #include "fbrl/domains/pomdp_reader.hpp"
+#include "fbrl/domains/pomdpx.hpp"
 #include "fbrl/domains/simulator.hpp"
 #include "fbrl/domains/tabular.hpp"
 #include "fbrl/domains/tiger.hpp"
@@ -70,15 +71,19 @@ bool is_model_file(std::string_view domain) {
   return domain.size() > 6 && domain.substr(domain.size() - 6) == ".pomdp";
 }
 
+bool is_pomdpx_file(std::string_view domain) {
+  return domain.size() > 7 && domain.substr(domain.size() - 7) == ".pomdpx";
+}
+
 void check_domain(const std::string& domain) {
-  if (is_model_file(domain)) {
+  if (is_model_file(domain) || is_pomdpx_file(domain)) {
     std::ifstream in(domain);
     if (!in) throw InvalidArgument("cannot read the model file '" + domain + "'");
     return;
   }
   if (!contains(kDomains, domain))
     throw InvalidArgument("unknown domain '" + domain + "' (known: " + names_of(kDomains) +
-                          ", or a .pomdp file)");
+                          ", or a .pomdp or .pomdpx file)");
 }
 
 void check_agent(const std::string& agent) {
@@ -104,6 +109,8 @@ void apply_derived_defaults(Params& p, const std::set<std::string>& explicit_nam
     const domains::FlatPomdp model = domains::read_pomdp_file(p.domain);
     p.discount = model.discount();
   }
+  if (is_pomdpx_file(p.domain) && unset("discount"))
+    p.discount = domains::read_pomdpx_file(p.domain).discount;
   if (unset("exploration")) p.exploration = reward_range(p);
   if (unset("search_depth")) p.search_depth = p.horizon;
 }
@@ -118,6 +125,7 @@ double reward_range(const Params& p) {
     return range({0.0, p.ca_move_reward, p.ca_collision_reward});
   if (p.domain == "gridworld") return range({0.0, p.grid_goal_reward});
   if (p.domain == "coin") return 2.0;
+  if (is_pomdpx_file(p.domain)) return make_factored_domain(p).reward_range;
   if (is_model_file(p.domain)) {
     domains::PomdpReadOptions options;
     options.discount = p.discount;
@@ -134,7 +142,8 @@ std::string domain_label(std::string_view domain) {
   if (domain == "factored-tiger") return "Factored Tiger";
   if (domain == "tiger") return "Tiger";
   if (domain == "coin") return "Coin (test domain)";
-  if (is_model_file(domain)) return std::filesystem::path(domain).stem().string();
+  if (is_model_file(domain) || is_pomdpx_file(domain))
+    return std::filesystem::path(domain).stem().string();
   return std::string(domain);
 }
 
@@ -155,9 +164,15 @@ std::string agent_label(std::string_view agent) {
 // environment steps it, `pomcp` plans on it and `ba-pomcp` learns its T and O (the factored
 // agents need a factored domain).
 
-namespace {
-
 domains::FactoredDomain make_factored_domain(const Params& p) {
+  if (is_pomdpx_file(p.domain)) {
+    domains::PomdpxReadOptions options;
+    options.discount = p.discount;
+    options.discount_overrides_file = true;
+    options.horizon = static_cast<int>(p.horizon);
+    options.known_count = p.known_count;
+    return domains::read_pomdpx_file(p.domain, options);
+  }
   if (p.domain == "tiger" || p.domain == "factored-tiger") {
     domains::TigerParams t;
     t.k = static_cast<int>(p.tiger_features);
@@ -205,9 +220,11 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
   throw InvalidArgument("domain '" + p.domain + "' is not a factored domain");
 }
 
+namespace {
+
 bool is_factored(const std::string& domain) {
   return domain == "tiger" || domain == "factored-tiger" || domain == "collision-avoidance" ||
-         domain == "gridworld";
+         domain == "gridworld" || is_pomdpx_file(domain);
 }
 
 domains::FlatPomdp read_model_file(const std::string& path, const Params* p) {

@@ -23,6 +23,7 @@
 #include <string>
 #include <string_view>
 
+#include "fbrl/domains/factored_domain.hpp"
 #include "fbrl/planning/agent.hpp"
 #include "params.hpp"
 
@@ -42,6 +43,8 @@ struct RegistryEntry {
 
 /// True for a domain given as a Cassandra `.pomdp` file path.
 [[nodiscard]] bool is_model_file(std::string_view domain);
+/// True for a domain given as a PomdpX `.pomdpx` file path (a factored domain: every agent).
+[[nodiscard]] bool is_pomdpx_file(std::string_view domain);
 
 /// Throws fbrl::InvalidArgument for an unknown domain name (listing the known ones) or a `.pomdp`
 /// file that cannot be read.
@@ -70,6 +73,10 @@ void apply_derived_defaults(Params& params, const std::set<std::string>& explici
 /// Throws fbrl::InvalidArgument for an unknown or unavailable domain or bad domain parameters.
 [[nodiscard]] std::unique_ptr<planning::Environment> make_environment(const std::string& domain,
                                                                       const Params& params);
+
+/// The factored domain `params.domain` (a paper domain or a `.pomdpx` file with its --prior)
+/// configured by `params`. InvalidArgument when it is not a factored domain.
+[[nodiscard]] domains::FactoredDomain make_factored_domain(const Params& params);
 
 /// A fresh agent (the prior of `domain`, nothing learned) configured by `params` (belief,
 /// reinvigoration and planner parameters). Throws fbrl::InvalidArgument for an unknown or
