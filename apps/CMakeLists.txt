@@ -22,6 +22,7 @@ add_custom_target(fbrl_git_revision
 add_library(fbrl_experiment STATIC
   experiment/params.cpp
   experiment/registry.cpp
+  experiment/prior_file.cpp
   experiment/test_models.cpp
   experiment/stats.cpp
   experiment/results.cpp

@@ -20,6 +20,7 @@
 #include "experiment/params.hpp"
 #include "experiment/plot.hpp"
 #include "experiment/presets.hpp"
+#include "experiment/prior_file.hpp"
 #include "experiment/registry.hpp"
 #include "experiment/reproduce.hpp"
 #include "experiment/runner.hpp"
@@ -362,7 +363,23 @@ struct ExportCommand {
   std::string domain;
   std::string format = "pomdpx";
   std::string out;
+  std::string prior_out;
   ParamFlags params;
+
+  // Writes `write(stream)` to `path` through a temporary file renamed at the end, so a failed
+  // export leaves no partial file.
+  template <class Write>
+  static void write_file(const std::string& path, Write&& write) {
+    const fs::path target(path);
+    const fs::path partial = target.string() + ".partial";
+    {
+      std::ofstream file(partial, std::ios::binary | std::ios::trunc);
+      if (!file) throw InvalidArgument("export: cannot write '" + partial.string() + "'");
+      write(file);
+      if (!file.flush()) throw InvalidArgument("export: cannot write '" + partial.string() + "'");
+    }
+    fs::rename(partial, target);
+  }
 
   void add_to(CLI::App& app) {
     auto* sub = app.add_subcommand(
@@ -372,6 +389,8 @@ struct ExportCommand {
         ->required();
     sub->add_option("--format", format, "file format {pomdpx} (default pomdpx)");
     sub->add_option("--out", out, "output file (default: standard output)");
+    sub->add_option("--prior-out", prior_out,
+                    "also write the domain's prior (its learned nodes) as a prior file (JSON)");
     params.add_to(sub);
     sub->callback([this] { execute(); });
   }
@@ -383,18 +402,11 @@ struct ExportCommand {
     const domains::FactoredDomain d = ex::make_factored_domain(p);
     if (out.empty()) {
       domains::write_pomdpx(d, std::cout);
-      return;
+    } else {
+      write_file(out, [&](std::ostream& s) { domains::write_pomdpx(d, s); });
     }
-    // Written next to the target, then renamed: a failed export leaves no partial file.
-    const fs::path target(out);
-    const fs::path partial = target.string() + ".partial";
-    {
-      std::ofstream file(partial, std::ios::binary | std::ios::trunc);
-      if (!file) throw InvalidArgument("export: cannot write '" + partial.string() + "'");
-      domains::write_pomdpx(d, file);
-      if (!file.flush()) throw InvalidArgument("export: cannot write '" + partial.string() + "'");
-    }
-    fs::rename(partial, target);
+    if (!prior_out.empty())
+      write_file(prior_out, [&](std::ostream& s) { s << ex::prior_file_json(d).dump(2) << "\n"; });
   }
 };
 

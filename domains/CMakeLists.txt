@@ -12,5 +12,6 @@ fbrl_add_module(domains
     src/pomdp_reader.cpp
     src/pomdpx_reader.cpp
     src/pomdpx_writer.cpp
+    src/prior_spec.cpp
   DEPENDS fbrl::bn
   PRIVATE_DEPENDS pugixml::pugixml)

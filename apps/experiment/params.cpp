@@ -132,6 +132,10 @@ std::vector<ParamSpec> make_specs() {
                "ba-pomcp on a .pomdp file: the file whose T and O are the prior's means (default: "
                "the domain file itself)",
                &P::prior_pomdp, {}, {kModelFiles}),
+      text_row("prior", "domain",
+               "a .pomdpx domain: the prior file (JSON, see docs/domains.md) naming the learned "
+               "nodes (default: none, every node known)",
+               &P::prior, {}, {kPomdpxFiles}),
       row("known_count", "domain", "prior count of the CPTs the agent knows", &P::known_count, 0,
           big, true, false, kKnownCountDomains),
       row("coin_bias", "domain", "built-in test domain: probability of heads", &P::coin_bias, 0, 1,

@@ -60,9 +60,10 @@ struct Params {
   double grid_prior_success = 0.95;      ///< prior success probability of a move, every cell
   double prior_total = 10.0;             ///< total prior count C of each learned CPT row
   std::string prior_pomdp;               ///< .pomdp domains: the prior's mean model (empty: itself)
-  double known_count = 1e4;              ///< prior count of the parts the agent knows
-  double coin_bias = 0.8;                ///< built-in test domain: P(heads)
-  std::int64_t coin_flips = 10;          ///< built-in test domain: flips per episode
+  std::string prior;         ///< .pomdpx domains: the prior file (JSON; empty: every node known)
+  double known_count = 1e4;  ///< prior count of the parts the agent knows
+  double coin_bias = 0.8;    ///< built-in test domain: P(heads)
+  std::int64_t coin_flips = 10;  ///< built-in test domain: flips per episode
 
   // --- belief ---------------------------------------------------------------------------
   std::int64_t particles = 1000;             ///< particles of the belief

@@ -21,6 +21,7 @@
 #include "fbrl/inference/resampling.hpp"
 #include "fbrl/planning/agents.hpp"
 #include "fbrl/planning/fba_pomcp.hpp"
+#include "prior_file.hpp"
 #include "test_models.hpp"
 
 namespace fbrl::apps::experiment {
@@ -171,7 +172,9 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
     options.discount_overrides_file = true;
     options.horizon = static_cast<int>(p.horizon);
     options.known_count = p.known_count;
-    return domains::read_pomdpx_file(p.domain, options);
+    domains::FactoredDomain d = domains::read_pomdpx_file(p.domain, options);
+    if (!p.prior.empty()) domains::apply_prior_spec(d, read_prior_file(p.prior, d));
+    return d;
   }
   if (p.domain == "tiger" || p.domain == "factored-tiger") {
     domains::TigerParams t;

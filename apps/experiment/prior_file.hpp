@@ -1,0 +1,24 @@
+// The JSON prior file of `fbrl run --domain problem.pomdpx --prior prior.json` (the schema is in
+// docs/domains.md). Only the syntax is here, in the front end, because the library modules do not
+// use nlohmann-json; the meaning is domains::apply_prior_spec.
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "fbrl/domains/factored_domain.hpp"
+#include "fbrl/domains/prior_spec.hpp"
+
+namespace fbrl::apps::experiment {
+
+/// Reads the prior file at `path` for `domain` (names are resolved against its variables and
+/// actions; a "mean_model" PomdpX file is read relative to the prior file's folder). Throws
+/// fbrl::InvalidArgument naming the file and the entry for any problem.
+[[nodiscard]] domains::PriorSpec read_prior_file(const std::string& path,
+                                                 const domains::FactoredDomain& domain);
+
+/// The prior file of `domain`'s learned nodes, with their means inline.
+[[nodiscard]] nlohmann::ordered_json prior_file_json(const domains::FactoredDomain& domain);
+
+}  // namespace fbrl::apps::experiment

@@ -1,0 +1,149 @@
+#include "fbrl/domains/prior_spec.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "build_util.hpp"
+#include "fbrl/bn/error.hpp"
+
+namespace fbrl::domains {
+
+using detail::require;
+
+void apply_prior_spec(FactoredDomain& d, const PriorSpec& spec) {
+  const int n = d.num_state_features();
+  const int outputs = n + d.num_observation_features();
+  const int nodes = d.num_nodes();
+  std::vector<std::vector<bool>> named(static_cast<std::size_t>(d.num_actions),
+                                       std::vector<bool>(static_cast<std::size_t>(outputs)));
+  std::vector<int> bound(static_cast<std::size_t>(d.num_actions), -2);  // -2: not given
+  for (const LearnedNodeSpec& s : spec.nodes) {
+    require(s.action >= 0 && s.action < d.num_actions, "prior: action " + std::to_string(s.action) +
+                                                           " outside 0.." +
+                                                           std::to_string(d.num_actions - 1));
+    require(s.output >= 0 && s.output < outputs, "prior: output " + std::to_string(s.output) +
+                                                     " outside 0.." + std::to_string(outputs - 1));
+    const auto a = static_cast<std::size_t>(s.action);
+    const auto j = static_cast<std::size_t>(s.output);
+    const int self = n + s.output;
+    const std::string where =
+        "prior of node " + std::to_string(self) + " under action '" + d.action_names[a] + "'";
+    require(!named[a][j], where + ": the node is named twice");
+    named[a][j] = true;
+    require(s.candidates.size() == s.edge_probability.size(),
+            where + ": one edge probability per candidate");
+    require(s.total > 0.0 && std::isfinite(s.total), where + ": the total count must be > 0");
+    auto check_ids = [&](const std::vector<int>& ids, const char* what) {
+      for (int q : ids) {
+        require(q >= 0 && q < nodes && q != self,
+                where + ": bad " + what + " node " + std::to_string(q));
+      }
+    };
+    check_ids(s.required, "required");
+    check_ids(s.candidates, "candidate");
+    check_ids(s.mean_parents, "mean parent");
+    require(std::is_sorted(s.mean_parents.begin(), s.mean_parents.end()) &&
+                std::adjacent_find(s.mean_parents.begin(), s.mean_parents.end()) ==
+                    s.mean_parents.end(),
+            where + ": the mean's parents must be sorted and distinct");
+    if (s.max_parents != -1) require(s.max_parents >= 0, where + ": max_parents must be >= 0");
+    require(bound[a] == -2 || bound[a] == s.max_parents,
+            where + ": the learned nodes of one action must share max_parents");
+    bound[a] = s.max_parents;
+
+    d.learned[a][j] = true;
+    d.prior_totals[a][j] = s.total;
+    bn::StructurePrior& sp = d.structure_prior[a];
+    for (int q = 0; q < nodes; ++q) {
+      if (q != self && q < sp.num_nodes()) sp.forbid_edge(q, s.output);
+    }
+    for (int q : s.required) sp.require_edge(q, s.output);
+    for (std::size_t k = 0; k < s.candidates.size(); ++k) {
+      const double p = s.edge_probability[k];
+      require(p > 0.0 && p < 1.0, where + ": edge probabilities must be in (0, 1)");
+      sp.set_edge_probability(s.candidates[k], s.output, p);
+    }
+    bn::Network& mean = d.prior_model[a];
+    try {
+      mean.set_parents(s.output, s.mean_parents);
+    } catch (const InvalidArgument& e) {
+      throw InvalidArgument(where + ": the mean's parents: " + e.what());
+    }
+    bn::CountTable& table = mean.table(s.output);
+    const auto card = static_cast<std::size_t>(table.cardinality());
+    require(s.mean_rows.size() == static_cast<std::size_t>(table.num_configs()) * card,
+            where + ": the mean has " + std::to_string(s.mean_rows.size()) + " numbers, expected " +
+                std::to_string(table.num_configs()) + " rows of " + std::to_string(card));
+    for (int c = 0; c < table.num_configs(); ++c) {
+      const std::span<const double> row =
+          std::span<const double>(s.mean_rows).subspan(static_cast<std::size_t>(c) * card, card);
+      double sum = 0.0;
+      for (double x : row) {
+        require(x >= 0.0 && std::isfinite(x), where + ": a negative or non-finite probability");
+        sum += x;
+      }
+      require(std::abs(sum - 1.0) <= 1e-6,
+              where + ": row " + std::to_string(c) + " of the mean does not sum to 1");
+      table.set_row(c, row);
+    }
+  }
+  for (std::size_t a = 0; a < bound.size(); ++a) {
+    if (bound[a] < 0) continue;
+    bn::StructurePrior& sp = d.structure_prior[a];
+    for (int j = 0; j < outputs; ++j) {
+      if (d.learned[a][static_cast<std::size_t>(j)]) continue;
+      require(static_cast<int>(d.true_structure[a].parents(j).size()) <= bound[a],
+              "prior: max_parents " + std::to_string(bound[a]) + " of action '" +
+                  d.action_names[a] + "' is below the parents of its known output " +
+                  std::to_string(j) + " (the bound applies to the whole action's network)");
+    }
+    sp.set_max_in_degree(bound[a]);
+  }
+  for (std::size_t a = 0; a < static_cast<std::size_t>(d.num_actions); ++a) {
+    d.prior_structure[a] = required_structure(d.structure_prior[a], d.true_structure[a]);
+    const auto cands = d.structure_prior[a].candidates();
+    d.proposal.edges[a].assign(cands.begin(), cands.end());
+  }
+  d.prior_counts = prior_counts_from_model(d.prior_model, d.prior_totals);
+  validate(d);
+}
+
+PriorSpec prior_spec_of(const FactoredDomain& d) {
+  PriorSpec spec;
+  const int n = d.num_state_features();
+  const int outputs = n + d.num_observation_features();
+  for (int a = 0; a < d.num_actions; ++a) {
+    const auto ua = static_cast<std::size_t>(a);
+    const bn::StructurePrior& sp = d.structure_prior[ua];
+    for (int j = 0; j < outputs; ++j) {
+      if (!d.learned[ua][static_cast<std::size_t>(j)]) continue;
+      LearnedNodeSpec s;
+      s.action = a;
+      s.output = j;
+      for (const bn::Edge& e : sp.required()) {
+        if (e.child == j) s.required.push_back(e.parent);
+      }
+      for (const bn::Edge& e : sp.candidates()) {
+        if (e.child != j) continue;
+        s.candidates.push_back(e.parent);
+        s.edge_probability.push_back(sp.edge_probability(e.parent, j));
+      }
+      s.max_parents =
+          sp.max_in_degree() == std::numeric_limits<int>::max() ? -1 : sp.max_in_degree();
+      const bn::Network& mean = d.prior_model[ua];
+      const auto ps = mean.structure().parents(j);
+      s.mean_parents.assign(ps.begin(), ps.end());
+      const bn::CountTable& table = mean.table(j);
+      for (int c = 0; c < table.num_configs(); ++c) {
+        for (int v = 0; v < table.cardinality(); ++v) s.mean_rows.push_back(table.count(c, v));
+      }
+      s.total = d.prior_totals[ua][static_cast<std::size_t>(j)];
+      spec.nodes.push_back(std::move(s));
+    }
+  }
+  return spec;
+}
+
+}  // namespace fbrl::domains
