@@ -53,6 +53,8 @@ struct Params {
   double ca_move_reward = -1.0;          ///< reward of moving up or down
   double ca_collision_reward = -1000.0;  ///< reward of a collision (ends the episode)
   double ca_prior_stay = 0.9;            ///< prior belief that the obstacle stays
+  std::int64_t sa_machines = 8;          ///< SysAdmin: machines
+  std::string sa_topology = "ring";      ///< SysAdmin: ring or star
   std::int64_t grid_size = 5;            ///< Gridworld N
   double grid_success = 0.95;            ///< true P(move succeeds) off the trap cells
   double grid_trap_success = 0.15;       ///< true P(move succeeds) on a trap cell

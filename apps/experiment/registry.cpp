@@ -14,6 +14,7 @@
 #include "fbrl/domains/pomdp_reader.hpp"
 #include "fbrl/domains/pomdpx.hpp"
 #include "fbrl/domains/simulator.hpp"
+#include "fbrl/domains/sysadmin.hpp"
 #include "fbrl/domains/tabular.hpp"
 #include "fbrl/domains/tiger.hpp"
 #include "fbrl/inference/particle_filter.hpp"
@@ -30,6 +31,7 @@ namespace {
 constexpr RegistryEntry kDomains[] = {
     {"collision-avoidance", "Collision Avoidance (Luo et al.), W x H grid, obstacles"},
     {"gridworld", "Gridworld N x N with goal candidates and trap cells"},
+    {"sysadmin", "SysAdmin: n machines on a ring or star, unknown topology"},
     {"factored-tiger", "Tiger with k = 7 uninformative binary features"},
     {"tiger", "the classic Tiger problem (k = 0)"},
     {"coin", "built-in test domain: guess a biased coin", true},
@@ -125,6 +127,7 @@ double reward_range(const Params& p) {
   if (p.domain == "collision-avoidance")
     return range({0.0, p.ca_move_reward, p.ca_collision_reward});
   if (p.domain == "gridworld") return range({0.0, p.grid_goal_reward});
+  if (p.domain == "sysadmin") return static_cast<double>(p.sa_machines);
   if (p.domain == "coin") return 2.0;
   if (is_pomdpx_file(p.domain)) return make_factored_domain(p).reward_range;
   if (is_model_file(p.domain)) {
@@ -140,6 +143,7 @@ double reward_range(const Params& p) {
 std::string domain_label(std::string_view domain) {
   if (domain == "collision-avoidance") return "Collision Avoidance";
   if (domain == "gridworld") return "Gridworld";
+  if (domain == "sysadmin") return "SysAdmin";
   if (domain == "factored-tiger") return "Factored Tiger";
   if (domain == "tiger") return "Tiger";
   if (domain == "coin") return "Coin (test domain)";
@@ -207,6 +211,16 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
     c.horizon = static_cast<int>(p.horizon);
     return domains::make_collision_avoidance(c);
   }
+  if (p.domain == "sysadmin") {
+    domains::SysAdminParams s;
+    s.machines = static_cast<int>(p.sa_machines);
+    s.topology = p.sa_topology;
+    s.prior_total = p.prior_total;
+    s.known_count = p.known_count;
+    s.discount = p.discount;
+    s.horizon = static_cast<int>(p.horizon);
+    return domains::make_sysadmin(s);
+  }
   if (p.domain == "gridworld") {
     domains::GridworldParams g;
     g.size = static_cast<int>(p.grid_size);
@@ -227,7 +241,7 @@ namespace {
 
 bool is_factored(const std::string& domain) {
   return domain == "tiger" || domain == "factored-tiger" || domain == "collision-avoidance" ||
-         domain == "gridworld" || is_pomdpx_file(domain);
+         domain == "gridworld" || domain == "sysadmin" || is_pomdpx_file(domain);
 }
 
 domains::FlatPomdp read_model_file(const std::string& path, const Params* p) {

@@ -12,6 +12,7 @@ fbrl_add_test(fbrl_domains_tests
     flat_pomdp_test.cpp
     pomdp_reader_test.cpp
     pomdpx_test.cpp
+    sysadmin_test.cpp
   DEPENDS fbrl::domains fbrl::planning)
 # The PomdpX tests read the seed files of the PomdpX fuzzer.
 target_compile_definitions(fbrl_domains_tests PRIVATE FBRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -10,6 +10,7 @@
 #include "fbrl/domains/collision_avoidance.hpp"
 #include "fbrl/domains/gridworld.hpp"
 #include "fbrl/domains/pomdpx.hpp"
+#include "fbrl/domains/sysadmin.hpp"
 #include "fbrl/domains/tiger.hpp"
 
 namespace {
@@ -227,6 +228,7 @@ TEST(Pomdpx, BuiltInDomainsRoundTripCptByCpt) {
   domains.push_back(fbrl::domains::make_tiger({.k = 2, .episodic = false}));
   domains.push_back(fbrl::domains::make_collision_avoidance());
   domains.push_back(fbrl::domains::make_gridworld());
+  domains.push_back(fbrl::domains::make_sysadmin({.machines = 4, .topology = "star"}));
   for (const FactoredDomain& d : domains) {
     SCOPED_TRACE(d.name);
     const std::string text = pomdpx_string(d);

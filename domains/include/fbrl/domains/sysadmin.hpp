@@ -1,0 +1,59 @@
+// SysAdmin (after Guestrin, Koller and Parr's network administrator), made partially observable:
+// n machines on a network, each up or down; a machine fails more often when the machines it
+// depends on are down. Each step the administrator reboots one machine or does nothing.
+//
+// State features: `m0`..`m{n-1}` (0 = down, 1 = up). Observation features: `s0`..`s{n-1}`, a noisy
+// status signal of each machine (correct with probability `signal_accuracy`, parent: the
+// machine's next status). Actions: `reboot-i` for i = 0..n-1, then `nothing` (n + 1 actions).
+// Topologies: `ring` (machine i depends on machine i-1 mod n) and `star` (every machine but the
+// server, machine 0, depends on the server).
+//
+//   reboot i: machine i is up next step (probability 1).
+//   otherwise, machine i up:   up next step with probability up_stay - up_drop x (fraction of
+//                              its neighbours that are down);
+//   machine i down:            up next step with probability recover.
+//   reward: the number of machines up after the step. No terminal state; all up at the start.
+//
+// Prior knowledge: the agent knows the observation model and the reboots, and does not know the
+// topology. Every non-reboot next-status node is learned: its own previous status is a required
+// parent, every other machine a candidate with probability 1/2, at most `max_parents` parents in
+// all (the bound applies to each action's network), so the structure prior is uniform over the
+// parent sets of at most max_parents - 1 other machines. The prior mean: the machine keeps its
+// status with probability prior_stay (whatever the other parents), total count prior_total.
+#pragma once
+
+#include <string>
+
+#include "fbrl/domains/factored_domain.hpp"
+
+namespace fbrl::domains {
+
+struct SysAdminParams {
+  int machines = 8;
+  std::string topology = "ring";  ///< "ring" or "star"
+  double up_stay = 0.95;          ///< P(up' | up, every neighbour up)
+  double up_drop = 0.5;           ///< subtracted times the fraction of neighbours down
+  double recover = 0.05;          ///< P(up' | down, no reboot)
+  double signal_accuracy = 0.9;   ///< P(signal = status')
+  int max_parents = 4;            ///< own status + at most 3 other machines
+  double prior_stay = 0.8;        ///< the prior's P(status' = status)
+  double prior_total = 10.0;
+  double known_count = 1e4;
+  double discount = 0.95;
+  int horizon = 30;
+};
+
+/// The largest n make_sysadmin accepts. The agents start from graphs drawn from the structure
+/// prior by rejection of whole graphs above the in-degree bound; with 3 other parents allowed among
+/// n - 1 candidates at probability 1/2, a machine's draw is accepted with probability
+/// sum_{k<=3} C(n-1, k) / 2^(n-1) (1/2 for n = 8, 0.36 for n = 9), and a graph only when every
+/// machine's is, so beyond n = 8 that sampler would need a per-node draw. The tabular baseline's
+/// flat tables also grow as 4^n per action.
+inline constexpr int kSysAdminMaxMachines = 8;
+
+/// Throws InvalidArgument naming the bad parameter: n outside [2, kSysAdminMaxMachines], an
+/// unknown topology, probabilities outside [0, 1], max_parents below 2 (own status + one
+/// neighbour) or non-positive counts.
+[[nodiscard]] FactoredDomain make_sysadmin(const SysAdminParams& params = {});
+
+}  // namespace fbrl::domains
