@@ -164,10 +164,9 @@ bn::Variable Reader::read_values(pugi::xml_node var, const std::string& name) co
   bn::Variable v;
   v.name = name;
   if (num) {
+    const auto words = split_words(num.text().get());
     std::int64_t k = 0;
-    if (!parse_int(split_words(num.text().get()).empty() ? "" : split_words(num.text().get())[0],
-                   k) ||
-        split_words(num.text().get()).size() != 1 || k < 1 || k > 1'000'000)
+    if (words.size() != 1 || !parse_int(words[0], k) || k < 1 || k > 1'000'000)
       fail(num, "expected a count in 1..1000000, got " + quote(num.text().get()));
     v.cardinality = static_cast<int>(k);
     return v;
