@@ -22,11 +22,16 @@ const std::vector<std::string_view> kPaperDomains = {"tiger", "factored-tiger",
 const std::vector<std::string_view> kTiger = {"tiger", "factored-tiger"};
 const std::vector<std::string_view> kCollision = {"collision-avoidance"};
 const std::vector<std::string_view> kGrid = {"gridworld"};
+const std::vector<std::string_view> kSysAdmin = {"sysadmin"};
 const std::vector<std::string_view> kCoin = {"coin"};
 // A domains entry that stands for every `.pomdp` file.
 constexpr std::string_view kModelFiles = "*.pomdp";
+// A domains entry that stands for every `.pomdpx` file.
+constexpr std::string_view kPomdpxFiles = "*.pomdpx";
+const std::vector<std::string_view> kKnownCountDomains = {
+    "tiger", "factored-tiger", "collision-avoidance", "gridworld", "sysadmin", kPomdpxFiles};
 const std::vector<std::string_view> kPriorDomains = {
-    "tiger", "factored-tiger", "collision-avoidance", "gridworld", kModelFiles};
+    "tiger", "factored-tiger", "collision-avoidance", "gridworld", "sysadmin", kModelFiles};
 
 ParamSpec row(std::string_view name, std::string_view group, std::string_view help,
               ParamMember member, double min, double max, bool min_open = false,
@@ -113,6 +118,10 @@ std::vector<ParamSpec> make_specs() {
           big, false, false, kCollision),
       row("ca_prior_stay", "domain", "prior probability that an obstacle stays", &P::ca_prior_stay,
           0, 1, false, false, kCollision),
+      row("sa_machines", "domain", "SysAdmin: number of machines", &P::sa_machines, 2, 8, false,
+          false, kSysAdmin),
+      text_row("sa_topology", "domain", "SysAdmin: network topology", &P::sa_topology,
+               {"ring", "star"}, kSysAdmin),
       row("grid_size", "domain", "Gridworld size N", &P::grid_size, 3, 1000, false, false, kGrid),
       row("grid_success", "domain", "true probability that a move succeeds off the traps",
           &P::grid_success, 0, 1, false, false, kGrid),
@@ -128,8 +137,12 @@ std::vector<ParamSpec> make_specs() {
                "ba-pomcp on a .pomdp file: the file whose T and O are the prior's means (default: "
                "the domain file itself)",
                &P::prior_pomdp, {}, {kModelFiles}),
+      text_row("prior", "domain",
+               "a .pomdpx domain: the prior file (JSON, see docs/domains.md) naming the learned "
+               "nodes (default: none, every node known)",
+               &P::prior, {}, {kPomdpxFiles}),
       row("known_count", "domain", "prior count of the CPTs the agent knows", &P::known_count, 0,
-          big, true, false, kPaperDomains),
+          big, true, false, kKnownCountDomains),
       row("coin_bias", "domain", "built-in test domain: probability of heads", &P::coin_bias, 0, 1,
           false, false, kCoin),
       row("coin_flips", "domain", "built-in test domain: flips per episode", &P::coin_flips, 1, big,
@@ -333,7 +346,9 @@ std::string flag_of(const ParamSpec& spec) {
 
 bool applies_to(const ParamSpec& spec, std::string_view domain) {
   if (spec.domains.empty()) return true;
-  const std::string_view key = is_model_file(domain) ? kModelFiles : domain;
+  const std::string_view key = is_model_file(domain)    ? kModelFiles
+                               : is_pomdpx_file(domain) ? kPomdpxFiles
+                                                        : domain;
   return std::find(spec.domains.begin(), spec.domains.end(), key) != spec.domains.end();
 }
 

@@ -53,6 +53,8 @@ struct Params {
   double ca_move_reward = -1.0;          ///< reward of moving up or down
   double ca_collision_reward = -1000.0;  ///< reward of a collision (ends the episode)
   double ca_prior_stay = 0.9;            ///< prior belief that the obstacle stays
+  std::int64_t sa_machines = 8;          ///< SysAdmin: machines
+  std::string sa_topology = "ring";      ///< SysAdmin: ring or star
   std::int64_t grid_size = 5;            ///< Gridworld N
   double grid_success = 0.95;            ///< true P(move succeeds) off the trap cells
   double grid_trap_success = 0.15;       ///< true P(move succeeds) on a trap cell
@@ -60,9 +62,10 @@ struct Params {
   double grid_prior_success = 0.95;      ///< prior success probability of a move, every cell
   double prior_total = 10.0;             ///< total prior count C of each learned CPT row
   std::string prior_pomdp;               ///< .pomdp domains: the prior's mean model (empty: itself)
-  double known_count = 1e4;              ///< prior count of the parts the agent knows
-  double coin_bias = 0.8;                ///< built-in test domain: P(heads)
-  std::int64_t coin_flips = 10;          ///< built-in test domain: flips per episode
+  std::string prior;         ///< .pomdpx domains: the prior file (JSON; empty: every node known)
+  double known_count = 1e4;  ///< prior count of the parts the agent knows
+  double coin_bias = 0.8;    ///< built-in test domain: P(heads)
+  std::int64_t coin_flips = 10;  ///< built-in test domain: flips per episode
 
   // --- belief ---------------------------------------------------------------------------
   std::int64_t particles = 1000;             ///< particles of the belief

@@ -12,7 +12,9 @@
 #include "fbrl/domains/flat_pomdp.hpp"
 #include "fbrl/domains/gridworld.hpp"
 #include "fbrl/domains/pomdp_reader.hpp"
+#include "fbrl/domains/pomdpx.hpp"
 #include "fbrl/domains/simulator.hpp"
+#include "fbrl/domains/sysadmin.hpp"
 #include "fbrl/domains/tabular.hpp"
 #include "fbrl/domains/tiger.hpp"
 #include "fbrl/inference/particle_filter.hpp"
@@ -20,6 +22,7 @@
 #include "fbrl/inference/resampling.hpp"
 #include "fbrl/planning/agents.hpp"
 #include "fbrl/planning/fba_pomcp.hpp"
+#include "prior_file.hpp"
 #include "test_models.hpp"
 
 namespace fbrl::apps::experiment {
@@ -28,6 +31,7 @@ namespace {
 constexpr RegistryEntry kDomains[] = {
     {"collision-avoidance", "Collision Avoidance (Luo et al.), W x H grid, obstacles"},
     {"gridworld", "Gridworld N x N with goal candidates and trap cells"},
+    {"sysadmin", "SysAdmin: n machines on a ring or star, unknown topology"},
     {"factored-tiger", "Tiger with k = 7 uninformative binary features"},
     {"tiger", "the classic Tiger problem (k = 0)"},
     {"coin", "built-in test domain: guess a biased coin", true},
@@ -70,15 +74,19 @@ bool is_model_file(std::string_view domain) {
   return domain.size() > 6 && domain.substr(domain.size() - 6) == ".pomdp";
 }
 
+bool is_pomdpx_file(std::string_view domain) {
+  return domain.size() > 7 && domain.substr(domain.size() - 7) == ".pomdpx";
+}
+
 void check_domain(const std::string& domain) {
-  if (is_model_file(domain)) {
+  if (is_model_file(domain) || is_pomdpx_file(domain)) {
     std::ifstream in(domain);
     if (!in) throw InvalidArgument("cannot read the model file '" + domain + "'");
     return;
   }
   if (!contains(kDomains, domain))
     throw InvalidArgument("unknown domain '" + domain + "' (known: " + names_of(kDomains) +
-                          ", or a .pomdp file)");
+                          ", or a .pomdp or .pomdpx file)");
 }
 
 void check_agent(const std::string& agent) {
@@ -104,6 +112,8 @@ void apply_derived_defaults(Params& p, const std::set<std::string>& explicit_nam
     const domains::FlatPomdp model = domains::read_pomdp_file(p.domain);
     p.discount = model.discount();
   }
+  if (is_pomdpx_file(p.domain) && unset("discount"))
+    p.discount = domains::read_pomdpx_file(p.domain).discount;
   if (unset("exploration")) p.exploration = reward_range(p);
   if (unset("search_depth")) p.search_depth = p.horizon;
 }
@@ -117,7 +127,9 @@ double reward_range(const Params& p) {
   if (p.domain == "collision-avoidance")
     return range({0.0, p.ca_move_reward, p.ca_collision_reward});
   if (p.domain == "gridworld") return range({0.0, p.grid_goal_reward});
+  if (p.domain == "sysadmin") return static_cast<double>(p.sa_machines);
   if (p.domain == "coin") return 2.0;
+  if (is_pomdpx_file(p.domain)) return make_factored_domain(p).reward_range;
   if (is_model_file(p.domain)) {
     domains::PomdpReadOptions options;
     options.discount = p.discount;
@@ -131,10 +143,12 @@ double reward_range(const Params& p) {
 std::string domain_label(std::string_view domain) {
   if (domain == "collision-avoidance") return "Collision Avoidance";
   if (domain == "gridworld") return "Gridworld";
+  if (domain == "sysadmin") return "SysAdmin";
   if (domain == "factored-tiger") return "Factored Tiger";
   if (domain == "tiger") return "Tiger";
   if (domain == "coin") return "Coin (test domain)";
-  if (is_model_file(domain)) return std::filesystem::path(domain).stem().string();
+  if (is_model_file(domain) || is_pomdpx_file(domain))
+    return std::filesystem::path(domain).stem().string();
   return std::string(domain);
 }
 
@@ -156,6 +170,16 @@ std::string agent_label(std::string_view agent) {
 // agents need a factored domain).
 
 domains::FactoredDomain make_factored_domain(const Params& p) {
+  if (is_pomdpx_file(p.domain)) {
+    domains::PomdpxReadOptions options;
+    options.discount = p.discount;
+    options.discount_overrides_file = true;
+    options.horizon = static_cast<int>(p.horizon);
+    options.known_count = p.known_count;
+    domains::FactoredDomain d = domains::read_pomdpx_file(p.domain, options);
+    if (!p.prior.empty()) domains::apply_prior_spec(d, read_prior_file(p.prior, d));
+    return d;
+  }
   if (p.domain == "tiger" || p.domain == "factored-tiger") {
     domains::TigerParams t;
     t.k = static_cast<int>(p.tiger_features);
@@ -187,6 +211,16 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
     c.horizon = static_cast<int>(p.horizon);
     return domains::make_collision_avoidance(c);
   }
+  if (p.domain == "sysadmin") {
+    domains::SysAdminParams s;
+    s.machines = static_cast<int>(p.sa_machines);
+    s.topology = p.sa_topology;
+    s.prior_total = p.prior_total;
+    s.known_count = p.known_count;
+    s.discount = p.discount;
+    s.horizon = static_cast<int>(p.horizon);
+    return domains::make_sysadmin(s);
+  }
   if (p.domain == "gridworld") {
     domains::GridworldParams g;
     g.size = static_cast<int>(p.grid_size);
@@ -205,7 +239,7 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
 
 bool is_factored(std::string_view domain) {
   return domain == "tiger" || domain == "factored-tiger" || domain == "collision-avoidance" ||
-         domain == "gridworld";
+         domain == "gridworld" || domain == "sysadmin" || is_pomdpx_file(domain);
 }
 
 namespace {

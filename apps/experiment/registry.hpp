@@ -41,15 +41,14 @@ struct RegistryEntry {
 /// The known agents, in the paper's order.
 [[nodiscard]] std::span<const RegistryEntry> agent_entries();
 
-/// True for the paper's factored domains (tiger, factored-tiger, collision-avoidance, gridworld).
+/// True for the factored domains: the paper's (tiger, factored-tiger, collision-avoidance,
+/// gridworld), sysadmin and `.pomdpx` files.
 [[nodiscard]] bool is_factored(std::string_view domain);
-
-/// The factored domain `params.domain` configured by `params` (what make_environment steps and
-/// make_agent learns). Throws fbrl::InvalidArgument when the domain is not factored.
-[[nodiscard]] domains::FactoredDomain make_factored_domain(const Params& params);
 
 /// True for a domain given as a Cassandra `.pomdp` file path.
 [[nodiscard]] bool is_model_file(std::string_view domain);
+/// True for a domain given as a PomdpX `.pomdpx` file path (a factored domain: every agent).
+[[nodiscard]] bool is_pomdpx_file(std::string_view domain);
 
 /// Throws fbrl::InvalidArgument for an unknown domain name (listing the known ones) or a `.pomdp`
 /// file that cannot be read.
@@ -78,6 +77,11 @@ void apply_derived_defaults(Params& params, const std::set<std::string>& explici
 /// Throws fbrl::InvalidArgument for an unknown or unavailable domain or bad domain parameters.
 [[nodiscard]] std::unique_ptr<planning::Environment> make_environment(const std::string& domain,
                                                                       const Params& params);
+
+/// The factored domain `params.domain` (a built-in one or a `.pomdpx` file with its --prior)
+/// configured by `params`: what make_environment steps and make_agent learns. Throws
+/// fbrl::InvalidArgument when the domain is not factored.
+[[nodiscard]] domains::FactoredDomain make_factored_domain(const Params& params);
 
 /// A fresh agent (the prior of `domain`, nothing learned) configured by `params` (belief,
 /// reinvigoration and planner parameters). Throws fbrl::InvalidArgument for an unknown or
