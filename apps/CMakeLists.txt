@@ -20,6 +20,7 @@ add_custom_target(fbrl_git_revision
   COMMENT "Reading the git revision"
   VERBATIM)
 add_library(fbrl_experiment STATIC
+  atomic_file.cpp
   experiment/params.cpp
   experiment/registry.cpp
   experiment/test_models.cpp

@@ -15,9 +15,11 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "atomic_file.hpp"
 #include "commands.hpp"
 #include "fbrl/bn/bn.hpp"
 
@@ -40,6 +42,7 @@ struct SampleOptions {
   std::int64_t rows = 0;
   std::uint64_t seed = 1;
   std::string output;
+  double max_values = 1e9;  // rows x columns: refused above this (a CSV of several GB)
 };
 
 struct McmcOptions {
@@ -146,23 +149,50 @@ void run_score(const ScoreOptions& o) {
 void run_sample(const SampleOptions& o) {
   if (o.rows < 0) throw InvalidArgument("--rows must be >= 0");
   const BayesNet net = read_bif(o.network);
+  const int columns = net.space.num_variables();
+  const double values_total = static_cast<double>(o.rows) * columns;
+  if (values_total > o.max_values) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "--rows %lld x %d columns = %.4g values, over the limit of %.4g; raise it with "
+                  "--max-values",
+                  static_cast<long long>(o.rows), columns, values_total, o.max_values);
+    throw InvalidArgument(buf);
+  }
+  // Rows are drawn and written in blocks (memory does not grow with --rows), to a temporary file
+  // renamed onto --output at the end: an error or an interrupt leaves nothing at that name.
+  std::optional<AtomicFile> file;
+  if (!o.output.empty()) file.emplace(o.output);
   Rng rng(o.seed);
-  Dataset data(net.space);
-  std::vector<int> values(net.space.num_variables());
-  data.values.reserve(static_cast<std::size_t>(o.rows) * values.size());
-  for (std::int64_t r = 0; r < o.rows; ++r) {
-    net.network.sample_outputs(values, rng);
-    data.values.insert(data.values.end(), values.begin(), values.end());
-  }
-  if (o.output.empty()) {
-    write_csv(std::cout, data);
+  Dataset block(net.space);
+  std::vector<int> values(static_cast<std::size_t>(columns));
+  constexpr std::int64_t kBlockRows = 4096;
+  std::int64_t left = o.rows;
+  bool first = true;
+  do {
+    const std::int64_t n = std::min(left, kBlockRows);
+    block.values.clear();
+    for (std::int64_t r = 0; r < n; ++r) {
+      net.network.sample_outputs(values, rng);
+      block.values.insert(block.values.end(), values.begin(), values.end());
+    }
+    std::ostringstream csv;
+    write_csv(csv, block);
+    std::string text = csv.str();
+    if (!first) text.erase(0, text.find('\n') + 1);  // the header once
+    if (file)
+      file->write(text);
+    else
+      std::cout << text;
+    first = false;
+    left -= n;
+  } while (left > 0);
+  if (file) {
+    file->commit();
+  } else {
     std::cout.flush();
-    return;
+    if (!std::cout) throw Error("error writing the samples to stdout");
   }
-  std::ofstream out(o.output);
-  if (!out) throw InvalidArgument("cannot write file '" + o.output + "'");
-  write_csv(out, data);
-  if (!out) throw InvalidArgument("error writing file '" + o.output + "'");
 }
 
 void run_mcmc(const McmcOptions& o) {
@@ -188,10 +218,11 @@ void run_mcmc(const McmcOptions& o) {
     int from, to;
     double p;
   };
+  // The edges seen in at least one sample after burn-in (probability > 0), in both output modes.
   std::vector<EdgeProb> edges;
   for (int c = 0; c < n; ++c) {
     for (int p = 0; p < n; ++p) {
-      if (p != c) edges.push_back({p, c, result.edge(p, c)});
+      if (p != c && result.edge(p, c) > 0.0) edges.push_back({p, c, result.edge(p, c)});
     }
   }
   std::stable_sort(edges.begin(), edges.end(),
@@ -225,7 +256,6 @@ void run_mcmc(const McmcOptions& o) {
             << " burn-in, acceptance rate " << format(result.acceptance_rate()) << '\n';
   std::cout << "# posterior edge probabilities (from -> to), edges with probability > 0\n";
   for (const auto& e : edges) {
-    if (e.p <= 0.0) continue;
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.4f", e.p);
     std::cout << buf << "  " << names.variable(e.from).name << " -> " << names.variable(e.to).name
@@ -251,7 +281,8 @@ void add_bn_commands(CLI::App& app) {
       ->required();
   score->add_option("--score", score_opts->score, "prior counts: bdeu, k2 or bde")
       ->check(CLI::IsMember({"bdeu", "k2", "bde"}));
-  score->add_option("--ess", score_opts->ess, "equivalent sample size (bdeu, bde)");
+  score->add_option("--ess", score_opts->ess, "equivalent sample size (bdeu, bde)")
+      ->check(CLI::PositiveNumber);
   score->add_option("--prior", score_opts->prior,
                     "BIF prior network for bde (default: the structure, if BIF)");
   score->add_flag("--json", score_opts->json, "print {\"score\": ..., \"families\": {...}}");
@@ -261,8 +292,12 @@ void add_bn_commands(CLI::App& app) {
   CLI::App* sample = bn->add_subcommand("sample", "sample a CSV dataset from a BIF network");
   sample->add_option("--network", sample_opts->network, "BIF network")->required();
   sample->add_option("--rows", sample_opts->rows, "number of rows")->required();
-  sample->add_option("--seed", sample_opts->seed, "random seed");
-  sample->add_option("--output", sample_opts->output, "CSV file to write (default: stdout)");
+  sample->add_option("--seed", sample_opts->seed, "random seed")->check(CLI::NonNegativeNumber);
+  sample->add_option("--output", sample_opts->output,
+                     "CSV file to write, atomically (default: stdout)");
+  sample->add_option("--max-values", sample_opts->max_values,
+                     "refuse more than this many values (rows x columns; default 1e9)")
+      ->check(CLI::PositiveNumber);
   sample->callback([sample_opts] { run_sample(*sample_opts); });
 
   auto mcmc_opts = std::make_shared<McmcOptions>();
@@ -270,16 +305,20 @@ void add_bn_commands(CLI::App& app) {
   mcmc->add_option("--data", mcmc_opts->data, "CSV dataset")->required();
   mcmc->add_option("--score", mcmc_opts->score, "prior counts: bdeu, k2 or bde")
       ->check(CLI::IsMember({"bdeu", "k2", "bde"}));
-  mcmc->add_option("--ess", mcmc_opts->ess, "equivalent sample size (bdeu, bde)");
+  mcmc->add_option("--ess", mcmc_opts->ess, "equivalent sample size (bdeu, bde)")
+      ->check(CLI::PositiveNumber);
   mcmc->add_option("--prior", mcmc_opts->prior, "BIF prior network (bde)");
   mcmc->add_option("--iterations", mcmc_opts->iterations, "iterations after burn-in");
   mcmc->add_option("--burn-in", mcmc_opts->burn_in, "iterations discarded first");
-  mcmc->add_option("--seed", mcmc_opts->seed, "random seed");
-  mcmc->add_option("--max-parents", mcmc_opts->max_parents, "maximum parents per node");
+  mcmc->add_option("--seed", mcmc_opts->seed, "random seed")->check(CLI::NonNegativeNumber);
+  mcmc->add_option("--max-parents", mcmc_opts->max_parents,
+                   "maximum parents per node (default: no limit)")
+      ->check(CLI::NonNegativeNumber);
   mcmc->add_option("--reverse-probability", mcmc_opts->reverse_probability,
                    "chance of an edge-reversal proposal per iteration")
       ->check(CLI::Range(0.0, 1.0));
-  mcmc->add_flag("--json", mcmc_opts->json, "print the result as JSON");
+  mcmc->add_flag("--json", mcmc_opts->json,
+                 "print the result as JSON (the same edges as the text: probability > 0)");
   mcmc->callback([mcmc_opts] { run_mcmc(*mcmc_opts); });
 }
 

@@ -70,7 +70,8 @@ struct ParamFlags {
           help += (i ? "|" : "") + std::string(spec.choices[i]);
         help += "}";
       }
-      if (std::holds_alternative<bool ex::Params::*>(spec.member)) help += " {true|false}";
+      if (std::holds_alternative<bool ex::Params::*>(spec.member))
+        help += " {true|false, or yes|no, on|off, 1|0; any case}";
       if (!spec.domains.empty()) {
         help += " [";
         for (std::size_t i = 0; i < spec.domains.size(); ++i)
@@ -105,9 +106,15 @@ struct ParamFlags {
     ex::Overrides out;
     for (const auto& [name, opt] : options)
       if (opt->count() > 0) out[name] = values.at(name);
+    // A file is pinned by its absolute path, so that a resume from another folder finds it.
+    if (auto it = out.find("prior_pomdp"); it != out.end() && !it->second.empty())
+      it->second = fs::absolute(it->second).string();
     return out;
   }
 };
+
+// More worker threads than this are refused (the thread pool would cap them with a warning).
+constexpr int kMaxThreads = 256;
 
 // The options every running command shares.
 struct ExecutionFlags {
@@ -115,6 +122,7 @@ struct ExecutionFlags {
   std::string shard;
   std::int64_t run_limit = 0;
   bool quiet = false;
+  double max_total_episodes = ex::kDefaultMaxTotalEpisodes;
 
   void add_to(CLI::App* sub) {
     sub->add_option("--threads", threads, "worker threads (default 0: every core)")
@@ -127,6 +135,10 @@ struct ExecutionFlags {
                     "start at most this many runs now, then stop (resume later); 0: no limit")
         ->group("Execution");
     sub->add_flag("--quiet", quiet, "no progress line on stderr")->group("Execution");
+    sub->add_option("--max-total-episodes", max_total_episodes,
+                    "refuse an experiment of more than this many episodes (runs x episodes; "
+                    "default 1e7, about 2 GB of results)")
+        ->group("Execution");
   }
 
   [[nodiscard]] std::optional<ex::Shard> shard_option() const {
@@ -136,8 +148,14 @@ struct ExecutionFlags {
 
   [[nodiscard]] ex::ExecutionOptions options() const {
     if (threads < 0) throw InvalidArgument("--threads must be >= 0 (0: every core)");
+    if (threads > kMaxThreads)
+      throw InvalidArgument("--threads " + std::to_string(threads) + ": at most " +
+                            std::to_string(kMaxThreads) + " (0: every core)");
     if (run_limit < 0) throw InvalidArgument("--run-limit must be >= 0 (0: no limit)");
+    if (!(max_total_episodes >= 1))
+      throw InvalidArgument("--max-total-episodes must be >= 1");
     ex::ExecutionOptions o;
+    o.max_total_episodes = max_total_episodes;
     o.threads = threads;
     o.run_limit = run_limit;
     o.progress = !quiet;
@@ -169,6 +187,22 @@ void report_stop(const ex::BatchOutcome& outcome, const std::string& resume_hint
     std::fprintf(stderr, "fbrl: stopped at --run-limit; continue with %s\n", resume_hint.c_str());
 }
 
+// A --domain or --agent given to a resume must name what the folder holds (a model file: the
+// same file, whatever path leads to it); `given` becomes the stored text.
+void check_same(const fs::path& dir, const char* what, std::string& given,
+                const std::string& stored) {
+  if (given.empty() || given == stored) return;
+  std::error_code e1;
+  std::error_code e2;
+  if (ex::is_model_file(given) && ex::is_model_file(stored) &&
+      fs::equivalent(given, stored, e1) && !e1 && !e2) {
+    given = stored;
+    return;
+  }
+  throw InvalidArgument("cannot resume '" + dir.string() + "': it holds a different experiment: " +
+                        what + " '" + stored + "', not '" + given + "'");
+}
+
 struct RunCommand {
   std::string domain;
   std::string agent;
@@ -197,9 +231,17 @@ struct RunCommand {
     ex::Overrides overrides = params.collect();
     std::optional<ex::Shard> shard = execution.shard_option();
     const fs::path dir(out);
+    // A model file is pinned by its absolute path (config.json), so that a resume from another
+    // folder finds it.
+    if (ex::is_model_file(domain)) domain = fs::absolute(domain).string();
+    if (resume && !fs::exists(dir / "config.json") && domain.empty())
+      throw InvalidArgument("run --resume: no experiment in '" + out +
+                            "' (no config.json); start one without --resume");
     if (resume && fs::exists(dir / "config.json")) {
       // Start from the stored experiment; the flags given must agree with it (checked later).
       const ex::StoredConfig stored = ex::read_config(dir);
+      check_same(dir, "domain", domain, stored.params.domain);
+      check_same(dir, "agent", agent, stored.params.agent);
       if (domain.empty()) domain = stored.params.domain;
       if (agent.empty()) agent = stored.params.agent;
       ex::Overrides merged = ex::overrides_from_json(stored.json["experiment"]);

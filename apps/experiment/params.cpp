@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
+#include <cctype>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -251,9 +252,13 @@ double parse_double(const ParamSpec& s, std::string_view text) {
 }
 
 bool parse_bool(const ParamSpec& s, std::string_view text) {
-  if (text == "true" || text == "1" || text == "yes" || text == "on") return true;
-  if (text == "false" || text == "0" || text == "no" || text == "off") return false;
-  bad_value(s, text, "expected true or false");
+  std::string lower(text);
+  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (std::string_view word : kTrueWords)
+    if (lower == word) return true;
+  for (std::string_view word : kFalseWords)
+    if (lower == word) return false;
+  bad_value(s, text, "expected one of true, false, yes, no, on, off, 1, 0 (any case)");
 }
 
 void set_from_text(Params& p, const ParamSpec& s, std::string_view text) {

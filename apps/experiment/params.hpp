@@ -93,6 +93,10 @@ struct Params {
   std::string counts = "incremental";  ///< incremental | frozen | root-sample
 };
 
+/// The words a boolean parameter accepts, in any case: true/yes/on/1 and false/no/off/0.
+inline constexpr std::string_view kTrueWords[] = {"true", "yes", "on", "1"};
+inline constexpr std::string_view kFalseWords[] = {"false", "no", "off", "0"};
+
 /// Pointer to the member a table row describes.
 using ParamMember = std::variant<std::int64_t Params::*, std::uint64_t Params::*, double Params::*,
                                  bool Params::*, std::string Params::*>;

@@ -3,8 +3,10 @@
 #include "registry.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <filesystem>
 #include <fstream>
+#include <new>
 
 #include "fbrl/bn/error.hpp"
 #include "fbrl/domains/collision_avoidance.hpp"
@@ -61,17 +63,49 @@ bool contains(const RegistryEntry (&entries)[N], std::string_view name) {
   throw InvalidArgument(what + " is not available yet in this build of fbrl");
 }
 
+// A model file: with `p`, at the experiment's discount (else the file's, which must be > 0). Out
+// of memory becomes one line naming the file and its size.
+domains::FlatPomdp read_model_file(const std::string& path, const Params* p) {
+  domains::PomdpReadOptions options;
+  options.require_positive_discount = true;
+  if (p != nullptr) {
+    options.discount = p->discount;
+    options.discount_overrides_file = true;
+  }
+  try {
+    return domains::read_pomdp_file(path, options);
+  } catch (const std::bad_alloc&) {
+    std::error_code ec;
+    const auto bytes = std::filesystem::file_size(path, ec);
+    throw Error("out of memory building the model of '" + path + "' (a file of " +
+                (ec ? std::string("?") : std::to_string(bytes)) + " bytes)");
+  }
+}
+
 }  // namespace
 
 std::span<const RegistryEntry> domain_entries() { return kDomains; }
 std::span<const RegistryEntry> agent_entries() { return kAgents; }
 
 bool is_model_file(std::string_view domain) {
-  return domain.size() > 6 && domain.substr(domain.size() - 6) == ".pomdp";
+  if (domain.empty() || contains(kDomains, domain)) return false;
+  // The extension in any case (pomdp-solve's examples end in .POMDP), or any existing file.
+  constexpr std::string_view ext = ".pomdp";
+  if (domain.size() > ext.size() &&
+      std::equal(ext.begin(), ext.end(), domain.end() - static_cast<std::ptrdiff_t>(ext.size()),
+                 [](char a, char b) {
+                   return a == std::tolower(static_cast<unsigned char>(b));
+                 }))
+    return true;
+  std::error_code ec;
+  return std::filesystem::is_regular_file(std::filesystem::path(domain), ec);
 }
 
 void check_domain(const std::string& domain) {
   if (is_model_file(domain)) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(domain, ec))
+      throw InvalidArgument("cannot read the model file '" + domain + "': it is a directory");
     std::ifstream in(domain);
     if (!in) throw InvalidArgument("cannot read the model file '" + domain + "'");
     return;
@@ -101,8 +135,7 @@ void apply_derived_defaults(Params& p, const std::set<std::string>& explicit_nam
     if (p.domain == "coin") p.horizon = p.coin_flips;
   }
   if (is_model_file(p.domain) && unset("discount")) {
-    const domains::FlatPomdp model = domains::read_pomdp_file(p.domain);
-    p.discount = model.discount();
+    p.discount = read_model_file(p.domain, nullptr).discount();
   }
   if (unset("exploration")) p.exploration = reward_range(p);
   if (unset("search_depth")) p.search_depth = p.horizon;
@@ -119,10 +152,7 @@ double reward_range(const Params& p) {
   if (p.domain == "gridworld") return range({0.0, p.grid_goal_reward});
   if (p.domain == "coin") return 2.0;
   if (is_model_file(p.domain)) {
-    domains::PomdpReadOptions options;
-    options.discount = p.discount;
-    options.discount_overrides_file = true;
-    const domains::FlatPomdp model = domains::read_pomdp_file(p.domain, options);
+    const domains::FlatPomdp model = read_model_file(p.domain, &p);
     return std::max(model.max_reward() - model.min_reward(), 0.0);
   }
   return 1.0;
@@ -208,15 +238,6 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
 bool is_factored(const std::string& domain) {
   return domain == "tiger" || domain == "factored-tiger" || domain == "collision-avoidance" ||
          domain == "gridworld";
-}
-
-domains::FlatPomdp read_model_file(const std::string& path, const Params* p) {
-  domains::PomdpReadOptions options;
-  if (p != nullptr) {
-    options.discount = p->discount;
-    options.discount_overrides_file = true;
-  }
-  return domains::read_pomdp_file(path, options);
 }
 
 planning::AgentOptions agent_options(const Params& p) {

@@ -1,10 +1,8 @@
 #include "results.hpp"
 
-#include <fcntl.h>
 #include <unistd.h>
 
 #include <array>
-#include <atomic>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -25,8 +23,6 @@ namespace fbrl::apps::experiment {
 namespace {
 
 constexpr const char* kFormat = "fbrl-experiment-1";
-
-std::string errno_text() { return std::strerror(errno); }
 
 }  // namespace
 
@@ -62,39 +58,9 @@ std::string number_text(double x) {
   return std::string(buf.data(), end);
 }
 
-void write_file_atomically(const fs::path& path, std::string_view content, bool sync) {
-  static std::atomic<std::uint64_t> counter{0};
-  const fs::path tmp = path.string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-                       std::to_string(counter.fetch_add(1));
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw Error("cannot write '" + tmp.string() + "': " + errno_text());
-  const char* data = content.data();
-  std::size_t left = content.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, data, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const std::string why = errno_text();
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      throw Error("cannot write '" + tmp.string() + "': " + why);
-    }
-    data += n;
-    left -= static_cast<std::size_t>(n);
-  }
-  if ((sync && ::fsync(fd) != 0) || ::close(fd) != 0) {
-    const std::string why = errno_text();
-    ::unlink(tmp.c_str());
-    throw Error("cannot write '" + tmp.string() + "': " + why);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = errno_text();
-    ::unlink(tmp.c_str());
-    throw Error("cannot rename '" + tmp.string() + "' to '" + path.string() + "': " + why);
-  }
-}
-
 std::string read_text_file(const fs::path& path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw Error("cannot read '" + path.string() + "': a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error("cannot read '" + path.string() + "'");
   std::ostringstream s;
@@ -188,7 +154,7 @@ LoadedRuns load_runs(const fs::path& dir, const Params& params) {
   if (!fs::is_directory(rd, ec)) return out;
   for (const auto& entry : fs::directory_iterator(rd)) {
     const std::string name = entry.path().filename().string();
-    if (name.find(".tmp-") != std::string::npos) {  // left by a killed process
+    if (is_atomic_temporary(entry.path())) {  // left by a killed process
       fs::remove(entry.path(), ec);
       continue;
     }
@@ -280,8 +246,47 @@ std::string closing_line(const Params& params, const RunMap& runs, std::int64_t 
   return buf;
 }
 
+std::string content_hash(std::string_view data) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : data) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+nlohmann::ordered_json input_files(const Params& params) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::object();
+  auto pin = [&](const char* key, const std::string& path) {
+    if (path.empty()) return;
+    j[key] = {{"path", path}, {"fnv1a64", content_hash(read_text_file(path))}};
+  };
+  if (is_model_file(params.domain)) {
+    pin("domain", params.domain);
+    pin("prior_pomdp", params.prior_pomdp);
+  }
+  return j;
+}
+
+std::string changed_input(const nlohmann::ordered_json& before, const nlohmann::ordered_json& now) {
+  if (!before.is_object() || !now.is_object()) return "";
+  for (const auto& [key, was] : before.items()) {
+    if (!now.contains(key) || !was.is_object() || !now[key].is_object()) continue;
+    const auto& is = now[key];
+    if (!was.contains("fnv1a64") || !is.contains("fnv1a64")) continue;
+    if (was["fnv1a64"] != is["fnv1a64"])
+      return "the file '" + is.value("path", std::string("?")) + "' (" + key +
+             ") has changed: content hash " + was["fnv1a64"].dump() + " then, " +
+             is["fnv1a64"].dump() + " now";
+  }
+  return "";
+}
+
 nlohmann::ordered_json make_config(const Params& params, const Shard& shard,
-                                   nlohmann::ordered_json execution) {
+                                   nlohmann::ordered_json execution,
+                                   nlohmann::ordered_json inputs) {
   nlohmann::ordered_json j;
   j["format"] = kFormat;
   j["fbrl_version"] = fbrl_version();
@@ -289,6 +294,7 @@ nlohmann::ordered_json make_config(const Params& params, const Shard& shard,
   j["experiment"] = to_json(params);
   j["shard"] = shard.text();
   j["summary_interval"] = kIntervalName;
+  if (inputs.is_object() && !inputs.empty()) j["inputs"] = std::move(inputs);
   j["execution"] = std::move(execution);
   return j;
 }

@@ -20,6 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "atomic_file.hpp"
 #include "params.hpp"
 #include "stats.hpp"
 
@@ -60,10 +61,6 @@ struct Shard {
 [[nodiscard]] std::string fbrl_version();
 [[nodiscard]] std::string git_revision();
 
-/// Writes `content` to a temporary file beside `path`, then renames it onto `path` (atomic on
-/// POSIX file systems). With `sync`, the data reach the disk before the rename. Throws
-/// fbrl::Error naming the path on failure.
-void write_file_atomically(const fs::path& path, std::string_view content, bool sync = false);
 /// The whole file; throws fbrl::Error naming the path if it cannot be read.
 [[nodiscard]] std::string read_text_file(const fs::path& path);
 
@@ -97,10 +94,23 @@ void write_aggregates(const fs::path& dir, const Params& params, const RunMap& r
 [[nodiscard]] std::string closing_line(const Params& params, const RunMap& runs,
                                        std::int64_t runs_expected);
 
+/// The files an experiment reads (the domain and --prior-pomdp, when they are model files), pinned
+/// by their content: {"domain": {"path": ..., "fnv1a64": "<16 hex digits>"}, ...}. Throws
+/// fbrl::Error naming a file that cannot be read.
+[[nodiscard]] nlohmann::ordered_json input_files(const Params& params);
+/// The 64-bit FNV-1a hash of `data` as 16 hex digits.
+[[nodiscard]] std::string content_hash(std::string_view data);
+/// The first pinned file whose hash differs between two input_files() objects, as a sentence
+/// naming the file, or "" when they agree. A file or hash one side lacks (a folder written before
+/// files were pinned) is accepted.
+[[nodiscard]] std::string changed_input(const nlohmann::ordered_json& before,
+                                        const nlohmann::ordered_json& now);
+
 /// config.json of an experiment: format, version, revision, "experiment" (to_json(params)),
-/// "shard", and `execution` (threads etc., informative only).
+/// "shard", "inputs" (input_files()) and `execution` (threads etc., informative only).
 [[nodiscard]] nlohmann::ordered_json make_config(const Params& params, const Shard& shard,
-                                                 nlohmann::ordered_json execution);
+                                                 nlohmann::ordered_json execution,
+                                                 nlohmann::ordered_json inputs);
 
 /// A config.json read back.
 struct StoredConfig {

@@ -1,14 +1,18 @@
 #include "runner.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <charconv>
 #include <chrono>
 #include <condition_variable>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <mutex>
 #include <set>
@@ -171,6 +175,57 @@ bool holds_experiment(const fs::path& dir) {
   return fs::is_directory(rd, ec) && !fs::is_empty(rd, ec);
 }
 
+// --- one writer per folder ----------------------------------------------------------------------
+// An advisory lock (flock) on dir/.fbrl-lock, held while the object lives. The kernel drops it
+// when the process ends in any way (kill -9 included), so a stale lock file never blocks a
+// resume. The file holds the holder's pid, for the message of the process that is refused.
+}  // namespace
+
+class FolderLock {
+ public:
+  FolderLock(const fs::path& dir, bool shared) {
+    const fs::path path = dir / ".fbrl-lock";
+    fd_ = ::open(path.c_str(), (shared ? O_RDONLY : O_RDWR) | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0 && shared && errno == EACCES) return;  // a read-only folder has no writer
+    if (fd_ < 0)
+      throw InvalidArgument("cannot write to the output folder '" + dir.string() +
+                            "': cannot open '" + path.string() + "': " + std::strerror(errno));
+    while (::flock(fd_, (shared ? LOCK_SH : LOCK_EX) | LOCK_NB) != 0) {
+      if (errno == EINTR) continue;
+      const int why = errno;
+      std::string holder;
+      char buf[32] = {};
+      const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+      if (n > 0) holder = std::string(buf, static_cast<std::size_t>(n));
+      while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' ')) holder.pop_back();
+      ::close(fd_);
+      fd_ = -1;
+      if (why != EWOULDBLOCK)
+        throw InvalidArgument("cannot lock '" + path.string() + "': " + std::strerror(why));
+      throw InvalidArgument("the folder '" + dir.string() +
+                            "' is in use by another fbrl process (pid " +
+                            (holder.empty() ? std::string("unknown") : holder) +
+                            "): wait for it to finish, or stop it first");
+    }
+    if (!shared) {
+      const std::string pid = std::to_string(::getpid()) + "\n";
+      if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) {
+        // The lock holds without the pid; only the message of a refused process is poorer.
+      }
+    }
+  }
+  ~FolderLock() {
+    if (fd_ >= 0) ::close(fd_);  // releases the lock
+  }
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
+namespace {
+
 int default_threads() {
 #if FBRL_HAVE_TBB
   return std::max(1, tbb::info::default_concurrency());
@@ -184,6 +239,8 @@ int default_threads() {
 // --- one experiment inside a batch ---------------------------------------------------------------
 struct Job {
   ExperimentSpec spec;
+  std::unique_ptr<FolderLock> lock;  // held until the batch is destroyed
+  nlohmann::ordered_json inputs;     // input_files() when the experiment was prepared
   std::vector<std::int64_t> todo;
   RunMap runs;
   std::int64_t runs_in_shard = 0;
@@ -263,6 +320,19 @@ void check_writable_folder(const fs::path& dir) {
   fs::remove(probe, ec);
 }
 
+void check_size(const Params& params, double limit) {
+  const double total = static_cast<double>(params.runs) * static_cast<double>(params.episodes);
+  if (total <= limit) return;
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "--runs %lld x --episodes %lld = %.4g episodes, over the limit of %.4g (each one "
+                "is kept in memory and in episodes.jsonl, about 200 bytes); raise the limit "
+                "with --max-total-episodes",
+                static_cast<long long>(params.runs), static_cast<long long>(params.episodes), total,
+                limit);
+  throw InvalidArgument(buf);
+}
+
 std::optional<RunResult> play_run(const Params& params, std::int64_t run,
                                   const std::function<bool()>& stop,
                                   const std::function<void()>& on_episode) {
@@ -316,6 +386,7 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
   std::set<std::string> outs;
   for (const auto& spec : specs) {
     validate(spec.params);
+    check_size(spec.params, options.max_total_episodes);
     if (spec.shard.count < 1 || spec.shard.index < 1 || spec.shard.index > spec.shard.count)
       throw InvalidArgument("bad shard " + spec.shard.text());
     const std::string key = fs::weakly_canonical(spec.out).string();
@@ -329,6 +400,10 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
     auto job = std::make_unique<Job>();
     const fs::path& out = spec.out;
     const auto here = to_json(spec.params);
+    job->inputs = input_files(spec.params);
+    // One writer per folder: the lock is taken before the folder is looked at.
+    check_writable_folder(out);
+    job->lock = std::make_unique<FolderLock>(out, /*shared=*/false);
     if (holds_experiment(out)) {
       if (!options.resume)
         throw InvalidArgument("the output folder '" + out.string() +
@@ -347,9 +422,13 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
         if (!(stored.shard == spec.shard))
           throw InvalidArgument("cannot resume '" + out.string() + "': it holds shard " +
                                 stored.shard.text() + ", not " + spec.shard.text());
+        const std::string changed =
+            changed_input(stored.json.value("inputs", nlohmann::ordered_json()), job->inputs);
+        if (!changed.empty())
+          throw InvalidArgument("cannot resume '" + out.string() + "': " + changed +
+                                " since the experiment started");
       }
     }
-    check_writable_folder(out);
     std::error_code ec;
     fs::create_directories(runs_dir(out), ec);
     if (ec)
@@ -367,6 +446,11 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
       if (!diff.empty())
         throw InvalidArgument("cannot gather the runs of '" + dir.string() +
                               "': it holds a different experiment, parameter " + diff);
+      const std::string changed =
+          changed_input(other.json.value("inputs", nlohmann::ordered_json()), job->inputs);
+      if (!changed.empty())
+        throw InvalidArgument("cannot gather the runs of '" + dir.string() + "': " + changed +
+                              " since it was run");
       LoadedRuns theirs = load_runs(dir, spec.params);
       for (const auto& problem : theirs.problems) warn("ignoring " + problem);
       for (auto& [index, run] : theirs.runs) {
@@ -395,9 +479,10 @@ BatchOutcome execute(Batch& batch) {
     nlohmann::ordered_json execution;
     execution["command"] = options.command;
     execution["threads"] = threads;
-    write_file_atomically(job->spec.out / "config.json",
-                          make_config(job->spec.params, job->spec.shard, execution).dump(2) + "\n",
-                          true);
+    write_file_atomically(
+        job->spec.out / "config.json",
+        make_config(job->spec.params, job->spec.shard, execution, job->inputs).dump(2) + "\n",
+        true);
   }
   // The runs left, experiment by experiment, in run order.
   std::vector<std::pair<Job*, std::int64_t>> tasks;
@@ -493,10 +578,12 @@ BatchOutcome run_experiments(std::vector<ExperimentSpec> specs, const ExecutionO
 ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const fs::path& out) {
   if (inputs.empty()) throw InvalidArgument("merge: no input folders");
   std::vector<StoredConfig> configs;
+  std::vector<std::unique_ptr<FolderLock>> locks;  // no process may write an input meanwhile
   for (const auto& dir : inputs) {
     if (!fs::exists(dir / "config.json"))
       throw InvalidArgument("merge: '" + dir.string() +
                             "' is not an experiment folder (no config.json)");
+    locks.push_back(std::make_unique<FolderLock>(dir, /*shared=*/true));
     configs.push_back(read_config(dir));
   }
   const auto& first = configs.front();
@@ -508,6 +595,12 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
     if (!diff.empty())
       throw InvalidArgument("merge: '" + inputs[0].string() + "' and '" + inputs[k].string() +
                             "' hold different experiments, parameter " + diff);
+    const std::string changed =
+        changed_input(first.json.value("inputs", nlohmann::ordered_json()),
+                      configs[k].json.value("inputs", nlohmann::ordered_json()));
+    if (!changed.empty())
+      throw InvalidArgument("merge: '" + inputs[0].string() + "' and '" + inputs[k].string() +
+                            "' were run on different files: " + changed + " between them");
     if (configs[k].json.value("git_revision", "") != first.json.value("git_revision", ""))
       warn("'" + inputs[k].string() + "' was made by fbrl " +
            configs[k].json.value("git_revision", "?") + ", '" + inputs[0].string() + "' by " +
@@ -535,6 +628,10 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
     }
   }
   check_writable_folder(out);
+  const FolderLock out_lock(out, /*shared=*/false);
+  if (holds_experiment(out))
+    throw InvalidArgument("merge: the output folder '" + out.string() +
+                          "' already holds an experiment");
   fs::create_directories(runs_dir(out), ec);
   nlohmann::ordered_json execution;
   execution["command"] = "merge";
@@ -543,8 +640,12 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
   execution["merged_from"] = from;
   for (const auto& [index, run] : runs)
     write_file_atomically(run_file(out, index), run_to_jsonl(params, run), true);
-  write_file_atomically(out / "config.json", make_config(params, Shard{}, execution).dump(2) + "\n",
-                        true);
+  write_file_atomically(
+      out / "config.json",
+      make_config(params, Shard{}, execution, first.json.value("inputs", nlohmann::ordered_json()))
+              .dump(2) +
+          "\n",
+      true);
   write_aggregates(out, params, runs);
   ExperimentOutcome e;
   e.params = params;

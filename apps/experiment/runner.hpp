@@ -34,6 +34,13 @@ namespace fbrl::apps::experiment {
       return std::getenv(n);
     });
 
+/// The default of ExecutionOptions::max_total_episodes (about 2 GB of episodes.jsonl).
+inline constexpr double kDefaultMaxTotalEpisodes = 1e7;
+
+/// Throws fbrl::InvalidArgument when runs x episodes of `params` exceeds `limit`, naming the limit
+/// and the flag that raises it (--max-total-episodes).
+void check_size(const Params& params, double limit);
+
 /// How to execute (none of this changes the results).
 struct ExecutionOptions {
   int threads = 0;               ///< worker threads; 0 = every core
@@ -42,6 +49,9 @@ struct ExecutionOptions {
   bool progress = true;          ///< progress line on stderr
   double progress_interval = 0;  ///< seconds between lines (0: 0.5 on a terminal, 10 otherwise)
   std::string command = "run";   ///< recorded in config.json
+  /// Refuse an experiment of more than this many episodes (runs x episodes) before anything is
+  /// allocated or written: every episode is kept in memory and in episodes.jsonl.
+  double max_total_episodes = kDefaultMaxTotalEpisodes;
 };
 
 /// One experiment to run: the resolved parameters, its folder and its shard.

@@ -1,6 +1,7 @@
 // BIF reader and writer (see io.hpp for the accepted syntax).
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <ostream>
 #include <sstream>
 #include <unordered_map>
@@ -11,6 +12,27 @@
 
 namespace fbrl::bn {
 namespace {
+
+// A parse error whose message shows the input's bytes safely: non-printable bytes as \xNN (a
+// binary file must not write raw bytes to the terminal), and at most 300 characters.
+ParseError bif_error(const std::string& source, int line, const std::string& what) {
+  std::string shown;
+  for (const char ch : what) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (shown.size() >= 300) {
+      shown += "...";
+      break;
+    }
+    if (c >= 0x20 && c < 0x7f) {
+      shown += ch;
+    } else {
+      char buffer[8];
+      std::snprintf(buffer, sizeof buffer, "\\x%02x", static_cast<unsigned>(c));
+      shown += buffer;
+    }
+  }
+  return ParseError(source, line, shown);
+}
 
 struct Token {
   enum Kind { kWord, kQuoted, kPunct, kEnd } kind = kEnd;
@@ -47,7 +69,7 @@ class Lexer {
         if (text_[pos_] == '\n') ++line_;
         ++pos_;
       }
-      if (pos_ >= text_.size()) throw ParseError(source_, t.line, "unterminated quoted string");
+      if (pos_ >= text_.size()) throw bif_error(source_, t.line, "unterminated quoted string");
       t.text = std::string(text_.substr(start, pos_ - start));
       ++pos_;
       return t;
@@ -86,7 +108,7 @@ class Lexer {
           if (text_[pos_] == '\n') ++line_;
           ++pos_;
         }
-        if (pos_ + 1 >= text_.size()) throw ParseError(source_, start_line, "unterminated comment");
+        if (pos_ + 1 >= text_.size()) throw bif_error(source_, start_line, "unterminated comment");
         pos_ += 2;
       } else {
         return;
@@ -164,7 +186,7 @@ class Parser {
 
  private:
   [[noreturn]] void fail(const std::string& what) const {
-    throw ParseError(source_, cur_.line, what);
+    throw bif_error(source_, cur_.line, what);
   }
   void advance() { cur_ = lex_.next(); }
   bool is_word(const char* w) const { return cur_.kind == Token::kWord && cur_.text == w; }
@@ -272,7 +294,7 @@ class Parser {
       }
     }
     advance();
-    if (!typed) throw ParseError(source_, line, "variable '" + rv.var.name + "' has no type");
+    if (!typed) throw bif_error(source_, line, "variable '" + rv.var.name + "' has no type");
     variables_.push_back(std::move(rv));
   }
 
@@ -320,7 +342,7 @@ class Parser {
     double sum = 0.0;
     for (double v : row) sum += v;
     if (!(std::abs(sum - 1.0) <= 0.01)) {
-      throw ParseError(
+      throw bif_error(
           source_, line,
           "probabilities of '" + child + "' sum to " + std::to_string(sum) + ", not 1");
     }
@@ -331,16 +353,16 @@ class Parser {
     std::unordered_map<std::string, int> index;
     for (auto& rv : variables_) {
       if (!index.emplace(rv.var.name, static_cast<int>(vars.size())).second) {
-        throw ParseError(source_, rv.line, "variable '" + rv.var.name + "' declared twice");
+        throw bif_error(source_, rv.line, "variable '" + rv.var.name + "' declared twice");
       }
       try {
         (void)FactoredSpace({rv.var});
       } catch (const InvalidArgument& e) {
-        throw ParseError(source_, rv.line, e.what());
+        throw bif_error(source_, rv.line, e.what());
       }
       vars.push_back(rv.var);
     }
-    if (vars.empty()) throw ParseError(source_, 0, "the file declares no variables");
+    if (vars.empty()) throw bif_error(source_, 0, "the file declares no variables");
     net.space = FactoredSpace(vars);
     const int n = static_cast<int>(vars.size());
     std::vector<int> cards(n);
@@ -351,24 +373,24 @@ class Parser {
     for (const auto& p : probabilities_) {
       auto it = index.find(p.child);
       if (it == index.end()) {
-        throw ParseError(source_, p.line, "probability of undeclared variable '" + p.child + "'");
+        throw bif_error(source_, p.line, "probability of undeclared variable '" + p.child + "'");
       }
       const int c = it->second;
       if (block[c] != nullptr) {
-        throw ParseError(source_, p.line, "second probability block for '" + p.child + "'");
+        throw bif_error(source_, p.line, "second probability block for '" + p.child + "'");
       }
       block[c] = &p;
       for (const auto& pn : p.parents) {
         auto jt = index.find(pn);
         if (jt == index.end()) {
-          throw ParseError(source_, p.line, "unknown parent '" + pn + "' of '" + p.child + "'");
+          throw bif_error(source_, p.line, "unknown parent '" + pn + "' of '" + p.child + "'");
         }
         if (jt->second == c) {
-          throw ParseError(source_, p.line, "'" + p.child + "' is its own parent");
+          throw bif_error(source_, p.line, "'" + p.child + "' is its own parent");
         }
         for (int q : parent_ids[c]) {
           if (q == jt->second) {
-            throw ParseError(source_, p.line, "parent '" + pn + "' of '" + p.child + "' repeated");
+            throw bif_error(source_, p.line, "parent '" + pn + "' of '" + p.child + "' repeated");
           }
         }
         parent_ids[c].push_back(jt->second);
@@ -376,15 +398,15 @@ class Parser {
       try {
         s.set_parents(c, parent_ids[c]);
       } catch (const InvalidArgument& e) {
-        throw ParseError(source_, p.line, "parents of '" + p.child + "': " + e.what());
+        throw bif_error(source_, p.line, "parents of '" + p.child + "': " + e.what());
       }
       if (static_cast<std::int64_t>(s.num_parent_configs(c)) * vars[c].cardinality > (1 << 24)) {
-        throw ParseError(source_, p.line, "the table of '" + p.child + "' is too large");
+        throw bif_error(source_, p.line, "the table of '" + p.child + "' is too large");
       }
     }
     for (int c = 0; c < n; ++c) {
       if (block[c] == nullptr) {
-        throw ParseError(source_, variables_[c].line,
+        throw bif_error(source_, variables_[c].line,
                          "variable '" + vars[c].name + "' has no probability block");
       }
     }
@@ -413,7 +435,7 @@ class Parser {
     std::vector<double> row(k);
     if (p.has_table) {
       if (static_cast<std::int64_t>(p.table.size()) != static_cast<std::int64_t>(q) * k) {
-        throw ParseError(source_, p.line,
+        throw bif_error(source_, p.line,
                          "table of '" + p.child + "' has " + std::to_string(p.table.size()) +
                              " numbers, expected " +
                              std::to_string(static_cast<std::int64_t>(q) * k));
@@ -435,7 +457,7 @@ class Parser {
     }
     for (const auto& r : p.rows) {
       if (r.key.size() != file_parents.size()) {
-        throw ParseError(source_, r.line,
+        throw bif_error(source_, r.line,
                          "row of '" + p.child + "' names " + std::to_string(r.key.size()) +
                              " parent states, expected " + std::to_string(file_parents.size()));
       }
@@ -447,18 +469,18 @@ class Parser {
           if (pv.states[t] == r.key[i]) v = t;
         }
         if (v < 0) {
-          throw ParseError(source_, r.line,
+          throw bif_error(source_, r.line,
                            "'" + r.key[i] + "' is not a state of parent '" + pv.name + "'");
         }
         config += v * file_stride[i];
       }
       if (static_cast<int>(r.numbers.size()) != k) {
-        throw ParseError(source_, r.line,
+        throw bif_error(source_, r.line,
                          "row of '" + p.child + "' has " + std::to_string(r.numbers.size()) +
                              " probabilities, expected " + std::to_string(k));
       }
       if (done[config] == 2) {
-        throw ParseError(source_, r.line, "row of '" + p.child + "' given twice");
+        throw bif_error(source_, r.line, "row of '" + p.child + "' given twice");
       }
       check_row_sum(r.numbers, r.line, p.child);
       table.set_row(config, r.numbers);
@@ -466,7 +488,7 @@ class Parser {
     }
     if (p.has_default) {
       if (static_cast<int>(p.default_row.size()) != k) {
-        throw ParseError(source_, p.line,
+        throw bif_error(source_, p.line,
                          "default row of '" + p.child + "' has " +
                              std::to_string(p.default_row.size()) + " probabilities, expected " +
                              std::to_string(k));
@@ -476,7 +498,7 @@ class Parser {
     for (int config = 0; config < q; ++config) {
       if (done[config]) continue;
       if (!p.has_default) {
-        throw ParseError(source_, p.line,
+        throw bif_error(source_, p.line,
                          "probability of '" + p.child + "' misses parent configuration " +
                              std::to_string(config) + " and has no default");
       }

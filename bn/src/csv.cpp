@@ -1,5 +1,6 @@
 // CSV dataset reader and writer (see io.hpp).
 #include <charconv>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
@@ -89,11 +90,18 @@ void write_field(std::ostream& os, const std::string& s) {
 }  // namespace
 
 std::string read_text_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InvalidArgument("cannot read file '" + path + "': it is a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InvalidArgument("cannot open file '" + path + "'");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw InvalidArgument("cannot read file '" + path + "'");
-  return text;
+  try {
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (in.bad()) throw InvalidArgument("cannot read file '" + path + "'");
+    return text;
+  } catch (const std::ios_base::failure& e) {
+    throw InvalidArgument("cannot read file '" + path + "': " + e.what());
+  }
 }
 
 Dataset parse_csv(std::string_view text, const std::string& source, const FactoredSpace* schema) {

@@ -8,6 +8,7 @@
 #include <climits>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <istream>
 #include <iterator>
@@ -379,6 +380,10 @@ class Parser {
     if (!(value >= 0.0 && value <= 1.0)) {
       fail(line, "the discount must be in [0, 1]; the file says " + format(value));
     }
+    if (value == 0.0 && options_.require_positive_discount) {
+      fail(line, "the discount must be in (0, 1] here; the file says 0 (override it with "
+                 "--discount)");
+    }
     discount_ = value;
     discount_line_ = keyword.line;
   }
@@ -559,9 +564,12 @@ class Parser {
     const auto S = static_cast<std::int64_t>(states_.count);
     const auto A = static_cast<std::int64_t>(actions_.count);
     const auto O = static_cast<std::int64_t>(observations_.count);
-    if (A * S > options_.max_entries || S * O > options_.max_entries) {
+    // Every T row (a, s) and every O row (a, s') stores at least one entry: refuse before
+    // allocating what the declarations imply.
+    if (A * S > options_.max_entries / 2 || S * O > options_.max_entries) {
       fail(line, std::to_string(S) + " states, " + std::to_string(A) + " actions and " +
-                     std::to_string(O) + " observations exceed the size limit of " +
+                     std::to_string(O) + " observations need at least " +
+                     std::to_string(2 * A * S) + " stored entries and exceed the size limit of " +
                      std::to_string(options_.max_entries) + " entries");
     }
     builder_.emplace(states_.count, actions_.count, observations_.count, options_.max_entries);
@@ -894,6 +902,8 @@ FlatPomdp read_pomdp(std::istream& in, const std::string& source_name,
 }
 
 FlatPomdp read_pomdp_file(const std::string& path, const PomdpReadOptions& options) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ParseError(path, 0, "a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ParseError(path, 0, "cannot open the file");
   return read_pomdp(in, path, options);

@@ -74,8 +74,10 @@ void expect_parse_error(const std::string& text, int line, const std::string& ne
   } catch (const fbrl::ParseError& e) {
     EXPECT_EQ(e.line(), line) << e.what();
     EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    EXPECT_EQ(std::string(e.what()).rfind("test.pomdp:" + std::to_string(line) + ": ", 0), 0U)
-        << e.what();
+    // A file-level error (line 0) names the file without a line.
+    const std::string prefix =
+        line > 0 ? "test.pomdp:" + std::to_string(line) + ": " : std::string("test.pomdp: ");
+    EXPECT_EQ(std::string(e.what()).rfind(prefix, 0), 0U) << e.what();
   }
 }
 
@@ -475,6 +477,17 @@ TEST(PomdpReaderErrors, SizeLimits) {
       "discount: 0.5 states: 30\nactions: 2\nobservations: 1\nT: * uniform\n"
       "O: * uniform\n",
       4, "stored entries (the size limit)", small);
+  // Refused at the first entry, before the rows are allocated: 600 T rows and 600 O rows need
+  // 1200 entries at least.
+  expect_parse_error("discount: 0.5 states: 600\nactions: 1\nobservations: 1\nT: * identity\n",
+                     4, "need at least 1200 stored entries and exceed the size limit of 1000",
+                     small);
+}
+
+TEST(PomdpReaderErrors, ZeroDiscountRefusedAtItsLineWhenAsked) {
+  PomdpReadOptions positive;
+  positive.require_positive_discount = true;
+  expect_parse_error("states: 2\ndiscount: 0\n", 2, "must be in (0, 1]", positive);
 }
 
 }  // namespace

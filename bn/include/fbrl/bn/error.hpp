@@ -18,11 +18,13 @@ class InvalidArgument : public Error {
   using Error::Error;
 };
 
-/// A malformed input file. The message starts with "<source>:<line>: ".
+/// A malformed input file. The message starts with "<source>:<line>: ", or "<source>: " when the
+/// file as a whole is wrong (line 0).
 class ParseError : public Error {
  public:
   ParseError(const std::string& source, int line, const std::string& what)
-      : Error(source + ":" + std::to_string(line) + ": " + what), line_(line) {}
+      : Error(source + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + what),
+        line_(line) {}
   /// The 1-based line of the offending token (0 when the file as a whole is wrong).
   [[nodiscard]] int line() const noexcept { return line_; }
 

@@ -47,13 +47,16 @@ struct PomdpReadOptions {
   std::optional<double> discount;
   /// If true (and `discount` is set), `discount` replaces the file's value too.
   bool discount_overrides_file = false;
+  /// Refuse `discount: 0` at its line (a planner needs gamma > 0; 0 is valid Cassandra syntax).
+  bool require_positive_discount = false;
   /// Whether `reset` rows end the episode (true) or only redraw the state (false).
   bool reset_ends_episode = true;
   /// Tolerance of the row-sum checks (T rows, O rows, the start distribution).
   double tolerance = 1e-5;
   /// Upper bound on |S|, |A|, |O|, |A| x |S|, |S| x |O| and on the stored entries of the model
   /// (transition and observation non-zeros, reward values). Larger files are rejected with a
-  /// ParseError rather than exhausting memory.
+  /// ParseError rather than exhausting memory, before the model is allocated when the
+  /// declarations already imply more (every T and O row stores at least one entry).
   std::int64_t max_entries = FlatPomdpBuilder::kDefaultMaxEntries;
 };
 

@@ -1,0 +1,156 @@
+#include "atomic_file.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <array>
+#include <atomic>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <mutex>
+
+#include "fbrl/bn/error.hpp"
+
+namespace fbrl::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string errno_text() { return std::strerror(errno); }
+
+// The temporary files being written, for the signal handler: a fixed table (no allocation in the
+// handler), each slot claimed with an atomic flag. More files at once than slots are still
+// written atomically; only their clean-up on a signal is skipped.
+constexpr int kSlots = 32;
+constexpr std::size_t kPathMax = 4096;
+struct Slot {
+  std::atomic<bool> used{false};
+  std::array<char, kPathMax> path{};
+};
+std::array<Slot, kSlots> g_slots;
+
+extern "C" void remove_temporaries_and_die(int sig) {
+  for (auto& slot : g_slots)
+    if (slot.used.load()) ::unlink(slot.path.data());
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+// Installs the clean-up handler for SIGINT and SIGTERM where the program left the default (a
+// program with its own handler, such as the experiment runner, stops cleanly by itself).
+void install_handler_once() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    for (int sig : {SIGINT, SIGTERM}) {
+      struct sigaction old {};
+      if (sigaction(sig, nullptr, &old) != 0 || old.sa_handler != SIG_DFL) continue;
+      struct sigaction sa {};
+      sa.sa_handler = remove_temporaries_and_die;
+      sigemptyset(&sa.sa_mask);
+      sigaction(sig, &sa, nullptr);
+    }
+  });
+}
+
+int claim_slot(const fs::path& tmp) {
+  const std::string& text = tmp.native();
+  if (text.size() >= kPathMax) return -1;
+  for (int k = 0; k < kSlots; ++k) {
+    bool expected = false;
+    if (!g_slots[k].used.load() && g_slots[k].used.compare_exchange_strong(expected, true)) {
+      // The handler may read a half-copied path only if a signal arrives right now; it then
+      // unlinks a name that does not exist, which is harmless. Mark after copying to avoid even
+      // that.
+      g_slots[k].used.store(false);
+      std::memcpy(g_slots[k].path.data(), text.c_str(), text.size() + 1);
+      g_slots[k].used.store(true);
+      return k;
+    }
+  }
+  return -1;
+}
+
+}  // namespace
+
+AtomicFile::AtomicFile(fs::path path, bool sync) : path_(std::move(path)), sync_(sync) {
+  static std::atomic<std::uint64_t> counter{0};
+  tmp_ = path_.string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+         std::to_string(counter.fetch_add(1));
+  install_handler_once();
+  std::error_code ec;
+  if (fs::is_directory(path_, ec))
+    throw Error("cannot write '" + path_.string() + "': it is a directory");
+  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw Error("cannot write '" + path_.string() + "': " + errno_text());
+  slot_ = claim_slot(tmp_);
+}
+
+AtomicFile::~AtomicFile() { discard(); }
+
+void AtomicFile::discard() noexcept {
+  if (fd_ >= 0) {
+    ::close(fd_);
+    fd_ = -1;
+    ::unlink(tmp_.c_str());
+  }
+  if (slot_ >= 0) {
+    g_slots[slot_].used.store(false);
+    slot_ = -1;
+  }
+}
+
+void AtomicFile::write(std::string_view data) {
+  if (fd_ < 0) throw Error("'" + path_.string() + "' is already closed");
+  buffer_.append(data);
+  if (buffer_.size() >= (1u << 16)) flush_buffer();
+}
+
+void AtomicFile::flush_buffer() {
+  const char* data = buffer_.data();
+  std::size_t left = buffer_.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd_, data, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const std::string why = errno_text();
+      discard();
+      throw Error("cannot write '" + path_.string() + "': " + why);
+    }
+    data += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  buffer_.clear();
+}
+
+void AtomicFile::commit() {
+  flush_buffer();
+  if ((sync_ && ::fsync(fd_) != 0) || ::close(fd_) != 0) {
+    const std::string why = errno_text();
+    fd_ = -1;
+    ::unlink(tmp_.c_str());
+    discard();
+    throw Error("cannot write '" + path_.string() + "': " + why);
+  }
+  fd_ = -1;
+  if (std::rename(tmp_.c_str(), path_.c_str()) != 0) {
+    const std::string why = errno_text();
+    ::unlink(tmp_.c_str());
+    discard();
+    throw Error("cannot rename '" + tmp_.string() + "' to '" + path_.string() + "': " + why);
+  }
+  discard();
+}
+
+void write_file_atomically(const fs::path& path, std::string_view content, bool sync) {
+  AtomicFile file(path, sync);
+  file.write(content);
+  file.commit();
+}
+
+bool is_atomic_temporary(const fs::path& path) {
+  return path.filename().string().find(".tmp-") != std::string::npos;
+}
+
+}  // namespace fbrl::apps

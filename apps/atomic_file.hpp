@@ -1,0 +1,48 @@
+// Every file a command of `fbrl` writes goes through this header: the content is written to a
+// temporary file in the same folder, then renamed onto the target (atomic on POSIX file
+// systems). A reader, an interrupted command or a full disk never leaves half a file at the
+// target name: on an error the temporary file is removed, and on SIGINT/SIGTERM (when the
+// program has not installed its own handler) it is removed before the process dies.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+namespace fbrl::apps {
+
+/// A file being written: write() appends (buffered), commit() makes it appear at `path`. Without
+/// commit() (an exception, an early return) the destructor removes the temporary file, and the
+/// target is left as it was. Throws fbrl::Error naming the file on any write failure.
+class AtomicFile {
+ public:
+  /// With `sync`, the data reach the disk before the rename.
+  explicit AtomicFile(std::filesystem::path path, bool sync = false);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+
+  void write(std::string_view data);
+  void commit();
+  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
+
+ private:
+  void flush_buffer();
+  void discard() noexcept;
+
+  std::filesystem::path path_;
+  std::filesystem::path tmp_;
+  bool sync_;
+  int fd_ = -1;
+  int slot_ = -1;  // entry in the table the signal handler cleans up
+  std::string buffer_;
+};
+
+/// `content` written to `path` through an AtomicFile.
+void write_file_atomically(const std::filesystem::path& path, std::string_view content,
+                           bool sync = false);
+
+/// True for a temporary file left by an AtomicFile of a process that was killed (kill -9).
+[[nodiscard]] bool is_atomic_temporary(const std::filesystem::path& path);
+
+}  // namespace fbrl::apps
