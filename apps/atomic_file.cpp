@@ -39,10 +39,14 @@ extern "C" void remove_temporaries_and_die(int sig) {
 }
 
 // Installs the clean-up handler for SIGINT and SIGTERM where the program left the default (a
-// program with its own handler, such as the experiment runner, stops cleanly by itself).
+// program with its own handler, such as the experiment runner, stops cleanly by itself). A file
+// size limit (ulimit -f) becomes a write error (EFBIG) instead of a silent death, like a full disk.
 void install_handler_once() {
   static std::once_flag once;
   std::call_once(once, [] {
+    struct sigaction xfsz {};
+    if (sigaction(SIGXFSZ, nullptr, &xfsz) == 0 && xfsz.sa_handler == SIG_DFL)
+      std::signal(SIGXFSZ, SIG_IGN);
     for (int sig : {SIGINT, SIGTERM}) {
       struct sigaction old {};
       if (sigaction(sig, nullptr, &old) != 0 || old.sa_handler != SIG_DFL) continue;

@@ -10,9 +10,11 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <new>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
@@ -84,6 +86,24 @@ bool looks_like_bif(const std::string& path, const std::string& text) {
   return false;
 }
 
+// `f()`, with out-of-memory as one line saying what was being built and how big it was.
+template <class F>
+auto building(const std::string& what, F&& f) {
+  try {
+    return f();
+  } catch (const std::bad_alloc&) {
+    throw Error("out of memory building " + what);
+  }
+}
+
+// "the dataset 'F' (N bytes)": what a file is, for building().
+std::string file_text(const char* what, const std::string& path) {
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(path, ec);
+  return std::string(what) + " '" + path + "' (" +
+         (ec ? std::string("? bytes") : std::to_string(bytes) + " bytes") + ")";
+}
+
 PriorCounts make_prior(const std::string& kind, double ess, const BayesNet* prior_net) {
   if (kind == "bdeu") return PriorCounts::bdeu(ess);
   if (kind == "k2") return PriorCounts::k2();
@@ -112,7 +132,9 @@ void run_score(const ScoreOptions& o) {
   if (!o.prior.empty()) prior_net = read_bif(o.prior);
   if (looks_like_bif(o.structure, text)) structure_net = parse_bif(text, o.structure);
   const BayesNet* schema_net = prior_net ? &*prior_net : structure_net ? &*structure_net : nullptr;
-  const Dataset data = read_csv(o.data, schema_net != nullptr ? &schema_net->space : nullptr);
+  const Dataset data = building(file_text("the dataset", o.data), [&] {
+    return read_csv(o.data, schema_net != nullptr ? &schema_net->space : nullptr);
+  });
   TwoSliceStructure s;
   if (structure_net) {
     if (!(structure_net->space == data.space)) {
@@ -201,7 +223,9 @@ void run_mcmc(const McmcOptions& o) {
   }
   std::optional<BayesNet> prior_net;
   if (!o.prior.empty()) prior_net = read_bif(o.prior);
-  const Dataset data = read_csv(o.data, prior_net ? &prior_net->space : nullptr);
+  const Dataset data = building(file_text("the dataset", o.data), [&] {
+    return read_csv(o.data, prior_net ? &prior_net->space : nullptr);
+  });
   const int n = data.num_columns();
   BDScore score(data, make_prior(o.score, o.ess, prior_net ? &*prior_net : nullptr));
   StructurePrior prior(0, n);
@@ -213,7 +237,10 @@ void run_mcmc(const McmcOptions& o) {
   options.burn_in = o.burn_in;
   options.reverse_probability = o.reverse_probability;
   Rng rng(o.seed);
-  const auto result = run_structure_mcmc(score, prior, start, options, rng);
+  const auto result =
+      building("the structure MCMC of " + std::to_string(n) + " variables x " +
+                   std::to_string(data.num_rows()) + " rows",
+               [&] { return run_structure_mcmc(score, prior, start, options, rng); });
   struct EdgeProb {
     int from, to;
     double p;
@@ -295,8 +322,9 @@ void add_bn_commands(CLI::App& app) {
   sample->add_option("--seed", sample_opts->seed, "random seed")->check(CLI::NonNegativeNumber);
   sample->add_option("--output", sample_opts->output,
                      "CSV file to write, atomically (default: stdout)");
-  sample->add_option("--max-values", sample_opts->max_values,
-                     "refuse more than this many values (rows x columns; default 1e9)")
+  sample
+      ->add_option("--max-values", sample_opts->max_values,
+                   "refuse more than this many values (rows x columns; default 1e9)")
       ->check(CLI::PositiveNumber);
   sample->callback([sample_opts] { run_sample(*sample_opts); });
 

@@ -152,8 +152,7 @@ struct ExecutionFlags {
       throw InvalidArgument("--threads " + std::to_string(threads) + ": at most " +
                             std::to_string(kMaxThreads) + " (0: every core)");
     if (run_limit < 0) throw InvalidArgument("--run-limit must be >= 0 (0: no limit)");
-    if (!(max_total_episodes >= 1))
-      throw InvalidArgument("--max-total-episodes must be >= 1");
+    if (!(max_total_episodes >= 1)) throw InvalidArgument("--max-total-episodes must be >= 1");
     ex::ExecutionOptions o;
     o.max_total_episodes = max_total_episodes;
     o.threads = threads;
@@ -194,8 +193,8 @@ void check_same(const fs::path& dir, const char* what, std::string& given,
   if (given.empty() || given == stored) return;
   std::error_code e1;
   std::error_code e2;
-  if (ex::is_model_file(given) && ex::is_model_file(stored) &&
-      fs::equivalent(given, stored, e1) && !e1 && !e2) {
+  if (ex::is_model_file(given) && ex::is_model_file(stored) && fs::equivalent(given, stored, e1) &&
+      !e1 && !e2) {
     given = stored;
     return;
   }

@@ -240,7 +240,8 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
   gp += "set terminal pngcairo size " + std::to_string(520 * cols) + "," +
         std::to_string(440 * rows + (options.title.empty() ? 0 : 30)) +
         " enhanced font 'Sans,10'\n";
-  gp += "set output " + quoted(fs::absolute(options.out).string()) + "\n";
+  const std::string output_line = "set output " + quoted(fs::absolute(options.out).string()) + "\n";
+  gp += output_line;
   gp += "set datafile missing '?'\n";
   const std::int64_t w = options.moving_average;
   for (std::size_t k = 0; k < curves.size(); ++k) {
@@ -296,7 +297,29 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
   gp += "unset multiplot\n";
 
   write_file_atomically(outcome.script, gp);
-  run_gnuplot(gnuplot, outcome.script);
+  // gnuplot draws into a temporary file beside the PNG (through a copy of the script that says
+  // so), renamed into place once gnuplot has succeeded: never half a PNG at the target name.
+  const std::string tag = ".tmp-" + std::to_string(::getpid()) + "-plot";
+  const fs::path tmp_png = options.out.string() + tag;
+  const fs::path tmp_script = outcome.script.string() + tag;
+  std::string drawing = gp;
+  drawing.replace(drawing.find(output_line), output_line.size(),
+                  "set output " + quoted(fs::absolute(tmp_png).string()) + "\n");
+  write_file_atomically(tmp_script, drawing);
+  std::error_code ec;
+  try {
+    run_gnuplot(gnuplot, tmp_script);
+  } catch (...) {
+    fs::remove(tmp_script, ec);
+    fs::remove(tmp_png, ec);
+    throw;
+  }
+  fs::remove(tmp_script, ec);
+  fs::rename(tmp_png, options.out, ec);
+  if (ec) {
+    fs::remove(tmp_png, ec);
+    throw Error("cannot rename the plot to '" + options.out.string() + "'");
+  }
   write_file_atomically(outcome.table_file, outcome.table);
   return outcome;
 }

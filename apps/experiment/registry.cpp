@@ -93,9 +93,7 @@ bool is_model_file(std::string_view domain) {
   constexpr std::string_view ext = ".pomdp";
   if (domain.size() > ext.size() &&
       std::equal(ext.begin(), ext.end(), domain.end() - static_cast<std::ptrdiff_t>(ext.size()),
-                 [](char a, char b) {
-                   return a == std::tolower(static_cast<unsigned char>(b));
-                 }))
+                 [](char a, char b) { return a == std::tolower(static_cast<unsigned char>(b)); }))
     return true;
   std::error_code ec;
   return std::filesystem::is_regular_file(std::filesystem::path(domain), ec);

@@ -270,16 +270,18 @@ nlohmann::ordered_json input_files(const Params& params) {
   return j;
 }
 
-std::string changed_input(const nlohmann::ordered_json& before, const nlohmann::ordered_json& now) {
+std::string changed_input(const nlohmann::ordered_json& before, const nlohmann::ordered_json& now,
+                          const std::string& since) {
   if (!before.is_object() || !now.is_object()) return "";
   for (const auto& [key, was] : before.items()) {
     if (!now.contains(key) || !was.is_object() || !now[key].is_object()) continue;
     const auto& is = now[key];
     if (!was.contains("fnv1a64") || !is.contains("fnv1a64")) continue;
     if (was["fnv1a64"] != is["fnv1a64"])
-      return "the file '" + is.value("path", std::string("?")) + "' (" + key +
-             ") has changed: content hash " + was["fnv1a64"].dump() + " then, " +
-             is["fnv1a64"].dump() + " now";
+      const std::string path =
+          is.contains("path") && is["path"].is_string() ? is["path"].get<std::string>() : "?";
+    return "the file '" + path + "' (" + key + ") has changed " + since + " (content hash " +
+           was["fnv1a64"].dump() + " then, " + is["fnv1a64"].dump() + " now)";
   }
   return "";
 }
@@ -311,6 +313,10 @@ StoredConfig read_config(const fs::path& dir) {
                      std::string("not an fbrl experiment (format ") + kFormat + ")");
   if (!c.json.contains("experiment") || !c.json.contains("shard") || !c.json["shard"].is_string())
     throw ParseError(path.string(), 0, "missing 'experiment' or 'shard'");
+  if (c.json.contains("git_revision") && !c.json["git_revision"].is_string())
+    throw ParseError(path.string(), 0, "'git_revision' is not a string");
+  if (c.json.contains("inputs") && !c.json["inputs"].is_object())
+    throw ParseError(path.string(), 0, "'inputs' is not an object");
   try {
     c.params = params_from_json(c.json["experiment"]);
     validate(c.params);

@@ -100,11 +100,12 @@ void write_aggregates(const fs::path& dir, const Params& params, const RunMap& r
 [[nodiscard]] nlohmann::ordered_json input_files(const Params& params);
 /// The 64-bit FNV-1a hash of `data` as 16 hex digits.
 [[nodiscard]] std::string content_hash(std::string_view data);
-/// The first pinned file whose hash differs between two input_files() objects, as a sentence
-/// naming the file, or "" when they agree. A file or hash one side lacks (a folder written before
-/// files were pinned) is accepted.
+/// The first pinned file whose hash differs between two input_files() objects, as "the file 'P'
+/// (domain) has changed <since> (content hash ...)", or "" when they agree. A file or hash one
+/// side lacks (a folder written before files were pinned) is accepted.
 [[nodiscard]] std::string changed_input(const nlohmann::ordered_json& before,
-                                        const nlohmann::ordered_json& now);
+                                        const nlohmann::ordered_json& now,
+                                        const std::string& since);
 
 /// config.json of an experiment: format, version, revision, "experiment" (to_json(params)),
 /// "shard", "inputs" (input_files()) and `execution` (threads etc., informative only).

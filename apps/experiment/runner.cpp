@@ -15,6 +15,7 @@
 #include <cstring>
 #include <exception>
 #include <mutex>
+#include <new>
 #include <set>
 #include <thread>
 
@@ -411,6 +412,11 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
                               "choose another --out");
       if (fs::exists(out / "config.json")) {
         const StoredConfig stored = read_config(out);
+        const std::string changed =
+            changed_input(stored.json.value("inputs", nlohmann::ordered_json()), job->inputs,
+                          "since the experiment started");
+        if (!changed.empty())
+          throw InvalidArgument("cannot resume '" + out.string() + "': " + changed);
         const std::string diff =
             first_difference(here, stored.json["experiment"], default_experiment(here));
         if (!diff.empty())
@@ -422,11 +428,6 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
         if (!(stored.shard == spec.shard))
           throw InvalidArgument("cannot resume '" + out.string() + "': it holds shard " +
                                 stored.shard.text() + ", not " + spec.shard.text());
-        const std::string changed =
-            changed_input(stored.json.value("inputs", nlohmann::ordered_json()), job->inputs);
-        if (!changed.empty())
-          throw InvalidArgument("cannot resume '" + out.string() + "': " + changed +
-                                " since the experiment started");
       }
     }
     std::error_code ec;
@@ -446,11 +447,10 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
       if (!diff.empty())
         throw InvalidArgument("cannot gather the runs of '" + dir.string() +
                               "': it holds a different experiment, parameter " + diff);
-      const std::string changed =
-          changed_input(other.json.value("inputs", nlohmann::ordered_json()), job->inputs);
+      const std::string changed = changed_input(
+          other.json.value("inputs", nlohmann::ordered_json()), job->inputs, "since it was run");
       if (!changed.empty())
-        throw InvalidArgument("cannot gather the runs of '" + dir.string() + "': " + changed +
-                              " since it was run");
+        throw InvalidArgument("cannot gather the runs of '" + dir.string() + "': " + changed);
       LoadedRuns theirs = load_runs(dir, spec.params);
       for (const auto& problem : theirs.problems) warn("ignoring " + problem);
       for (auto& [index, run] : theirs.runs) {
@@ -519,7 +519,16 @@ BatchOutcome execute(Batch& batch) {
         if (k >= tasks.size()) return;
         auto [job, run] = tasks[k];
         try {
-          auto result = play_run(job->spec.params, run, stop, on_episode);
+          std::optional<RunResult> result;
+          try {
+            result = play_run(job->spec.params, run, stop, on_episode);
+          } catch (const std::bad_alloc&) {
+            const Params& p = job->spec.params;
+            throw Error("out of memory building run " + std::to_string(run) + " of " + p.domain +
+                        " / " + p.agent + " (" + std::to_string(p.particles) + " particles, " +
+                        std::to_string(p.simulations) + " simulations per step, " +
+                        std::to_string(p.episodes) + " episodes)");
+          }
           if (!result) return;
           job->finish(*result);
           progress.run_done();
@@ -597,10 +606,9 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
                             "' hold different experiments, parameter " + diff);
     const std::string changed =
         changed_input(first.json.value("inputs", nlohmann::ordered_json()),
-                      configs[k].json.value("inputs", nlohmann::ordered_json()));
-    if (!changed.empty())
-      throw InvalidArgument("merge: '" + inputs[0].string() + "' and '" + inputs[k].string() +
-                            "' were run on different files: " + changed + " between them");
+                      configs[k].json.value("inputs", nlohmann::ordered_json()),
+                      "between '" + inputs[0].string() + "' and '" + inputs[k].string() + "'");
+    if (!changed.empty()) throw InvalidArgument("merge: " + changed);
     if (configs[k].json.value("git_revision", "") != first.json.value("git_revision", ""))
       warn("'" + inputs[k].string() + "' was made by fbrl " +
            configs[k].json.value("git_revision", "?") + ", '" + inputs[0].string() + "' by " +

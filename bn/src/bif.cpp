@@ -342,9 +342,8 @@ class Parser {
     double sum = 0.0;
     for (double v : row) sum += v;
     if (!(std::abs(sum - 1.0) <= 0.01)) {
-      throw bif_error(
-          source_, line,
-          "probabilities of '" + child + "' sum to " + std::to_string(sum) + ", not 1");
+      throw bif_error(source_, line,
+                      "probabilities of '" + child + "' sum to " + std::to_string(sum) + ", not 1");
     }
   }
 
@@ -407,7 +406,7 @@ class Parser {
     for (int c = 0; c < n; ++c) {
       if (block[c] == nullptr) {
         throw bif_error(source_, variables_[c].line,
-                         "variable '" + vars[c].name + "' has no probability block");
+                        "variable '" + vars[c].name + "' has no probability block");
       }
     }
     net.network = Network(s);
@@ -436,9 +435,9 @@ class Parser {
     if (p.has_table) {
       if (static_cast<std::int64_t>(p.table.size()) != static_cast<std::int64_t>(q) * k) {
         throw bif_error(source_, p.line,
-                         "table of '" + p.child + "' has " + std::to_string(p.table.size()) +
-                             " numbers, expected " +
-                             std::to_string(static_cast<std::int64_t>(q) * k));
+                        "table of '" + p.child + "' has " + std::to_string(p.table.size()) +
+                            " numbers, expected " +
+                            std::to_string(static_cast<std::int64_t>(q) * k));
       }
       // Child slowest; file parents in order, last fastest.
       std::vector<int> digit(file_parents.size(), 0);
@@ -458,8 +457,8 @@ class Parser {
     for (const auto& r : p.rows) {
       if (r.key.size() != file_parents.size()) {
         throw bif_error(source_, r.line,
-                         "row of '" + p.child + "' names " + std::to_string(r.key.size()) +
-                             " parent states, expected " + std::to_string(file_parents.size()));
+                        "row of '" + p.child + "' names " + std::to_string(r.key.size()) +
+                            " parent states, expected " + std::to_string(file_parents.size()));
       }
       int config = 0;
       for (std::size_t i = 0; i < r.key.size(); ++i) {
@@ -470,14 +469,14 @@ class Parser {
         }
         if (v < 0) {
           throw bif_error(source_, r.line,
-                           "'" + r.key[i] + "' is not a state of parent '" + pv.name + "'");
+                          "'" + r.key[i] + "' is not a state of parent '" + pv.name + "'");
         }
         config += v * file_stride[i];
       }
       if (static_cast<int>(r.numbers.size()) != k) {
         throw bif_error(source_, r.line,
-                         "row of '" + p.child + "' has " + std::to_string(r.numbers.size()) +
-                             " probabilities, expected " + std::to_string(k));
+                        "row of '" + p.child + "' has " + std::to_string(r.numbers.size()) +
+                            " probabilities, expected " + std::to_string(k));
       }
       if (done[config] == 2) {
         throw bif_error(source_, r.line, "row of '" + p.child + "' given twice");
@@ -489,9 +488,9 @@ class Parser {
     if (p.has_default) {
       if (static_cast<int>(p.default_row.size()) != k) {
         throw bif_error(source_, p.line,
-                         "default row of '" + p.child + "' has " +
-                             std::to_string(p.default_row.size()) + " probabilities, expected " +
-                             std::to_string(k));
+                        "default row of '" + p.child + "' has " +
+                            std::to_string(p.default_row.size()) + " probabilities, expected " +
+                            std::to_string(k));
       }
       check_row_sum(p.default_row, p.line, p.child);
     }
@@ -499,8 +498,8 @@ class Parser {
       if (done[config]) continue;
       if (!p.has_default) {
         throw bif_error(source_, p.line,
-                         "probability of '" + p.child + "' misses parent configuration " +
-                             std::to_string(config) + " and has no default");
+                        "probability of '" + p.child + "' misses parent configuration " +
+                            std::to_string(config) + " and has no default");
       }
       table.set_row(config, p.default_row);
     }

@@ -380,9 +380,11 @@ class Parser {
     if (!(value >= 0.0 && value <= 1.0)) {
       fail(line, "the discount must be in [0, 1]; the file says " + format(value));
     }
-    if (value == 0.0 && options_.require_positive_discount) {
-      fail(line, "the discount must be in (0, 1] here; the file says 0 (override it with "
-                 "--discount)");
+    if (value == 0.0 && options_.require_positive_discount &&
+        !(options_.discount && options_.discount_overrides_file)) {
+      fail(line,
+           "the discount must be in (0, 1] here; the file says 0 (override it with "
+           "--discount)");
     }
     discount_ = value;
     discount_line_ = keyword.line;

@@ -16,55 +16,13 @@
 #include <thread>
 #include <vector>
 
+#include "cli_test_support.hpp"
 #include "experiment_test_support.hpp"
-
-extern char** environ;
 
 namespace fbrl::testing {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct Result {
-  int status = -1;
-  std::string out;
-  std::string err;
-};
-
-// Starts fbrl with `args`, stdout and stderr to files in `dir`; returns the pid.
-pid_t spawn_fbrl(const std::vector<std::string>& args, const fs::path& dir) {
-  std::vector<std::string> all = {FBRL_EXE};
-  all.insert(all.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : all) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  const std::string out = (dir / "stdout.txt").string();
-  const std::string err = (dir / "stderr.txt").string();
-  posix_spawn_file_actions_addopen(&actions, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  EXPECT_EQ(rc, 0) << "cannot start " << FBRL_EXE;
-  return pid;
-}
-
-Result wait_fbrl(pid_t pid, const fs::path& dir) {
-  Result r;
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0) {
-  }
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : 1000 + WTERMSIG(status);
-  r.out = slurp(dir / "stdout.txt");
-  r.err = slurp(dir / "stderr.txt");
-  return r;
-}
-
-Result fbrl(const std::vector<std::string>& args, const fs::path& dir) {
-  return wait_fbrl(spawn_fbrl(args, dir), dir);
-}
 
 std::vector<std::string> tiny(const fs::path& out) {
   return {"run", "--domain",   "coin", "--agent", "bayes-coin", "--runs",
@@ -181,9 +139,10 @@ TEST(ExperimentCli, ReproduceHintRepeatsTheSelectionAndOverrides) {
 TEST(ExperimentCli, SigintKeepsFinishedRunsAndResumes) {
   TempDir tmp;
   const fs::path out = tmp / "long";
-  const pid_t pid = spawn_fbrl({"run", "--domain", "coin", "--agent", "random", "--runs", "1000000",
-                                "--episodes", "200", "--threads", "1", "--out", out.string()},
-                               tmp.path());
+  const pid_t pid =
+      spawn_fbrl({"run", "--domain", "coin", "--agent", "random", "--runs", "1000000", "--episodes",
+                  "200", "--threads", "1", "--max-total-episodes", "1e9", "--out", out.string()},
+                 tmp.path());
   // Wait (up to a minute) until a run has finished, then interrupt.
   for (int i = 0; i < 6000 && !fs::exists(out / "runs" / "run-000000.jsonl"); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));

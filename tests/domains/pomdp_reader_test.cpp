@@ -479,9 +479,8 @@ TEST(PomdpReaderErrors, SizeLimits) {
       4, "stored entries (the size limit)", small);
   // Refused at the first entry, before the rows are allocated: 600 T rows and 600 O rows need
   // 1200 entries at least.
-  expect_parse_error("discount: 0.5 states: 600\nactions: 1\nobservations: 1\nT: * identity\n",
-                     4, "need at least 1200 stored entries and exceed the size limit of 1000",
-                     small);
+  expect_parse_error("discount: 0.5 states: 600\nactions: 1\nobservations: 1\nT: * identity\n", 4,
+                     "need at least 1200 stored entries and exceed the size limit of 1000", small);
 }
 
 TEST(PomdpReaderErrors, ZeroDiscountRefusedAtItsLineWhenAsked) {

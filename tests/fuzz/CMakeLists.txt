@@ -93,3 +93,30 @@ fbrl_add_fuzzer(fuzz_structure SOURCE fuzz_structure.cpp CORPUS corpus_structure
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_pomdp.cpp)
   fbrl_add_fuzzer(fuzz_pomdp SOURCE fuzz_pomdp.cpp CORPUS corpus_pomdp MODULES domains)
 endif()
+
+# The experiment folder's files (config.json, runs/run-*.jsonl) through the resume and merge code
+# of apps/experiment. The fuzz preset builds no applications, so the instrumented copy of that
+# library is assembled here from its sources (every file of apps/experiment and the shared atomic
+# writer), with a fixed revision header.
+find_package(nlohmann_json 3 CONFIG)
+if(nlohmann_json_FOUND)
+  file(GLOB fbrl_experiment_fuzz_sources CONFIGURE_DEPENDS
+    ${PROJECT_SOURCE_DIR}/apps/experiment/*.cpp)
+  set(revision_dir ${CMAKE_CURRENT_BINARY_DIR}/generated)
+  file(WRITE ${revision_dir}/fbrl_git_revision.hpp
+    "#pragma once\n#define FBRL_GIT_REVISION \"fuzz\"\n")
+  fbrl_fuzz_module(planning)
+  find_package(Threads REQUIRED)
+  add_library(fbrl_experiment_fuzz STATIC ${fbrl_experiment_fuzz_sources}
+    ${PROJECT_SOURCE_DIR}/apps/atomic_file.cpp)
+  target_compile_features(fbrl_experiment_fuzz PUBLIC cxx_std_20)
+  target_include_directories(fbrl_experiment_fuzz PUBLIC ${PROJECT_SOURCE_DIR}/apps
+    PRIVATE ${revision_dir})
+  target_compile_definitions(fbrl_experiment_fuzz PRIVATE FBRL_HAVE_TBB=0)
+  target_link_libraries(fbrl_experiment_fuzz PUBLIC fbrl_planning_fuzz fbrl_domains_fuzz
+    fbrl_inference_fuzz fbrl_bn_fuzz nlohmann_json::nlohmann_json Boost::headers Threads::Threads)
+  target_compile_options(fbrl_experiment_fuzz PRIVATE -fsanitize=fuzzer-no-link
+    ${fbrl_fuzz_sanitizers})
+  fbrl_add_fuzzer(fuzz_experiment SOURCE fuzz_experiment.cpp CORPUS corpus_experiment MODULES)
+  target_link_libraries(fuzz_experiment PRIVATE fbrl_experiment_fuzz)
+endif()

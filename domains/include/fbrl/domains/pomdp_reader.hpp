@@ -47,7 +47,8 @@ struct PomdpReadOptions {
   std::optional<double> discount;
   /// If true (and `discount` is set), `discount` replaces the file's value too.
   bool discount_overrides_file = false;
-  /// Refuse `discount: 0` at its line (a planner needs gamma > 0; 0 is valid Cassandra syntax).
+  /// Refuse `discount: 0` at its line unless the caller's discount replaces it (a planner needs
+  /// gamma > 0; 0 is valid Cassandra syntax).
   bool require_positive_discount = false;
   /// Whether `reset` rows end the episode (true) or only redraw the state (false).
   bool reset_ends_episode = true;
