@@ -214,7 +214,9 @@ struct RunCommand {
     auto* sub = app.add_subcommand(
         "run", "Run an agent on a domain: runs x episodes, in parallel, resumable");
     sub->add_option("--domain", domain,
-                    "domain: " + names(ex::domain_entries()) + ", or a .pomdp file");
+                    "domain: " + names(ex::domain_entries()) +
+                        ", or a model file in Cassandra's format (any existing file; .pomdp in "
+                        "any case)");
     sub->add_option("--agent", agent, "agent: " + names(ex::agent_entries()));
     sub->add_option("--out", out, "output folder (config.json, episodes.jsonl, summary.csv, runs/)")
         ->required();
