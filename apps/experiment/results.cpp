@@ -277,9 +277,9 @@ std::string changed_input(const nlohmann::ordered_json& before, const nlohmann::
     if (!now.contains(key) || !was.is_object() || !now[key].is_object()) continue;
     const auto& is = now[key];
     if (!was.contains("fnv1a64") || !is.contains("fnv1a64")) continue;
-    if (was["fnv1a64"] != is["fnv1a64"])
-      const std::string path =
-          is.contains("path") && is["path"].is_string() ? is["path"].get<std::string>() : "?";
+    if (was["fnv1a64"] == is["fnv1a64"]) continue;
+    const std::string path =
+        is.contains("path") && is["path"].is_string() ? is["path"].get<std::string>() : "?";
     return "the file '" + path + "' (" + key + ") has changed " + since + " (content hash " +
            was["fnv1a64"].dump() + " then, " + is["fnv1a64"].dump() + " now)";
   }

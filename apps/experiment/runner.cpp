@@ -240,8 +240,8 @@ int default_threads() {
 // --- one experiment inside a batch ---------------------------------------------------------------
 struct Job {
   ExperimentSpec spec;
-  std::unique_ptr<FolderLock> lock;  // held until the batch is destroyed
-  nlohmann::ordered_json inputs;     // input_files() when the experiment was prepared
+  std::unique_ptr<FolderLock> folder_lock;  // held until the batch is destroyed
+  nlohmann::ordered_json inputs;            // input_files() when the experiment was prepared
   std::vector<std::int64_t> todo;
   RunMap runs;
   std::int64_t runs_in_shard = 0;
@@ -404,7 +404,7 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
     job->inputs = input_files(spec.params);
     // One writer per folder: the lock is taken before the folder is looked at.
     check_writable_folder(out);
-    job->lock = std::make_unique<FolderLock>(out, /*shared=*/false);
+    job->folder_lock = std::make_unique<FolderLock>(out, /*shared=*/false);
     if (holds_experiment(out)) {
       if (!options.resume)
         throw InvalidArgument("the output folder '" + out.string() +

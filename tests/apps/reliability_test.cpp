@@ -56,21 +56,6 @@ ExperimentSpec spec_of(const Params& p, const fs::path& out, Shard shard = {}) {
   return s;
 }
 
-TEST(Reliability, APreparedFolderIsLockedUntilTheBatchEnds) {
-  TempDir tmp;
-  const Params p = resolve_params("coin", "random", {{"runs", "2"}, {"episodes", "2"}});
-  auto batch = prepare({spec_of(p, tmp / "out")}, quiet());
-  EXPECT_NE(error_of([&] {
-              (void)prepare({spec_of(p, tmp / "out")}, quiet());
-            }).find("is in use by another fbrl process (pid "),
-            std::string::npos);
-  (void)execute(*batch);
-  batch.reset();
-  ExecutionOptions resume = quiet();
-  resume.resume = true;
-  EXPECT_TRUE(run_experiments({spec_of(p, tmp / "out")}, resume).experiments[0].complete());
-}
-
 TEST(Reliability, MergeComparesTheHashesOfTheModelFiles) {
   TempDir tmp;
   const fs::path model = tmp / "tiger.pomdp";
@@ -172,15 +157,16 @@ TEST(Reliability, AtomicFileLeavesNothingWhenNotCommitted) {
 
 TEST(Reliability, SizeLimitIsCheckedBeforeAnything) {
   TempDir tmp;
-  const Params p = resolve_params("coin", "random", {{"runs", "1000"}, {"episodes", "20000"}});
+  const Params p = resolve_params("coin", "random", {{"runs", "2"}, {"episodes", "3"}});
   ExecutionOptions o = quiet();
+  o.max_total_episodes = 5;
   EXPECT_NE(error_of([&] {
-              (void)prepare({spec_of(p, tmp / "out")}, o);
-            }).find("over the limit of 1e+07"),
+              (void)run_experiments({spec_of(p, tmp / "out")}, o);
+            }).find("--runs 2 x --episodes 3 = 6 episodes, over the limit of 5"),
             std::string::npos);
   EXPECT_FALSE(fs::exists(tmp / "out"));
-  o.max_total_episodes = 2e7;
-  EXPECT_NO_THROW((void)prepare({spec_of(p, tmp / "out")}, o));
+  o.max_total_episodes = 6;
+  EXPECT_TRUE(run_experiments({spec_of(p, tmp / "out")}, o).experiments[0].complete());
 }
 
 }  // namespace

@@ -23,12 +23,21 @@ class InvalidArgument : public Error {
 class ParseError : public Error {
  public:
   ParseError(const std::string& source, int line, const std::string& what)
-      : Error(source + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + what),
-        line_(line) {}
+      : Error(message(source, line, what)), line_(line) {}
   /// The 1-based line of the offending token (0 when the file as a whole is wrong).
   [[nodiscard]] int line() const noexcept { return line_; }
 
  private:
+  static std::string message(const std::string& source, int line, const std::string& what) {
+    std::string m = source;
+    if (line > 0) {
+      m += ':';
+      m += std::to_string(line);
+    }
+    m += ": ";
+    m += what;
+    return m;
+  }
   int line_;
 };
 
