@@ -123,6 +123,15 @@ struct ExecutionFlags {
   std::int64_t run_limit = 0;
   bool quiet = false;
   double max_total_episodes = ex::kDefaultMaxTotalEpisodes;
+  CLI::Option* max_total_option = nullptr;
+
+  // A resume keeps the limit the experiment was started with, unless the flag is given again.
+  void inherit_limit(const nlohmann::ordered_json& stored_execution) {
+    if (max_total_option->count() > 0 || !stored_execution.is_object()) return;
+    const auto it = stored_execution.find("max_total_episodes");
+    if (it != stored_execution.end() && it->is_number())
+      max_total_episodes = std::max(max_total_episodes, it->get<double>());
+  }
 
   void add_to(CLI::App* sub) {
     sub->add_option("--threads", threads, "worker threads (default 0: every core)")
@@ -135,10 +144,11 @@ struct ExecutionFlags {
                     "start at most this many runs now, then stop (resume later); 0: no limit")
         ->group("Execution");
     sub->add_flag("--quiet", quiet, "no progress line on stderr")->group("Execution");
-    sub->add_option("--max-total-episodes", max_total_episodes,
-                    "refuse an experiment of more than this many episodes (runs x episodes; "
-                    "default 1e7, about 2 GB of results)")
-        ->group("Execution");
+    max_total_option =
+        sub->add_option("--max-total-episodes", max_total_episodes,
+                        "refuse an experiment of more than this many episodes (runs x episodes; "
+                        "default 1e7, about 2 GB of results)")
+            ->group("Execution");
   }
 
   [[nodiscard]] std::optional<ex::Shard> shard_option() const {
@@ -249,6 +259,7 @@ struct RunCommand {
       for (const auto& [k, v] : overrides) merged[k] = v;
       overrides = std::move(merged);
       if (!shard) shard = stored.shard;
+      execution.inherit_limit(stored.json.value("execution", nlohmann::ordered_json()));
     }
     if (domain.empty()) throw InvalidArgument("run: missing --domain");
     if (agent.empty()) throw InvalidArgument("run: missing --agent");

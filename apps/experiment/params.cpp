@@ -258,7 +258,7 @@ bool parse_bool(const ParamSpec& s, std::string_view text) {
     if (lower == word) return true;
   for (std::string_view word : kFalseWords)
     if (lower == word) return false;
-  bad_value(s, text, "expected one of true, false, yes, no, on, off, 1, 0 (any case)");
+  bad_value(s, text, "expected true or false (or yes/no, on/off, 1/0; any case)");
 }
 
 void set_from_text(Params& p, const ParamSpec& s, std::string_view text) {

@@ -479,6 +479,7 @@ BatchOutcome execute(Batch& batch) {
     nlohmann::ordered_json execution;
     execution["command"] = options.command;
     execution["threads"] = threads;
+    execution["max_total_episodes"] = options.max_total_episodes;
     write_file_atomically(
         job->spec.out / "config.json",
         make_config(job->spec.params, job->spec.shard, execution, job->inputs).dump(2) + "\n",

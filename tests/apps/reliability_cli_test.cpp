@@ -53,6 +53,18 @@ std::vector<std::string> endless(const fs::path& out) {
           "1e9",     "--quiet",    "--out", out.string()};
 }
 
+// Kills (SIGKILL) the processes that are still running when the test ends, even a failed one.
+struct Reaper {
+  std::vector<pid_t> pids;
+  ~Reaper() {
+    for (const pid_t pid : pids)
+      if (waitpid(pid, nullptr, WNOHANG) == 0) {
+        kill(pid, SIGKILL);
+        waitpid(pid, nullptr, 0);
+      }
+  }
+};
+
 // Polls (up to a minute, never a timing assertion) until `ready` holds.
 template <class F>
 bool eventually(F&& ready) {
@@ -87,6 +99,7 @@ TEST(ReliabilityCli, ResumeWhileRunningIsRefusedAndKillNineLeavesNoLock) {
   TempDir tmp;
   const fs::path out = tmp / "exp";
   const pid_t running = spawn_fbrl(endless(out), io(tmp, "a"));
+  const Reaper reaper{{running}};
   ASSERT_TRUE(eventually([&] { return fs::exists(out / "runs" / "run-000000.jsonl"); }));
   // A second writer, here a --resume, is refused: the message names the folder and the pid.
   const std::vector<std::string> resume = {"run",     "--resume", "--run-limit", "1",
@@ -109,6 +122,7 @@ TEST(ReliabilityCli, TwoProcessesStartedOnOneFolderExactlyOneProceeds) {
   const fs::path out = tmp / "race";
   const pid_t pids[2] = {spawn_fbrl(endless(out), io(tmp, "p0")),
                          spawn_fbrl(endless(out), io(tmp, "p1"))};
+  const Reaper reaper{{pids[0], pids[1]}};
   // Neither ends by itself unless it is refused: wait until one has ended.
   int ended = -1;
   int status = 0;
@@ -128,7 +142,8 @@ TEST(ReliabilityCli, TwoProcessesStartedOnOneFolderExactlyOneProceeds) {
       << err;
   EXPECT_NE(err.find(out.string()), std::string::npos) << err;
   EXPECT_EQ(count_lines(err), 1u) << err;
-  // The other one is still running; stopped, it keeps what it finished.
+  // The other one is running; once it has finished a run, SIGINT stops it cleanly.
+  ASSERT_TRUE(eventually([&] { return fs::exists(out / "runs" / "run-000000.jsonl"); }));
   EXPECT_EQ(waitpid(pids[other], &status, WNOHANG), 0);
   ASSERT_EQ(kill(pids[other], SIGINT), 0);
   EXPECT_EQ(wait_fbrl(pids[other], tmp / ("p" + std::to_string(other))).status, 130);
@@ -191,6 +206,7 @@ TEST(ReliabilityCli, BnSampleOutputIsAtomicUnderSigintAndAFileSizeLimit) {
   const pid_t pid = spawn_fbrl({"bn", "sample", "--network", (tmp / "n.bif").string(), "--rows",
                                 "20000000", "--seed", "3", "--output", csv.string()},
                                io(tmp, "a"));
+  const Reaper reaper{{pid}};
   ASSERT_TRUE(eventually([&] { return fs::exists(csv) || temporaries_in(tmp.path()) > 0; }));
   ASSERT_EQ(kill(pid, SIGINT), 0);
   EXPECT_EQ(wait_fbrl(pid, tmp / "a").status, 1000 + SIGINT);
@@ -268,12 +284,17 @@ TEST(ReliabilityCli, BnMcmcJsonListsTheSameEdgesAsTheText) {
                           line.substr(arrow + 4));
     }
     std::vector<std::string> from_json;
-    for (const auto& e : nlohmann::json::parse(json.out)["edges"]) {
+    const auto parsed = nlohmann::json::parse(json.out);
+    for (const auto& e : parsed["edges"]) {
       EXPECT_GT(e["probability"].get<double>(), 0.0);
       from_json.push_back(e["from"].get<std::string>() + ">" + e["to"].get<std::string>());
     }
     EXPECT_EQ(from_text, from_json) << "--max-parents " << max_parents;
-    if (max_parents == "0") EXPECT_TRUE(from_json.empty());
+    if (max_parents == "0") {
+      EXPECT_TRUE(from_json.empty());
+    } else {
+      EXPECT_FALSE(from_json.empty());
+    }
   }
 }
 

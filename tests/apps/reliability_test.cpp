@@ -131,7 +131,7 @@ TEST(Reliability, BooleansAreOneDocumentedSetInAnyCase) {
     o["tree_reuse"] = bad;
     EXPECT_NE(error_of([&] {
                 (void)resolve_params("tiger", "pomcp", o);
-              }).find("expected one of true, false, yes, no, on, off, 1, 0"),
+              }).find("expected true or false (or yes/no, on/off, 1/0; any case)"),
               std::string::npos)
         << bad;
   }

@@ -48,7 +48,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   constexpr std::string_view kSeparator = "\n#run\n";
   for (std::size_t pos = 0;;) {
     const std::size_t at = text.find(kSeparator, pos);
-    parts.push_back(text.substr(pos, at == std::string_view::npos ? at : at - pos));
+    // A part keeps its last newline: the separator is the line "#run" after it.
+    parts.push_back(text.substr(pos, at == std::string_view::npos ? at : at + 1 - pos));
     if (at == std::string_view::npos || parts.size() > 8) break;
     pos = at + kSeparator.size();
   }
