@@ -308,8 +308,7 @@ void add_bn_commands(CLI::App& app) {
       ->required();
   score->add_option("--score", score_opts->score, "prior counts: bdeu, k2 or bde")
       ->check(CLI::IsMember({"bdeu", "k2", "bde"}));
-  score->add_option("--ess", score_opts->ess, "equivalent sample size (bdeu, bde)")
-      ->check(CLI::PositiveNumber);
+  score->add_option("--ess", score_opts->ess, "equivalent sample size (bdeu, bde)");
   score->add_option("--prior", score_opts->prior,
                     "BIF prior network for bde (default: the structure, if BIF)");
   score->add_flag("--json", score_opts->json, "print {\"score\": ..., \"families\": {...}}");
@@ -333,8 +332,7 @@ void add_bn_commands(CLI::App& app) {
   mcmc->add_option("--data", mcmc_opts->data, "CSV dataset")->required();
   mcmc->add_option("--score", mcmc_opts->score, "prior counts: bdeu, k2 or bde")
       ->check(CLI::IsMember({"bdeu", "k2", "bde"}));
-  mcmc->add_option("--ess", mcmc_opts->ess, "equivalent sample size (bdeu, bde)")
-      ->check(CLI::PositiveNumber);
+  mcmc->add_option("--ess", mcmc_opts->ess, "equivalent sample size (bdeu, bde)");
   mcmc->add_option("--prior", mcmc_opts->prior, "BIF prior network (bde)");
   mcmc->add_option("--iterations", mcmc_opts->iterations, "iterations after burn-in");
   mcmc->add_option("--burn-in", mcmc_opts->burn_in, "iterations discarded first");
