@@ -113,9 +113,6 @@ struct ParamFlags {
   }
 };
 
-// More worker threads than this are refused (the thread pool would cap them with a warning).
-constexpr int kMaxThreads = 256;
-
 // The options every running command shares.
 struct ExecutionFlags {
   int threads = 0;
@@ -158,9 +155,6 @@ struct ExecutionFlags {
 
   [[nodiscard]] ex::ExecutionOptions options() const {
     if (threads < 0) throw InvalidArgument("--threads must be >= 0 (0: every core)");
-    if (threads > kMaxThreads)
-      throw InvalidArgument("--threads " + std::to_string(threads) + ": at most " +
-                            std::to_string(kMaxThreads) + " (0: every core)");
     if (run_limit < 0) throw InvalidArgument("--run-limit must be >= 0 (0: no limit)");
     if (!(max_total_episodes >= 1)) throw InvalidArgument("--max-total-episodes must be >= 1");
     ex::ExecutionOptions o;

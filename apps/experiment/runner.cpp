@@ -474,7 +474,14 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
 BatchOutcome execute(Batch& batch) {
   const ExecutionOptions& options = batch.options;
   const auto t0 = Clock::now();
-  const int threads = options.threads > 0 ? options.threads : default_threads();
+  int threads = options.threads > 0 ? options.threads : default_threads();
+  if (threads > default_threads()) {
+    // More workers than can run at once change nothing (results do not depend on threads).
+    warn("--threads " + std::to_string(threads) + " is more than the " +
+         std::to_string(default_threads()) + " threads this machine runs at once; using " +
+         std::to_string(default_threads()));
+    threads = default_threads();
+  }
   for (auto& job : batch.jobs) {
     nlohmann::ordered_json execution;
     execution["command"] = options.command;

@@ -337,12 +337,14 @@ TEST(ReliabilityCli, MessagesNameWhatIsWrong) {
                               "--runs", "1", "--episodes", "1", "--out", (tmp / "never").string()},
                              d),
                         "zero.pomdp:2: the discount must be in (0, 1]", "discount 0");
-  // More threads than the pool allows: one line, no warning from the pool.
-  expect_one_line_error(
+  // More threads than the machine runs at once: one warning line of fbrl's own, and the run.
+  const Result many =
       fbrl({"run", "--domain", "coin", "--agent", "random", "--runs", "1", "--episodes", "1",
-            "--threads", "1000", "--out", (tmp / "never").string()},
-           d),
-      "--threads 1000: at most", "--threads 1000");
+            "--threads", "1000", "--quiet", "--out", (tmp / "many").string()},
+           d);
+  EXPECT_EQ(many.status, 0) << many.err;
+  EXPECT_EQ(count_lines(many.err), 1u) << many.err;
+  EXPECT_EQ(many.err.rfind("fbrl: warning: --threads 1000 is more than the ", 0), 0u) << many.err;
   // A binary file given as BIF: its bytes are escaped, never echoed.
   write(tmp / "binary.bif", std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR\xff\xfe", 17));
   const Result binary =
