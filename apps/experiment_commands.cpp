@@ -74,7 +74,8 @@ struct ParamFlags {
           help += (i ? "|" : "") + std::string(spec.choices[i]);
         help += "}";
       }
-      if (std::holds_alternative<bool ex::Params::*>(spec.member)) help += " {true|false}";
+      if (std::holds_alternative<bool ex::Params::*>(spec.member))
+        help += " {true|false, or yes|no, on|off, 1|0; any case}";
       if (!spec.domains.empty()) {
         help += " [";
         for (std::size_t i = 0; i < spec.domains.size(); ++i)
@@ -109,6 +110,9 @@ struct ParamFlags {
     ex::Overrides out;
     for (const auto& [name, opt] : options)
       if (opt->count() > 0) out[name] = values.at(name);
+    // A file is pinned by its absolute path, so that a resume from another folder finds it.
+    if (auto it = out.find("prior_pomdp"); it != out.end() && !it->second.empty())
+      it->second = fs::absolute(it->second).string();
     return out;
   }
 };
@@ -119,6 +123,16 @@ struct ExecutionFlags {
   std::string shard;
   std::int64_t run_limit = 0;
   bool quiet = false;
+  double max_total_episodes = ex::kDefaultMaxTotalEpisodes;
+  CLI::Option* max_total_option = nullptr;
+
+  // A resume keeps the limit the experiment was started with, unless the flag is given again.
+  void inherit_limit(const nlohmann::ordered_json& stored_execution) {
+    if (max_total_option->count() > 0 || !stored_execution.is_object()) return;
+    const auto it = stored_execution.find("max_total_episodes");
+    if (it != stored_execution.end() && it->is_number())
+      max_total_episodes = std::max(max_total_episodes, it->get<double>());
+  }
 
   void add_to(CLI::App* sub) {
     sub->add_option("--threads", threads, "worker threads (default 0: every core)")
@@ -131,6 +145,11 @@ struct ExecutionFlags {
                     "start at most this many runs now, then stop (resume later); 0: no limit")
         ->group("Execution");
     sub->add_flag("--quiet", quiet, "no progress line on stderr")->group("Execution");
+    max_total_option =
+        sub->add_option("--max-total-episodes", max_total_episodes,
+                        "refuse an experiment of more than this many episodes (runs x episodes; "
+                        "default 1e7, about 2 GB of results)")
+            ->group("Execution");
   }
 
   [[nodiscard]] std::optional<ex::Shard> shard_option() const {
@@ -141,7 +160,9 @@ struct ExecutionFlags {
   [[nodiscard]] ex::ExecutionOptions options() const {
     if (threads < 0) throw InvalidArgument("--threads must be >= 0 (0: every core)");
     if (run_limit < 0) throw InvalidArgument("--run-limit must be >= 0 (0: no limit)");
+    if (!(max_total_episodes >= 1)) throw InvalidArgument("--max-total-episodes must be >= 1");
     ex::ExecutionOptions o;
+    o.max_total_episodes = max_total_episodes;
     o.threads = threads;
     o.run_limit = run_limit;
     o.progress = !quiet;
@@ -161,6 +182,22 @@ void report_stop(const ex::BatchOutcome& outcome, const std::string& resume_hint
     std::fprintf(stderr, "fbrl: stopped at --run-limit; continue with %s\n", resume_hint.c_str());
 }
 
+// A --domain or --agent given to a resume must name what the folder holds (a model file: the
+// same file, whatever path leads to it); `given` becomes the stored text.
+void check_same(const fs::path& dir, const char* what, std::string& given,
+                const std::string& stored) {
+  if (given.empty() || given == stored) return;
+  std::error_code e1;
+  std::error_code e2;
+  if (ex::is_model_file(given) && ex::is_model_file(stored) && fs::equivalent(given, stored, e1) &&
+      !e1 && !e2) {
+    given = stored;
+    return;
+  }
+  throw InvalidArgument("cannot resume '" + dir.string() + "': it holds a different experiment: " +
+                        what + " '" + stored + "', not '" + given + "'");
+}
+
 struct RunCommand {
   std::string domain;
   std::string agent;
@@ -173,7 +210,9 @@ struct RunCommand {
     auto* sub = app.add_subcommand(
         "run", "Run an agent on a domain: runs x episodes, in parallel, resumable");
     sub->add_option("--domain", domain,
-                    "domain: " + names(ex::domain_entries()) + ", or a .pomdp or .pomdpx file");
+                    "domain: " + names(ex::domain_entries()) +
+                        ", a PomdpX .pomdpx file, or a model file in Cassandra's format (any "
+                        "other existing file; .pomdp in any case)");
     sub->add_option("--agent", agent, "agent: " + names(ex::agent_entries()));
     sub->add_option("--out", out, "output folder (config.json, episodes.jsonl, summary.csv, runs/)")
         ->required();
@@ -189,15 +228,24 @@ struct RunCommand {
     ex::Overrides overrides = params.collect();
     std::optional<ex::Shard> shard = execution.shard_option();
     const fs::path dir(out);
+    // A model file is pinned by its absolute path (config.json), so that a resume from another
+    // folder finds it.
+    if (ex::is_model_file(domain)) domain = fs::absolute(domain).string();
+    if (resume && !fs::exists(dir / "config.json") && domain.empty())
+      throw InvalidArgument("run --resume: no experiment in '" + out +
+                            "' (no config.json); start one without --resume");
     if (resume && fs::exists(dir / "config.json")) {
       // Start from the stored experiment; the flags given must agree with it (checked later).
       const ex::StoredConfig stored = ex::read_config(dir);
+      check_same(dir, "domain", domain, stored.params.domain);
+      check_same(dir, "agent", agent, stored.params.agent);
       if (domain.empty()) domain = stored.params.domain;
       if (agent.empty()) agent = stored.params.agent;
       ex::Overrides merged = ex::overrides_from_json(stored.json["experiment"]);
       for (const auto& [k, v] : overrides) merged[k] = v;
       overrides = std::move(merged);
       if (!shard) shard = stored.shard;
+      execution.inherit_limit(stored.json.value("execution", nlohmann::ordered_json()));
     }
     if (domain.empty()) throw InvalidArgument("run: missing --domain");
     if (agent.empty()) throw InvalidArgument("run: missing --agent");

@@ -18,15 +18,26 @@ class InvalidArgument : public Error {
   using Error::Error;
 };
 
-/// A malformed input file. The message starts with "<source>:<line>: ".
+/// A malformed input file. The message starts with "<source>:<line>: ", or "<source>: " when the
+/// file as a whole is wrong (line 0).
 class ParseError : public Error {
  public:
   ParseError(const std::string& source, int line, const std::string& what)
-      : Error(source + ":" + std::to_string(line) + ": " + what), line_(line) {}
+      : Error(message(source, line, what)), line_(line) {}
   /// The 1-based line of the offending token (0 when the file as a whole is wrong).
   [[nodiscard]] int line() const noexcept { return line_; }
 
  private:
+  static std::string message(const std::string& source, int line, const std::string& what) {
+    std::string m = source;
+    if (line > 0) {
+      m += ':';
+      m += std::to_string(line);
+    }
+    m += ": ";
+    m += what;
+    return m;
+  }
   int line_;
 };
 
