@@ -199,7 +199,7 @@ void run_learn(const LearnOptions& o) {
     text = "# " + method + ", " + o.score + " score " + apps::format(r.score) + "\n" +
            to_parent_list(r.structure, data.space);
   }
-  if (!o.output.empty()) experiment::write_file_atomically(o.output, text);
+  if (!o.output.empty()) write_file_atomically(o.output, text);
   if (o.json) {
     nlohmann::ordered_json j;
     j["method"] = o.method;

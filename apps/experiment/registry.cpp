@@ -86,6 +86,14 @@ domains::FlatPomdp read_model_file(const std::string& path, const Params* p) {
   }
 }
 
+// Does `name` end in `ext` (lower case), in any case?
+bool has_extension(std::string_view name, std::string_view ext) {
+  return name.size() > ext.size() &&
+         std::equal(
+             ext.begin(), ext.end(), name.end() - static_cast<std::ptrdiff_t>(ext.size()),
+             [](char a, char b) { return a == std::tolower(static_cast<unsigned char>(b)); });
+}
+
 }  // namespace
 
 std::span<const RegistryEntry> domain_entries() { return kDomains; }
@@ -98,16 +106,6 @@ bool is_model_file(std::string_view domain) {
   std::error_code ec;
   return std::filesystem::is_regular_file(std::filesystem::path(domain), ec);
 }
-
-namespace {
-// Does `name` end in `ext` (lower case), in any case?
-bool has_extension(std::string_view name, std::string_view ext) {
-  return name.size() > ext.size() &&
-         std::equal(
-             ext.begin(), ext.end(), name.end() - static_cast<std::ptrdiff_t>(ext.size()),
-             [](char a, char b) { return a == std::tolower(static_cast<unsigned char>(b)); });
-}
-}  // namespace
 
 bool is_pomdpx_file(std::string_view domain) { return has_extension(domain, ".pomdpx"); }
 

@@ -660,21 +660,6 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
   for (const auto& dir : inputs)
     if (fs::weakly_canonical(dir) == out_key)
       throw InvalidArgument("merge: --out '" + out.string() + "' is one of the inputs");
-  // A folder holding this very experiment, whole (an earlier merge), is merged into again: the
-  // result is the same files. Anything else there is refused.
-  if (holds_experiment(out)) {
-    bool same = false;
-    if (fs::exists(out / "config.json")) {
-      const StoredConfig there = read_config(out);
-      same = there.shard == Shard{} &&
-             first_difference(first.json["experiment"], there.json["experiment"],
-                              default_experiment(first.json["experiment"]))
-                 .empty();
-    }
-    if (!same)
-      throw InvalidArgument("merge: the output folder '" + out.string() +
-                            "' already holds another experiment");
-  }
   const Params& params = first.params;
   RunMap runs;
   std::map<std::int64_t, std::size_t> owner;
@@ -703,9 +688,21 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
   }
   check_writable_folder(out);
   const FolderLock out_lock(out, /*shared=*/false);
-  if (holds_experiment(out))
-    throw InvalidArgument("merge: the output folder '" + out.string() +
-                          "' already holds an experiment");
+  // A folder holding this very experiment, whole (an earlier merge), is merged into again: the
+  // result is the same files. Anything else there is refused.
+  if (holds_experiment(out)) {
+    bool same = false;
+    if (fs::exists(out / "config.json")) {
+      const StoredConfig there = read_config(out);
+      same = there.shard == Shard{} &&
+             first_difference(first.json["experiment"], there.json["experiment"],
+                              default_experiment(first.json["experiment"]))
+                 .empty();
+    }
+    if (!same)
+      throw InvalidArgument("merge: the output folder '" + out.string() +
+                            "' already holds another experiment");
+  }
   fs::create_directories(runs_dir(out), ec);
   nlohmann::ordered_json execution;
   execution["command"] = "merge";

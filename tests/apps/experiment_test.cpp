@@ -457,16 +457,19 @@ TEST(ExperimentRunner, MergingAgainGivesTheSameFiles) {
   (void)run_experiments({spec_of(p, tmp / "s1", {1, 2})}, quiet());
   (void)run_experiments({spec_of(p, tmp / "s2", {2, 2})}, quiet());
   (void)merge_experiments({tmp / "s1", tmp / "s2"}, tmp / "m");
-  std::map<std::string, std::string> first;
-  for (const auto& e : fs::recursive_directory_iterator(tmp / "m"))
-    if (e.is_regular_file()) first[fs::relative(e.path(), tmp / "m").string()] = slurp(e.path());
+  // Every file but the folder's lock file (it holds the pid of the last writer).
+  const auto files = [&] {
+    std::map<std::string, std::string> out;
+    for (const auto& e : fs::recursive_directory_iterator(tmp / "m"))
+      if (e.is_regular_file() && e.path().filename() != ".fbrl-lock")
+        out[fs::relative(e.path(), tmp / "m").string()] = slurp(e.path());
+    return out;
+  };
+  const auto first = files();
   EXPECT_EQ(first.size(), 3u + 5u);  // config, episodes, summary, 5 runs
   const ExperimentOutcome again = merge_experiments({tmp / "s2", tmp / "s1"}, tmp / "m");
   EXPECT_TRUE(again.complete());
-  std::map<std::string, std::string> second;
-  for (const auto& e : fs::recursive_directory_iterator(tmp / "m"))
-    if (e.is_regular_file()) second[fs::relative(e.path(), tmp / "m").string()] = slurp(e.path());
-  EXPECT_EQ(first, second);  // byte for byte, config.json included
+  EXPECT_EQ(first, files());  // byte for byte, config.json included
 }
 
 TEST(ExperimentRunner, ResumeAfterLosingTheLastRunGivesTheSameFiles) {

@@ -74,5 +74,5 @@ def test_load_leaves_out_a_broken_run_file(tmp_path):
     assert res.runs.tolist() == [0, 2] and res.returns.shape == (2, 2)
     assert len(res.problems) == 1 and "run-000001.jsonl" in res.problems[0]
     (out / "config.json").write_text("[]")
-    with pytest.raises(fbrl.ParseError, match="config.json:0: not a JSON object"):
+    with pytest.raises(fbrl.ParseError, match="config.json: not a JSON object"):
         experiments.load(out)

@@ -204,7 +204,7 @@ case "$case_name" in
   remerge_idempotent)
     self_array
     fingerprint() {
-      (cd "$work/self" && find . -path ./slurm -prune -o -type f ! -name '*.png' -print0 |
+      (cd "$work/self" && find . -path ./slurm -prune -o -type f ! -name '*.png' ! -name '.fbrl-lock' -print0 |
         sort -z | xargs -0 sha256sum)
     }
     before=$(fingerprint)
