@@ -417,7 +417,11 @@ nlohmann::ordered_json to_json(const Params& params) {
 Params params_from_json(const nlohmann::ordered_json& json) {
   if (!json.is_object()) throw InvalidArgument("experiment parameters: expected a JSON object");
   Params p;
-  for (const auto& [key, value] : json.items()) {
+  for (const auto& item : json.items()) {
+    // Named references, not a structured binding: lambdas below capture them (clang 14 cannot
+    // capture structured bindings).
+    const std::string& key = item.key();
+    const nlohmann::ordered_json& value = item.value();
     auto wrong = [&](const char* what) {
       throw InvalidArgument("experiment parameter '" + key + "': expected " + what + ", got " +
                             value.dump());

@@ -308,7 +308,8 @@ StoredConfig read_config(const fs::path& dir) {
   c.json = nlohmann::ordered_json::parse(text, nullptr, false);
   if (c.json.is_discarded() || !c.json.is_object())
     throw ParseError(path.string(), 0, "not a JSON object");
-  if (c.json.value("format", "") != kFormat)
+  if (!c.json.contains("format") || !c.json["format"].is_string() ||
+      c.json["format"].get<std::string>() != kFormat)
     throw ParseError(path.string(), 0,
                      std::string("not an fbrl experiment (format ") + kFormat + ")");
   if (!c.json.contains("experiment") || !c.json.contains("shard") || !c.json["shard"].is_string())
