@@ -24,6 +24,18 @@ void sample_dirichlet_rows(const bn::CountTable& counts, bn::Rng& rng, bn::Count
   }
 }
 
+void check_options(const GibbsOptions& options) {
+  if (options.graph_moves_per_iteration < 0) {
+    throw InvalidArgument("GibbsOptions::graph_moves_per_iteration must be >= 0");
+  }
+  if (options.episodes_per_iteration < 0 || options.episodes_per_iteration == 1) {
+    throw InvalidArgument(
+        "GibbsOptions::episodes_per_iteration must be 0 (every episode) or >= 2 (the last "
+        "episode alone would never redraw the others), got " +
+        std::to_string(options.episodes_per_iteration));
+  }
+}
+
 // ---- The graph move ---------------------------------------------------------------------
 
 struct BayesAdaptiveGibbs::GraphMove {
@@ -124,15 +136,7 @@ BayesAdaptiveGibbs::BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const Hi
       m_(model.num_observation_features()),
       width_(2 * model.num_state_features() + model.num_observation_features()),
       num_actions_(model.num_actions()) {
-  if (options.graph_moves_per_iteration < 0) {
-    throw InvalidArgument("GibbsOptions::graph_moves_per_iteration must be >= 0");
-  }
-  if (options.episodes_per_iteration < 0 || options.episodes_per_iteration == 1) {
-    throw InvalidArgument(
-        "GibbsOptions::episodes_per_iteration must be 0 (every episode) or >= 2 (the last "
-        "episode alone would never redraw the others), got " +
-        std::to_string(options.episodes_per_iteration));
-  }
+  check_options(options);
   const auto actions = static_cast<std::size_t>(num_actions_);
   rows_.assign(actions, {});
   graphs_.resize(actions);
@@ -595,10 +599,8 @@ void BayesAdaptiveGibbs::iterate_and_draw(bn::Rng& rng, int draws,
   choose_block(rng);
   sample_block(block_, rng, true, draws - 1);
   out.push_back(make_particle(rng));
-  if (draws == 1) {
-    ++iterations_;
-    return;
-  }
+  ++iterations_;
+  if (draws == 1) return;
   // The further sets: swapped into the block's episodes, turned into a particle, swapped out.
   const History& h = *history_;
   saved_seq_.resize(extra_seq_[0].size());
@@ -621,7 +623,6 @@ void BayesAdaptiveGibbs::iterate_and_draw(bn::Rng& rng, int draws,
     out.push_back(make_particle(rng));
   }
   swap_in(saved_seq_);
-  ++iterations_;
 }
 
 std::span<const int> BayesAdaptiveGibbs::states(int episode) const {

@@ -21,25 +21,20 @@ namespace fbrl::inference {
 
 namespace {
 
-void check_options(const ReinvigorationOptions& options) {
+void check_reinvigoration_options(const ReinvigorationOptions& options) {
   if (options.chains < 1 || options.burn_in < 0 || options.thinning < 1 ||
       options.draws_per_iteration < 1 || options.warm_burn_in < 0) {
     throw InvalidArgument(
         "ReinvigorationOptions: need chains >= 1, burn_in >= 0, thinning >= 1, "
         "draws_per_iteration >= 1, warm_burn_in >= 0");
   }
-  if (options.gibbs.graph_moves_per_iteration < 0 || options.gibbs.episodes_per_iteration < 0 ||
-      options.gibbs.episodes_per_iteration == 1) {
-    throw InvalidArgument(
-        "GibbsOptions: need graph_moves_per_iteration >= 0 and episodes_per_iteration 0 (every "
-        "episode) or >= 2");
-  }
+  check_options(options.gibbs);
 }
 
 }  // namespace
 
 Reinvigorator::Reinvigorator(ReinvigorationOptions options) : options_(options) {
-  check_options(options_);
+  check_reinvigoration_options(options_);
 }
 
 Reinvigorator::~Reinvigorator() = default;

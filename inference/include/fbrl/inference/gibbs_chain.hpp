@@ -96,6 +96,9 @@ struct GibbsOptions {
   int episodes_per_iteration = 8;
 };
 
+/// Throws fbrl::InvalidArgument naming the first bad option.
+void check_options(const GibbsOptions& options);
+
 /// An MH-within-Gibbs chain over (graphs, theta, sequences) given a history (see the file
 /// comment). A workspace: construct once per (model, history), initialise, iterate, read the
 /// state or turn it into a particle; after the history grew, extend() and go on. Keeps pointers
