@@ -111,6 +111,8 @@ struct ReinvigorationResult {
   std::vector<BayesAdaptiveParticle> particles;
   /// Graph moves of all chains.
   MhStatistics graph_moves;
+  /// Symmetry (relabelling) moves of all chains (zero when the chains propose none).
+  MhStatistics symmetry_moves;
   std::int64_t iterations = 0;
   /// Episode sequences drawn by FFBS (the cost: an iteration draws its block of episodes).
   std::int64_t episodes_drawn = 0;
