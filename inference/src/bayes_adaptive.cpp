@@ -1,6 +1,7 @@
 #include "fbrl/inference/bayes_adaptive.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <map>
 #include <string>
@@ -12,12 +13,16 @@ namespace fbrl::inference {
 // ---- CountsPool / SharedCounts --------------------------------------------------------
 
 CountsPool::~CountsPool() {
-  for (auto* node : free_) delete node;
+  for (auto& nodes : free_) {
+    for (auto* node : nodes) delete node;
+  }
 }
 
 std::size_t CountsPool::num_free() const {
   std::lock_guard lock(mutex_);
-  return free_.size();
+  std::size_t n = 0;
+  for (const auto& nodes : free_) n += nodes.size();
+  return n;
 }
 
 std::size_t CountsPool::num_created() const {
@@ -25,46 +30,75 @@ std::size_t CountsPool::num_created() const {
   return created_;
 }
 
-void CountsPool::reserve_block(std::size_t block_size) {
-  std::lock_guard lock(mutex_);
-  largest_block_ = std::max(largest_block_, block_size);
+namespace {
+// The size class of a buffer that must hold `values` doubles: 2^class >= max(values, 8).
+std::size_t size_class(std::size_t values) noexcept {
+  return static_cast<std::size_t>(std::bit_width(std::max<std::size_t>(values, 8) - 1));
+}
+}  // namespace
+
+std::size_t CountsPool::class_capacity(std::size_t block_size) noexcept {
+  return std::size_t{1} << size_class(block_size);
 }
 
 detail::CountsNode* CountsPool::acquire(std::size_t block_size) {
+  const std::size_t c = size_class(block_size);
   detail::CountsNode* node = nullptr;
-  std::size_t capacity = 0;
   {
     std::lock_guard lock(mutex_);
-    largest_block_ = std::max(largest_block_, block_size);
-    capacity = largest_block_;
-    if (!free_.empty()) {
-      node = free_.back();
-      free_.pop_back();
+    if (free_.size() <= c) free_.resize(c + 1);
+    auto& nodes = free_[c];
+    if (!nodes.empty()) {
+      node = nodes.back();
+      nodes.pop_back();
     } else {
       ++created_;
     }
+    ++in_use_;
   }
-  if (node == nullptr) node = new detail::CountsNode();
-  if (node->data.capacity() < capacity) {
+  if (node == nullptr) {
     try {
-      node->data.reserve(capacity);
+      node = new detail::CountsNode();
+      node->data.reserve(std::size_t{1} << c);
     } catch (...) {
       delete node;
+      std::lock_guard lock(mutex_);
+      --in_use_;
+      --created_;
       throw;
     }
   }
-  node->pool = shared_from_this();
+  node->pool = this;
   node->refs.store(1, std::memory_order_relaxed);
   return node;
 }
 
 void CountsPool::release(detail::CountsNode* node) noexcept {
-  std::lock_guard lock(mutex_);
-  try {
-    free_.push_back(node);
-  } catch (...) {
-    delete node;  // out of memory for the free list: give the node back to the heap instead
+  bool last = false;
+  {
+    std::lock_guard lock(mutex_);
+    try {
+      // The largest class the buffer can serve (its capacity is at least 2^class).
+      const auto c = static_cast<std::size_t>(std::bit_width(node->data.capacity()) - 1);
+      if (free_.size() <= c) free_.resize(c + 1);
+      free_[c].push_back(node);
+    } catch (...) {
+      delete node;  // out of memory for the free list: give the node back to the heap instead
+    }
+    --in_use_;
+    last = orphaned_ && in_use_ == 0;
   }
+  if (last) delete this;
+}
+
+void CountsPool::orphan() noexcept {
+  bool last = false;
+  {
+    std::lock_guard lock(mutex_);
+    orphaned_ = true;
+    last = in_use_ == 0;
+  }
+  if (last) delete this;
 }
 
 SharedCounts::SharedCounts(std::shared_ptr<const ActionGraph> graph, std::span<const double> counts,
@@ -92,14 +126,13 @@ SharedCounts::SharedCounts(std::shared_ptr<const ActionGraph> graph, std::span<c
 }
 
 void SharedCounts::destroy(detail::CountsNode* node) noexcept {
-  std::shared_ptr<CountsPool> pool = std::move(node->pool);
+  CountsPool* pool = std::exchange(node->pool, nullptr);
   node->graph.reset();
-  if (pool) {
-    pool->release(node);
+  if (pool != nullptr) {
+    pool->release(node);  // may delete the pool, with its free nodes, when it was orphaned
   } else {
     delete node;
   }
-  // `pool` may be the last owner of the pool: it is destroyed here, with its free nodes.
 }
 
 void SharedCounts::reset() noexcept {
@@ -582,21 +615,7 @@ std::vector<BayesAdaptiveParticle> BayesAdaptiveModel::sample_prior_particles(st
     out.push_back(make_particle(std::move(models)));
     reset_state(out.back(), rng);
   }
-  prepare_storage(out);
   return out;
-}
-
-void BayesAdaptiveModel::prepare_storage(std::span<BayesAdaptiveParticle> particles) const {
-  std::size_t largest = 0;
-  for (const auto& x : particles) {
-    for (const auto& h : x.models_) {
-      if (h) largest = std::max(largest, h.graph().block_size());
-    }
-  }
-  pool_->reserve_block(largest);
-  for (auto& x : particles) {
-    for (auto& h : x.models_) h.reserve(largest);
-  }
 }
 
 double BayesAdaptiveModel::count(const BayesAdaptiveParticle& x, int action, int output, int config,

@@ -258,7 +258,6 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
                                      : ReinvigorationStatus::partial;
   if (!result.particles.empty()) {
     result.mean_log_likelihood = ll_sum / static_cast<double>(result.particles.size());
-    model.prepare_storage(result.particles);
   }
   return result;
 }

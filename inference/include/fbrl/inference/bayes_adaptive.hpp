@@ -194,44 +194,51 @@ class ActionGraph {
 namespace detail {
 struct CountsNode {
   std::atomic<std::uint32_t> refs{0};
-  std::shared_ptr<CountsPool> pool;  // while in use; null for nodes outside a pool
+  CountsPool* pool = nullptr;  // while in use; null for nodes outside a pool
   std::shared_ptr<const ActionGraph> graph;
   std::vector<double> data;
 };
 }  // namespace detail
 
-/// Recycles counts buffers so that a clone copy-assigns into a previously used one (its
-/// capacity is kept) instead of allocating. Nodes return here when their last SharedCounts goes
-/// away; the pool lives as long as any node it handed out. Thread-safe (a mutex around the free
-/// list).
-class CountsPool : public std::enable_shared_from_this<CountsPool> {
+/// Recycles counts buffers so that a clone copy-assigns into a previously used one instead of
+/// allocating. Buffers come in size classes (a power of two of doubles, at least 8): a block of
+/// b values gets a buffer of the smallest class that holds it, so blocks of one size sit close
+/// together in memory and a warm pool hands out every class without allocating. Nodes return to
+/// their class when their last SharedCounts goes away; the pool lives as long as any node it handed
+/// out: the shared_ptr create() returns owns it together with the nodes in use (a count kept under
+/// the pool's mutex, so handing out and returning a node touches no reference count but the node's
+/// own). Thread-safe (a mutex around the free list).
+class CountsPool {
  public:
   [[nodiscard]] static std::shared_ptr<CountsPool> create() {
-    return std::shared_ptr<CountsPool>(new CountsPool());
+    return std::shared_ptr<CountsPool>(new CountsPool(), [](CountsPool* p) { p->orphan(); });
   }
   CountsPool(const CountsPool&) = delete;
   CountsPool& operator=(const CountsPool&) = delete;
-  ~CountsPool();
 
-  /// Nodes waiting for reuse.
+  /// Nodes waiting for reuse (all classes).
   [[nodiscard]] std::size_t num_free() const;
   /// Nodes this pool ever created (in use or free).
   [[nodiscard]] std::size_t num_created() const;
-  /// Makes every buffer handed out from now on hold at least `block_size` values.
-  void reserve_block(std::size_t block_size);
+  /// The buffer capacity handed out for a block of `block_size` values.
+  [[nodiscard]] static std::size_t class_capacity(std::size_t block_size) noexcept;
 
  private:
   friend class SharedCounts;
   CountsPool() = default;
-  // A node with refs = 1 whose buffer can hold `block_size` values without reallocating; every
-  // buffer is grown to the largest block seen, so recycled nodes never reallocate once warm.
+  ~CountsPool();
+  // A node with refs = 1 whose buffer holds class_capacity(block_size) values.
   detail::CountsNode* acquire(std::size_t block_size);
+  // Takes a node back; deletes the pool when it was the last node out of an orphaned pool.
   void release(detail::CountsNode* node) noexcept;
+  // The last shared_ptr went away: deletes the pool now, or when its last node comes back.
+  void orphan() noexcept;
 
   mutable std::mutex mutex_;
-  std::vector<detail::CountsNode*> free_;  // owned
+  std::vector<std::vector<detail::CountsNode*>> free_;  // per size class; owned
+  std::size_t in_use_ = 0;                              // nodes handed out and not yet returned
+  bool orphaned_ = false;
   std::size_t created_ = 0;
-  std::size_t largest_block_ = 0;
 };
 
 /// A reference-counted handle to (ActionGraph, counts block) with copy-on-write: copies share
@@ -283,11 +290,6 @@ class SharedCounts {
   /// (integers, halves, tenths of integers up to 2^40 are fine as long as the sum stays exact);
   /// restore saved values when prior counts are arbitrary fractions.
   [[nodiscard]] std::span<double> get_unchecked() noexcept { return node_->data; }
-  /// Grows the block's buffer capacity to `capacity` values (its contents are kept; spans into
-  /// it are invalidated). For storage preparation, never while another thread reads the block.
-  void reserve(std::size_t capacity) {
-    if (node_ != nullptr) node_->data.reserve(capacity);
-  }
   /// How many handles share the block (0 for an empty handle).
   [[nodiscard]] std::uint32_t use_count() const noexcept {
     return node_ ? node_->refs.load(std::memory_order_acquire) : 0;
@@ -459,11 +461,6 @@ class BayesAdaptiveModel {
   [[nodiscard]] std::vector<BayesAdaptiveParticle> sample_prior_particles(std::size_t n,
                                                                           PriorGraphs graphs,
                                                                           bn::Rng& rng) const;
-  /// Grows every counts buffer of `particles` (and of the pool's future nodes) to the largest
-  /// block among them, so that copy-on-write clones of these particles never reallocate:
-  /// importance sampling never creates new graphs, so after this an update allocates nothing
-  /// once the pool holds enough nodes. sample_prior_particles and reinvigorate call it.
-  void prepare_storage(std::span<BayesAdaptiveParticle> particles) const;
   /// Draws a start state (n values) from the start network. No allocation.
   void sample_start_state(std::span<int> state, bn::Rng& rng) const {
     spec_.start.sample_outputs(state, rng);
