@@ -147,6 +147,36 @@ TEST(SharedCounts, CopiesShareAndMutateClonesIntoThePool) {
   EXPECT_FALSE(weak.expired());
 }
 
+TEST(SharedCounts, BuffersComeInPowerOfTwoClasses) {
+  EXPECT_EQ(CountsPool::class_capacity(0), 8u);
+  EXPECT_EQ(CountsPool::class_capacity(1), 8u);
+  EXPECT_EQ(CountsPool::class_capacity(8), 8u);
+  EXPECT_EQ(CountsPool::class_capacity(9), 16u);
+  EXPECT_EQ(CountsPool::class_capacity(15), 16u);
+  EXPECT_EQ(CountsPool::class_capacity(1025), 2048u);
+}
+
+TEST(SharedCounts, NodesOutliveTheModelAndItsPool) {
+  SharedCounts kept;
+  std::weak_ptr<CountsPool> weak;
+  {
+    const auto model = tiny_model();
+    weak = model->pool();
+    const auto graph = model->action_graph(0, model->required_structure(0));
+    kept = SharedCounts(graph, graph->prior_block(), model->pool());
+    SharedCounts other = kept;
+    other.mutate()[0] += 1.0;  // a second node, returned to the pool below
+  }
+  // No owner of the pool is left but the nodes still out: it lives on for them.
+  EXPECT_TRUE(weak.expired());
+  SharedCounts copy = kept;
+  copy.mutate()[0] += 2.0;  // clones through the orphaned pool (its free node)
+  EXPECT_DOUBLE_EQ(copy.counts()[0], kept.counts()[0] + 2.0);
+  copy.reset();
+  kept.reset();  // the last node back: the pool deletes itself (the sanitizer build checks it)
+  EXPECT_FALSE(static_cast<bool>(kept));
+}
+
 TEST(SharedCounts, NetworkViewRoundTrips) {
   const auto model = tiny_model();
   bn::Rng rng(fbrl::testing::seed(10));
