@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "bn_cli_test_support.hpp"
 #include "fbrl/bn/bn.hpp"
 #include "fbrl_test.hpp"
 
@@ -21,46 +22,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-fs::path work_dir() {
-  const fs::path dir = fs::path(FBRL_BN_CLI_WORK_DIR) /
-                       ::testing::UnitTest::GetInstance()->current_test_info()->name();
-  fs::create_directories(dir);
-  return dir;
-}
-
-fs::path write_file(const std::string& name, const std::string& text) {
-  const fs::path p = work_dir() / name;
-  std::ofstream(p) << text;
-  return p;
-}
-
-CliRun run(const std::string& args) {
-  const fs::path dir = work_dir();
-  // FBRL_BN_CLI_EXE overrides the binary (e.g. to test another build of the same sources).
-  const char* exe = std::getenv("FBRL_BN_CLI_EXE");
-  const std::string cmd = std::string("'") + (exe != nullptr ? exe : FBRL_EXE) + "' " + args +
-                          " >'" + (dir / "stdout").string() + "' 2>'" + (dir / "stderr").string() +
-                          "'";
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(dir / "stdout");
-  r.err = slurp(dir / "stderr");
-  return r;
-}
+using namespace cli_test;
 
 std::string asia() { return std::string(FBRL_BN_TEST_DATA_DIR) + "/asia.bif"; }
 

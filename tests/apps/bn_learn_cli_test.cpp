@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "bn_cli_test_support.hpp"
 #include "fbrl/bn/bn.hpp"
 
 namespace fbrl::bn {
@@ -19,53 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-fs::path work_dir() {
-  const fs::path dir = fs::path(FBRL_BN_CLI_WORK_DIR) / "learn" /
-                       ::testing::UnitTest::GetInstance()->current_test_info()->name();
-  fs::create_directories(dir);
-  return dir;
-}
-
-fs::path write_file(const std::string& name, const std::string& text) {
-  const fs::path p = work_dir() / name;
-  std::ofstream(p) << text;
-  return p;
-}
-
-CliRun run(const std::string& args) {
-  const fs::path dir = work_dir();
-  const std::string cmd = std::string("'") + FBRL_EXE + "' " + args + " >'" +
-                          (dir / "stdout").string() + "' 2>'" + (dir / "stderr").string() + "'";
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(dir / "stdout");
-  r.err = slurp(dir / "stderr");
-  return r;
-}
-
-void expect_one_line_error(const std::string& args, const std::string& needle) {
-  const CliRun r = run(args);
-  EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.err;
-  EXPECT_TRUE(r.out.empty()) << r.out;
-  ASSERT_FALSE(r.err.empty());
-  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
-  EXPECT_EQ(r.err.rfind("fbrl: error: ", 0), 0u) << r.err;
-  EXPECT_NE(r.err.find(needle), std::string::npos) << "expected '" << needle << "' in " << r.err;
-}
+using namespace cli_test;
 
 std::string sprinkler() { return std::string(FBRL_BN_TEST_DATA_DIR) + "/sprinkler.bif"; }
 
