@@ -483,8 +483,9 @@ struct ExportCommand {
   void add_to(CLI::App& app) {
     auto* sub = app.add_subcommand(
         "export", "Write the true model of a factored domain as a PomdpX file (docs/domains.md)");
-    sub->add_option("--domain", domain,
-                    "domain: tiger, factored-tiger, collision-avoidance, gridworld, sysadmin")
+    sub->add_option(
+           "--domain", domain,
+           "domain: tiger, factored-tiger, collision-avoidance, gridworld, sysadmin, rocksample")
         ->required();
     sub->add_option("--format", format, "file format {pomdpx} (default pomdpx)");
     sub->add_option("--out", out, "output file (default: standard output)");

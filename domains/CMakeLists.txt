@@ -4,6 +4,7 @@ fbrl_add_module(domains
     src/tiger.cpp
     src/collision_avoidance.cpp
     src/gridworld.cpp
+    src/rocksample.cpp
     src/sysadmin.cpp
     src/tabular.cpp
     src/conformance.cpp

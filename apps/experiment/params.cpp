@@ -10,6 +10,7 @@
 #include <string>
 
 #include "fbrl/bn/error.hpp"
+#include "fbrl/domains/sysadmin.hpp"
 #include "registry.hpp"
 
 namespace fbrl::apps::experiment {
@@ -24,15 +25,18 @@ const std::vector<std::string_view> kTiger = {"tiger", "factored-tiger"};
 const std::vector<std::string_view> kCollision = {"collision-avoidance"};
 const std::vector<std::string_view> kGrid = {"gridworld"};
 const std::vector<std::string_view> kSysAdmin = {"sysadmin"};
+const std::vector<std::string_view> kRockSample = {"rocksample"};
 const std::vector<std::string_view> kCoin = {"coin"};
 // A domains entry that stands for every `.pomdp` file.
 constexpr std::string_view kModelFiles = "*.pomdp";
 // A domains entry that stands for every `.pomdpx` file.
 constexpr std::string_view kPomdpxFiles = "*.pomdpx";
 const std::vector<std::string_view> kKnownCountDomains = {
-    "tiger", "factored-tiger", "collision-avoidance", "gridworld", "sysadmin", kPomdpxFiles};
+    "tiger",    "factored-tiger", "collision-avoidance", "gridworld",
+    "sysadmin", "rocksample",     kPomdpxFiles};
 const std::vector<std::string_view> kPriorDomains = {
-    "tiger", "factored-tiger", "collision-avoidance", "gridworld", "sysadmin", kModelFiles};
+    "tiger",      "factored-tiger", "collision-avoidance", "gridworld", "sysadmin",
+    "rocksample", kModelFiles};
 
 ParamSpec row(std::string_view name, std::string_view group, std::string_view help,
               ParamMember member, double min, double max, bool min_open = false,
@@ -119,10 +123,20 @@ std::vector<ParamSpec> make_specs() {
           big, false, false, kCollision),
       row("ca_prior_stay", "domain", "prior probability that an obstacle stays", &P::ca_prior_stay,
           0, 1, false, false, kCollision),
-      row("sa_machines", "domain", "SysAdmin: number of machines", &P::sa_machines, 2, 8, false,
-          false, kSysAdmin),
+      row("sa_machines", "domain", "SysAdmin: number of machines", &P::sa_machines, 2,
+          domains::kSysAdminMaxMachines, false, false, kSysAdmin),
       text_row("sa_topology", "domain", "SysAdmin: network topology", &P::sa_topology,
                {"ring", "star"}, kSysAdmin),
+      row("rs_size", "domain", "RockSample: grid size n", &P::rs_size, 2, 30, false, false,
+          kRockSample),
+      row("rs_rocks", "domain", "RockSample: number of rocks k", &P::rs_rocks, 1, 16, false, false,
+          kRockSample),
+      row("rs_distance_buckets", "domain",
+          "RockSample: buckets of the distance to the checked rock (the sensor's parent)",
+          &P::rs_distance_buckets, 1, 16, false, false, kRockSample),
+      row("rs_prior_accuracy", "domain",
+          "RockSample: the prior's probability that the sensor reads a rock correctly",
+          &P::rs_prior_accuracy, 0, 1, false, false, kRockSample),
       row("grid_size", "domain", "Gridworld size N", &P::grid_size, 3, 1000, false, false, kGrid),
       row("grid_success", "domain", "true probability that a move succeeds off the traps",
           &P::grid_success, 0, 1, false, false, kGrid),

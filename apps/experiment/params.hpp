@@ -55,6 +55,10 @@ struct Params {
   double ca_prior_stay = 0.9;            ///< prior belief that the obstacle stays
   std::int64_t sa_machines = 8;          ///< SysAdmin: machines
   std::string sa_topology = "ring";      ///< SysAdmin: ring or star
+  std::int64_t rs_size = 7;              ///< RockSample: grid size n
+  std::int64_t rs_rocks = 8;             ///< RockSample: rocks k
+  std::int64_t rs_distance_buckets = 4;  ///< RockSample: buckets of the sensor's distance parent
+  double rs_prior_accuracy = 0.75;       ///< RockSample: the prior's P(the sensor reads right)
   std::int64_t grid_size = 5;            ///< Gridworld N
   double grid_success = 0.95;            ///< true P(move succeeds) off the trap cells
   double grid_trap_success = 0.15;       ///< true P(move succeeds) on a trap cell

@@ -15,6 +15,7 @@
 #include "fbrl/domains/gridworld.hpp"
 #include "fbrl/domains/pomdp_reader.hpp"
 #include "fbrl/domains/pomdpx.hpp"
+#include "fbrl/domains/rocksample.hpp"
 #include "fbrl/domains/simulator.hpp"
 #include "fbrl/domains/sysadmin.hpp"
 #include "fbrl/domains/tabular.hpp"
@@ -34,6 +35,7 @@ constexpr RegistryEntry kDomains[] = {
     {"collision-avoidance", "Collision Avoidance (Luo et al.), W x H grid, obstacles"},
     {"gridworld", "Gridworld N x N with goal candidates and trap cells"},
     {"sysadmin", "SysAdmin: n machines on a ring or star, unknown topology"},
+    {"rocksample", "RockSample(n, k) (Smith and Simmons), unknown sensor"},
     {"factored-tiger", "Tiger with k = 7 uninformative binary features"},
     {"tiger", "the classic Tiger problem (k = 0)"},
     {"coin", "built-in test domain: guess a biased coin", true},
@@ -134,6 +136,8 @@ void apply_domain_preset(Params& p) {
   // Horizons are presets, not from the paper: 30 steps for Tiger and Gridworld; Collision
   // Avoidance always ends after width - 1 steps (derived below).
   p.horizon = 30;
+  // RockSample(7, 8) needs about 30 moves to visit the rocks and leave: 50 steps.
+  if (p.domain == "rocksample") p.horizon = 50;
 }
 
 void apply_derived_defaults(Params& p, const std::set<std::string>& explicit_names) {
@@ -161,6 +165,7 @@ double reward_range(const Params& p) {
     return range({0.0, p.ca_move_reward, p.ca_collision_reward});
   if (p.domain == "gridworld") return range({0.0, p.grid_goal_reward});
   if (p.domain == "sysadmin") return static_cast<double>(p.sa_machines);
+  if (p.domain == "rocksample") return 20.0;
   if (p.domain == "coin") return 2.0;
   if (is_pomdpx_file(p.domain)) return make_factored_domain(p).reward_range;
   if (is_model_file(p.domain)) {
@@ -174,6 +179,7 @@ std::string domain_label(std::string_view domain) {
   if (domain == "collision-avoidance") return "Collision Avoidance";
   if (domain == "gridworld") return "Gridworld";
   if (domain == "sysadmin") return "SysAdmin";
+  if (domain == "rocksample") return "RockSample";
   if (domain == "factored-tiger") return "Factored Tiger";
   if (domain == "tiger") return "Tiger";
   if (domain == "coin") return "Coin (test domain)";
@@ -251,6 +257,18 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
     s.horizon = static_cast<int>(p.horizon);
     return domains::make_sysadmin(s);
   }
+  if (p.domain == "rocksample") {
+    domains::RockSampleParams r;
+    r.size = static_cast<int>(p.rs_size);
+    r.rocks = static_cast<int>(p.rs_rocks);
+    r.distance_buckets = static_cast<int>(p.rs_distance_buckets);
+    r.prior_accuracy = p.rs_prior_accuracy;
+    r.prior_total = p.prior_total;
+    r.known_count = p.known_count;
+    r.discount = p.discount;
+    r.horizon = static_cast<int>(p.horizon);
+    return domains::make_rocksample(r);
+  }
   if (p.domain == "gridworld") {
     domains::GridworldParams g;
     g.size = static_cast<int>(p.grid_size);
@@ -269,7 +287,8 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
 
 bool is_factored(std::string_view domain) {
   return domain == "tiger" || domain == "factored-tiger" || domain == "collision-avoidance" ||
-         domain == "gridworld" || domain == "sysadmin" || is_pomdpx_file(domain);
+         domain == "gridworld" || domain == "sysadmin" || domain == "rocksample" ||
+         is_pomdpx_file(domain);
 }
 
 namespace {

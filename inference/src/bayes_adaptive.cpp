@@ -300,26 +300,68 @@ bn::TwoSliceStructure BayesAdaptiveModel::required_structure(int action) const {
 }
 
 bn::TwoSliceStructure BayesAdaptiveModel::sample_structure(int action, bn::Rng& rng) const {
+  // The prior is a product over edges restricted to graphs with at most `bound` parents per node
+  // and no cycle. The in-degree restriction factorises over nodes, so each node's parent set is
+  // drawn exactly from its own restricted product: candidates visited in order, each included
+  // with its probability conditioned on the rest still fitting in the remaining budget
+  // (fits[i][b] = P(candidates i.. add at most b parents)). Only the acyclicity restriction
+  // couples nodes: a cyclic draw is redrawn whole (candidates between inputs and outputs, as in
+  // every built-in domain, can never form a cycle).
   const auto& prior = spec_.structure_prior[action];
   const int outputs = num_outputs();
   std::vector<std::vector<int>> parents(static_cast<std::size_t>(outputs));
+  std::vector<std::vector<bn::Edge>> candidates(static_cast<std::size_t>(outputs));
+  for (const bn::Edge& e : prior.candidates()) candidates[e.child].push_back(e);
+  std::vector<int> required(static_cast<std::size_t>(outputs), 0);
+  for (const bn::Edge& e : prior.required()) ++required[e.child];
+  std::vector<double> fits;
   for (int attempt = 0; attempt < 10000; ++attempt) {
     for (auto& p : parents) p.clear();
     for (const bn::Edge& e : prior.required()) parents[e.child].push_back(e.parent);
-    for (const bn::Edge& e : prior.candidates()) {
-      if (rng.uniform() < prior.edge_probability(e.parent, e.child)) {
-        parents[e.child].push_back(e.parent);
+    for (int j = 0; j < outputs; ++j) {
+      const auto& cand = candidates[j];
+      const auto m = static_cast<int>(cand.size());
+      const std::int64_t room = static_cast<std::int64_t>(prior.max_in_degree()) - required[j];
+      if (room < 0) {
+        throw InvalidArgument("BayesAdaptiveModel::sample_structure: output " + std::to_string(j) +
+                              " of action " + std::to_string(action) +
+                              " has more required parents than the in-degree bound " +
+                              std::to_string(prior.max_in_degree()));
+      }
+      const int budget = static_cast<int>(std::min<std::int64_t>(room, m));
+      if (budget == m) {  // the bound cannot bind: independent edges
+        for (const bn::Edge& e : cand) {
+          if (rng.uniform() < prior.edge_probability(e.parent, e.child))
+            parents[j].push_back(e.parent);
+        }
+        continue;
+      }
+      // fits[i * (budget + 1) + b] for i = 0..m, b = 0..budget.
+      const auto width = static_cast<std::size_t>(budget + 1);
+      fits.assign((static_cast<std::size_t>(m) + 1) * width, 1.0);
+      for (int i = m - 1; i >= 0; --i) {
+        const double q = prior.edge_probability(cand[i].parent, cand[i].child);
+        for (int b = 0; b <= budget; ++b) {
+          const double with = b > 0 ? fits[(i + 1) * width + (b - 1)] : 0.0;
+          fits[i * width + b] = q * with + (1.0 - q) * fits[(i + 1) * width + b];
+        }
+      }
+      int left = budget;
+      for (int i = 0; i < m; ++i) {
+        const double here = fits[i * width + left];
+        if (left == 0 || !(here > 0.0)) break;
+        const double q = prior.edge_probability(cand[i].parent, cand[i].child);
+        if (rng.uniform() * here < q * fits[(i + 1) * width + (left - 1)]) {
+          parents[j].push_back(cand[i].parent);
+          --left;
+        }
       }
     }
-    bool within_degree = true;
-    for (const auto& p : parents) {
-      if (static_cast<int>(p.size()) > prior.max_in_degree()) within_degree = false;
-    }
-    if (!within_degree) continue;
     bn::TwoSliceStructure s = empty_structure();
     bool acyclic = true;
     for (int j = 0; j < outputs && acyclic; ++j) {
       if (parents[j].empty()) continue;
+      std::sort(parents[j].begin(), parents[j].end());
       try {
         s.set_parents(j, parents[j]);
       } catch (const InvalidArgument&) {
@@ -331,7 +373,7 @@ bn::TwoSliceStructure BayesAdaptiveModel::sample_structure(int action, bn::Rng& 
   throw NumericalError(
       "BayesAdaptiveModel::sample_structure: 10000 draws from the structure "
       "prior of action " +
-      std::to_string(action) + " were all cyclic or above the in-degree bound");
+      std::to_string(action) + " were all cyclic");
 }
 
 double BayesAdaptiveModel::log_structure_prior(

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <new>
 #include <string>
 #include <unordered_set>
@@ -217,6 +219,39 @@ CountMemory CowRows::memory(std::span<const CowRows* const> tables) {
   return m;
 }
 
+double tabular_counts_bytes(std::int64_t num_states, std::int64_t num_actions,
+                            std::int64_t num_observations) noexcept {
+  auto table = [](double rows, double length) {
+    return rows * (static_cast<double>(sizeof(CountRow)) + length * sizeof(double)) +
+           std::ceil(rows / kRowPageSize) * static_cast<double>(sizeof(RowPage)) +
+           static_cast<double>(sizeof(RowTop));
+  };
+  const auto s = static_cast<double>(num_states);
+  const auto a = static_cast<double>(num_actions);
+  const auto o = static_cast<double>(num_observations);
+  return table(s * a, s) + table(a * s, o);
+}
+
+void check_tabular_counts_fit(std::int64_t num_states, std::int64_t num_actions,
+                              std::int64_t num_observations, double max_bytes) {
+  const double bytes = tabular_counts_bytes(num_states, num_actions, num_observations);
+  constexpr auto int_max = static_cast<double>(std::numeric_limits<int>::max());
+  const bool fits_int = static_cast<double>(num_states) <= int_max &&
+                        static_cast<double>(num_actions) <= int_max &&
+                        static_cast<double>(num_observations) <= int_max;
+  if (bytes <= max_bytes && fits_int) return;
+  auto gib = [](double b) {
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, "%.3g GiB", b / (1024.0 * 1024.0 * 1024.0));
+    return std::string(buffer);
+  };
+  throw TabularTooLarge("the tabular counts of " + std::to_string(num_states) + " states, " +
+                        std::to_string(num_actions) + " actions and " +
+                        std::to_string(num_observations) + " observations need " + gib(bytes) +
+                        " per copy (|S| x |A| rows of |S| counts), above the " + "limit of " +
+                        gib(max_bytes) + ": the tabular BA-POMDP cannot hold this problem");
+}
+
 TabularCounts::TabularCounts(int num_states, int num_actions, int num_observations, double fill)
     : num_states_(num_states), num_actions_(num_actions), num_observations_(num_observations) {
   if (num_states < 1 || num_actions < 1 || num_observations < 1) {
@@ -224,6 +259,7 @@ TabularCounts::TabularCounts(int num_states, int num_actions, int num_observatio
         "TabularCounts: sizes must be >= 1, got |S| = " + std::to_string(num_states) +
         ", |A| = " + std::to_string(num_actions) + ", |O| = " + std::to_string(num_observations));
   }
+  check_tabular_counts_fit(num_states, num_actions, num_observations);
   transitions_ = CowRows(static_cast<std::int64_t>(num_states) * num_actions, num_states, fill);
   observations_ =
       CowRows(static_cast<std::int64_t>(num_actions) * num_states, num_observations, fill);

@@ -12,6 +12,8 @@ fbrl_add_test(fbrl_domains_tests
     flat_pomdp_test.cpp
     pomdp_reader_test.cpp
     pomdpx_test.cpp
+    pomdpx_classic_test.cpp
+    rocksample_test.cpp
     sysadmin_test.cpp
   DEPENDS fbrl::domains fbrl::planning)
 # The PomdpX tests read the seed files of the PomdpX fuzzer.

@@ -78,11 +78,12 @@ TEST(SysAdmin, PriorIsUniformOverBoundedParentSets) {
 }
 
 TEST(SysAdmin, RefusesWhatItCannotHold) {
-  EXPECT_THROW((void)make_sysadmin({.machines = 9}), fbrl::InvalidArgument);
+  EXPECT_THROW((void)make_sysadmin({.machines = 11}), fbrl::InvalidArgument);
   try {
     (void)make_sysadmin({.machines = 12});
+    ADD_FAILURE() << "12 machines accepted";
   } catch (const fbrl::InvalidArgument& e) {
-    EXPECT_NE(std::string(e.what()).find("12 machines is outside [2, 8]"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("12 machines is outside [2, 10]"), std::string::npos);
   }
   EXPECT_THROW((void)make_sysadmin({.topology = "mesh"}), fbrl::InvalidArgument);
   EXPECT_THROW((void)make_sysadmin({.machines = 1}), fbrl::InvalidArgument);

@@ -43,13 +43,15 @@ struct SysAdminParams {
   int horizon = 30;
 };
 
-/// The largest n make_sysadmin accepts. The agents start from graphs drawn from the structure
-/// prior by rejection of whole graphs above the in-degree bound; with 3 other parents allowed among
-/// n - 1 candidates at probability 1/2, a machine's draw is accepted with probability
-/// sum_{k<=3} C(n-1, k) / 2^(n-1) (1/2 for n = 8, 0.36 for n = 9), and a graph only when every
-/// machine's is, so beyond n = 8 that sampler would need a per-node draw. The tabular baseline's
-/// flat tables also grow as 4^n per action.
-inline constexpr int kSysAdminMaxMachines = 8;
+/// The largest n make_sysadmin accepts: what the reinvigoration can hold. Its hidden-state
+/// kernels are sparse DBN products: under `nothing` every machine's next status has two possible
+/// values from every state, so that kernel has 4^n nonzeros, and every reboot-i kernel half as
+/// many: 4^n (1 + n / 2) in all, stored per chain (about 28 bytes each with the transpose).
+/// n = 10 is 6.3 million nonzeros (~180 MB per chain, rebuilt at every graph change of the
+/// chain); n = 11 would be 27 million (~760 MB per chain, several GB with the default chains).
+/// (The agents draw their graphs per machine from the bounded structure prior, so the draw
+/// itself has no limit.) The tabular baseline refuses on its own above a few thousand states.
+inline constexpr int kSysAdminMaxMachines = 10;
 
 /// Throws InvalidArgument naming the bad parameter: n outside [2, kSysAdminMaxMachines], an
 /// unknown topology, probabilities outside [0, 1], max_parents below 2 (own status + one

@@ -417,10 +417,13 @@ class BayesAdaptiveModel {
   [[nodiscard]] bn::TwoSliceStructure empty_structure() const;
   /// Action a's required edges only.
   [[nodiscard]] bn::TwoSliceStructure required_structure(int action) const;
-  /// A draw from action a's structure prior: required edges plus each candidate independently
-  /// with its probability, redrawn while the result is cyclic or above the in-degree bound (so
-  /// the draw follows the prior restricted to admitted graphs). Throws fbrl::NumericalError
-  /// after 10000 rejected draws.
+  /// A draw from action a's structure prior restricted to admitted graphs: required edges plus
+  /// the candidates, each node's parent set drawn exactly from the edge product restricted to
+  /// the in-degree bound (per node, no rejection: any number of candidates works), the whole
+  /// graph redrawn while it is cyclic. Without a binding bound this is each candidate
+  /// independently with its probability, one uniform each in (child, parent) order. Throws
+  /// fbrl::NumericalError after 10000 cyclic draws, InvalidArgument when a node's required
+  /// parents exceed the bound.
   [[nodiscard]] bn::TwoSliceStructure sample_structure(int action, bn::Rng& rng) const;
   /// sum over actions of the structure prior's log_prior (-inf when one is not admitted).
   [[nodiscard]] double log_structure_prior(std::span<const bn::TwoSliceStructure> graphs) const;

@@ -370,6 +370,7 @@ class TabularBayesAgent final : public Agent {
 /// InvalidArgument when a size does not fit in int.
 template <class TabularPrior>
 [[nodiscard]] TabularCounts tabular_counts_from(const TabularPrior& prior) {
+  check_tabular_counts_fit(prior.num_states, prior.num_actions, prior.num_observations);
   const std::int64_t big = std::int64_t{1} << 30;
   if (prior.num_states < 1 || prior.num_states > big || prior.num_observations < 1 ||
       prior.num_observations > big || prior.num_actions < 1) {
@@ -693,7 +694,12 @@ template <class Domain, class MakeTabularPrior>
   if (name == "fba-pomcp") return make_fba_pomcp_agent(domain, options);
   if (name == "no-reinvigoration") return make_no_reinvigoration_agent(domain, options);
   if (name == "knows-structure") return make_knows_structure_agent(domain, options);
-  if (name == "ba-pomcp") return make_ba_pomcp_agent(domain, make_tabular_prior(domain), options);
+  if (name == "ba-pomcp") {
+    // Refuse before building the (possibly large) flat prior.
+    check_tabular_counts_fit(domain.state_space.size(), domain.num_actions,
+                             domain.observation_space.size());
+    return make_ba_pomcp_agent(domain, make_tabular_prior(domain), options);
+  }
   if (name == "pomcp") return make_known_model_agent(domain, options);
   throw InvalidArgument("unknown agent '" + std::string(name) +
                         "' (known: fba-pomcp, no-reinvigoration, knows-structure, ba-pomcp, "

@@ -35,6 +35,7 @@
 #include <span>
 #include <vector>
 
+#include "fbrl/bn/error.hpp"
 #include "fbrl/bn/random.hpp"
 
 namespace fbrl::planning {
@@ -158,12 +159,36 @@ class CowRows {
   return last_positive;  // rounding: the target fell past the accumulated total
 }
 
+/// The tabular counts of a problem too large to hold: thrown before anything is allocated.
+class TabularTooLarge : public InvalidArgument {
+ public:
+  using InvalidArgument::InvalidArgument;
+};
+
+/// The default bound of check_tabular_counts_fit: 4 GiB for ONE copy of the counts.
+inline constexpr double kMaxTabularCountBytes = 4.0 * 1024 * 1024 * 1024;
+
+/// The bytes ONE copy of the tabular counts of |S| = num_states, |A|, |O| takes as TabularCounts
+/// stores them: |S| |A| transition rows of |S| counts and |A| |S| observation rows of |O|
+/// counts, each row with its header, plus the page tables. A double, so it never overflows.
+[[nodiscard]] double tabular_counts_bytes(std::int64_t num_states, std::int64_t num_actions,
+                                          std::int64_t num_observations) noexcept;
+
+/// Throws TabularTooLarge naming |S|, |A|, |O|, the estimated bytes and the bound when
+/// tabular_counts_bytes exceeds `max_bytes`, or the sizes exceed the int range of TabularCounts.
+/// Cheap (no allocation); TabularCounts' constructor calls it, and so does whoever is about to
+/// build a tabular prior for such counts (the prior alone can be large).
+void check_tabular_counts_fit(std::int64_t num_states, std::int64_t num_actions,
+                              std::int64_t num_observations,
+                              double max_bytes = kMaxTabularCountBytes);
+
 /// The counts of a tabular BA-POMDP: transition rows (s, a) over s' and observation rows (a, s')
 /// over o, both copy-on-write.
 class TabularCounts {
  public:
   TabularCounts() = default;
-  /// All counts `fill`. Throws InvalidArgument on non-positive sizes.
+  /// All counts `fill`. Throws InvalidArgument on non-positive sizes, TabularTooLarge (before
+  /// allocating) when check_tabular_counts_fit refuses the sizes.
   TabularCounts(int num_states, int num_actions, int num_observations, double fill = 0.0);
 
   [[nodiscard]] int num_states() const noexcept { return num_states_; }
