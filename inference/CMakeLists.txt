@@ -14,6 +14,8 @@ fbrl_add_module(inference
     src/dbn_hmm.cpp
     src/bayes_adaptive.cpp
     src/gibbs_chain.cpp
+    src/symmetry.cpp
+    src/original_sampler.cpp
     src/reinvigoration.cpp
   DEPENDS ${_fbrl_inference_deps})
 if(FBRL_WITH_TBB)

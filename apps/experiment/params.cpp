@@ -198,6 +198,14 @@ std::vector<ParamSpec> make_specs() {
           "episodes whose sequences one Gibbs iteration redraws: the current one and k - 1 drawn "
           "at random (0: every episode; 1 is refused)",
           &P::mcmc_episodes, 0, big),
+      row("mcmc_symmetry_moves", "reinvigoration",
+          "exact symmetry moves per Gibbs iteration: relabel a hidden feature's values or swap two "
+          "features in every episode (0: off; none are made where the model has no symmetry)",
+          &P::mcmc_symmetry_moves, 0, big),
+      text_row("mcmc_variant", "reinvigoration",
+               "the reinvigoration sampler: exact MH-within-Gibbs chains, or the published "
+               "sampler's bookkeeping (original: one chain, a particle per accepted graph move)",
+               &P::mcmc_variant, {"exact", "original"}),
       // planner
       row("simulations", "planner", "POMCP simulations per real step", &P::simulations, 1, big),
       row("planning_seconds", "planner", "wall-clock budget per step in seconds (0: none)",

@@ -313,6 +313,9 @@ planning::AgentOptions agent_options(const Params& p) {
         "(every episode) or at least 2");
   }
   o.reinvigoration.gibbs.episodes_per_iteration = static_cast<int>(p.mcmc_episodes);
+  o.reinvigoration.gibbs.symmetry_moves_per_iteration = static_cast<int>(p.mcmc_symmetry_moves);
+  o.reinvigoration.gibbs.variant = p.mcmc_variant == "original" ? inference::McmcVariant::original
+                                                                : inference::McmcVariant::exact;
   o.counts = planning::parse_fba_counts(p.counts);
   return o;
 }

@@ -34,6 +34,10 @@ void check_options(const GibbsOptions& options) {
         "episode alone would never redraw the others), got " +
         std::to_string(options.episodes_per_iteration));
   }
+  if (options.symmetry_moves_per_iteration < 0) {
+    throw InvalidArgument("GibbsOptions::symmetry_moves_per_iteration must be >= 0, got " +
+                          std::to_string(options.symmetry_moves_per_iteration));
+  }
 }
 
 // ---- The graph move ---------------------------------------------------------------------
@@ -154,6 +158,26 @@ BayesAdaptiveGibbs::BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const Hi
     for (std::size_t i = 0; i < learned.size(); ++i) learned_slot_[a][learned[i]] = int(i);
   }
   grow_layout();
+  if (options_.symmetry_moves_per_iteration > 0 && options_.variant == McmcVariant::exact) {
+    SymmetryFinderOptions finder;
+    if (model.spec().evidence) {
+      // The history's distinct (reward, terminal) pairs are the evidence probes (up to 32);
+      // the acceptance ratio includes the evidence exactly whatever the finder kept.
+      for (std::int64_t g = 0; g < history.num_steps() && finder.evidence_probes.size() < 32; ++g) {
+        const EvidenceProbe p{history.reward(g), history.terminal(g)};
+        const bool seen = std::any_of(finder.evidence_probes.begin(), finder.evidence_probes.end(),
+                                      [&](const EvidenceProbe& q) {
+                                        return q.reward == p.reward && q.terminal == p.terminal;
+                                      });
+        if (!seen) finder.evidence_probes.push_back(p);
+      }
+    }
+    symmetries_ = find_symmetries(model, finder);
+  }
+  sym_graphs_.resize(actions);
+  sym_data_.resize(actions);
+  state_scratch_.resize(static_cast<std::size_t>(n_));
+  state_image_.resize(static_cast<std::size_t>(n_));
 }
 
 int BayesAdaptiveGibbs::node_cardinality(int node) const {
@@ -567,6 +591,10 @@ void BayesAdaptiveGibbs::update_graphs_and_parameters(bn::Rng& rng) {
       metropolis_hastings_step(*this, move, rng, stats_);
     }
   }
+  // 1b. (G, sequences) relabelled by a symmetry of the model.
+  if (!symmetries_.empty()) {
+    for (int k = 0; k < options_.symmetry_moves_per_iteration; ++k) symmetry_move(rng);
+  }
   // 2. theta | G, sequences.
   draw_parameters(rng, options_.parameters == ParameterUpdate::expected_counts);
 }
@@ -623,6 +651,152 @@ void BayesAdaptiveGibbs::iterate_and_draw(bn::Rng& rng, int draws,
     out.push_back(make_particle(rng));
   }
   swap_in(saved_seq_);
+}
+
+// ---- Symmetry moves ---------------------------------------------------------------------
+//
+// The move maps (G, x) to (T G, T x) for a symmetry T (an involution) chosen uniformly: the
+// proposal is its own reverse with the same probability, so the acceptance probability is
+// min(1, pi(T G, T x) / pi(G, x)) with pi the theta-collapsed posterior. The start and known
+// CPT factors are invariant under T (the finder checked), so the log ratio is the structure
+// prior's change, the change of the BD scores of the learned families (each family's data
+// counts are a permutation of a current family's counts: no pass over the history) and, with
+// evidence, the evidence's change along the history.
+
+MhOutcome BayesAdaptiveGibbs::symmetry_move(bn::Rng& rng) {
+  if (!initialized_) throw InvalidArgument("BayesAdaptiveGibbs::symmetry_move: not initialised");
+  if (symmetries_.empty()) {
+    sym_stats_.record(MhOutcome::invalid);
+    return MhOutcome::invalid;
+  }
+  const StateSymmetry& sym = symmetries_[static_cast<std::size_t>(
+      rng.below(static_cast<std::uint64_t>(symmetries_.size())))];
+  const auto& spec = model_->spec();
+  double delta = 0.0;
+  for (int a = 0; a < num_actions_; ++a) {
+    const auto learned = model_->learned_outputs(a);
+    if (learned.empty()) continue;  // the known graph maps onto itself
+    const bn::TwoSliceStructure& graph = graphs_[a];
+    sym_graphs_[a] = map_structure(sym, graph, n_);
+    const auto& prior = spec.structure_prior[static_cast<std::size_t>(a)];
+    delta += log_ratio(prior.log_prior(sym_graphs_[a]), prior.log_prior(graph));
+    auto& proposed = sym_data_[a];
+    proposed.resize(learned.size());
+    for (std::size_t i = 0; i < learned.size(); ++i) {
+      const int j = learned[i];
+      const auto& data = data_[a][i];
+      map_family(sym, n_, n_, graph.cardinalities(), j, graph.parents(j), image_);
+      auto& target = proposed[static_cast<std::size_t>(learned_slot_[a][image_.child])];
+      target.assign(data.size(), 0.0);
+      for (std::size_t cell = 0; cell < data.size(); ++cell) {
+        target[static_cast<std::size_t>(image_.cell_map[cell])] = data[cell];
+      }
+      delta -= bn::bd_family_score(prior_table(a, j, graph.parents(j)), data);
+    }
+    for (std::size_t i = 0; i < learned.size(); ++i) {
+      const int j = learned[i];
+      delta += bn::bd_family_score(prior_table(a, j, sym_graphs_[a].parents(j)), proposed[i]);
+    }
+  }
+  if (spec.evidence && delta != kLogZero && !std::isnan(delta)) {
+    const History& h = *history_;
+    for (int e = 0; e < synced_episodes_ && delta != kLogZero; ++e) {
+      const int* seq = seq_.data() + seq_begin_[e];
+      const std::int64_t g0 = h.episode_begin(e);
+      const std::int64_t steps = std::min(h.episode_end(e), synced_steps_) - g0;
+      for (std::int64_t t = 0; t < steps; ++t) {
+        const auto s = hmm_.decode(seq[t]);
+        const auto s_next = hmm_.decode(seq[t + 1]);
+        sym.apply(s, state_scratch_);
+        sym.apply(s_next, state_image_);
+        const std::int64_t g = g0 + t;
+        const double now = spec.evidence(s, h.action(g), s_next, h.reward(g), h.terminal(g));
+        const double then =
+            spec.evidence(state_scratch_, h.action(g), state_image_, h.reward(g), h.terminal(g));
+        if (!(then > 0.0)) {
+          delta = kLogZero;
+          break;
+        }
+        delta += std::log(then) - std::log(now);
+      }
+    }
+  }
+  MhOutcome outcome = MhOutcome::rejected;
+  if (std::isnan(delta)) {
+    // -inf - -inf: the current state itself has zero collapsed posterior; never move there.
+    outcome = MhOutcome::rejected;
+  } else if (metropolis_accept(delta, rng)) {
+    apply_symmetry(sym);
+    outcome = MhOutcome::accepted;
+  }
+  sym_stats_.record(outcome);
+  return outcome;
+}
+
+void BayesAdaptiveGibbs::apply_symmetry(const StateSymmetry& sym) {
+  for (int a = 0; a < num_actions_; ++a) {
+    if (model_->learned_outputs(a).empty()) continue;
+    graphs_[a] = sym_graphs_[a];
+    rebuild_networks(a);
+    for (std::size_t i = 0; i < data_[a].size(); ++i) data_[a][i].swap(sym_data_[a][i]);
+    // The rows [s, s', o]: both state parts relabelled, the observation kept.
+    auto& rows = rows_[a];
+    const auto n = static_cast<std::size_t>(n_);
+    for (std::size_t r = 0; r + static_cast<std::size_t>(width_) <= rows.size();
+         r += static_cast<std::size_t>(width_)) {
+      for (std::size_t part = 0; part < 2; ++part) {
+        int* x = rows.data() + r + part * n;
+        std::copy(x, x + n, state_scratch_.begin());
+        sym.apply(state_scratch_, std::span<int>(x, n));
+      }
+    }
+  }
+  for (int& s : seq_) {
+    const auto values = hmm_.decode(s);
+    sym.apply(values, state_image_);
+    s = hmm_.encode(state_image_);
+  }
+}
+
+bool BayesAdaptiveGibbs::iterate_original(bn::Rng& rng, std::vector<BayesAdaptiveParticle>& out) {
+  if (!initialized_) {
+    throw InvalidArgument("BayesAdaptiveGibbs::iterate_original: not initialised");
+  }
+  if (behind_history()) {
+    throw InvalidArgument("BayesAdaptiveGibbs::iterate_original: the history grew; extend() first");
+  }
+  // The CPTs of this iteration's FFBS: the expected CPTs of prior(G) + N(current sequences).
+  for (int a = 0; a < num_actions_; ++a) {
+    if (model_->learned_outputs(a).empty()) continue;
+    materialise_counts(a);
+    theta_[a] = counts_[a];
+    kernel_dirty_[a] = 1;
+    emission_dirty_[a] = 1;
+  }
+  bool made = false;
+  if (!model_->actions_with_candidates().empty()) {
+    const std::uint64_t accepted = stats_.accepted;
+    std::vector<bn::Network> before;  // the CPTs from before the move (an ablation: allocates)
+    before.reserve(static_cast<std::size_t>(num_actions_));
+    for (int a = 0; a < num_actions_; ++a) before.push_back(theta_[a]);
+    GraphMove move{this};
+    metropolis_hastings_step(*this, move, rng, stats_);
+    if (stats_.accepted != accepted) {
+      out.push_back(make_particle(rng));
+      made = true;
+      // The next sequences are drawn under the graphs from before the move.
+      for (int a = 0; a < num_actions_; ++a) {
+        if (model_->learned_outputs(a).empty()) continue;
+        theta_[a] = std::move(before[static_cast<std::size_t>(a)]);
+        kernel_dirty_[a] = 1;
+        emission_dirty_[a] = 1;
+      }
+    }
+  }
+  choose_block(rng);
+  sample_block(block_, rng, true);
+  ++iterations_;
+  return made;
 }
 
 std::span<const int> BayesAdaptiveGibbs::states(int episode) const {

@@ -10,6 +10,7 @@
 #include "fbrl/bn/score.hpp"
 #include "fbrl/bn/structure_prior.hpp"
 #include "fbrl/inference/log_math.hpp"
+#include "fbrl/inference/original_sampler.hpp"
 
 #if defined(FBRL_WITH_TBB)
 #include <tbb/parallel_for.h>
@@ -55,6 +56,10 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
                                         std::span<const BayesAdaptiveParticle> current,
                                         std::span<const double> weights, bn::Rng& rng) {
   const ReinvigorationOptions& options = options_;
+  if (options.gibbs.variant == McmcVariant::original) {
+    clear();  // the original sampler keeps no chains
+    return reinvigorate_original(model, history, current, weights, options, rng);
+  }
   if (!weights.empty() && weights.size() != current.size()) {
     throw InvalidArgument("reinvigorate: " + std::to_string(weights.size()) + " weights for " +
                           std::to_string(current.size()) + " particles");
@@ -81,6 +86,7 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
     bool warm = false;
     std::vector<BayesAdaptiveParticle> particles;
     MhStatistics stats;
+    MhStatistics symmetry;
     std::int64_t iterations = 0;
     std::int64_t episodes = 0;
     std::int64_t failures = 0;
@@ -151,6 +157,7 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
     }
     out.ok = true;
     const MhStatistics stats_before = chain->graph_statistics();
+    const MhStatistics symmetry_before = chain->symmetry_statistics();
     const std::int64_t iterations_before = chain->iterations();
     const std::int64_t episodes_before = chain->episodes_drawn();
     const std::int64_t failures_before = chain->ffbs_failures();
@@ -172,6 +179,11 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
     out.stats.accepted = after.accepted - stats_before.accepted;
     out.stats.rejected = after.rejected - stats_before.rejected;
     out.stats.invalid = after.invalid - stats_before.invalid;
+    const MhStatistics& sym = chain->symmetry_statistics();
+    out.symmetry.proposed = sym.proposed - symmetry_before.proposed;
+    out.symmetry.accepted = sym.accepted - symmetry_before.accepted;
+    out.symmetry.rejected = sym.rejected - symmetry_before.rejected;
+    out.symmetry.invalid = sym.invalid - symmetry_before.invalid;
     out.iterations = chain->iterations() - iterations_before;
     out.episodes = chain->episodes_drawn() - episodes_before;
     out.failures = chain->ffbs_failures() - failures_before;
@@ -246,6 +258,7 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
     }
     for (auto& p : out.particles) result.particles.push_back(std::move(p));
     result.graph_moves += out.stats;
+    result.symmetry_moves += out.symmetry;
     result.iterations += out.iterations;
     result.episodes_drawn += out.episodes;
     result.ffbs_failures += out.failures;

@@ -8,4 +8,5 @@ fbrl_add_test(fbrl_planning_tests
     own_model_example_test.cpp
     fba_pomcp_test.cpp
     agents_test.cpp
+    domain_symmetries_test.cpp
   DEPENDS fbrl::planning fbrl::domains)

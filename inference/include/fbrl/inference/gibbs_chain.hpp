@@ -70,6 +70,7 @@
 #include "fbrl/inference/bayes_adaptive.hpp"
 #include "fbrl/inference/dbn_hmm.hpp"
 #include "fbrl/inference/metropolis_hastings.hpp"
+#include "fbrl/inference/symmetry.hpp"
 
 namespace fbrl::inference {
 
@@ -84,6 +85,12 @@ enum class ParameterUpdate {
   expected_counts,  ///< theta = (prior + N) / total: the paper's variant, an approximation
 };
 
+/// Which reinvigoration sampler runs (ReinvigorationOptions::gibbs.variant).
+enum class McmcVariant {
+  exact,     ///< the MH-within-Gibbs chains of this file (default)
+  original,  ///< the published implementation's bookkeeping, an ablation (iterate_original)
+};
+
 /// Options of one MH-within-Gibbs chain.
 struct GibbsOptions {
   ParameterUpdate parameters = ParameterUpdate::dirichlet_draw;
@@ -94,6 +101,12 @@ struct GibbsOptions {
   /// chosen uniformly at random (all of them when there are at most k; default 8). 1 is refused:
   /// the last episode alone would never redraw the others, and the chain would not be ergodic.
   int episodes_per_iteration = 8;
+  /// Symmetry moves per iteration (>= 0; symmetry.hpp): each relabels the whole state history
+  /// (and the graphs) by one of the model's symmetries, chosen uniformly, and is accepted by the
+  /// ratio of the theta-collapsed posterior. 0 turns them off; a model without symmetries makes
+  /// none whatever the value.
+  int symmetry_moves_per_iteration = 1;
+  McmcVariant variant = McmcVariant::exact;
 };
 
 /// Throws fbrl::InvalidArgument naming the first bad option.
@@ -160,6 +173,25 @@ class BayesAdaptiveGibbs {
   [[nodiscard]] std::int32_t current_state() const;
   /// Graph-move statistics so far.
   [[nodiscard]] const MhStatistics& graph_statistics() const noexcept { return stats_; }
+  /// Symmetry-move statistics so far.
+  [[nodiscard]] const MhStatistics& symmetry_statistics() const noexcept { return sym_stats_; }
+  /// The symmetries the chain proposes (find_symmetries of the model, with the history's
+  /// (reward, terminal) pairs as evidence probes; empty when the moves are off).
+  [[nodiscard]] std::span<const StateSymmetry> symmetries() const noexcept { return symmetries_; }
+
+  /// One symmetry move now (nothing when the chain has no symmetries): for tests and callers
+  /// that schedule moves themselves. Returns the outcome (invalid when there is none to
+  /// propose).
+  MhOutcome symmetry_move(bn::Rng& rng);
+
+  /// One iteration of the published sampler's bookkeeping (McmcVariant::original, an ablation;
+  /// docs/inference.md says what is biased about it): the CPTs are the expected CPTs of the
+  /// chain's counts under its current graphs and current sequences; one graph move is proposed
+  /// on the current sequences; when it is accepted a particle (the new graphs, prior + counts
+  /// of the current sequences, their last state) is appended to `out`; then every episode's
+  /// sequence is redrawn by FFBS under those CPTs, i.e. under the graphs from before the move.
+  /// Returns whether a particle was appended. Symmetry moves are not made.
+  bool iterate_original(bn::Rng& rng, std::vector<BayesAdaptiveParticle>& out);
   /// Episodes whose FFBS failed and kept their previous sequence.
   [[nodiscard]] std::int64_t ffbs_failures() const noexcept { return ffbs_failures_; }
   [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
@@ -218,6 +250,8 @@ class BayesAdaptiveGibbs {
   bool start_from(std::span<const bn::TwoSliceStructure> graphs,
                   const BayesAdaptiveParticle* particle, bn::Rng& rng);
   void mark_all_dirty();
+  // Relabels the sequences, rows and graphs by `sym` with the data counts in sym_data_.
+  void apply_symmetry(const StateSymmetry& sym);
 
   const BayesAdaptiveModel* model_;
   const History* history_;
@@ -265,6 +299,15 @@ class BayesAdaptiveGibbs {
   std::vector<double> hist2_;
   std::vector<int> parents_scratch_;
   std::vector<SharedCounts> fixed_;  // per action without learned outputs
+
+  // Symmetry moves.
+  std::vector<StateSymmetry> symmetries_;
+  std::vector<bn::TwoSliceStructure> sym_graphs_;           // per action: the proposed graphs
+  std::vector<std::vector<std::vector<double>>> sym_data_;  // the proposed data counts
+  FamilyImage image_;
+  std::vector<int> state_scratch_;
+  std::vector<int> state_image_;
+  MhStatistics sym_stats_;
 
   double log_likelihood_ = 0.0;
   double extension_log_weight_ = 0.0;

@@ -121,6 +121,9 @@ struct ReinvigorationResult {
   int warm_chains = 0;
   /// Kept chains replaced by a copy of another by resampling.
   int resampled_chains = 0;
+  /// McmcVariant::original only: particles made from the chain's last state because it
+  /// accepted too few graph moves within its iteration cap (original_sampler.hpp).
+  std::int64_t padded_particles = 0;
   /// Mean over the recorded states of log p(history | theta, G) (a mixing diagnostic).
   double mean_log_likelihood = 0.0;
 };
