@@ -339,10 +339,11 @@ std::unique_ptr<Data> SymmetryMoves::data_;
 std::unique_ptr<Exact> SymmetryMoves::exact_;
 
 TEST_F(SymmetryMoves, TheExactPosteriorPrefersTheTigerAndHasNoMirror) {
-  // What the tests below compare against: the tiger edge beats the exchangeable feature, and
-  // the mirror image has almost no mass.
-  EXPECT_GT(exact_->set[1], 2.0 * exact_->set[2]);
-  EXPECT_LT(exact_->mirrored_given_tiger, 0.02);
+  // What the tests below compare against (enumerated: P({}, {tiger'}, {f'}, {tiger', f'}) =
+  // 4e-23, 0.865, 0.081, 0.053; mirrored share under {tiger'} 0.001): the tiger edge beats the
+  // exchangeable feature, and the mirror image has almost no mass.
+  EXPECT_GT(exact_->set[1], 5.0 * exact_->set[2]);
+  EXPECT_LT(exact_->mirrored_given_tiger, 0.01);
 }
 
 // From a mirrored start (parents {tiger'}, every tiger mirrored) and from the wrong feature
@@ -363,14 +364,23 @@ TEST_F(SymmetryMoves, OnTheChainsMatchTheExactPosteriorFromAdversarialStarts) {
   }
 }
 
-// The same chains without the moves: the old chain's stuck behaviour, asserted so that the test
-// keeps meaning something. From the mirrored start the chain stays mirrored; from {f'} it rarely
-// reaches the tiger edge within the same number of iterations.
+// The first 100 iterations (no burn-in; a reinvigoration runs a few tens per chain) of the same
+// chains with the moves off and on. Off documents the old chain's stuck behaviour, asserted so
+// that the test keeps meaning something: from the mirrored start it stays mirrored (exact share
+// 0.001; measured 0.97), from {f'} it rarely reaches the tiger edge (exact 0.87; measured 0.17).
+// On, both starts are left at once (measured 0.007 and 0.92). The margins are several times
+// the spread between chains (s.e. 0.03 and 0.09 off, 0.004 and 0.02 on).
 TEST_F(SymmetryMoves, OffTheChainsStayWhereTheyStarted) {
-  const Estimate mirror = run_chains(*model_, *data_, 1, true, 0, 8, 100, 3000);
-  EXPECT_GT(mirror.mirrored_given_tiger, 0.5);  // exact: below 0.02
-  const Estimate wrong = run_chains(*model_, *data_, 2, false, 0, 8, 100, 3000);
-  EXPECT_LT(wrong.set[1], 0.5 * exact_->set[1]);
+  ASSERT_LT(exact_->mirrored_given_tiger, 0.01);
+  ASSERT_GT(exact_->set[1], 0.8);
+  const Estimate off_mirror = run_chains(*model_, *data_, 1, true, 0, 8, 0, 100);
+  const Estimate off_f = run_chains(*model_, *data_, 2, false, 0, 8, 0, 100);
+  EXPECT_GT(off_mirror.mirrored_given_tiger, 0.7);
+  EXPECT_LT(off_f.set[1], 0.5);
+  const Estimate on_mirror = run_chains(*model_, *data_, 1, true, 1, 8, 0, 100);
+  const Estimate on_f = run_chains(*model_, *data_, 2, false, 1, 8, 0, 100);
+  EXPECT_LT(on_mirror.mirrored_given_tiger, 0.05);
+  EXPECT_GT(on_f.set[1], 0.7);
 }
 
 TEST_F(SymmetryMoves, TheChainProposesTheModelsSymmetriesAndKeepsExactCounts) {
