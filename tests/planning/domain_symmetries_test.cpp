@@ -33,22 +33,44 @@ std::vector<std::string> found(const domains::FactoredDomain& d,
   return out;
 }
 
-TEST(DomainSymmetries, FactoredTiger) {
-  const auto d = domains::make_factored_tiger();
-  const auto sym = found(d);
-  for (const auto& s : sym) std::printf("factored-tiger: %s\n", s.c_str());
-  EXPECT_FALSE(sym.empty());
+int count_with(const std::vector<std::string>& names, const std::string& part) {
+  int k = 0;
+  for (const auto& n : names) k += n.find(part) != std::string::npos ? 1 : 0;
+  return k;
 }
 
-TEST(DomainSymmetries, OtherDomains) {
-  for (const auto& [name, d] :
-       {std::pair{std::string("collision-avoidance"), domains::make_collision_avoidance()},
-        std::pair{std::string("gridworld"), domains::make_gridworld()},
-        std::pair{std::string("sysadmin"), domains::make_sysadmin()}}) {
-    const auto sym = found(d);
-    std::printf("%s: %zu\n", name.c_str(), sym.size());
-    for (const auto& s : sym) std::printf("  %s\n", s.c_str());
-  }
+// The tiger and the 7 uninformative features are hidden, uniform at the start, unchanged by
+// listening and redrawn uniformly by opening; the structure prior gives hear the same 0.5 edge
+// from each. So every flip (8) and every swap (28) is a symmetry. The prior counts are not
+// invariant (they favour the tiger), which the acceptance ratio takes care of.
+TEST(DomainSymmetries, FactoredTigerHasEveryFlipAndSwap) {
+  const auto d = domains::make_factored_tiger();
+  const auto sym = found(d);
+  EXPECT_EQ(sym.size(), 36u);
+  EXPECT_EQ(count_with(sym, "relabel"), 8);
+  EXPECT_EQ(count_with(sym, "swap tiger<->"), 7);
+  EXPECT_EQ(sym.front(), "relabel tiger left<->right");
+}
+
+// Knows-structure requires hear <- tiger' and forbids the other edges: the swaps with the tiger
+// go, the tiger's flip stays (the mirror image is still a relabelling the prior counts decide).
+TEST(DomainSymmetries, FactoredTigerKnowsStructureKeepsTheTigerFlipOnly) {
+  const auto sym = found(domains::make_factored_tiger(), StructureKnowledge::true_structure);
+  EXPECT_EQ(sym.size(), 8u + 21u);
+  EXPECT_EQ(count_with(sym, "tiger"), 1);
+}
+
+// With rewards as evidence the reward reads the tiger: nothing that moves it is proposed.
+TEST(DomainSymmetries, FactoredTigerWithRewardEvidenceLeavesTheTigerAlone) {
+  const auto sym = found(domains::make_factored_tiger(), StructureKnowledge::structure_prior, true);
+  EXPECT_EQ(sym.size(), 7u + 21u);
+  EXPECT_EQ(count_with(sym, "tiger"), 0);
+}
+
+TEST(DomainSymmetries, CollisionAvoidanceGridworldAndSysAdminHaveNone) {
+  EXPECT_TRUE(found(domains::make_collision_avoidance()).empty());
+  EXPECT_TRUE(found(domains::make_gridworld()).empty());
+  EXPECT_TRUE(found(domains::make_sysadmin()).empty());
 }
 
 }  // namespace
