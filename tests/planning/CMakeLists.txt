@@ -9,4 +9,5 @@ fbrl_add_test(fbrl_planning_tests
     fba_pomcp_test.cpp
     agents_test.cpp
     large_domains_test.cpp
+    domain_symmetries_test.cpp
   DEPENDS fbrl::planning fbrl::domains)
