@@ -42,7 +42,9 @@ constexpr RegistryEntry kDomains[] = {
 constexpr RegistryEntry kAgents[] = {
     {"fba-pomcp",
      "FBA-POMCP: structure prior, importance sampling, MH-within-Gibbs reinvigoration"},
-    {"knows-structure", "FBA-POMCP given the true structure (importance sampling)"},
+    {"knows-structure",
+     "FBA-POMCP given the true structure (importance sampling, reinvigoration of counts)"},
+    {"knows-structure-is", "FBA-POMCP given the true structure, importance sampling only"},
     {"no-reinvigoration", "FBA-POMCP without reinvigoration"},
     {"ba-pomcp", "BA-POMCP: tabular counts over flat states (importance sampling)"},
     {"pomcp", "POMCP on the true model (a reference, nothing to learn)"},
@@ -185,6 +187,7 @@ std::string domain_label(std::string_view domain) {
 std::string agent_label(std::string_view agent) {
   if (agent == "fba-pomcp") return "FBA-POMCP";
   if (agent == "knows-structure") return "knows structure";
+  if (agent == "knows-structure-is") return "knows structure (IS only)";
   if (agent == "no-reinvigoration") return "no reinvigoration";
   if (agent == "ba-pomcp") return "BA-POMCP";
   if (agent == "pomcp") return "POMCP (true model)";
@@ -314,6 +317,7 @@ planning::AgentOptions agent_options(const Params& p) {
   }
   o.reinvigoration.gibbs.episodes_per_iteration = static_cast<int>(p.mcmc_episodes);
   o.counts = planning::parse_fba_counts(p.counts);
+  o.record_reinvigorations = true;  // the runner writes them to reinvigorations.jsonl
   return o;
 }
 

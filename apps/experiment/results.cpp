@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <charconv>
@@ -74,6 +75,100 @@ fs::path run_file(const fs::path& dir, std::int64_t run) {
   char name[48];
   std::snprintf(name, sizeof name, "run-%06lld.jsonl", static_cast<long long>(run));
   return runs_dir(dir) / name;
+}
+
+fs::path run_reinvigorations_file(const fs::path& dir, std::int64_t run) {
+  char name[64];
+  std::snprintf(name, sizeof name, "run-%06lld.reinvigorations.jsonl", static_cast<long long>(run));
+  return runs_dir(dir) / name;
+}
+
+void write_run_files(const fs::path& dir, const Params& params, const RunResult& run) {
+  write_file_atomically(run_reinvigorations_file(dir, run.run), run.reinvigorations, true);
+  write_file_atomically(run_file(dir, run.run), run_to_jsonl(params, run), true);
+}
+
+namespace {
+
+// A diagnostic that may be undefined (null) or infinite ("inf").
+nlohmann::ordered_json optional_number(const std::optional<double>& x) {
+  if (!x) return nullptr;
+  if (std::isinf(*x)) return *x > 0 ? "inf" : "-inf";
+  return *x;
+}
+
+nlohmann::ordered_json rate(const inference::MhStatistics& s) {
+  if (s.proposed == 0) return nullptr;
+  return s.acceptance_rate();
+}
+
+const char* status_name(inference::ReinvigorationStatus s) {
+  switch (s) {
+    case inference::ReinvigorationStatus::ok:
+      return "ok";
+    case inference::ReinvigorationStatus::partial:
+      return "partial";
+    case inference::ReinvigorationStatus::impossible:
+      return "impossible";
+  }
+  return "?";
+}
+
+}  // namespace
+
+std::string reinvigoration_line(const Params& params, std::int64_t run, std::int64_t episode,
+                                int step, const inference::ReinvigorationResult& r) {
+  const inference::ReinvigorationDiagnostics& d = r.diagnostics;
+  nlohmann::ordered_json j;
+  j["run"] = run;
+  j["episode"] = episode;
+  j["step"] = step;
+  j["agent"] = params.agent;
+  j["status"] = status_name(r.status);
+  j["history_episodes"] = d.history_episodes;
+  j["history_steps"] = d.history_steps;
+  j["chains"] = d.chains;
+  j["warm_chains"] = r.warm_chains;
+  j["resampled_chains"] = r.resampled_chains;
+  j["iterations"] = r.iterations;
+  j["recorded_iterations"] = d.recorded_iterations;
+  j["episodes_drawn"] = r.episodes_drawn;
+  j["ffbs_failures"] = r.ffbs_failures;
+  j["graph_proposed"] = r.graph_moves.proposed;
+  j["graph_accepted"] = r.graph_moves.accepted;
+  j["graph_acceptance"] = rate(r.graph_moves);
+  j["symmetry_proposed"] = r.symmetry_moves.proposed;
+  j["symmetry_accepted"] = r.symmetry_moves.accepted;
+  j["symmetry_acceptance"] = rate(r.symmetry_moves);
+  j["mean_log_likelihood"] = r.mean_log_likelihood;
+  j["rhat_log_likelihood"] = optional_number(d.rhat_log_likelihood);
+  j["ess_log_likelihood"] = optional_number(d.ess_log_likelihood);
+  nlohmann::ordered_json nodes = nlohmann::ordered_json::array();
+  for (const inference::NodeDiagnostics& n : d.nodes) {
+    nlohmann::ordered_json node;
+    node["action"] = n.action;
+    node["node"] = n.name;
+    node["candidates"] = n.candidate_names;
+    node["edge_probability"] = n.edge_share;
+    nlohmann::ordered_json sets = nlohmann::ordered_json::array();
+    for (const inference::ParentSetShare& s : n.parent_sets) {
+      nlohmann::ordered_json names = nlohmann::ordered_json::array();
+      for (int p : s.parents) {
+        const auto it = std::find(n.candidates.begin(), n.candidates.end(), p);
+        names.push_back(
+            it == n.candidates.end()
+                ? "#" + std::to_string(p)  // a required parent
+                : n.candidate_names[static_cast<std::size_t>(it - n.candidates.begin())]);
+      }
+      sets.push_back({{"parents", std::move(names)}, {"share", s.share}});
+    }
+    node["parent_sets"] = std::move(sets);
+    node["rhat_parent_set"] = optional_number(n.rhat_parent_set);
+    node["ess_parent_set"] = optional_number(n.ess_parent_set);
+    nodes.push_back(std::move(node));
+  }
+  j["nodes"] = std::move(nodes);
+  return j.dump() + "\n";
 }
 
 std::string run_to_jsonl(const Params& params, const RunResult& run) {
@@ -169,8 +264,12 @@ LoadedRuns load_runs(const fs::path& dir, const Params& params) {
       continue;
     }
     try {
-      out.runs[index] =
+      RunResult r =
           run_from_jsonl(read_text_file(entry.path()), params, index, entry.path().string());
+      // A folder written before reinvigorations were recorded has none.
+      const fs::path diagnostics = run_reinvigorations_file(dir, index);
+      if (fs::exists(diagnostics, ec)) r.reinvigorations = read_text_file(diagnostics);
+      out.runs[index] = std::move(r);
     } catch (const Error& e) {
       out.problems.push_back(e.what());
     }
@@ -211,6 +310,9 @@ std::string summary_csv(const Params& params, const RunMap& runs) {
 
 void write_aggregates(const fs::path& dir, const Params& params, const RunMap& runs) {
   write_file_atomically(dir / "episodes.jsonl", episodes_jsonl(params, runs));
+  std::string reinvigorations;
+  for (const auto& [index, run] : runs) reinvigorations += run.reinvigorations;
+  write_file_atomically(dir / "reinvigorations.jsonl", reinvigorations);
   write_file_atomically(dir / "summary.csv", summary_csv(params, runs));
 }
 

@@ -3,12 +3,18 @@
 //
 //   config.json          the fully resolved experiment, the shard, fbrl's version and git revision
 //   runs/run-<i>.jsonl   one file per finished run (i zero-padded to 6 digits): its episode lines
+//   runs/run-<i>.reinvigorations.jsonl
+//                        the run's reinvigoration lines (reinvigoration_line), written just before
+//                        its run file; empty for agents that never reinvigorate
 //   episodes.jsonl       every finished run's lines, by run then episode
+//   reinvigorations.jsonl every finished run's reinvigoration lines, by run then time
 //   summary.csv          per episode index: runs, mean return, standard error, 95% t interval,
 //                        mean steps, mean reinvigorations
 //
-// runs/ is the record: episodes.jsonl and summary.csv are regenerated from it, so a resumed or a
-// merged experiment writes the same bytes as an uninterrupted one (timing fields aside).
+// runs/ is the record: episodes.jsonl, reinvigorations.jsonl and summary.csv are regenerated from
+// it, so a resumed or a merged experiment writes the same bytes as an uninterrupted one (timing
+// fields aside). A run interrupted before it finished is dropped, with its reinvigoration lines,
+// and played again in full by --resume.
 #pragma once
 
 #include <cstdint>
@@ -21,6 +27,7 @@
 #include <nlohmann/json.hpp>
 
 #include "atomic_file.hpp"
+#include "fbrl/inference/reinvigoration.hpp"
 #include "params.hpp"
 #include "stats.hpp"
 
@@ -41,6 +48,8 @@ struct EpisodeResult {
 struct RunResult {
   std::int64_t run = 0;
   std::vector<EpisodeResult> episodes;
+  /// Its reinvigoration lines (reinvigoration_line), newline-terminated; empty when none.
+  std::string reinvigorations;
 };
 
 using RunMap = std::map<std::int64_t, RunResult>;
@@ -66,6 +75,18 @@ struct Shard {
 
 [[nodiscard]] fs::path runs_dir(const fs::path& dir);
 [[nodiscard]] fs::path run_file(const fs::path& dir, std::int64_t run);
+/// runs/run-<i>.reinvigorations.jsonl.
+[[nodiscard]] fs::path run_reinvigorations_file(const fs::path& dir, std::int64_t run);
+/// Writes a run's reinvigoration file, then its run file (both atomically and durably), so a
+/// run file on disk always has its reinvigorations next to it.
+void write_run_files(const fs::path& dir, const Params& params, const RunResult& run);
+
+/// One JSON line (with its newline) describing a reinvigoration at real step `step` of episode
+/// `episode` of run `run`; the keys are documented in docs/experiments.md
+/// ("reinvigorations.jsonl").
+[[nodiscard]] std::string reinvigoration_line(const Params& params, std::int64_t run,
+                                              std::int64_t episode, int step,
+                                              const inference::ReinvigorationResult& result);
 
 /// The episode lines of a run: {"run", "episode", "domain", "agent", "return", "steps",
 /// "seconds_per_step", "reinvigorations", "belief_failures"}, run and episode from 0.

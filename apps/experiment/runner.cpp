@@ -254,10 +254,10 @@ struct Job {
   // resumed experiment computes its summary from exactly the same numbers.
   void finish(const RunResult& result) {
     const Params& p = spec.params;
-    const std::string text = run_to_jsonl(p, result);
+    write_run_files(spec.out, p, result);
     const fs::path path = run_file(spec.out, result.run);
-    write_file_atomically(path, text, /*sync=*/true);
-    RunResult stored = run_from_jsonl(text, p, result.run, path.string());
+    RunResult stored = run_from_jsonl(run_to_jsonl(p, result), p, result.run, path.string());
+    stored.reinvigorations = result.reinvigorations;
     std::lock_guard lock(mutex);
     runs[result.run] = std::move(stored);
     // Regenerate the aggregates after each run, unless that costs more than ~5% of the time; always
@@ -353,6 +353,7 @@ std::optional<RunResult> play_run(const Params& params, std::int64_t run,
   result.run = run;
   result.episodes.reserve(static_cast<std::size_t>(params.episodes));
   planning::AgentStats before = agent->stats();
+  std::vector<planning::ReinvigorationRecord> records;
   for (std::int64_t e = 0; e < params.episodes; ++e) {
     const auto t0 = Clock::now();
     env->reset(env_rng);
@@ -372,6 +373,10 @@ std::optional<RunResult> play_run(const Params& params, std::int64_t run,
       if (step.terminal) break;
     }
     agent->end_episode(agent_rng);
+    records.clear();
+    agent->take_reinvigorations(records);
+    for (const auto& r : records)
+      result.reinvigorations += reinvigoration_line(params, run, e, r.step, r.result);
     const planning::AgentStats after = agent->stats();
     ep.reinvigorations = after.reinvigorations - before.reinvigorations;
     ep.belief_failures = after.belief_failures - before.belief_failures;
@@ -460,7 +465,7 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
       for (const auto& problem : theirs.problems) warn("ignoring " + problem);
       for (auto& [index, run] : theirs.runs) {
         if (!spec.shard.contains(index) || job->runs.count(index) != 0) continue;
-        write_file_atomically(run_file(out, index), run_to_jsonl(spec.params, run), true);
+        write_run_files(out, spec.params, run);
         job->runs.emplace(index, std::move(run));
       }
     }
@@ -710,8 +715,7 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
   for (std::int64_t i = 1; i <= count; ++i)  // in shard order: the same files for any input order
     from.push_back(inputs[shard_input[static_cast<std::size_t>(i)]].string());
   execution["merged_from"] = from;
-  for (const auto& [index, run] : runs)
-    write_file_atomically(run_file(out, index), run_to_jsonl(params, run), true);
+  for (const auto& [index, run] : runs) write_run_files(out, params, run);
   write_file_atomically(
       out / "config.json",
       make_config(params, Shard{}, execution, first.json.value("inputs", nlohmann::ordered_json()))

@@ -31,7 +31,143 @@ void check_reinvigoration_options(const ReinvigorationOptions& options) {
   check_options(options.gibbs);
 }
 
+// The name of node `node` of the two-slice layout: a state feature, "name'" for its next value,
+// or an observation feature.
+std::string node_name(const BayesAdaptiveModel& model, int node) {
+  const int n = model.num_state_features();
+  const auto& states = model.spec().state_space;
+  if (node < n) return states.variable(node).name;
+  if (node < 2 * n) return states.variable(node - n).name + "'";
+  return model.spec().observation_space.variable(node - 2 * n).name;
+}
+
 }  // namespace
+
+void Reinvigorator::track_nodes(const BayesAdaptiveModel& model) {
+  tracked_.clear();
+  for (int a = 0; a < model.num_actions(); ++a) {
+    const bn::StructurePrior& prior = model.spec().structure_prior[a];
+    for (int output : model.learned_outputs(a)) {
+      TrackedNode t;
+      t.action = a;
+      t.output = output;
+      for (const bn::Edge& e : prior.candidates()) {
+        if (e.child == output) t.candidates.push_back(e.parent);
+      }
+      if (!t.candidates.empty() && t.candidates.size() <= 64) tracked_.push_back(std::move(t));
+    }
+  }
+}
+
+void Reinvigorator::record(const BayesAdaptiveGibbs& chain, Trace& trace) const {
+  trace.log_likelihood.push_back(chain.log_likelihood());
+  for (const TrackedNode& t : tracked_) {
+    const bn::TwoSliceStructure& g = chain.graphs()[static_cast<std::size_t>(t.action)];
+    std::uint64_t mask = 0;
+    for (std::size_t k = 0; k < t.candidates.size(); ++k) {
+      if (g.has_edge(t.candidates[k], t.output)) mask |= std::uint64_t{1} << k;
+    }
+    trace.parent_sets.push_back(mask);
+  }
+}
+
+void Reinvigorator::fill_diagnostics(const BayesAdaptiveModel& model, const History& history,
+                                     std::span<const char> chain_ok, ReinvigorationResult& result) {
+  ReinvigorationDiagnostics& d = result.diagnostics;
+  d.history_episodes = history.num_episodes();
+  d.history_steps = history.num_steps();
+  // The chains' common recorded length (they differ by at most one).
+  std::size_t length = 0;
+  bool first = true;
+  for (std::size_t c = 0; c < traces_.size(); ++c) {
+    if (!chain_ok[c]) continue;
+    length = first ? traces_[c].log_likelihood.size()
+                   : std::min(length, traces_[c].log_likelihood.size());
+    first = false;
+    ++d.chains;
+  }
+  d.recorded_iterations = static_cast<int>(length);
+  // Flat chain-by-chain draws of one scalar per recorded iteration.
+  const auto fill = [&](auto&& value) {
+    scratch_.clear();
+    for (std::size_t c = 0; c < traces_.size(); ++c) {
+      if (!chain_ok[c]) continue;
+      for (std::size_t i = 0; i < length; ++i) scratch_.push_back(value(traces_[c], i));
+    }
+    bool finite = true;
+    for (double x : scratch_) finite = finite && std::isfinite(x);
+    return finite && d.chains > 0;
+  };
+  if (fill([](const Trace& t, std::size_t i) { return t.log_likelihood[i]; })) {
+    d.rhat_log_likelihood = split_rhat(scratch_, d.chains);
+    d.ess_log_likelihood = effective_sample_size(scratch_, d.chains);
+  }
+  const std::size_t num_tracked = tracked_.size();
+  const double num_particles = static_cast<double>(result.particles.size());
+  for (std::size_t k = 0; k < num_tracked; ++k) {
+    const TrackedNode& t = tracked_[k];
+    NodeDiagnostics node;
+    node.action = t.action;
+    node.output = t.output;
+    node.name = node_name(model, model.num_state_features() + t.output);
+    node.candidates = t.candidates;
+    for (int p : t.candidates) node.candidate_names.push_back(node_name(model, p));
+    node.edge_share.assign(t.candidates.size(), 0.0);
+    // Shares of the new particles per parent set.
+    std::vector<std::pair<std::vector<int>, double>> sets;
+    for (const BayesAdaptiveParticle& x : result.particles) {
+      const bn::TwoSliceStructure& g = x.graph(t.action);
+      const std::span<const int> parents = g.parents(t.output);
+      for (std::size_t j = 0; j < t.candidates.size(); ++j) {
+        if (g.has_edge(t.candidates[j], t.output)) node.edge_share[j] += 1.0;
+      }
+      auto it = std::find_if(sets.begin(), sets.end(), [&](const auto& s) {
+        return std::equal(s.first.begin(), s.first.end(), parents.begin(), parents.end());
+      });
+      if (it == sets.end()) {
+        sets.emplace_back(std::vector<int>(parents.begin(), parents.end()), 1.0);
+      } else {
+        it->second += 1.0;
+      }
+    }
+    if (num_particles > 0) {
+      for (double& e : node.edge_share) e /= num_particles;
+    }
+    std::stable_sort(sets.begin(), sets.end(),
+                     [](const auto& a, const auto& b) { return a.second > b.second; });
+    for (auto& [parents, count] : sets) {
+      node.parent_sets.push_back(ParentSetShare{std::move(parents), count / num_particles});
+    }
+    // The most common parent set among the recorded iterations, then its indicator's R-hat.
+    std::vector<std::pair<std::uint64_t, int>> masks;
+    for (std::size_t c = 0; c < traces_.size(); ++c) {
+      if (!chain_ok[c]) continue;
+      for (std::size_t i = 0; i < length; ++i) {
+        const std::uint64_t m = traces_[c].parent_sets[i * num_tracked + k];
+        auto it =
+            std::find_if(masks.begin(), masks.end(), [&](const auto& e) { return e.first == m; });
+        if (it == masks.end()) {
+          masks.emplace_back(m, 1);
+        } else {
+          ++it->second;
+        }
+      }
+    }
+    if (!masks.empty()) {
+      const std::uint64_t mode =
+          std::max_element(masks.begin(), masks.end(), [](const auto& a, const auto& b) {
+            return a.second < b.second;
+          })->first;
+      if (fill([&](const Trace& tr, std::size_t i) {
+            return tr.parent_sets[i * num_tracked + k] == mode ? 1.0 : 0.0;
+          })) {
+        node.rhat_parent_set = split_rhat(scratch_, d.chains);
+        node.ess_parent_set = effective_sample_size(scratch_, d.chains);
+      }
+    }
+    d.nodes.push_back(std::move(node));
+  }
+}
 
 Reinvigorator::Reinvigorator(ReinvigorationOptions options) : options_(options) {
   check_reinvigoration_options(options_);
@@ -87,6 +223,12 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
     double ll_sum = 0.0;
   };
   std::vector<ChainOutput> outputs(static_cast<std::size_t>(chains));
+  const bool diagnose = options.diagnostics;
+  if (diagnose) {
+    track_nodes(model);
+    traces_.resize(static_cast<std::size_t>(chains));
+    for (Trace& t : traces_) t.clear();
+  }
 
   // A cold start of chain c into `chain`: from a current particle (weighted), then the prior.
   const auto cold_start = [&](BayesAdaptiveGibbs& chain, bn::Rng& engine) {
@@ -157,6 +299,14 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
     const std::size_t count =
         total / static_cast<std::size_t>(chains) + (static_cast<std::size_t>(c) < total % chains);
     out.particles.reserve(count);
+    if (diagnose) {
+      Trace& trace = traces_[static_cast<std::size_t>(c)];
+      const std::size_t iterations =
+          (count + static_cast<std::size_t>(options.draws_per_iteration) - 1) /
+          static_cast<std::size_t>(options.draws_per_iteration);
+      trace.log_likelihood.reserve(iterations);
+      trace.parent_sets.reserve(iterations * tracked_.size());
+    }
     const int burn_in = out.warm ? options.warm_burn_in : options.burn_in;
     for (int i = 0; i < burn_in; ++i) chain->iterate(engine);
     while (out.particles.size() < count) {
@@ -166,6 +316,7 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
           std::min<std::size_t>(left, static_cast<std::size_t>(options.draws_per_iteration)));
       chain->iterate_and_draw(engine, draws, out.particles);
       out.ll_sum += draws * chain->log_likelihood();
+      if (diagnose) record(*chain, traces_[static_cast<std::size_t>(c)]);
     }
     const MhStatistics& after = chain->graph_statistics();
     out.stats.proposed = after.proposed - stats_before.proposed;
@@ -260,6 +411,11 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
     result.mean_log_likelihood = ll_sum / static_cast<double>(result.particles.size());
     model.prepare_storage(result.particles);
   }
+  if (diagnose) {
+    std::vector<char> ok(outputs.size());
+    for (std::size_t c = 0; c < outputs.size(); ++c) ok[c] = outputs[c].ok ? 1 : 0;
+    fill_diagnostics(model, history, ok, result);
+  }
   return result;
 }
 
@@ -300,6 +456,7 @@ void BayesAdaptiveBelief::reset(bn::Rng& rng) {
   history_.clear();
   reinvigorator_.clear();
   reinvigorations_ = 0;
+  last_reinvigoration_ = ReinvigorationResult{};
 }
 
 void BayesAdaptiveBelief::begin_episode(bn::Rng& rng) {
@@ -318,6 +475,7 @@ ReinvigorationResult BayesAdaptiveBelief::reinvigorate_now(bn::Rng& rng) {
   } else {
     filter_.reset_log_likelihood();
   }
+  last_reinvigoration_ = r;
   return r;
 }
 
@@ -328,6 +486,7 @@ BeliefUpdateResult BayesAdaptiveBelief::update(int action, const Percept& percep
   result.filter = filter_.update(action, percept, rng);
   if (options_.reinvigorate && filter_.log_likelihood() < options_.threshold) {
     const ReinvigorationResult r = reinvigorate_now(rng);
+    result.triggered = true;
     result.reinvigorated = r.status != ReinvigorationStatus::impossible;
     result.reinvigoration = r.status;
   }

@@ -88,12 +88,19 @@ void FactoredBayesAgent::observe(int action, std::int64_t observation, double re
       belief_.update(action, inference::Percept{observation_, reward, terminal}, rng);
   if (!r.filter.ok()) ++stats_.belief_failures;
   stats_.reinvigorations = static_cast<std::int64_t>(belief_.num_reinvigorations());
+  if (r.triggered && options_.record_reinvigorations)
+    reinvigorations_.push_back({step_ + 1, belief_.last_reinvigoration()});
   if (r.reinvigorated) {
     planner_.clear();  // the subtree's statistics were gathered under the old belief
   } else {
     planner_.advance(action, observation);
   }
   ++step_;
+}
+
+void FactoredBayesAgent::take_reinvigorations(std::vector<ReinvigorationRecord>& out) {
+  for (auto& r : reinvigorations_) out.push_back(std::move(r));
+  reinvigorations_.clear();
 }
 
 void FactoredBayesAgent::end_episode(bn::Rng& rng) {
@@ -197,8 +204,9 @@ void KnownModelAgent::end_episode(bn::Rng& rng) {
 // ---- Names --------------------------------------------------------------------------------
 
 std::span<const std::string_view> agent_names() noexcept {
-  static constexpr std::string_view kNames[] = {"fba-pomcp", "no-reinvigoration", "knows-structure",
-                                                "ba-pomcp", "pomcp"};
+  static constexpr std::string_view kNames[] = {"fba-pomcp",       "no-reinvigoration",
+                                                "knows-structure", "knows-structure-is",
+                                                "ba-pomcp",        "pomcp"};
   return kNames;
 }
 

@@ -10,4 +10,5 @@ fbrl_add_test(fbrl_inference_tests
     bayes_adaptive_test.cpp
     reinvigoration_test.cpp
     gibbs_chain_test.cpp
+    mcmc_diagnostics_test.cpp
   DEPENDS fbrl::inference)

@@ -51,6 +51,7 @@
 #include "fbrl/inference/bayes_adaptive.hpp"
 #include "fbrl/inference/dbn_hmm.hpp"
 #include "fbrl/inference/gibbs_chain.hpp"
+#include "fbrl/inference/mcmc_diagnostics.hpp"
 #include "fbrl/inference/metropolis_hastings.hpp"
 #include "fbrl/inference/particle_filter.hpp"
 
@@ -97,6 +98,10 @@ struct ReinvigorationOptions {
   bool resample_chains = true;
   /// Run chains on TBB when fbrl is built with it (the result is the same either way).
   bool parallel = true;
+  /// Record each chain's trace at its recorded iterations (log-likelihood, and the parent set of
+  /// every learned node with candidate parents) and fill ReinvigorationResult::diagnostics. Costs
+  /// a few numbers per recorded iteration and a pass over the new particles; changes no draw.
+  bool diagnostics = true;
 };
 
 enum class ReinvigorationStatus {
@@ -123,6 +128,8 @@ struct ReinvigorationResult {
   int resampled_chains = 0;
   /// Mean over the recorded states of log p(history | theta, G) (a mixing diagnostic).
   double mean_log_likelihood = 0.0;
+  /// R-hat, ESS and parent-set shares (when ReinvigorationOptions::diagnostics; empty otherwise).
+  ReinvigorationDiagnostics diagnostics;
 };
 
 /// Runs the chains of the file comment and returns new particles for the belief. `current`
@@ -172,10 +179,35 @@ class Reinvigorator {
   [[nodiscard]] int num_kept_chains() const noexcept;
 
  private:
+  // A learned node whose parents can change: its candidate parents (at most 64, so that a
+  // parent set is a bit mask over them).
+  struct TrackedNode {
+    int action = 0;
+    int output = 0;
+    std::vector<int> candidates;
+  };
+  // One chain's trace at its recorded iterations: the log-likelihood, and per tracked node the
+  // mask of its parent set (iteration-major). Buffers are kept between runs.
+  struct Trace {
+    std::vector<double> log_likelihood;
+    std::vector<std::uint64_t> parent_sets;
+    void clear() noexcept {
+      log_likelihood.clear();
+      parent_sets.clear();
+    }
+  };
+  void track_nodes(const BayesAdaptiveModel& model);
+  void record(const BayesAdaptiveGibbs& chain, Trace& trace) const;
+  void fill_diagnostics(const BayesAdaptiveModel& model, const History& history,
+                        std::span<const char> chain_ok, ReinvigorationResult& result);
+
   ReinvigorationOptions options_;
   const BayesAdaptiveModel* model_ = nullptr;
   const History* history_ = nullptr;
   std::vector<std::unique_ptr<BayesAdaptiveGibbs>> chains_;
+  std::vector<TrackedNode> tracked_;
+  std::vector<Trace> traces_;
+  std::vector<double> scratch_;
 };
 
 // ---- The belief an agent keeps ----------------------------------------------------------
@@ -197,6 +229,9 @@ struct BayesAdaptiveBeliefOptions {
 struct BeliefUpdateResult {
   UpdateResult filter;
   bool reinvigorated = false;
+  /// Whether the trigger fired (a reinvigoration ran, whatever it found; its record is
+  /// BayesAdaptiveBelief::last_reinvigoration()).
+  bool triggered = false;
   ReinvigorationStatus reinvigoration = ReinvigorationStatus::ok;
 };
 
@@ -245,6 +280,11 @@ class BayesAdaptiveBelief {
   [[nodiscard]] const BayesAdaptiveModel& model() const noexcept { return *model_; }
   [[nodiscard]] const BayesAdaptiveBeliefOptions& options() const noexcept { return options_; }
   [[nodiscard]] std::size_t num_reinvigorations() const noexcept { return reinvigorations_; }
+  /// The result of the last reinvigoration run (found or not), without its particles: status,
+  /// move statistics and diagnostics. Default-constructed before the first.
+  [[nodiscard]] const ReinvigorationResult& last_reinvigoration() const noexcept {
+    return last_reinvigoration_;
+  }
 
  private:
   std::shared_ptr<const BayesAdaptiveModel> model_;
@@ -253,6 +293,7 @@ class BayesAdaptiveBelief {
   History history_;
   Reinvigorator reinvigorator_;
   std::size_t reinvigorations_ = 0;
+  ReinvigorationResult last_reinvigoration_;
 };
 
 }  // namespace fbrl::inference

@@ -8,8 +8,10 @@
 
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "fbrl/bn/random.hpp"
+#include "fbrl/inference/reinvigoration.hpp"
 
 namespace fbrl::planning {
 
@@ -37,6 +39,14 @@ struct AgentStats {
   std::int64_t belief_failures = 0;  ///< updates in which every particle had weight zero
 };
 
+/// One reinvigoration an agent ran, for the run's diagnostics.
+struct ReinvigorationRecord {
+  /// Real steps taken in the episode when it ran (it follows that step's belief update).
+  int step = 0;
+  /// Its status, move statistics and diagnostics (no particles).
+  inference::ReinvigorationResult result;
+};
+
 /// A planning agent: belief + planner + options. The model belief carries over between episodes.
 class Agent {
  public:
@@ -50,6 +60,9 @@ class Agent {
   /// Starts a new episode: the state belief resets to the start distribution.
   virtual void end_episode(bn::Rng& rng) = 0;
   [[nodiscard]] virtual AgentStats stats() const = 0;
+  /// Appends the records of the reinvigorations run since the last call to `out` and forgets
+  /// them. Agents that never reinvigorate have none.
+  virtual void take_reinvigorations(std::vector<ReinvigorationRecord>& out) { (void)out; }
 };
 
 }  // namespace fbrl::planning

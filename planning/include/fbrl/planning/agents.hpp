@@ -16,7 +16,9 @@
 //   "fba-pomcp"          FactoredBayesAgent, graphs from the structure prior, reinvigoration
 //                        when the log-likelihood since the last one falls below `threshold`
 //   "no-reinvigoration"  the same, never reinvigorating
-//   "knows-structure"    FactoredBayesAgent with the true structure (same prior counts), IS only
+//   "knows-structure"    FactoredBayesAgent with the true structure as its structure prior
+//                        (same prior counts): IS and reinvigoration of counts and sequences
+//   "knows-structure-is" the same with IS only (never reinvigorating)
 //   "ba-pomcp"           TabularBayesAgent with the domain's flat (tabular) prior
 //   "pomcp"              KnownModelAgent: POMCP on the true model (a reference; learns nothing)
 //
@@ -103,6 +105,9 @@ struct AgentOptions {
   /// What simulations do with the counts (Bayes-adaptive agents; see fba_pomcp.hpp). BA-POMCP
   /// supports incremental and frozen.
   FbaCounts counts = FbaCounts::incremental;
+  /// Keep a ReinvigorationRecord of every reinvigoration until Agent::take_reinvigorations
+  /// (off: nothing accumulates in an agent nobody asks).
+  bool record_reinvigorations = false;
 };
 
 /// Throws fbrl::InvalidArgument on particles == 0, a negative horizon or a NaN threshold (the
@@ -141,6 +146,7 @@ class FactoredBayesAgent final : public Agent {
                bn::Rng& rng) override;
   void end_episode(bn::Rng& rng) override;
   [[nodiscard]] AgentStats stats() const override { return stats_; }
+  void take_reinvigorations(std::vector<ReinvigorationRecord>& out) override;
 
   /// Builds the prior belief now (otherwise the first call does it).
   void initialize(bn::Rng& rng);
@@ -161,6 +167,7 @@ class FactoredBayesAgent final : public Agent {
   std::vector<int> observation_;
   SearchResult last_;
   AgentStats stats_;
+  std::vector<ReinvigorationRecord> reinvigorations_;  // not yet taken
   int step_ = 0;
   bool initialized_ = false;
 };
@@ -593,9 +600,18 @@ template <class Domain>
   return make_factored_bayes_agent(domain, StructureKnowledge::structure_prior, false, options);
 }
 
-/// "knows-structure": the true structure, the same prior counts, importance sampling.
+/// "knows-structure": FBA-POMCP whose structure prior is the true structure (the same prior
+/// counts): importance sampling and reinvigoration of the counts and sequences (the graph cannot
+/// move). The paper's agent.
 template <class Domain>
 [[nodiscard]] std::unique_ptr<FactoredBayesAgent> make_knows_structure_agent(
+    const Domain& domain, const AgentOptions& options) {
+  return make_factored_bayes_agent(domain, StructureKnowledge::true_structure, true, options);
+}
+
+/// "knows-structure-is": the same with importance sampling only (never reinvigorating).
+template <class Domain>
+[[nodiscard]] std::unique_ptr<FactoredBayesAgent> make_knows_structure_is_agent(
     const Domain& domain, const AgentOptions& options) {
   return make_factored_bayes_agent(domain, StructureKnowledge::true_structure, false, options);
 }
@@ -680,7 +696,7 @@ make_flat_ba_pomcp_agent(std::shared_ptr<const Flat> flat, const TabularPrior& p
 }
 
 /// The names make_agent_by_name accepts: "fba-pomcp", "no-reinvigoration", "knows-structure",
-/// "ba-pomcp", "pomcp".
+/// "knows-structure-is", "ba-pomcp", "pomcp".
 [[nodiscard]] std::span<const std::string_view> agent_names() noexcept;
 
 /// The agent called `name` on `domain`. `make_tabular_prior(domain)` is called only for
@@ -693,11 +709,12 @@ template <class Domain, class MakeTabularPrior>
   if (name == "fba-pomcp") return make_fba_pomcp_agent(domain, options);
   if (name == "no-reinvigoration") return make_no_reinvigoration_agent(domain, options);
   if (name == "knows-structure") return make_knows_structure_agent(domain, options);
+  if (name == "knows-structure-is") return make_knows_structure_is_agent(domain, options);
   if (name == "ba-pomcp") return make_ba_pomcp_agent(domain, make_tabular_prior(domain), options);
   if (name == "pomcp") return make_known_model_agent(domain, options);
   throw InvalidArgument("unknown agent '" + std::string(name) +
-                        "' (known: fba-pomcp, no-reinvigoration, knows-structure, ba-pomcp, "
-                        "pomcp)");
+                        "' (known: fba-pomcp, no-reinvigoration, knows-structure, "
+                        "knows-structure-is, ba-pomcp, pomcp)");
 }
 
 }  // namespace fbrl::planning
