@@ -9,8 +9,10 @@
 #include <limits>
 #include <vector>
 
+#include "exact_posterior.hpp"
 #include "fbrl/bn/error.hpp"
 #include "fbrl/bn/random.hpp"
+#include "fbrl/inference/reinvigoration.hpp"
 #include "fbrl_test.hpp"
 
 namespace fbrl::inference {
@@ -117,6 +119,97 @@ TEST(McmcDiagnostics, ChainsInDifferentPlaces) {
   const auto x = ar1(4, 500, 0.0, 2.0, 11);
   EXPECT_GT(*split_rhat(x, 4), 1.2);
   EXPECT_LT(*effective_sample_size(x, 4), 1000.0);
+}
+
+// ---- The Reinvigorator's record ---------------------------------------------------------
+
+// The tiny model of exact_posterior.hpp has three learned nodes with candidate parents: f1' of
+// action 0 (candidate f0), o of action 0 (f0', f1') and o of action 1 (f0').
+TEST(ReinvigorationDiagnostics, SharesTracesAndNoEffectOnTheDraws) {
+  const auto model = std::make_shared<const BayesAdaptiveModel>(fbrl::testing::tiny_spec());
+  const History h = fbrl::testing::tiny_history();
+  bn::Rng rng(fbrl::testing::seed(61));
+  const auto current = model->sample_prior_particles(20, PriorGraphs::sample, rng);
+  ReinvigorationOptions options;
+  options.chains = 3;
+  options.num_particles = 40;  // 14, 13, 13 particles: 7 recorded iterations of 2 draws each
+  options.burn_in = 5;
+  options.draws_per_iteration = 2;
+  bn::Rng r1(9), r2(9);
+  const auto a = reinvigorate(*model, h, current, {}, options, r1);
+  options.diagnostics = false;
+  const auto b = reinvigorate(*model, h, current, {}, options, r2);
+  ASSERT_EQ(a.status, ReinvigorationStatus::ok);
+  // Recording changes no draw.
+  EXPECT_EQ(r1, r2);
+  ASSERT_EQ(a.particles.size(), b.particles.size());
+  for (std::size_t i = 0; i < a.particles.size(); ++i) {
+    for (int act = 0; act < 2; ++act) {
+      EXPECT_EQ(a.particles[i].graph(act), b.particles[i].graph(act));
+    }
+  }
+  EXPECT_TRUE(b.diagnostics.nodes.empty());
+  EXPECT_FALSE(b.diagnostics.rhat_log_likelihood.has_value());
+
+  const ReinvigorationDiagnostics& d = a.diagnostics;
+  EXPECT_EQ(d.chains, 3);
+  EXPECT_EQ(d.recorded_iterations, 7);
+  EXPECT_EQ(d.history_episodes, 2);
+  EXPECT_EQ(d.history_steps, 5);
+  ASSERT_TRUE(d.rhat_log_likelihood.has_value());
+  EXPECT_GE(*d.rhat_log_likelihood, 0.0);
+  ASSERT_TRUE(d.ess_log_likelihood.has_value());
+  EXPECT_GT(*d.ess_log_likelihood, 0.0);
+  ASSERT_EQ(d.nodes.size(), 3u);
+  EXPECT_EQ(d.nodes[0].name, "f1'");
+  EXPECT_EQ(d.nodes[1].name, "o0");
+  EXPECT_EQ(d.nodes[1].candidate_names, (std::vector<std::string>{"f0'", "f1'"}));
+  EXPECT_EQ(d.nodes[2].action, 1);
+  for (const NodeDiagnostics& node : d.nodes) {
+    ASSERT_EQ(node.edge_share.size(), node.candidates.size());
+    for (std::size_t k = 0; k < node.candidates.size(); ++k) {
+      double with = 0.0;
+      for (const auto& x : a.particles) {
+        with += x.graph(node.action).has_edge(node.candidates[k], node.output) ? 1.0 : 0.0;
+      }
+      EXPECT_DOUBLE_EQ(node.edge_share[k], with / static_cast<double>(a.particles.size()));
+    }
+    double total = 0.0;
+    for (std::size_t k = 0; k < node.parent_sets.size(); ++k) {
+      total += node.parent_sets[k].share;
+      if (k > 0) EXPECT_LE(node.parent_sets[k].share, node.parent_sets[k - 1].share);
+    }
+    EXPECT_NEAR(total, 1.0, 1e-12);
+    EXPECT_TRUE(node.rhat_parent_set.has_value());
+    EXPECT_TRUE(node.ess_parent_set.has_value());
+  }
+}
+
+// Long chains on the tiny problem, which they mix (its exactness tests): 4 chains x 1000 recorded
+// iterations, 4 graph moves per iteration. At stationarity R-hat^2 - 1 ~ (tau X - 1) / h with
+// h = 500 half-chain draws, X ~ chi2_7 / 7 and the autocorrelation time tau = draws / ESS (the
+// test checks ESS > 400, so tau < 10): R-hat < 1 + 10 * 3 / (2 * 500) = 1.03 unless X > 3, a
+// chi2_7 tail of about 0.004. Chains that had not met would show B/W of order h instead.
+TEST(ReinvigorationDiagnostics, MixedChainsHaveRhatNearOne) {
+  const auto model = std::make_shared<const BayesAdaptiveModel>(fbrl::testing::tiny_spec());
+  const History h = fbrl::testing::tiny_history();
+  bn::Rng rng(fbrl::testing::seed(62));
+  ReinvigorationOptions options;
+  options.chains = 4;
+  options.num_particles = 4000;
+  options.burn_in = 20;
+  options.gibbs.graph_moves_per_iteration = 4;
+  options.draws_per_iteration = 1;
+  options.start = ChainStart::prior_sample;
+  const auto r = reinvigorate(*model, h, {}, {}, options, rng);
+  ASSERT_EQ(r.status, ReinvigorationStatus::ok);
+  EXPECT_EQ(r.diagnostics.recorded_iterations, 1000);
+  EXPECT_GT(*r.diagnostics.ess_log_likelihood, 400.0);
+  EXPECT_LT(*r.diagnostics.rhat_log_likelihood, 1.03);
+  for (const auto& node : r.diagnostics.nodes) {
+    EXPECT_GT(*node.ess_parent_set, 400.0) << node.name;
+    EXPECT_LT(*node.rhat_parent_set, 1.03) << node.name << " ess " << *node.ess_parent_set;
+  }
 }
 
 }  // namespace
