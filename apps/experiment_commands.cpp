@@ -289,6 +289,7 @@ struct PlotCommand {
   std::string out;
   std::int64_t moving_average = 1;
   std::string title;
+  bool diagnostics = false;
 
   void add_to(CLI::App& app) {
     auto* sub =
@@ -301,6 +302,9 @@ struct PlotCommand {
     sub->add_option("--moving-average", moving_average,
                     "average each run over a trailing window of W episodes (default 1: none)");
     sub->add_option("--title", title, "figure title");
+    sub->add_flag("--diagnostics", diagnostics,
+                  "plot the posterior edge probabilities of the learned nodes against the episode "
+                  "(from reinvigorations.jsonl) instead of the learning curves");
     sub->callback([this] { execute(); });
   }
 
@@ -310,6 +314,13 @@ struct PlotCommand {
     options.out = out;
     options.moving_average = moving_average;
     options.title = title;
+    if (diagnostics) {
+      const ex::DiagnosticsOutcome outcome = ex::plot_diagnostics(options);
+      std::printf("%s", outcome.table.c_str());
+      std::fprintf(stderr, "fbrl: wrote %s and %s\n", outcome.png.string().c_str(),
+                   outcome.table_file.string().c_str());
+      return;
+    }
     const ex::PlotOutcome outcome = ex::plot_learning_curves(options);
     std::printf("%s", outcome.table.c_str());
     std::fprintf(stderr, "fbrl: wrote %s and %s\n", outcome.png.string().c_str(),

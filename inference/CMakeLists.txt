@@ -16,6 +16,7 @@ fbrl_add_module(inference
     src/gibbs_chain.cpp
     src/reinvigoration.cpp
     src/mcmc_diagnostics.cpp
+    src/exact_posterior.cpp
   DEPENDS ${_fbrl_inference_deps})
 if(FBRL_WITH_TBB)
   target_compile_definitions(fbrl_inference PUBLIC FBRL_WITH_TBB=1)

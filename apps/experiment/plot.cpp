@@ -23,8 +23,11 @@ namespace {
 
 constexpr const char* kDomainOrder[] = {"collision-avoidance", "gridworld", "factored-tiger",
                                         "tiger"};
-constexpr const char* kAgentOrder[] = {"fba-pomcp", "knows-structure", "no-reinvigoration",
-                                       "ba-pomcp", "pomcp"};
+constexpr const char* kAgentOrder[] = {"fba-pomcp",         "knows-structure", "knows-structure-is",
+                                       "no-reinvigoration", "ba-pomcp",        "pomcp"};
+// Colours of the edges of a diagnostics panel, in turn.
+constexpr const char* kEdgeColours[] = {"#2ca02c", "#1f77b4", "#d62728", "#ff7f0e", "#9467bd",
+                                        "#8c564b", "#e377c2", "#7f7f7f", "#17becf", "#bcbd22"};
 // Colours of agents without a paper colour, in turn.
 constexpr const char* kOtherColours[] = {"#9467bd", "#8c564b", "#e377c2",
                                          "#7f7f7f", "#17becf", "#bcbd22"};
@@ -112,6 +115,39 @@ void run_gnuplot(const fs::path& gnuplot, const fs::path& script) {
                 std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
 }
 
+// Writes `script`, then runs gnuplot on a copy that draws into a temporary file beside `png`,
+// renamed into place once gnuplot has succeeded: never half a PNG at the target name.
+void draw(const fs::path& gnuplot, const std::string& gp, const std::string& output_line,
+          const fs::path& script, const fs::path& png) {
+  write_file_atomically(script, gp);
+  const std::string tag = ".tmp-" + std::to_string(::getpid()) + "-plot";
+  const fs::path tmp_png = png.string() + tag;
+  const fs::path tmp_script = script.string() + tag;
+  std::string drawing = gp;
+  drawing.replace(drawing.find(output_line), output_line.size(),
+                  "set output " + quoted(fs::absolute(tmp_png).string()) + "\n");
+  write_file_atomically(tmp_script, drawing);
+  std::error_code ec;
+  try {
+    run_gnuplot(gnuplot, tmp_script);
+  } catch (...) {
+    fs::remove(tmp_script, ec);
+    fs::remove(tmp_png, ec);
+    throw;
+  }
+  fs::remove(tmp_script, ec);
+  fs::rename(tmp_png, png, ec);
+  if (ec) {
+    fs::remove(tmp_png, ec);
+    throw Error("cannot rename the plot to '" + png.string() + "'");
+  }
+}
+
+void check_png_path(const fs::path& out) {
+  if (out.extension() != ".png")
+    throw InvalidArgument("--out: expected a .png file, got '" + out.string() + "'");
+}
+
 }  // namespace
 
 fs::path find_gnuplot(const std::string& configured) {
@@ -172,8 +208,7 @@ std::string format_table(const std::vector<TableRow>& rows) {
 
 PlotOutcome plot_learning_curves(const PlotOptions& options) {
   if (options.moving_average < 1) throw InvalidArgument("--moving-average must be >= 1");
-  if (options.out.extension() != ".png")
-    throw InvalidArgument("--out: expected a .png file, got '" + options.out.string() + "'");
+  check_png_path(options.out);
   const fs::path gnuplot = find_gnuplot(options.gnuplot);
   // Read everything first.
   std::vector<Curve> curves;
@@ -296,30 +331,197 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
   }
   gp += "unset multiplot\n";
 
-  write_file_atomically(outcome.script, gp);
-  // gnuplot draws into a temporary file beside the PNG (through a copy of the script that says
-  // so), renamed into place once gnuplot has succeeded: never half a PNG at the target name.
-  const std::string tag = ".tmp-" + std::to_string(::getpid()) + "-plot";
-  const fs::path tmp_png = options.out.string() + tag;
-  const fs::path tmp_script = outcome.script.string() + tag;
-  std::string drawing = gp;
-  drawing.replace(drawing.find(output_line), output_line.size(),
-                  "set output " + quoted(fs::absolute(tmp_png).string()) + "\n");
-  write_file_atomically(tmp_script, drawing);
-  std::error_code ec;
-  try {
-    run_gnuplot(gnuplot, tmp_script);
-  } catch (...) {
-    fs::remove(tmp_script, ec);
-    fs::remove(tmp_png, ec);
-    throw;
+  draw(gnuplot, gp, output_line, outcome.script, options.out);
+  write_file_atomically(outcome.table_file, outcome.table);
+  return outcome;
+}
+
+// ---- fbrl plot --diagnostics -------------------------------------------------------------
+
+namespace {
+
+// One panel: a learned node of an experiment, its candidate parents, and per run and episode the
+// share of each candidate edge at the run's last reinvigoration up to that episode.
+struct NodePanel {
+  std::string domain;
+  std::string agent;
+  int action = 0;
+  std::string node;
+  std::vector<std::string> parents;
+  std::int64_t episodes = 0;
+  // per run: per episode (NaN before the first record): per parent
+  std::map<std::int64_t, std::vector<std::vector<double>>> runs;
+};
+
+}  // namespace
+
+DiagnosticsOutcome plot_diagnostics(const PlotOptions& options) {
+  check_png_path(options.out);
+  const fs::path gnuplot = find_gnuplot(options.gnuplot);
+  std::vector<NodePanel> panels;
+  std::set<std::pair<std::string, std::string>> seen;
+  for (const auto& dir : find_experiment_folders(options.inputs)) {
+    const StoredConfig config = read_config(dir);
+    const Params& p = config.params;
+    LoadedRuns loaded = load_runs(dir, p);
+    if (!loaded.problems.empty()) throw InvalidArgument(loaded.problems.front());
+    if (!seen.emplace(p.domain, p.agent).second)
+      throw InvalidArgument("two results for " + p.domain + " / " + p.agent +
+                            " (merge shards with `fbrl merge` first)");
+    std::map<std::pair<int, std::string>, std::size_t> index;  // (action, node) -> panel
+    for (const auto& [run, result] : loaded.runs) {
+      const std::string& text = result.reinvigorations;
+      std::size_t pos = 0;
+      int line_no = 0;
+      while (pos < text.size()) {
+        const auto end = text.find('\n', pos);
+        const std::string line = text.substr(pos, end == std::string::npos ? end : end - pos);
+        pos = end == std::string::npos ? text.size() : end + 1;
+        ++line_no;
+        const auto j = nlohmann::json::parse(line, nullptr, false);
+        const std::string where = run_reinvigorations_file(dir, run).string();
+        if (j.is_discarded() || !j.is_object() || !j.contains("episode") ||
+            !j["episode"].is_number_integer() || !j.contains("nodes") || !j["nodes"].is_array())
+          throw ParseError(where, line_no, "not a reinvigoration record");
+        const auto episode = j["episode"].get<std::int64_t>();
+        if (episode < 0 || episode >= p.episodes)
+          throw ParseError(where, line_no, "episode outside the experiment");
+        for (const auto& node : j["nodes"]) {
+          if (!node.is_object() || !node.contains("action") || !node.contains("node") ||
+              !node.contains("candidates") || !node.contains("edge_probability") ||
+              !node["candidates"].is_array() || !node["edge_probability"].is_array() ||
+              node["candidates"].size() != node["edge_probability"].size())
+            throw ParseError(where, line_no, "a node without its candidates and edges");
+          const auto key =
+              std::make_pair(node["action"].get<int>(), node["node"].get<std::string>());
+          auto [it, fresh] = index.emplace(key, panels.size());
+          if (fresh) {
+            NodePanel panel;
+            panel.domain = p.domain;
+            panel.agent = p.agent;
+            panel.action = key.first;
+            panel.node = key.second;
+            panel.parents = node["candidates"].get<std::vector<std::string>>();
+            panel.episodes = p.episodes;
+            panels.push_back(std::move(panel));
+          }
+          NodePanel& panel = panels[it->second];
+          if (node["candidates"].get<std::vector<std::string>>() != panel.parents)
+            throw ParseError(where, line_no, "the candidates of " + panel.node + " changed");
+          auto& series = panel.runs[run];
+          if (series.empty())
+            series.assign(static_cast<std::size_t>(p.episodes),
+                          std::vector<double>(panel.parents.size(), std::nan("")));
+          const auto shares = node["edge_probability"].get<std::vector<double>>();
+          for (std::int64_t e = episode; e < p.episodes; ++e)  // carried forward
+            series[static_cast<std::size_t>(e)] = shares;
+        }
+      }
+    }
   }
-  fs::remove(tmp_script, ec);
-  fs::rename(tmp_png, options.out, ec);
-  if (ec) {
-    fs::remove(tmp_png, ec);
-    throw Error("cannot rename the plot to '" + options.out.string() + "'");
+  if (panels.empty())
+    throw InvalidArgument(
+        "nothing to plot: no reinvigoration with learned nodes recorded (reinvigorations.jsonl)");
+  std::sort(panels.begin(), panels.end(), [](const NodePanel& a, const NodePanel& b) {
+    if (a.domain != b.domain) return ordered_before(kDomainOrder, a.domain, b.domain);
+    if (a.agent != b.agent) return ordered_before(kAgentOrder, a.agent, b.agent);
+    if (a.action != b.action) return a.action < b.action;
+    return a.node < b.node;
+  });
+  const fs::path folder =
+      options.out.parent_path().empty() ? fs::path(".") : options.out.parent_path();
+  check_writable_folder(folder);
+
+  DiagnosticsOutcome outcome;
+  outcome.png = options.out;
+  outcome.table_file = fs::path(options.out).replace_extension(".txt");
+  outcome.script = fs::path(options.out).replace_extension(".gp");
+  outcome.table =
+      "Share of particles holding each candidate edge after each run's last reinvigoration\n"
+      "(mean over runs; ± half-width of the 95% Student t interval; runs > 1/2: runs where "
+      "most particles hold it)\n\n"
+      "| domain | agent | action | node | parent | runs | share | runs > 1/2 |\n"
+      "|---|---|---:|---|---|---:|---:|---:|\n";
+  for (const auto& panel : panels) {
+    for (std::size_t k = 0; k < panel.parents.size(); ++k) {
+      EdgeRow row;
+      row.domain = panel.domain;
+      row.agent = panel.agent;
+      row.action = panel.action;
+      row.node = panel.node;
+      row.parent = panel.parents[k];
+      std::vector<double> last;
+      for (const auto& [run, series] : panel.runs) {
+        const double x = series.back()[k];
+        last.push_back(x);
+        row.runs_above_half += x > 0.5 ? 1 : 0;
+      }
+      row.last = t_interval(last);
+      char buf[512];
+      std::snprintf(buf, sizeof buf, "| %s | %s | %d | %s | %s | %lld | %s | %lld |\n",
+                    row.domain.c_str(), row.agent.c_str(), row.action, row.node.c_str(),
+                    row.parent.c_str(), static_cast<long long>(row.last.n),
+                    interval_text(row.last).c_str(), static_cast<long long>(row.runs_above_half));
+      outcome.table += buf;
+      outcome.rows.push_back(std::move(row));
+    }
   }
+
+  const auto n_panels = static_cast<std::int64_t>(panels.size());
+  const std::int64_t cols = std::min<std::int64_t>(n_panels, 3);
+  const std::int64_t rows = (n_panels + cols - 1) / cols;
+  std::string gp =
+      "# Posterior edge probabilities written by `fbrl plot --diagnostics`; redraw "
+      "with: gnuplot " +
+      outcome.script.filename().string() + "\n";
+  gp += "set terminal pngcairo size " + std::to_string(520 * cols) + "," +
+        std::to_string(440 * rows + (options.title.empty() ? 0 : 30)) +
+        " enhanced font 'Sans,10'\n";
+  const std::string output_line = "set output " + quoted(fs::absolute(options.out).string()) + "\n";
+  gp += output_line;
+  gp += "set datafile missing '?'\n";
+  std::vector<double> values;
+  for (std::size_t k = 0; k < panels.size(); ++k) {
+    const auto& panel = panels[k];
+    for (std::size_t q = 0; q < panel.parents.size(); ++q) {
+      gp += "$edge" + std::to_string(k) + "_" + std::to_string(q) + " << EOD\n";
+      for (std::int64_t e = 0; e < panel.episodes; ++e) {
+        values.clear();
+        for (const auto& [run, series] : panel.runs) {
+          const double x = series[static_cast<std::size_t>(e)][q];
+          if (!std::isnan(x)) values.push_back(x);
+        }
+        const Interval ci = t_interval(values);
+        gp += std::to_string(e) + " " + data_text(ci.mean) + " " + data_text(ci.low) + " " +
+              data_text(ci.high) + "\n";
+      }
+      gp += "EOD\n";
+    }
+  }
+  gp += "set multiplot layout " + std::to_string(rows) + "," + std::to_string(cols);
+  if (!options.title.empty()) gp += " title " + quoted(options.title);
+  gp += "\nset grid\nset key top right opaque\nset xlabel 'episode'\n";
+  gp += "set ylabel 'share of particles with the edge'\nset yrange [0:1]\n";
+  for (std::size_t k = 0; k < panels.size(); ++k) {
+    const auto& panel = panels[k];
+    gp += "set title " +
+          quoted(domain_label(panel.domain) + ", " + agent_label(panel.agent) + ": " + panel.node +
+                 " (action " + std::to_string(panel.action) + ")") +
+          "\n";
+    std::string bands;
+    std::string lines;
+    for (std::size_t q = 0; q < panel.parents.size(); ++q) {
+      const std::string colour = kEdgeColours[q % std::size(kEdgeColours)];
+      const std::string data = "$edge" + std::to_string(k) + "_" + std::to_string(q);
+      bands += (bands.empty() ? "" : ", ") + data + " using 1:3:4 with filledcurves lc rgb '" +
+               colour + "' fs transparent solid 0.15 noborder notitle";
+      lines += (lines.empty() ? "" : ", ") + data + " using 1:2 with lines lc rgb '" + colour +
+               "' lw 2 title " + quoted(panel.parents[q] + " -> " + panel.node);
+    }
+    gp += "plot " + bands + ", " + lines + "\n";
+  }
+  gp += "unset multiplot\n";
+  draw(gnuplot, gp, output_line, outcome.script, options.out);
   write_file_atomically(outcome.table_file, outcome.table);
   return outcome;
 }

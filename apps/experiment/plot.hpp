@@ -64,4 +64,33 @@ struct PlotOutcome {
 /// output folder writable) before anything is written.
 PlotOutcome plot_learning_curves(const PlotOptions& options);
 
+/// One line of the diagnostics table: a candidate edge of a learned node, its share of the
+/// particles after each run's last reinvigoration, over the runs that reinvigorated.
+struct EdgeRow {
+  std::string domain;
+  std::string agent;
+  int action = 0;
+  std::string node;
+  std::string parent;
+  Interval last;  ///< mean and 95% t interval over runs of the last recorded share
+  std::int64_t runs_above_half = 0;  ///< runs whose last share is > 1/2
+};
+
+struct DiagnosticsOutcome {
+  std::vector<EdgeRow> rows;
+  std::string table;
+  fs::path png;
+  fs::path table_file;
+  fs::path script;
+};
+
+/// `fbrl plot --diagnostics`: from each experiment's reinvigorations.jsonl records, the posterior
+/// edge probability (the share of particles holding the edge) of every candidate edge of every
+/// learned node against the episode, averaged over runs with 95% t bands: one panel per
+/// (experiment, action, node), one curve per candidate parent. A run's value at episode e is the
+/// share at its last reinvigoration up to e (none before its first). Table: the last share per
+/// run, over runs. moving_average is not used. Checked like plot_learning_curves; throws
+/// fbrl::InvalidArgument when no experiment recorded a reinvigoration with learned nodes.
+DiagnosticsOutcome plot_diagnostics(const PlotOptions& options);
+
 }  // namespace fbrl::apps::experiment

@@ -141,8 +141,8 @@ TEST(ExperimentRegistry, TestModelsAndUnavailableNames) {
   expect_invalid([&] { (void)make_agent("fba-pomcp", "coin", p); }, "does not support");
   // Every paper agent runs on every paper domain (tiny settings: this checks the wiring only).
   for (const char* domain : {"tiger", "factored-tiger", "collision-avoidance", "gridworld"}) {
-    for (const char* agent :
-         {"pomcp", "fba-pomcp", "knows-structure", "no-reinvigoration", "ba-pomcp"}) {
+    for (const char* agent : {"pomcp", "fba-pomcp", "knows-structure", "knows-structure-is",
+                              "no-reinvigoration", "ba-pomcp"}) {
       const Params q = resolve_params(domain, agent,
                                       {{"episodes", "1"},
                                        {"horizon", "4"},
@@ -606,6 +606,106 @@ TEST(ExperimentPlot, LearningCurvesAndTable) {
   EXPECT_TRUE(fs::exists(tmp / "fig" / "curves.gp"));
   options.out = tmp / "fig" / "curves.svg";
   expect_invalid([&] { (void)plot_learning_curves(options); }, ".png");
+}
+
+// A tiny Factored Tiger experiment that reinvigorates often (threshold -1): one record line per
+// reinvigoration, in the run files and the folder's file, kept by a resume, and plotted.
+TEST(ExperimentDiagnostics, ReinvigorationRecordsResumeAndPlot) {
+  TempDir tmp;
+  const Params p = resolve_params("factored-tiger", "fba-pomcp",
+                                  {{"runs", "2"},
+                                   {"episodes", "4"},
+                                   {"horizon", "6"},
+                                   {"particles", "8"},
+                                   {"simulations", "8"},
+                                   {"threshold", "-1"},
+                                   {"mcmc_chains", "2"},
+                                   {"seed", "5"}});
+  const fs::path out = tmp / "ft";
+  (void)run_experiments({spec_of(p, out)}, quiet(2));
+  const std::string text = slurp(out / "reinvigorations.jsonl");
+  EXPECT_EQ(text,
+            slurp(run_reinvigorations_file(out, 0)) + slurp(run_reinvigorations_file(out, 1)));
+  std::int64_t successful = 0;
+  {
+    std::istringstream episodes(slurp(out / "episodes.jsonl"));
+    std::string line;
+    while (std::getline(episodes, line))
+      successful += nlohmann::json::parse(line)["reinvigorations"].get<std::int64_t>();
+  }
+  ASSERT_GT(successful, 0);
+  std::istringstream lines(text);
+  std::string line;
+  std::int64_t ok = 0, previous_run = 0;
+  while (std::getline(lines, line)) {
+    const auto j = nlohmann::json::parse(line);
+    for (const char* key : {"run",
+                            "episode",
+                            "step",
+                            "agent",
+                            "status",
+                            "history_episodes",
+                            "history_steps",
+                            "chains",
+                            "warm_chains",
+                            "resampled_chains",
+                            "iterations",
+                            "recorded_iterations",
+                            "episodes_drawn",
+                            "ffbs_failures",
+                            "graph_proposed",
+                            "graph_accepted",
+                            "graph_acceptance",
+                            "symmetry_proposed",
+                            "symmetry_accepted",
+                            "symmetry_acceptance",
+                            "mean_log_likelihood",
+                            "rhat_log_likelihood",
+                            "ess_log_likelihood",
+                            "nodes"})
+      EXPECT_TRUE(j.contains(key)) << key;
+    EXPECT_GE(j["run"].get<std::int64_t>(), previous_run);  // by run
+    previous_run = j["run"].get<std::int64_t>();
+    EXPECT_LT(j["episode"].get<std::int64_t>(), 4);
+    EXPECT_GE(j["step"].get<int>(), 1);
+    EXPECT_EQ(j["history_episodes"].get<std::int64_t>(), j["episode"].get<std::int64_t>() + 1);
+    if (j["status"] != "impossible") ++ok;
+    ASSERT_EQ(j["nodes"].size(), 1u);  // hear under listen, the only learned node
+    const auto& node = j["nodes"][0];
+    EXPECT_EQ(node["candidates"].size(), 8u);  // the tiger and 7 features
+    double total = 0.0;
+    for (const auto& set : node["parent_sets"]) total += set["share"].get<double>();
+    EXPECT_NEAR(total, 1.0, 1e-9);
+  }
+  EXPECT_EQ(ok, successful);
+  // A resume after losing a run plays it again: the same records.
+  fs::remove(run_file(out, 1));
+  fs::remove(run_reinvigorations_file(out, 1));
+  ExecutionOptions resume = quiet(2);
+  resume.resume = true;
+  (void)run_experiments({spec_of(p, out)}, resume);
+  EXPECT_EQ(slurp(out / "reinvigorations.jsonl"), text);
+
+  if (!have_gnuplot()) GTEST_SKIP() << "gnuplot is not installed";
+  PlotOptions options;
+  options.inputs = {out};
+  options.out = tmp / "fig" / "edges.png";
+  const DiagnosticsOutcome plotted = plot_diagnostics(options);
+  EXPECT_TRUE(is_png(tmp / "fig" / "edges.png"));
+  ASSERT_EQ(plotted.rows.size(), 8u);
+  EXPECT_EQ(plotted.rows[0].last.n, 2);  // both runs reinvigorated
+  double share = 0.0;
+  for (const auto& row : plotted.rows) {
+    EXPECT_GE(row.last.mean, 0.0);
+    EXPECT_LE(row.last.mean, 1.0);
+    share += row.last.mean;
+  }
+  EXPECT_GT(share, 0.0);
+  EXPECT_EQ(slurp(tmp / "fig" / "edges.txt"), plotted.table);
+  // Experiments without records are refused.
+  (void)run_experiments({spec_of(coin(1, 2), tmp / "coin")}, quiet());
+  options.inputs = {tmp / "coin"};
+  expect_invalid([&] { (void)plot_diagnostics(options); }, "no reinvigoration");
 }
 
 TEST(ExperimentReproduce, SelftestWholeAndShardedAgree) {

@@ -11,4 +11,5 @@ fbrl_add_test(fbrl_inference_tests
     reinvigoration_test.cpp
     gibbs_chain_test.cpp
     mcmc_diagnostics_test.cpp
+    exact_parent_posterior_test.cpp
   DEPENDS fbrl::inference)
