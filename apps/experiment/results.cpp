@@ -155,10 +155,13 @@ std::string reinvigoration_line(const Params& params, std::int64_t run, std::int
       nlohmann::ordered_json names = nlohmann::ordered_json::array();
       for (int p : s.parents) {
         const auto it = std::find(n.candidates.begin(), n.candidates.end(), p);
-        names.push_back(
-            it == n.candidates.end()
-                ? "#" + std::to_string(p)  // a required parent
-                : n.candidate_names[static_cast<std::size_t>(it - n.candidates.begin())]);
+        if (it == n.candidates.end()) {  // a required parent: its node id
+          std::string id(1, '#');
+          id += std::to_string(p);
+          names.push_back(std::move(id));
+        } else {
+          names.push_back(n.candidate_names[static_cast<std::size_t>(it - n.candidates.begin())]);
+        }
       }
       sets.push_back({{"parents", std::move(names)}, {"share", s.share}});
     }

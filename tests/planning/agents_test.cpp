@@ -129,7 +129,7 @@ TEST(Agents, EveryAgentRunsEpisodesOfEveryDomain) {
       const AgentStats s = agent->stats();
       EXPECT_GE(s.reinvigorations, 0);
       EXPECT_GE(s.belief_failures, 0);
-      if (name != "fba-pomcp") {
+      if (name != "fba-pomcp" && name != "knows-structure") {  // the two that reinvigorate
         EXPECT_EQ(s.reinvigorations, 0);
       }
     }
@@ -311,6 +311,50 @@ TEST(Agents, BaPomcpBeliefLearnsTheListeningAccuracy) {
   EXPECT_NEAR(accuracy(), 0.6, 1e-12);
   listen_episodes(*agent, d, 25, 12, rng);
   EXPECT_NEAR(accuracy(), 0.85, 0.06);
+}
+
+// knows-structure reinvigorates (counts and sequences) and its graphs stay the true ones;
+// knows-structure-is never reinvigorates. A threshold of -1 triggers often: each listen's
+// likelihood is at most 0.85 here, so the log-likelihood falls below -1 within a few listens.
+TEST(Agents, KnowsStructureReinvigoratesWithTheTrueGraphAndRecordsWhenAsked) {
+  bn::Rng rng(::fbrl::testing::seed(912));
+  const auto d = domains::make_factored_tiger({.k = 2});
+  AgentOptions o;
+  o.particles = 20;
+  o.threshold = -1.0;
+  o.record_reinvigorations = true;
+  auto agent = make_knows_structure_agent(d, o);
+  listen_episodes(*agent, d, 3, 6, rng);
+  EXPECT_GT(agent->stats().reinvigorations, 0);
+  for (const auto& p : agent->belief().filter().particles()) {
+    for (int a = 0; a < d.num_actions; ++a) EXPECT_EQ(p.graph(a), d.true_structure[a]);
+  }
+  std::vector<ReinvigorationRecord> records;
+  agent->take_reinvigorations(records);
+  ASSERT_FALSE(records.empty());
+  std::int64_t ok = 0;
+  for (const auto& r : records) {
+    EXPECT_GE(r.step, 1);
+    EXPECT_LE(r.step, 6);
+    EXPECT_TRUE(r.result.particles.empty());
+    EXPECT_TRUE(r.result.diagnostics.nodes.empty());  // the true structure: no node can move
+    ok += r.result.status != inference::ReinvigorationStatus::impossible ? 1 : 0;
+  }
+  EXPECT_EQ(ok, agent->stats().reinvigorations);
+  records.clear();
+  agent->take_reinvigorations(records);  // taken: none left
+  EXPECT_TRUE(records.empty());
+
+  auto is_only = make_agent_by_name("knows-structure-is", d, o, tabular_prior);
+  listen_episodes(*is_only, d, 3, 6, rng);
+  EXPECT_EQ(is_only->stats().reinvigorations, 0);
+  // Without record_reinvigorations nothing accumulates.
+  o.record_reinvigorations = false;
+  auto quiet = make_knows_structure_agent(d, o);
+  listen_episodes(*quiet, d, 3, 6, rng);
+  EXPECT_GT(quiet->stats().reinvigorations, 0);
+  quiet->take_reinvigorations(records);
+  EXPECT_TRUE(records.empty());
 }
 
 TEST(Agents, EndEpisodeResetsTheStateAndKeepsTheModel) {
