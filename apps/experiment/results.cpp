@@ -84,7 +84,13 @@ fs::path run_reinvigorations_file(const fs::path& dir, std::int64_t run) {
 }
 
 void write_run_files(const fs::path& dir, const Params& params, const RunResult& run) {
-  write_file_atomically(run_reinvigorations_file(dir, run.run), run.reinvigorations, true);
+  const fs::path records = run_reinvigorations_file(dir, run.run);
+  if (!run.reinvigorations.empty()) {
+    write_file_atomically(records, run.reinvigorations, true);
+  } else {
+    std::error_code ec;
+    fs::remove(records, ec);  // none: no file (a run replays its records exactly anyway)
+  }
   write_file_atomically(run_file(dir, run.run), run_to_jsonl(params, run), true);
 }
 
@@ -315,7 +321,12 @@ void write_aggregates(const fs::path& dir, const Params& params, const RunMap& r
   write_file_atomically(dir / "episodes.jsonl", episodes_jsonl(params, runs));
   std::string reinvigorations;
   for (const auto& [index, run] : runs) reinvigorations += run.reinvigorations;
-  write_file_atomically(dir / "reinvigorations.jsonl", reinvigorations);
+  if (!reinvigorations.empty()) {
+    write_file_atomically(dir / "reinvigorations.jsonl", reinvigorations);
+  } else {
+    std::error_code ec;
+    fs::remove(dir / "reinvigorations.jsonl", ec);  // agents that never reinvigorate: no file
+  }
   write_file_atomically(dir / "summary.csv", summary_csv(params, runs));
 }
 

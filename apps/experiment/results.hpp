@@ -5,9 +5,10 @@
 //   runs/run-<i>.jsonl   one file per finished run (i zero-padded to 6 digits): its episode lines
 //   runs/run-<i>.reinvigorations.jsonl
 //                        the run's reinvigoration lines (reinvigoration_line), written just before
-//                        its run file; empty for agents that never reinvigorate
+//                        its run file; absent when the run did not reinvigorate
 //   episodes.jsonl       every finished run's lines, by run then episode
-//   reinvigorations.jsonl every finished run's reinvigoration lines, by run then time
+//   reinvigorations.jsonl every finished run's reinvigoration lines, by run then time (absent
+//                        when there are none)
 //   summary.csv          per episode index: runs, mean return, standard error, 95% t interval,
 //                        mean steps, mean reinvigorations
 //
@@ -77,8 +78,8 @@ struct Shard {
 [[nodiscard]] fs::path run_file(const fs::path& dir, std::int64_t run);
 /// runs/run-<i>.reinvigorations.jsonl.
 [[nodiscard]] fs::path run_reinvigorations_file(const fs::path& dir, std::int64_t run);
-/// Writes a run's reinvigoration file, then its run file (both atomically and durably), so a
-/// run file on disk always has its reinvigorations next to it.
+/// Writes a run's reinvigoration file (none when it has no records), then its run file (both
+/// atomically and durably), so a run file on disk always has its reinvigorations next to it.
 void write_run_files(const fs::path& dir, const Params& params, const RunResult& run);
 
 /// One JSON line (with its newline) describing a reinvigoration at real step `step` of episode
