@@ -17,6 +17,8 @@ fbrl_add_module(inference
     src/symmetry.cpp
     src/original_sampler.cpp
     src/reinvigoration.cpp
+    src/mcmc_diagnostics.cpp
+    src/exact_posterior.cpp
   DEPENDS ${_fbrl_inference_deps})
 if(FBRL_WITH_TBB)
   target_compile_definitions(fbrl_inference PUBLIC FBRL_WITH_TBB=1)
