@@ -75,7 +75,6 @@ ReinvigorationResult reinvigorate_original(const BayesAdaptiveModel& model, cons
   result.episodes_drawn = chain.episodes_drawn();
   result.ffbs_failures = chain.ffbs_failures();
   result.mean_log_likelihood = ll_sum / static_cast<double>(result.particles.size());
-  model.prepare_storage(result.particles);
   return result;
 }
 
