@@ -177,7 +177,9 @@ TEST(ReinvigorationDiagnostics, SharesTracesAndNoEffectOnTheDraws) {
     double total = 0.0;
     for (std::size_t k = 0; k < node.parent_sets.size(); ++k) {
       total += node.parent_sets[k].share;
-      if (k > 0) EXPECT_LE(node.parent_sets[k].share, node.parent_sets[k - 1].share);
+      if (k > 0) {
+        EXPECT_LE(node.parent_sets[k].share, node.parent_sets[k - 1].share);
+      }
     }
     EXPECT_NEAR(total, 1.0, 1e-12);
     EXPECT_TRUE(node.rhat_parent_set.has_value());
