@@ -266,8 +266,9 @@ ExactParentPosterior exact_parent_posterior(const BayesAdaptiveModel& model, con
   for (const auto& s : out.sets) total = log_add(total, s.log_weight);
   if (!(total > kLogZero)) refuse("the history has probability zero under every parent set");
   for (auto& s : out.sets) s.probability = std::exp(s.log_weight - total);
-  std::stable_sort(out.sets.begin(), out.sets.end(),
-                   [](const auto& a, const auto& b) { return a.probability > b.probability; });
+  std::sort(out.sets.begin(), out.sets.end(), [](const auto& a, const auto& b) {
+    return a.probability != b.probability ? a.probability > b.probability : a.parents < b.parents;
+  });
   return out;
 }
 

@@ -133,8 +133,10 @@ void Reinvigorator::fill_diagnostics(const BayesAdaptiveModel& model, const Hist
     if (num_particles > 0) {
       for (double& e : node.edge_share) e /= num_particles;
     }
-    std::stable_sort(sets.begin(), sets.end(),
-                     [](const auto& a, const auto& b) { return a.second > b.second; });
+    // Most common first, ties by parent set (std::sort: a total order, so deterministic).
+    std::sort(sets.begin(), sets.end(), [](const auto& a, const auto& b) {
+      return a.second != b.second ? a.second > b.second : a.first < b.first;
+    });
     for (auto& [parents, count] : sets) {
       node.parent_sets.push_back(ParentSetShare{std::move(parents), count / num_particles});
     }
