@@ -429,8 +429,12 @@ TEST(ExpectedCptVariant, IsMeasurablyBiasedWhereTheDirichletDrawIsNot) {
   const int chains = 8, samples = 3000;
   const auto exact_chain =
       run_chains(model, h, exact, {}, chains, 20, samples, fbrl::testing::seed(43), init);
-  const auto paper = run_chains(model, h, exact, {.parameters = ParameterUpdate::expected_counts},
-                                chains, 20, samples, fbrl::testing::seed(44), init);
+  // The paper's chain has no symmetry moves (the flip of s is a symmetry of this model: with
+  // the moves, the chain's stationary law is neither the posterior nor the value below).
+  const auto paper = run_chains(
+      model, h, exact,
+      {.parameters = ParameterUpdate::expected_counts, .symmetry_moves_per_iteration = 0}, chains,
+      20, samples, fbrl::testing::seed(44), init);
   const double sd_exact = std::sqrt(exact_chain.variance[0]);
   const double sd_paper = std::sqrt(paper.variance[0]);
   // The Dirichlet-draw chain is within 5 sd of the truth ...
