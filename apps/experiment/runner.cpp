@@ -194,11 +194,17 @@ class FolderLock {
     while (::flock(fd_, (shared ? LOCK_SH : LOCK_EX) | LOCK_NB) != 0) {
       if (errno == EINTR) continue;
       const int why = errno;
+      // The holder writes its pid right after taking the lock: a process refused in between
+      // finds the file empty (or, on a first run, not yet written) and waits for it briefly.
       std::string holder;
-      char buf[32] = {};
-      const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
-      if (n > 0) holder = std::string(buf, static_cast<std::size_t>(n));
-      while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' ')) holder.pop_back();
+      for (int attempt = 0; attempt < 200 && holder.empty(); ++attempt) {
+        if (attempt > 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        char buf[32] = {};
+        const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+        holder = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : std::string();
+        while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' '))
+          holder.pop_back();
+      }
       ::close(fd_);
       fd_ = -1;
       if (why != EWOULDBLOCK)
@@ -209,8 +215,13 @@ class FolderLock {
                             "): wait for it to finish, or stop it first");
     }
     if (!shared) {
-      const std::string pid = std::to_string(::getpid()) + "\n";
-      if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) {
+      // One fixed-width write replaces the previous holder's pid whole: a reader never sees
+      // an empty file or a mix of two pids once a first holder has written.
+      std::string pid = std::to_string(::getpid());
+      pid.resize(20, ' ');
+      pid += '\n';
+      if (::pwrite(fd_, pid.data(), pid.size(), 0) < 0 ||
+          ::ftruncate(fd_, static_cast<off_t>(pid.size())) != 0) {
         // The lock holds without the pid; only the message of a refused process is poorer.
       }
     }
