@@ -1,7 +1,8 @@
 """The agents of ``fbrl run``, driven one call at a time from Python.
 
 ``make(name, domain, seed=..., **params)`` builds the agent ``name`` (``fba-pomcp``,
-``no-reinvigoration``, ``knows-structure``, ``ba-pomcp``, ``pomcp``, and the test agent
+``no-reinvigoration``, ``knows-structure``, ``knows-structure-is``, ``ba-pomcp``, ``pomcp``, and
+the test agent
 ``random``) for ``domain`` (an :class:`fbrl.domains.Domain`) with the belief, reinvigoration and
 planner parameters of ``fbrl run`` (``particles=100``, ``simulations=1000``, ...). ``seed`` seeds
 the agent's engine, which every call then uses.
