@@ -3,8 +3,8 @@
 ``make(name, domain, seed=..., **params)`` builds the agent ``name`` (``fba-pomcp``,
 ``no-reinvigoration``, ``knows-structure``, ``knows-structure-is``, ``ba-pomcp``, ``pomcp``, and
 the test agent ``random``) for ``domain`` (an :class:`fbrl.domains.Domain`) with the belief,
-reinvigoration and planner parameters of ``fbrl run`` (``particles=100``, ``simulations=1000``, ...). ``seed`` seeds
-the agent's engine, which every call then uses.
+reinvigoration and planner parameters of ``fbrl run`` (``particles=100``, ``simulations=1000``,
+...). ``seed`` seeds the agent's engine, which every call then uses.
 
 A loop that repeats the runner reproduces its returns bit for bit (see :func:`run_episode` and
 :func:`fbrl.experiments.run_seeds`)::
