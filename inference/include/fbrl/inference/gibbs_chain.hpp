@@ -11,6 +11,10 @@
 //      where BD(family) = prod_e G(a_e)/G(a_e + N_e) prod_v G(a_ev + N_ev)/G(a_ev) with prior
 //      counts a from the spec's callback and N counted from the current sequences and the real
 //      observations.
+//      Then GibbsOptions::symmetry_moves_per_iteration symmetry moves (symmetry.hpp): an
+//      involution g of the state values (a value exchange of one feature, or a swap of two
+//      equal-size features renamed in the graphs) applied to (G, x) at once, accepted with
+//      min(1, pi(gG, gx) / pi(G, x)) on the same theta-collapsed target; docs/inference.md.
 //   2. theta | G, x. Each learned CPT row ~ Dirichlet(prior(G) + N) (unlearned rows keep their
 //      known CPT).
 //   3. x_B | theta, G, h for a block B of episodes. FFBS per episode (DbnHmm over
