@@ -69,6 +69,12 @@ std::string quoted(const std::string& s) {
 
 std::string data_text(double x) { return std::isnan(x) ? "?" : number_text(x); }
 
+// One row "episode mean low high" of a gnuplot band data block.
+std::string band_row(std::int64_t episode, const Interval& ci) {
+  return std::to_string(episode) + " " + data_text(ci.mean) + " " + data_text(ci.low) + " " +
+         data_text(ci.high) + "\n";
+}
+
 struct Curve {
   std::string domain;
   std::string agent;
@@ -288,8 +294,7 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
       const std::int64_t lo = std::max<std::int64_t>(0, e - w + 1);
       for (const auto& [index, run] : c.runs) values.push_back(run_mean(run, lo, e + 1));
       const Interval ci = t_interval(values);
-      gp += std::to_string(e) + " " + data_text(ci.mean) + " " + data_text(ci.low) + " " +
-            data_text(ci.high) + "\n";
+      gp += band_row(e, ci);
     }
     gp += "EOD\n";
   }
@@ -492,8 +497,7 @@ DiagnosticsOutcome plot_diagnostics(const PlotOptions& options) {
           if (!std::isnan(x)) values.push_back(x);
         }
         const Interval ci = t_interval(values);
-        gp += std::to_string(e) + " " + data_text(ci.mean) + " " + data_text(ci.low) + " " +
-              data_text(ci.high) + "\n";
+        gp += band_row(e, ci);
       }
       gp += "EOD\n";
     }

@@ -1,9 +1,6 @@
 #include "fbrl/inference/original_sampler.hpp"
 
-#include <string>
 #include <vector>
-
-#include "fbrl/bn/error.hpp"
 
 namespace fbrl::inference {
 
@@ -11,16 +8,7 @@ ReinvigorationResult reinvigorate_original(const BayesAdaptiveModel& model, cons
                                            std::span<const BayesAdaptiveParticle> current,
                                            std::span<const double> weights,
                                            const ReinvigorationOptions& options, bn::Rng& rng) {
-  if (!weights.empty() && weights.size() != current.size()) {
-    throw InvalidArgument("reinvigorate: " + std::to_string(weights.size()) + " weights for " +
-                          std::to_string(current.size()) + " particles");
-  }
-  const std::size_t total = options.num_particles > 0 ? options.num_particles : current.size();
-  if (total == 0) {
-    throw InvalidArgument(
-        "reinvigorate: no particles requested (num_particles = 0 and the current belief is "
-        "empty)");
-  }
+  const std::size_t total = requested_particles(current, weights, options);
   bn::Rng engine(bn::derive_seed(rng(), 0));
   GibbsOptions gibbs = options.gibbs;
   gibbs.parameters = ParameterUpdate::expected_counts;

@@ -190,6 +190,22 @@ int Reinvigorator::num_kept_chains() const noexcept {
   return kept;
 }
 
+std::size_t requested_particles(std::span<const BayesAdaptiveParticle> current,
+                                std::span<const double> weights,
+                                const ReinvigorationOptions& options) {
+  if (!weights.empty() && weights.size() != current.size()) {
+    throw InvalidArgument("reinvigorate: " + std::to_string(weights.size()) + " weights for " +
+                          std::to_string(current.size()) + " particles");
+  }
+  const std::size_t total = options.num_particles > 0 ? options.num_particles : current.size();
+  if (total == 0) {
+    throw InvalidArgument(
+        "reinvigorate: no particles requested (num_particles = 0 and the current belief is "
+        "empty)");
+  }
+  return total;
+}
+
 ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const History& history,
                                         std::span<const BayesAdaptiveParticle> current,
                                         std::span<const double> weights, bn::Rng& rng) {
@@ -198,16 +214,7 @@ ReinvigorationResult Reinvigorator::run(const BayesAdaptiveModel& model, const H
     clear();  // the original sampler keeps no chains
     return reinvigorate_original(model, history, current, weights, options, rng);
   }
-  if (!weights.empty() && weights.size() != current.size()) {
-    throw InvalidArgument("reinvigorate: " + std::to_string(weights.size()) + " weights for " +
-                          std::to_string(current.size()) + " particles");
-  }
-  const std::size_t total = options.num_particles > 0 ? options.num_particles : current.size();
-  if (total == 0) {
-    throw InvalidArgument(
-        "reinvigorate: no particles requested (num_particles = 0 and the "
-        "current belief is empty)");
-  }
+  const std::size_t total = requested_particles(current, weights, options);
   double weight_sum = 0.0;
   for (double w : weights) weight_sum += w;
   const int chains = static_cast<int>(std::min<std::size_t>(options.chains, total));

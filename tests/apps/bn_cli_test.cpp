@@ -26,17 +26,6 @@ using namespace cli_test;
 
 std::string asia() { return std::string(FBRL_BN_TEST_DATA_DIR) + "/asia.bif"; }
 
-// Bad input: exit code 2, nothing on stdout, exactly one line on stderr that says what.
-void expect_one_line_error(const std::string& args, const std::string& needle) {
-  const CliRun r = run(args);
-  EXPECT_EQ(r.exit_code, 2) << args << "\n" << r.err;
-  EXPECT_TRUE(r.out.empty()) << r.out;
-  ASSERT_FALSE(r.err.empty());
-  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
-  EXPECT_EQ(r.err.rfind("fbrl: error: ", 0), 0u) << r.err;
-  EXPECT_NE(r.err.find(needle), std::string::npos) << "expected '" << needle << "' in " << r.err;
-}
-
 TEST(BnCli, SampleIsDeterministicPerSeed) {
   const CliRun a = run("bn sample --network '" + asia() + "' --rows 50 --seed 5");
   const CliRun b = run("bn sample --network '" + asia() + "' --rows 50 --seed 5");

@@ -135,6 +135,13 @@ struct ReinvigorationResult {
   ReinvigorationDiagnostics diagnostics;
 };
 
+/// The number of particles a reinvigoration of `current` (with its optional `weights`) makes
+/// under `options`; throws fbrl::InvalidArgument when the weights do not match the particles or
+/// nothing is requested. Shared by every sampler.
+[[nodiscard]] std::size_t requested_particles(std::span<const BayesAdaptiveParticle> current,
+                                              std::span<const double> weights,
+                                              const ReinvigorationOptions& options);
+
 /// Runs the chains of the file comment and returns new particles for the belief. `current`
 /// (and its optional `weights`, used to pick starting particles) may be empty unless
 /// options.start == ChainStart::particles and num_particles == 0. Throws fbrl::InvalidArgument
