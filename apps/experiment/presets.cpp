@@ -5,8 +5,9 @@
 namespace fbrl::apps::experiment {
 namespace {
 
+// The paper's four agents, and POMCP on the true model as the reference line (nothing to learn).
 const std::vector<std::string> kFigure1Agents = {"fba-pomcp", "knows-structure",
-                                                 "no-reinvigoration", "ba-pomcp"};
+                                                 "no-reinvigoration", "ba-pomcp", "pomcp"};
 
 std::vector<FigurePreset> make_presets() {
   return {
