@@ -13,6 +13,8 @@ option(FBRL_WITH_TBB "Use oneTBB for parallel runs, chains and particle batches"
 option(FBRL_SANITIZE "Instrument every fbrl target with AddressSanitizer and UBSan" OFF)
 option(FBRL_WERROR "Treat compiler warnings as errors" OFF)
 option(FBRL_FUZZ "Build libFuzzer targets for the file readers (needs clang)" OFF)
+option(FBRL_PRECOMPILED_HEADERS
+  "Precompile the heavy third-party headers of the tests, the apps and the Python module" ON)
 option(FBRL_BUILD_PYTHON
   "Build the Python package fbrl (pybind11 + numpy; built when they and the apps are found)" ON)
 

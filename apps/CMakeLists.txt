@@ -8,6 +8,7 @@ target_link_libraries(fbrl PRIVATE fbrl::planning fbrl::domains fbrl::inference 
   CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(fbrl PRIVATE FBRL_VERSION_STRING="${PROJECT_VERSION}")
 fbrl_target_defaults(fbrl)
+fbrl_precompile_headers(fbrl <CLI/CLI.hpp> <nlohmann/json.hpp> <string> <vector>)
 
 # The experiment runner (`fbrl run|merge|plot|reproduce`) as a library, so that its tests can
 # drive it directly (tests/apps/experiment*_test.cpp). Not installed.
@@ -49,5 +50,6 @@ else()
   target_compile_definitions(fbrl_experiment PRIVATE FBRL_HAVE_TBB=0)
 endif()
 fbrl_target_defaults(fbrl_experiment)
+fbrl_precompile_headers(fbrl_experiment <nlohmann/json.hpp> <string> <vector>)
 target_link_libraries(fbrl PRIVATE fbrl_experiment)
 install(TARGETS fbrl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

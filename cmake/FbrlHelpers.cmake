@@ -21,6 +21,14 @@ function(fbrl_target_defaults target)
   endif()
 endfunction()
 
+# Precompiled third-party headers for a target that is not installed (tests, apps, the Python
+# module): the libraries themselves never use them, so a consumer's build sees plain headers.
+function(fbrl_precompile_headers target)
+  if(FBRL_PRECOMPILED_HEADERS)
+    target_precompile_headers(${target} PRIVATE ${ARGN})
+  endif()
+endfunction()
+
 # fbrl_add_module(NAME SOURCES ... DEPENDS ...): library fbrl_NAME, alias fbrl::NAME,
 # headers in NAME/include, namespace fbrl::NAME, exported as fbrl::NAME.
 function(fbrl_add_module name)
@@ -47,6 +55,7 @@ function(fbrl_add_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPENDS} fbrl_test_main GTest::gtest GTest::gmock)
   fbrl_target_defaults(${name})
+  fbrl_precompile_headers(${name} <gtest/gtest.h> <gmock/gmock.h> <vector> <string> <cmath>)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${name})
 endfunction()
 
@@ -84,6 +93,7 @@ function(fbrl_print_summary)
   message(STATUS "  FBRL_SANITIZE ......... ${FBRL_SANITIZE}")
   message(STATUS "  FBRL_WERROR ........... ${FBRL_WERROR}")
   message(STATUS "  FBRL_FUZZ ............. ${FBRL_FUZZ}")
+  message(STATUS "  FBRL_PRECOMPILED_HEADERS ${FBRL_PRECOMPILED_HEADERS}")
   message(STATUS "  FBRL_BUILD_PYTHON ..... ${FBRL_BUILD_PYTHON} (built: ${FBRL_PYTHON_ENABLED})")
   message(STATUS "")
 endfunction()

@@ -50,6 +50,7 @@ set_target_properties(fbrl_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${_package_dir})
 target_compile_definitions(fbrl_python PRIVATE FBRL_VERSION_STRING="${PROJECT_VERSION}")
 fbrl_target_defaults(fbrl_python)
+fbrl_precompile_headers(fbrl_python <pybind11/pybind11.h> <pybind11/stl.h> <pybind11/numpy.h>)
 
 # The pure-Python parts, copied next to the extension at every build (cheap; keeps the build
 # tree's package complete without a configure step after an edit).

@@ -2,6 +2,7 @@
 #
 #   cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Debug \
 #         -DFBRL_FUZZ=ON -DFBRL_BUILD_TESTS=ON
+#   cmake --build build-fuzz --target fbrl_fuzzers      # every fuzzer, nothing else
 #   cmake --build build-fuzz --target fbrl_fuzz_run     # every fuzzer for FBRL_FUZZ_SECONDS
 #   ctest --test-dir build-fuzz -L fuzz                 # every seed input once (regression)
 #
@@ -20,6 +21,8 @@ set(FBRL_FUZZ_SECONDS 30 CACHE STRING "Seconds each fuzzer runs in the fbrl_fuzz
 set(fbrl_fuzz_sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined
   -fno-omit-frame-pointer -g)
 add_custom_target(fbrl_fuzz_run)
+# Every fuzzer executable and nothing else (the plain modules of this build tree are not needed).
+add_custom_target(fbrl_fuzzers)
 
 # fbrl_fuzz_module(<module>): the instrumented copy fbrl_<module>_fuzz of fbrl::<module>, linking
 # the instrumented copies of the fbrl modules it links.
@@ -61,6 +64,7 @@ endfunction()
 function(fbrl_add_fuzzer name)
   cmake_parse_arguments(ARG "" "SOURCE;CORPUS;DICT" "MODULES" ${ARGN})
   add_executable(${name} ${ARG_SOURCE})
+  add_dependencies(fbrl_fuzzers ${name})
   foreach(module IN LISTS ARG_MODULES)
     fbrl_fuzz_module(${module})
     target_link_libraries(${name} PRIVATE fbrl_${module}_fuzz)
