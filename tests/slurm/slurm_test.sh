@@ -135,8 +135,8 @@ case "$case_name" in
 
   scancel_resume)
     # Kill one task of a 2-task array after its first finished run, resubmit, compare.
-    # Runs of about a second each, so that one can be cut in the middle.
-    exp=(--figure 1 --preset quick --domains gridworld --agents fba-pomcp --runs 6 --episodes 10
+    # Runs of about a second each, 5 per task, so that the task is cut before its last one.
+    exp=(--figure 1 --preset quick --domains gridworld --agents fba-pomcp --runs 10 --episodes 10
       --simulations 150 --particles 100)
     "$FBRL" reproduce "${exp[@]}" --out "$work/local" --threads "$(nproc)" --quiet >/dev/null
     submit "${exp[@]}" --out "$work/cluster" --array-size 2
@@ -150,9 +150,11 @@ case "$case_name" in
     compgen -G "$runs/run-*.jsonl" >/dev/null || fail "shard 2/2 finished no run within 60 s"
     scancel "${first_array}_2"
     wait_jobs "$first_array" "$first_merge"
-    done_runs=$(find "$runs" -name 'run-*.jsonl' | wc -l)
-    echo "shard 2/2 was cancelled with $done_runs of its 3 runs finished"
-    ((done_runs < 3)) || fail "task 2 finished before it was cancelled; nothing was tested"
+    # A finished run is runs/run-<i>.jsonl; its diagnostics, run-<i>.reinvigorations.jsonl, are
+    # not counted.
+    done_runs=$(find "$runs" -name 'run-*.jsonl' ! -name '*.reinvigorations.jsonl' | wc -l)
+    echo "shard 2/2 was cancelled with $done_runs of its 5 runs finished"
+    ((done_runs < 5)) || fail "task 2 finished before it was cancelled; nothing was tested"
     [[ "$(scontrol -o show job "${first_array}_2" | grep -o 'JobState=[A-Z_]*')" == \
       JobState=CANCELLED ]] || fail "task ${first_array}_2 is not CANCELLED"
     [[ ! -f "$work/cluster/gridworld/fba-pomcp/config.json" ]] ||
