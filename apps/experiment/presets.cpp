@@ -24,18 +24,18 @@ std::vector<FigurePreset> make_presets() {
        // 30 runs leave the per-episode means noisy (a Collision Avoidance episode returns 0 or
        // about -1000): the curves are drawn as 25-episode moving averages.
        /*moving_average=*/25},
-      // Scaled down to finish in about 10 minutes on 2 cores: the paper's planner (1000
-      // simulations) with 100 particles, 20 runs and fewer episodes. 10 runs of 120/120/200
-      // episodes took 2 min 17 s on 2 cores; FBA-POMCP's reinvigoration is most of the cost and
-      // grows with the history.
+      // The README's main job, sized to about 10 minutes on 2 cores: the paper's planner (1000
+      // simulations), runs and episodes, except 100 particles and half of Gridworld's episodes.
+      // Measured CPU with the five agents: Collision Avoidance 500 episodes 301 s, Factored Tiger
+      // 400 episodes 57 s; Gridworld 250 episodes about 650 s (from its CPU per real step).
       {"1",
        "quick",
-       "Figure 1 scaled down (about 10 minutes on 2 cores)",
-       {{"runs", "20"}, {"simulations", "1000"}, {"particles", "100"}, {"threshold", "-10"}},
-       {{"collision-avoidance", kFigure1Agents, {{"episodes", "150"}}},
-        {"gridworld", kFigure1Agents, {{"episodes", "150"}}},
-        {"factored-tiger", kFigure1Agents, {{"episodes", "250"}}}},
-       /*moving_average=*/10},
+       "Figure 1 at 100 particles, Gridworld cut to 250 episodes (about 10 minutes on 2 cores)",
+       {{"runs", "30"}, {"simulations", "1000"}, {"particles", "100"}, {"threshold", "-10"}},
+       {{"collision-avoidance", kFigure1Agents, {{"episodes", "500"}}},
+        {"gridworld", kFigure1Agents, {{"episodes", "250"}}},
+        {"factored-tiger", kFigure1Agents, {{"episodes", "400"}}}},
+       /*moving_average=*/25},
       // The runner's own pipeline on the built-in test models (seconds).
       {"selftest",
        "quick",
