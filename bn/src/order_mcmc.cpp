@@ -84,7 +84,12 @@ OrderScores::OrderScores(BDScore& score, const StructurePrior& prior, int max_pa
   for (int c = 0; c < num_outputs_; ++c) {
     const int node = num_inputs_ + c;
     double* terms = log_term_.data() + static_cast<std::size_t>(c) * per_output_;
+    const int bound = prior.max_in_degree(c);
     for_each_subset(all, stack, [&](std::size_t index, int size) {
+      if (size > bound) {
+        terms[index] = -HUGE_VAL;
+        return;
+      }
       parents.clear();
       for (int i = size; i-- > 0;) {
         const int l = stack[static_cast<std::size_t>(i)];

@@ -55,7 +55,7 @@ void ScoreCache::recompute_column(int c) {
   const double base = score_->family(c, ps);
   family_[c] = base;
   double fp = 0.0;
-  const int max_in = prior_->max_in_degree();
+  const int max_in = prior_->max_in_degree(c);
   for (int p = 0; p < nn; ++p) {
     if (p == node) continue;
     const double prob = prior_->edge_probability(p, c);
@@ -111,7 +111,7 @@ bool ScoreCache::reverse_allowed(int parent, int child) const {
   const int q = parent - ni;  // the parent's output index
   if (prior_->edge_probability(parent, child) >= 1.0) return false;
   if (!(prior_->edge_probability(ni + child, q) > 0.0)) return false;
-  if (static_cast<int>(s_.parents(q).size()) >= prior_->max_in_degree()) return false;
+  if (static_cast<int>(s_.parents(q).size()) >= prior_->max_in_degree(q)) return false;
   // Reversing closes a cycle iff another path parent ~> child exists, i.e. parent is an ancestor
   // of (or is) another output parent of child.
   for (int r : s_.parents(child)) {
@@ -132,7 +132,7 @@ bool ScoreCache::allowed(const EdgeEdit& e) const {
   switch (e.kind) {
     case EditKind::kAdd:
       return !present && prob > 0.0 &&
-             static_cast<int>(s_.parents(e.child).size()) < prior_->max_in_degree() &&
+             static_cast<int>(s_.parents(e.child).size()) < prior_->max_in_degree(e.child) &&
              (e.parent < ni || !is_ancestor(e.child, e.parent - ni));
     case EditKind::kRemove:
       return present && prob < 1.0;

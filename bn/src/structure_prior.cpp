@@ -1,5 +1,6 @@
 #include "fbrl/bn/structure_prior.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -18,6 +19,7 @@ StructurePrior::StructurePrior(int num_inputs, int num_outputs, double edge_prob
                           " is outside [0, 1]");
   }
   prob_.assign(static_cast<std::size_t>(num_nodes()) * num_outputs_, 0.0);
+  max_in_.assign(static_cast<std::size_t>(num_outputs_), std::numeric_limits<int>::max());
   for (int p = 0; p < num_nodes(); ++p) {
     for (int c = 0; c < num_outputs_; ++c) {
       const bool intra = p >= num_inputs_;
@@ -44,8 +46,24 @@ void StructurePrior::set_edge_probability(int parent, int child, double p) {
 }
 
 void StructurePrior::set_max_in_degree(int k) {
-  if (k < 0) throw InvalidArgument("maximum in-degree must be >= 0");
-  max_in_degree_ = k;
+  if (k < 0) throw InvalidArgument("maximum in-degree must be >= 0, got " + std::to_string(k));
+  std::fill(max_in_.begin(), max_in_.end(), k);
+}
+
+void StructurePrior::set_max_in_degree(int child, int k) {
+  if (child < 0 || child >= num_outputs_) {
+    throw InvalidArgument("maximum in-degree of output " + std::to_string(child) +
+                          ": the prior has " + std::to_string(num_outputs_) + " outputs");
+  }
+  if (k < 0) {
+    throw InvalidArgument("maximum in-degree of output " + std::to_string(child) +
+                          " must be >= 0, got " + std::to_string(k));
+  }
+  max_in_[static_cast<std::size_t>(child)] = k;
+}
+
+int StructurePrior::max_in_degree() const {
+  return max_in_.empty() ? 0 : *std::max_element(max_in_.begin(), max_in_.end());
 }
 
 void StructurePrior::rebuild_lists() {
@@ -76,7 +94,7 @@ bool StructurePrior::admits(const TwoSliceStructure& s) const {
   }
   for (int c = 0; c < num_outputs_; ++c) {
     const auto ps = s.parents(c);
-    if (static_cast<int>(ps.size()) > max_in_degree_) return false;
+    if (static_cast<int>(ps.size()) > max_in_degree(c)) return false;
     for (int p : ps) {
       if (edge_probability(p, c) <= 0.0) return false;
     }
@@ -102,7 +120,7 @@ double StructurePrior::log_prior_delta(const TwoSliceStructure& s, const EdgeEdi
   auto add = [&](int parent, int child) {
     const double p = edge_probability(parent, child);
     if (p <= 0.0) return -HUGE_VAL;
-    if (static_cast<int>(s.parents(child).size()) + 1 > max_in_degree_) return -HUGE_VAL;
+    if (static_cast<int>(s.parents(child).size()) + 1 > max_in_degree(child)) return -HUGE_VAL;
     return p >= 1.0 ? 0.0 : std::log(p) - std::log1p(-p);
   };
   auto remove = [&](int parent, int child) {
@@ -146,7 +164,7 @@ Proposal toggle_proposal(const TwoSliceStructure& s, const StructurePrior& prior
   } else {
     p.edit = {EditKind::kAdd, e.parent, e.child};
     p.legal = !s.creates_cycle(e.parent, e.child) &&
-              static_cast<int>(s.parents(e.child).size()) < prior.max_in_degree();
+              static_cast<int>(s.parents(e.child).size()) < prior.max_in_degree(e.child);
   }
   return p;
 }
@@ -176,7 +194,7 @@ Proposal reverse_proposal(const TwoSliceStructure& s, const StructurePrior& prio
   Proposal p;
   p.edit = {EditKind::kReverse, e.parent, e.child};
   const int new_child = e.parent - s.num_inputs();
-  if (static_cast<int>(s.parents(new_child).size()) + 1 > prior.max_in_degree() ||
+  if (static_cast<int>(s.parents(new_child).size()) + 1 > prior.max_in_degree(new_child) ||
       !is_applicable(s, p.edit)) {
     p.legal = false;
     return p;

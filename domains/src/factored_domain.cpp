@@ -69,10 +69,10 @@ bn::TwoSliceStructure sample_structure(const bn::StructurePrior& prior,
   for (int j = 0; j < g.num_outputs(); ++j) {
     auto& ps = parents[j];
     std::sort(ps.begin(), ps.end());
-    if (static_cast<int>(ps.size()) > prior.max_in_degree()) {
+    if (static_cast<int>(ps.size()) > prior.max_in_degree(j)) {
       throw InvalidArgument("structure prior draw gives output " + std::to_string(j) + " " +
                             std::to_string(ps.size()) + " parents, above the maximum " +
-                            std::to_string(prior.max_in_degree()));
+                            std::to_string(prior.max_in_degree(j)));
     }
     const auto current = g.parents(j);
     if (!std::equal(ps.begin(), ps.end(), current.begin(), current.end())) changed.push_back(j);

@@ -18,7 +18,6 @@ void apply_prior_spec(FactoredDomain& d, const PriorSpec& spec) {
   const int nodes = d.num_nodes();
   std::vector<std::vector<bool>> named(static_cast<std::size_t>(d.num_actions),
                                        std::vector<bool>(static_cast<std::size_t>(outputs)));
-  std::vector<int> bound(static_cast<std::size_t>(d.num_actions), -2);  // -2: not given
   for (const LearnedNodeSpec& s : spec.nodes) {
     require(s.action >= 0 && s.action < d.num_actions, "prior: action " + std::to_string(s.action) +
                                                            " outside 0.." +
@@ -48,10 +47,11 @@ void apply_prior_spec(FactoredDomain& d, const PriorSpec& spec) {
                 std::adjacent_find(s.mean_parents.begin(), s.mean_parents.end()) ==
                     s.mean_parents.end(),
             where + ": the mean's parents must be sorted and distinct");
-    if (s.max_parents != -1) require(s.max_parents >= 0, where + ": max_parents must be >= 0");
-    require(bound[a] == -2 || bound[a] == s.max_parents,
-            where + ": the learned nodes of one action must share max_parents");
-    bound[a] = s.max_parents;
+    if (s.max_parents != -1) {
+      require(s.max_parents >= static_cast<int>(s.required.size()),
+              where + ": max_parents " + std::to_string(s.max_parents) + " is below the " +
+                  std::to_string(s.required.size()) + " required parents");
+    }
 
     d.learned[a][j] = true;
     d.prior_totals[a][j] = s.total;
@@ -65,6 +65,8 @@ void apply_prior_spec(FactoredDomain& d, const PriorSpec& spec) {
       require(p > 0.0 && p < 1.0, where + ": edge probabilities must be in (0, 1)");
       sp.set_edge_probability(s.candidates[k], s.output, p);
     }
+    sp.set_max_in_degree(s.output,
+                         s.max_parents == -1 ? std::numeric_limits<int>::max() : s.max_parents);
     bn::Network& mean = d.prior_model[a];
     try {
       mean.set_parents(s.output, s.mean_parents);
@@ -88,18 +90,6 @@ void apply_prior_spec(FactoredDomain& d, const PriorSpec& spec) {
               where + ": row " + std::to_string(c) + " of the mean does not sum to 1");
       table.set_row(c, row);
     }
-  }
-  for (std::size_t a = 0; a < bound.size(); ++a) {
-    if (bound[a] < 0) continue;
-    bn::StructurePrior& sp = d.structure_prior[a];
-    for (int j = 0; j < outputs; ++j) {
-      if (d.learned[a][static_cast<std::size_t>(j)]) continue;
-      require(static_cast<int>(d.true_structure[a].parents(j).size()) <= bound[a],
-              "prior: max_parents " + std::to_string(bound[a]) + " of action '" +
-                  d.action_names[a] + "' is below the parents of its known output " +
-                  std::to_string(j) + " (the bound applies to the whole action's network)");
-    }
-    sp.set_max_in_degree(bound[a]);
   }
   for (std::size_t a = 0; a < static_cast<std::size_t>(d.num_actions); ++a) {
     d.prior_structure[a] = required_structure(d.structure_prior[a], d.true_structure[a]);
@@ -131,7 +121,7 @@ PriorSpec prior_spec_of(const FactoredDomain& d) {
         s.edge_probability.push_back(sp.edge_probability(e.parent, j));
       }
       s.max_parents =
-          sp.max_in_degree() == std::numeric_limits<int>::max() ? -1 : sp.max_in_degree();
+          sp.max_in_degree(j) == std::numeric_limits<int>::max() ? -1 : sp.max_in_degree(j);
       const bn::Network& mean = d.prior_model[ua];
       const auto ps = mean.structure().parents(j);
       s.mean_parents.assign(ps.begin(), ps.end());

@@ -354,12 +354,12 @@ bn::TwoSliceStructure BayesAdaptiveModel::sample_structure(int action, bn::Rng& 
     for (int j = 0; j < outputs; ++j) {
       const auto& cand = candidates[j];
       const auto m = static_cast<int>(cand.size());
-      const std::int64_t room = static_cast<std::int64_t>(prior.max_in_degree()) - required[j];
+      const std::int64_t room = static_cast<std::int64_t>(prior.max_in_degree(j)) - required[j];
       if (room < 0) {
         throw InvalidArgument("BayesAdaptiveModel::sample_structure: output " + std::to_string(j) +
                               " of action " + std::to_string(action) +
                               " has more required parents than the in-degree bound " +
-                              std::to_string(prior.max_in_degree()));
+                              std::to_string(prior.max_in_degree(j)));
       }
       const int budget = static_cast<int>(std::min<std::int64_t>(room, m));
       if (budget == m) {  // the bound cannot bind: independent edges

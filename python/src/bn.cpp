@@ -269,8 +269,12 @@ void register_bn(py::module_& m) {
            py::arg("child"), "Prior probability of parent node -> child output.")
       .def("set_edge_probability", &bn::StructurePrior::set_edge_probability, py::arg("parent"),
            py::arg("child"), py::arg("p"), "Sets it (0: forbidden, 1: required).")
-      .def("set_max_in_degree", &bn::StructurePrior::set_max_in_degree, py::arg("k"),
-           "At most k parents per output.")
+      .def("set_max_in_degree", py::overload_cast<int>(&bn::StructurePrior::set_max_in_degree),
+           py::arg("k"), "At most k parents per output.")
+      .def("set_max_in_degree", py::overload_cast<int, int>(&bn::StructurePrior::set_max_in_degree),
+           py::arg("child"), py::arg("k"), "At most k parents of output `child` only.")
+      .def("max_in_degree", py::overload_cast<int>(&bn::StructurePrior::max_in_degree, py::const_),
+           py::arg("child"), "The bound of output `child` (a very large number when unbounded).")
       .def("admits", &bn::StructurePrior::admits, py::arg("structure"),
            "Required edges present, no forbidden edge, in-degree bound respected?")
       .def("log_prior", &bn::StructurePrior::log_prior, py::arg("structure"),

@@ -70,7 +70,7 @@ std::int64_t for_each_dag(BDScore& score, const StructurePrior& prior, int n, F&
       for (int p = 0; p < n; ++p) {
         if (mask >> p & 1U) ps.push_back(p);
       }
-      if (static_cast<int>(ps.size()) > prior.max_in_degree()) continue;
+      if (static_cast<int>(ps.size()) > prior.max_in_degree(c)) continue;
       double lp = 0.0;
       for (int p = 0; p < n; ++p) {
         if (p == c) continue;

@@ -52,7 +52,8 @@ struct ExactOrderPosterior {
   std::vector<std::vector<double>> edge_given;  // per order
 };
 
-// Enumerates the n! orders and, per order and node, every parent set of at most k predecessors.
+// Enumerates the n! orders and, per order and node c, every parent set of at most
+// min(k, prior.max_in_degree(c)) predecessors.
 ExactOrderPosterior exact_order_posterior(BDScore& score, const StructurePrior& prior, int n,
                                           int k) {
   ExactOrderPosterior out;
@@ -71,7 +72,9 @@ ExactOrderPosterior exact_order_posterior(BDScore& score, const StructurePrior& 
       std::vector<double> terms;
       std::vector<unsigned> sets;
       for (unsigned m = 0; m < (1u << n); ++m) {
-        if ((m & ~pred) != 0 || __builtin_popcount(m) > k) continue;
+        if ((m & ~pred) != 0 || __builtin_popcount(m) > std::min(k, prior.max_in_degree(c))) {
+          continue;
+        }
         terms.push_back(family_term(score, prior, n, c, m));
         sets.push_back(m);
       }
@@ -108,6 +111,7 @@ TEST(OrderScores, MatchDirectEnumerationOfParentSets) {
   prior.set_edge_probability(0, 3, 0.3);
   prior.forbid_edge(2, 4);
   prior.require_edge(1, 2);
+  prior.set_max_in_degree(4, 1);  // a bound of one node only
   for (int k : {0, 1, 2, 4}) {
     const OrderScores scores(score, prior, k);
     EXPECT_EQ(scores.max_parents(), k);

@@ -117,6 +117,35 @@ TEST(StructurePrior, RequiredForbiddenAndInDegree) {
   EXPECT_THROW(prior.set_edge_probability(0, 1, 1.5), InvalidArgument);
 }
 
+TEST(StructurePrior, PerOutputInDegreeBounds) {
+  StructurePrior prior(1, 3, 0.5);
+  prior.set_max_in_degree(2);
+  prior.set_max_in_degree(1, 0);  // output 1 may have no parent
+  EXPECT_EQ(prior.max_in_degree(0), 2);
+  EXPECT_EQ(prior.max_in_degree(1), 0);
+  EXPECT_EQ(prior.max_in_degree(), 2);
+  TwoSliceStructure s({2}, {2, 2, 2});
+  s.set_parents(0, {0, 3});  // two parents: within output 0's bound
+  EXPECT_TRUE(prior.admits(s));
+  TwoSliceStructure t({2}, {2, 2, 2});
+  t.set_parents(1, {0});  // one parent: above output 1's bound
+  EXPECT_FALSE(prior.admits(t));
+  EXPECT_EQ(prior.log_prior_delta(s, {EditKind::kAdd, 0, 1}), -HUGE_VAL);
+  EXPECT_GT(prior.log_prior_delta(s, {EditKind::kAdd, 0, 2}), -HUGE_VAL);
+  prior.set_max_in_degree(3);  // one bound for all again
+  EXPECT_EQ(prior.max_in_degree(1), 3);
+  EXPECT_THROW(prior.set_max_in_degree(3, 1), InvalidArgument);   // no output 3
+  EXPECT_THROW(prior.set_max_in_degree(0, -1), InvalidArgument);  // negative
+}
+
+TEST(Proposals, RatioMatchesEnumerationWithPerOutputBounds) {
+  TwoSliceStructure empty({}, {2, 2, 2, 2});
+  StructurePrior prior(0, 4, 0.4);
+  prior.set_max_in_degree(0, 1);
+  prior.set_max_in_degree(2, 0);
+  check_detailed_proposal_balance(empty, prior, 0.5);
+}
+
 TEST(Proposals, RatioMatchesEnumerationUniform) {
   TwoSliceStructure empty({}, {2, 2, 2});
   check_detailed_proposal_balance(empty, StructurePrior(0, 3), 0.3);

@@ -50,6 +50,7 @@ TEST(ScoreCache, DeltasEqualFullRescoreAlongRandomWalk) {
   BDScore fresh(data, PriorCounts::bdeu(2.0), 2);
   StructurePrior prior(2, 6, 0.5);
   prior.set_max_in_degree(3);
+  prior.set_max_in_degree(4, 1);  // output 4 alone has a tighter bound
   prior.require_edge(0, 1);
   prior.forbid_edge(4, 3);  // node 4 (output 2) -> output 3
   prior.forbid_edge(5, 0);

@@ -1,6 +1,7 @@
 // The agents on the larger factored domains: every agent runs on a small RockSample, the tabular
 // BA-POMCP refuses RockSample(7, 8) before allocating anything, and the structure draws of the
-// bounded SysAdmin prior are exact per node (no whole-graph rejection).
+// bounded SysAdmin prior are exact per node (no whole-graph rejection), also when a prior spec
+// gives each learned node its own bound.
 #include <gtest/gtest.h>
 
 #include <bit>
@@ -10,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "fbrl/bn/error.hpp"
+#include "fbrl/domains/prior_spec.hpp"
 #include "fbrl/domains/rocksample.hpp"
 #include "fbrl/domains/simulator.hpp"
 #include "fbrl/domains/sysadmin.hpp"
@@ -138,6 +141,47 @@ TEST(LargeDomains, BoundedStructureDrawsAreExactPerNode) {
     // 5 binomial standard deviations.
     EXPECT_NEAR(seen[set] / static_cast<double>(draws), p, 5.0 * std::sqrt(p * (1 - p) / draws))
         << (set.empty() ? -1 : set[0]);
+  }
+}
+
+TEST(LargeDomains, PriorSpecBoundsEachLearnedNodeOnItsOwn) {
+  // SysAdmin with 4 machines and at most 2 parents per node; the spec raises machine 1's bound
+  // under `nothing` to 3 (its own status + 2 others) and leaves machine 0's at 2.
+  domains::FactoredDomain d = domains::make_sysadmin({.machines = 4, .max_parents = 2});
+  const int nothing = 4;
+  domains::PriorSpec spec = domains::prior_spec_of(d);
+  for (auto& s : spec.nodes) {
+    if (s.action == nothing && s.output == 1) s.max_parents = 3;
+  }
+  domains::apply_prior_spec(d, spec);
+  EXPECT_EQ(d.structure_prior[nothing].max_in_degree(0), 2);
+  EXPECT_EQ(d.structure_prior[nothing].max_in_degree(1), 3);
+  for (const auto& s : domains::prior_spec_of(d).nodes) {
+    EXPECT_EQ(s.max_parents, s.action == nothing && s.output == 1 ? 3 : 2);  // written back
+  }
+  const auto model = std::make_shared<const fbrl::inference::BayesAdaptiveModel>(
+      fbrl::planning::bayes_adaptive_spec(d, fbrl::planning::StructureKnowledge::structure_prior));
+  bn::Rng rng(::fbrl::testing::seed(1403));
+  int two_others = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const bn::TwoSliceStructure g = model->sample_structure(nothing, rng);
+    ASSERT_LE(g.parents(0).size(), 2U);
+    ASSERT_LE(g.parents(1).size(), 3U);
+    two_others += g.parents(1).size() == 3U ? 1 : 0;
+  }
+  // Uniform over the 1 + 3 + 3 parent sets of machine 1: P(two others) = 3/7, so 2000 draws
+  // give about 857; a count of 0 would mean the old whole-network bound.
+  EXPECT_GT(two_others, 600);
+  // A bound below the required parents (its own status) is refused, naming the node.
+  for (auto& s : spec.nodes) {
+    if (s.action == nothing && s.output == 1) s.max_parents = 0;
+  }
+  try {
+    domains::apply_prior_spec(d, spec);
+    FAIL() << "a bound below the required parents was accepted";
+  } catch (const fbrl::InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("below the 1 required parents"), std::string::npos)
+        << e.what();
   }
 }
 

@@ -148,6 +148,13 @@ def test_structure_edits_and_proposals():
             t = s.copy()
             t.apply(p.edit)
             assert t.num_edges == s.num_edges + (1 if p.edit.kind == "add" else -1)
+    # Per-output in-degree bounds: output 1 may have no parent, output 0 keeps the common bound.
+    prior.set_max_in_degree(2)
+    prior.set_max_in_degree(1, 0)
+    assert prior.max_in_degree(0) == 2 and prior.max_in_degree(1) == 0
+    assert not prior.admits(s)  # s gives output 1 a parent
+    with pytest.raises(fbrl.InvalidArgumentError, match="output 5"):
+        prior.set_max_in_degree(5, 1)
 
 
 def test_bad_input_raises_with_message(asia, tmp_path):

@@ -45,8 +45,9 @@ namespace fbrl::bn {
 class OrderScores {
  public:
   /// Scores every parent set of at most min(max_parents, prior.max_in_degree(), n - 1) nodes of
-  /// every output (InvalidArgument when max_parents < 0, the prior's nodes differ from the
-  /// score's, or the tables would exceed `max_entries` entries).
+  /// every output; sets above an output's own bound prior.max_in_degree(c) get score -inf
+  /// (InvalidArgument when max_parents < 0, the prior's nodes differ from the score's, or the
+  /// tables would exceed `max_entries` entries).
   OrderScores(BDScore& score, const StructurePrior& prior, int max_parents,
               std::size_t max_entries = std::size_t{1} << 26);
 

@@ -2,7 +2,8 @@
 //
 // StructurePrior: every possible edge parent -> output has an inclusion probability p. p == 1
 // makes the edge required, p == 0 forbids it, 0 < p < 1 makes it a *candidate* that proposals may
-// toggle. Edges are independent a priori, subject to acyclicity and a maximum in-degree, so
+// toggle. Edges are independent a priori, subject to acyclicity and a maximum in-degree per
+// output (one bound for every output, or one per output), so
 //
 //   log P(G) = sum over candidates of (edge in G ? log p : log(1 - p))   (+ const)
 //
@@ -55,9 +56,16 @@ class StructurePrior {
   void set_edge_probability(int parent, int child, double p);
   void require_edge(int parent, int child) { set_edge_probability(parent, child, 1.0); }
   void forbid_edge(int parent, int child) { set_edge_probability(parent, child, 0.0); }
-  /// Maximum number of parents of any output (>= 0); default unbounded.
+  /// Maximum number of parents of every output (k >= 0); default unbounded.
   void set_max_in_degree(int k);
-  [[nodiscard]] int max_in_degree() const { return max_in_degree_; }
+  /// Maximum number of parents of output `child` only (k >= 0); InvalidArgument on a bad id.
+  void set_max_in_degree(int child, int k);
+  /// The bound of output `child` (INT_MAX when unbounded).
+  [[nodiscard]] int max_in_degree(int child) const {
+    return max_in_[static_cast<std::size_t>(child)];
+  }
+  /// The largest bound of any output (INT_MAX when one is unbounded; 0 without outputs).
+  [[nodiscard]] int max_in_degree() const;
 
   [[nodiscard]] bool is_candidate(int parent, int child) const {
     const double p = edge_probability(parent, child);
@@ -85,7 +93,7 @@ class StructurePrior {
 
   int num_inputs_ = 0;
   int num_outputs_ = 0;
-  int max_in_degree_ = std::numeric_limits<int>::max();
+  std::vector<int> max_in_;   // per output
   std::vector<double> prob_;  // [parent node][child output]
   std::vector<Edge> candidates_;
   std::vector<Edge> required_;

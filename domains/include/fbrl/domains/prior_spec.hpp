@@ -25,9 +25,8 @@ struct LearnedNodeSpec {
   /// probability (1/2 for all: uniform over the admitted parent sets).
   std::vector<int> candidates;
   std::vector<double> edge_probability;
-  /// The maximum number of parents; -1 for no bound. The bound is per action network in
-  /// fbrl::bn (StructurePrior::set_max_in_degree), so every learned node of one action must give
-  /// the same value, and it must not be below the parent count of the action's known nodes.
+  /// The maximum number of parents of this node (at least the number of required parents); -1
+  /// for no bound (StructurePrior::set_max_in_degree(output, k)).
   int max_parents = -1;
   /// The prior mean CPT over `mean_parents` (sorted node ids): one row per configuration
   /// (first parent most significant), each summing to 1; and the total count C of every row.
