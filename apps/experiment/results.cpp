@@ -2,7 +2,6 @@
 
 #include <unistd.h>
 
-#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <charconv>
@@ -158,18 +157,7 @@ std::string reinvigoration_line(const Params& params, std::int64_t run, std::int
     node["edge_probability"] = n.edge_share;
     nlohmann::ordered_json sets = nlohmann::ordered_json::array();
     for (const inference::ParentSetShare& s : n.parent_sets) {
-      nlohmann::ordered_json names = nlohmann::ordered_json::array();
-      for (int p : s.parents) {
-        const auto it = std::find(n.candidates.begin(), n.candidates.end(), p);
-        if (it == n.candidates.end()) {  // a required parent: its node id
-          std::string id(1, '#');
-          id += std::to_string(p);
-          names.push_back(std::move(id));
-        } else {
-          names.push_back(n.candidate_names[static_cast<std::size_t>(it - n.candidates.begin())]);
-        }
-      }
-      sets.push_back({{"parents", std::move(names)}, {"share", s.share}});
+      sets.push_back({{"parents", s.names}, {"share", s.share}});
     }
     node["parent_sets"] = std::move(sets);
     node["rhat_parent_set"] = optional_number(n.rhat_parent_set);

@@ -139,7 +139,9 @@ void Reinvigorator::fill_diagnostics(const BayesAdaptiveModel& model, const Hist
       return a.second != b.second ? a.second > b.second : a.first < b.first;
     });
     for (auto& [parents, count] : sets) {
-      node.parent_sets.push_back(ParentSetShare{std::move(parents), count / num_particles});
+      ParentSetShare s{std::move(parents), {}, count / num_particles};
+      for (int p : s.parents) s.names.push_back(node_name(model, p));
+      node.parent_sets.push_back(std::move(s));
     }
     // The most common parent set among the recorded iterations, then its indicator's R-hat.
     std::vector<std::pair<std::uint64_t, int>> masks;

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -176,6 +177,17 @@ TEST(ReinvigorationDiagnostics, SharesTracesAndNoEffectOnTheDraws) {
     }
     double total = 0.0;
     for (std::size_t k = 0; k < node.parent_sets.size(); ++k) {
+      // Every parent by name, required ones too; a candidate by its candidate name.
+      const ParentSetShare& set = node.parent_sets[k];
+      ASSERT_EQ(set.names.size(), set.parents.size());
+      for (std::size_t q = 0; q < set.parents.size(); ++q) {
+        EXPECT_FALSE(set.names[q].empty());
+        const auto it = std::find(node.candidates.begin(), node.candidates.end(), set.parents[q]);
+        if (it != node.candidates.end()) {
+          EXPECT_EQ(set.names[q],
+                    node.candidate_names[static_cast<std::size_t>(it - node.candidates.begin())]);
+        }
+      }
       total += node.parent_sets[k].share;
       if (k > 0) {
         EXPECT_LE(node.parent_sets[k].share, node.parent_sets[k - 1].share);

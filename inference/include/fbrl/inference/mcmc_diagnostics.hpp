@@ -61,7 +61,8 @@ namespace fbrl::inference {
 
 /// One parent set of a learned node and the share of the new particles that have it.
 struct ParentSetShare {
-  std::vector<int> parents;  ///< node ids, sorted (required parents included)
+  std::vector<int> parents;        ///< node ids, sorted (required parents included)
+  std::vector<std::string> names;  ///< their names, in the same order
   double share = 0.0;
 };
 
