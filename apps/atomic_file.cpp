@@ -86,9 +86,15 @@ AtomicFile::AtomicFile(fs::path path, bool sync) : path_(std::move(path)), sync_
   std::error_code ec;
   if (fs::is_directory(path_, ec))
     throw Error("cannot write '" + path_.string() + "': it is a directory");
-  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw Error("cannot write '" + path_.string() + "': " + errno_text());
+  // The slot first, then the file: a signal between the two would otherwise leave the temporary
+  // behind (the handler unlinking a name that does not exist yet is harmless).
   slot_ = claim_slot(tmp_);
+  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) {
+    const std::string reason = errno_text();
+    discard();  // gives the slot back
+    throw Error("cannot write '" + path_.string() + "': " + reason);
+  }
 }
 
 AtomicFile::~AtomicFile() { discard(); }
