@@ -26,8 +26,8 @@ std::vector<FigurePreset> make_presets() {
        /*moving_average=*/25},
       // The README's main job, sized to about 10 minutes on 2 cores: the paper's planner (1000
       // simulations), runs and episodes, except 100 particles and half of Gridworld's episodes.
-      // Measured CPU with the five agents: Collision Avoidance 500 episodes 301 s, Factored Tiger
-      // 400 episodes 57 s; Gridworld 250 episodes about 650 s (from its CPU per real step).
+      // Measured with the five agents on 2 cores: 478 s wall, 945 s CPU (Collision Avoidance 301 s,
+      // Factored Tiger 57 s, Gridworld 587 s).
       {"1",
        "quick",
        "Figure 1 at 100 particles, Gridworld cut to 250 episodes (about 10 minutes on 2 cores)",

@@ -22,7 +22,7 @@ from collections import defaultdict
 
 
 def true_parents(i, machines, topology):
-    """The true parent names of machine i's next status (own status first)."""
+    """The names of the true parents of machine i's next status (its own status included)."""
     own = "m%d" % i
     if topology == "ring":
         return {own, "m%d" % ((i - 1) % machines)}
@@ -30,15 +30,16 @@ def true_parents(i, machines, topology):
 
 
 def node_summary(record, machines, topology):
-    true_edge, other_edges, exact, most_common, nodes = 0.0, 0.0, 0.0, 0, 0
+    true_edge, other_edges, exact, most_common, nodes, with_edge = 0.0, 0.0, 0.0, 0, 0, 0
     for node in record["nodes"]:
         i = int(node["node"][1:].rstrip("'"))
         truth = true_parents(i, machines, topology)
         neighbours = truth - {"m%d" % i}
         shares = dict(zip(node["candidates"], node["edge_probability"]))
         others = [p for name, p in shares.items() if name not in neighbours]
-        if neighbours:
+        if neighbours:  # the star's server has none: it does not count for the true edge
             true_edge += sum(shares[name] for name in neighbours) / len(neighbours)
+            with_edge += 1
         other_edges += sum(others) / len(others) if others else 0.0
         sets = node["parent_sets"]
         exact += sum(s["share"] for s in sets if set(s["parents"]) == truth)
@@ -46,7 +47,8 @@ def node_summary(record, machines, topology):
         nodes += 1
     if nodes == 0:
         return None
-    return (true_edge / nodes, other_edges / nodes, exact / nodes, most_common / nodes)
+    return (true_edge / with_edge if with_edge else math.nan, other_edges / nodes, exact / nodes,
+            most_common / nodes)
 
 
 def mean_sd(values):
@@ -86,7 +88,8 @@ def main():
         if not rows:
             continue
         (te, te_sd), (oe, oe_sd) = mean_sd([r[0] for r in rows]), mean_sd([r[1] for r in rows])
-        ex, mc = mean_sd([r[2] for r in rows])[0], mean_sd([r[3] for r in rows])[0]
+        ex = sum(r[2] for r in rows) / len(rows)
+        mc = sum(r[3] for r in rows) / len(rows)
         print("| %d | %d | %.3f ± %.3f | %.3f ± %.3f | %.3f | %.3f |"
               % (episode, len(rows), te, te_sd, oe, oe_sd, ex, mc))
 

@@ -25,6 +25,12 @@ def fbrl_exe():
 
 
 @pytest.fixture(scope="session")
+def source_dir():
+    """The repository's top folder."""
+    return SOURCE
+
+
+@pytest.fixture(scope="session")
 def asia_path():
     return str(SOURCE / "tests" / "bn" / "data" / "asia.bif")
 

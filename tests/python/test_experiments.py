@@ -1,7 +1,6 @@
 """fbrl.experiments: the CLI's runner from Python, folders read back, plots."""
 
 import json
-import pathlib
 import subprocess
 import sys
 
@@ -11,7 +10,6 @@ import pytest
 import fbrl
 import fbrl.experiments as experiments
 
-SOURCE = pathlib.Path(__file__).resolve().parent.parent.parent
 ARGS = dict(seed=99, tiger_features=1, horizon=8, particles=30, simulations=30)
 
 
@@ -82,14 +80,14 @@ def test_load_leaves_out_a_broken_run_file(tmp_path):
         experiments.load(out)
 
 
-def _topology_script(*args):
-    script = SOURCE / "examples" / "python" / "sysadmin_topology.py"
+def _topology_script(source_dir, *args):
+    script = source_dir / "examples" / "python" / "sysadmin_topology.py"
     p = subprocess.run([sys.executable, str(script), *map(str, args)], capture_output=True,
                        text=True, check=True)
     return p.stdout.splitlines()
 
 
-def test_sysadmin_topology_example_on_a_hand_made_record(tmp_path):
+def test_sysadmin_topology_example_on_a_hand_made_record(source_dir, tmp_path):
     # Three machines on a ring: the true parents of m1' are {m1, m0}, of m2' {m2, m1}.
     node1 = {"node": "m1'", "candidates": ["m0", "m2"], "edge_probability": [0.8, 0.3],
              "parent_sets": [{"parents": ["m0", "m1"], "share": 0.7},
@@ -100,18 +98,18 @@ def test_sysadmin_topology_example_on_a_hand_made_record(tmp_path):
                              {"parents": ["m1", "m2"], "share": 0.5}]}
     record = {"run": 0, "episode": 0, "step": 1, "status": "ok", "nodes": [node1, node2]}
     (tmp_path / "reinvigorations.jsonl").write_text(json.dumps(record) + "\n")
-    rows = _topology_script(tmp_path, "--machines", 3, "--episodes", "1")
+    rows = _topology_script(source_dir, tmp_path, "--machines", 3, "--episodes", "1")
     # True edge (0.8 + 0.5) / 2, other edges (0.3 + 0.5) / 2, exact set (0.7 + 0.5) / 2, and the
     # most common set is the truth for m1' only.
     assert rows[-1] == "| 1 | 1 | 0.650 ± 0.000 | 0.400 ± 0.000 | 0.600 | 0.500 |"
 
 
-def test_sysadmin_topology_example_reads_a_real_run(cli, tmp_path):
+def test_sysadmin_topology_example_reads_a_real_run(cli, source_dir, tmp_path):
     out = tmp_path / "sa"
     cli("run", "--domain", "sysadmin", "--sa-machines", 3, "--agent", "fba-pomcp", "--runs", 1,
         "--episodes", 2, "--horizon", 6, "--particles", 20, "--simulations", 10, "--threshold", -1,
         "--threads", 1, "--quiet", "--out", out)
-    rows = _topology_script(out, "--machines", 3, "--episodes", "1,2")
+    rows = _topology_script(source_dir, out, "--machines", 3, "--episodes", "1,2")
     assert len(rows) == 4 and rows[-1].startswith("| 2 | 1 | ")
     true_edge = float(rows[-1].split("|")[3].split("±")[0])
     assert 0.0 <= true_edge <= 1.0
