@@ -93,9 +93,14 @@ History tiger_history(const BayesAdaptiveModel& model, int episodes, int listens
 // One importance-sampling update (listen, real observation) of N particles, including the
 // multinomial resampling; reported per particle.
 // range(2) = 1 resamples only when the effective sample size falls below N / 2.
+// range(3) = K > 0 starts from a fresh prior belief (untimed) every K updates, as a
+// reinvigoration would: resampling then has had at most K updates to concentrate the belief on
+// a few ancestors whose copies share counts. K = 0 never does (after the warm-up, the belief
+// descends from few ancestors).
 void BM_BA_ImportanceSamplingUpdate(benchmark::State& state) {
   const int k = static_cast<int>(state.range(0));
   const auto n = static_cast<std::size_t>(state.range(1));
+  const auto fresh = static_cast<std::int64_t>(state.range(3));
   auto model = std::make_shared<const BayesAdaptiveModel>(factored_tiger_spec(k));
   bn::Rng rng(42);
   ParticleFilterOptions options;
@@ -109,7 +114,16 @@ void BM_BA_ImportanceSamplingUpdate(benchmark::State& state) {
     benchmark::DoNotOptimize(r.log_likelihood);
   };
   for (int warm = 0; warm < 50; ++warm) step();
-  for (auto _ : state) step();
+  std::int64_t since_fresh = 0;
+  for (auto _ : state) {
+    if (fresh > 0 && since_fresh++ == fresh) {
+      state.PauseTiming();
+      filter.assign(model->sample_prior_particles(n, PriorGraphs::sample, rng));
+      since_fresh = 1;
+      state.ResumeTiming();
+    }
+    step();
+  }
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) *
                           static_cast<std::int64_t>(n));
   // Seconds per particle (printed with an SI prefix: 95n = 95 ns).
@@ -118,11 +132,14 @@ void BM_BA_ImportanceSamplingUpdate(benchmark::State& state) {
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_BA_ImportanceSamplingUpdate)
-    ->Args({8, 100, 0})
-    ->Args({8, 1000, 0})
-    ->Args({8, 1000, 1})
-    ->Args({7, 100, 0})
-    ->Args({7, 1000, 0})
+    ->ArgNames({"k", "particles", "ess", "fresh"})
+    ->Args({8, 100, 0, 0})
+    ->Args({8, 1000, 0, 0})
+    ->Args({8, 1000, 1, 0})
+    ->Args({7, 100, 0, 0})
+    ->Args({7, 1000, 0, 0})
+    ->Args({7, 1000, 0, 4})
+    ->Args({8, 1000, 0, 4})
     ->Unit(benchmark::kMicrosecond);
 
 // The propagation alone (no resampling; every particle keeps its own networks after the first

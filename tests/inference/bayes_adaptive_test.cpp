@@ -377,6 +377,77 @@ TEST(FilterDegenerate, ObservationImpossibleUnderEveryParticleIsTypedNotNaN) {
   EXPECT_LT(filter.log_likelihood(), -10.0);  // the reinvigoration trigger fires
 }
 
+// ---- Resampled copies sharing their new counts (the update's memo) -----------------------
+
+/// The propagator without a session: every copy that resampling made clones its own counts.
+struct PlainPropagator {
+  std::shared_ptr<const BayesAdaptiveModel> model;
+  double operator()(BayesAdaptiveParticle& x, const int& a, const Percept& p, bn::Rng& rng) const {
+    return model->propagate(x, a, p, rng);
+  }
+};
+
+std::size_t distinct_blocks(std::span<const BayesAdaptiveParticle> particles, int action) {
+  std::vector<const void*> ids;
+  for (const auto& x : particles) ids.push_back(x.shared_counts(action).id());
+  std::sort(ids.begin(), ids.end());
+  return static_cast<std::size_t>(std::unique(ids.begin(), ids.end()) - ids.begin());
+}
+
+class FilterMemo : public ::testing::TestWithParam<std::size_t> {};
+
+// The memo may only change which blocks hold the counts, never the counts: the filter with
+// sessions must match the plain one bit for bit (states, weights, every count of every
+// particle) after every update, while holding fewer distinct blocks. Run serially and in
+// parallel blocks (the parameter).
+TEST_P(FilterMemo, SharesBlocksAndChangesNothingElse) {
+  const auto model = tiny_model();
+  ParticleFilterOptions options;
+  options.parallel_block = GetParam();
+  BayesAdaptiveFilter with_memo{BayesAdaptivePropagator(model), options};
+  ParticleFilter<BayesAdaptiveParticle, PlainPropagator> plain{PlainPropagator{model}, options};
+  bn::Rng prior_a(fbrl::testing::seed(30)), prior_b(fbrl::testing::seed(30));
+  with_memo.assign(model->sample_prior_particles(300, PriorGraphs::sample, prior_a));
+  plain.assign(model->sample_prior_particles(300, PriorGraphs::sample, prior_b));
+  bn::Rng rng_a(fbrl::testing::seed(31)), rng_b(fbrl::testing::seed(31));
+  const History h = tiny_history();
+  std::size_t fewer = 0, shared_steps = 0, updates = 0;
+  for (int round = 0; round < 20; ++round) {
+    for (int e = 0; e < h.num_episodes(); ++e) {
+      for (auto& x : with_memo.mutable_particles()) model->reset_state(x, rng_a);
+      for (auto& x : plain.mutable_particles()) model->reset_state(x, rng_b);
+      for (std::int64_t t = h.episode_begin(e); t < h.episode_end(e); ++t) {
+        const auto ra = with_memo.update(h.action(t), h.percept(t), rng_a);
+        const auto rb = plain.update(h.action(t), h.percept(t), rng_b);
+        ASSERT_EQ(ra.log_likelihood, rb.log_likelihood);
+        ++updates;
+        for (std::size_t i = 0; i < plain.size(); ++i) {
+          const auto& x = with_memo.particle(i);
+          const auto& y = plain.particle(i);
+          ASSERT_EQ(with_memo.weight(i), plain.weight(i));
+          ASSERT_TRUE(std::ranges::equal(x.node_values(), y.node_values()));
+          for (int a = 0; a < model->num_actions(); ++a) {
+            ASSERT_TRUE(std::ranges::equal(x.counts(a), y.counts(a)))
+                << "particle " << i << ", action " << a << ", update " << updates;
+          }
+        }
+        const int a = h.action(t);
+        const std::size_t da = distinct_blocks(with_memo.particles(), a);
+        const std::size_t db = distinct_blocks(plain.particles(), a);
+        EXPECT_LE(da, db);
+        if (da < db) ++fewer;
+        if (da < with_memo.size()) ++shared_steps;
+      }
+    }
+  }
+  // The memo did something: copies that made the same step kept one block, so most updates
+  // end with fewer distinct blocks than the plain filter holds.
+  EXPECT_GT(fewer, updates / 2);
+  EXPECT_GT(shared_steps, 0u);
+}
+
+INSTANTIATE_TEST_SUITE_P(SerialAndBlocks, FilterMemo, ::testing::Values(0u, 16u));
+
 // ---- Allocation-free steady state ------------------------------------------------------
 
 TEST(BayesAdaptiveFilterAllocations, UpdateAllocatesNothingOnceWarm) {

@@ -60,6 +60,7 @@
 // are atomic and the pool is locked), so ParticleFilterOptions::parallel_block works.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <cassert>
 #include <cstdint>
@@ -298,12 +299,96 @@ class SharedCounts {
   [[nodiscard]] bool shares_with(const SharedCounts& other) const noexcept {
     return node_ == other.node_;
   }
+  /// The shared block's identity (null for an empty handle): equal for handles that share.
+  [[nodiscard]] const void* id() const noexcept { return node_; }
   void reset() noexcept;
 
  private:
   void clone();
   static void destroy(detail::CountsNode* node) noexcept;
   detail::CountsNode* node_ = nullptr;
+};
+
+/// What one importance-sampling update remembers about its clones, so that resampled copies of
+/// one particle that make the same step share one new counts block instead of cloning one each
+/// (BayesAdaptiveModel::propagate with a memo). Within one update every particle is propagated
+/// once, so a block that a not yet propagated particle holds stays alive and unchanged (it is
+/// shared, hence never written in place) until that particle's turn: a block's address read
+/// there names the same counts as when it was remembered, and the remembered handle (an earlier
+/// particle's, not touched again in this update) holds exactly those counts plus that step's
+/// increment. Valid for one update and one thread: begin() forgets everything. Reuses its
+/// storage, so a warm memo allocates nothing.
+class PropagateMemo {
+ public:
+  /// Forgets every entry; `stride` is the number of node values of the model to come.
+  void begin(std::size_t stride) {
+    if (++generation_ == 0 || stride != stride_) {
+      for (Entry& e : entries_) e.generation = 0;
+      generation_ = 1;
+      stride_ = stride;
+      values_.assign(entries_.size() * stride_, 0);
+    }
+    size_ = 0;
+  }
+  /// The handle remembered for `block` after the same step `values`, or null.
+  [[nodiscard]] const SharedCounts* find(const void* block, std::span<const int> values) const {
+    if (size_ == 0) return nullptr;
+    const std::size_t mask = entries_.size() - 1;
+    for (std::size_t i = slot(block) & mask;; i = (i + 1) & mask) {
+      const Entry& e = entries_[i];
+      if (e.generation != generation_) return nullptr;
+      if (e.block == block) {
+        const int* v = values_.data() + i * stride_;
+        return std::equal(values.begin(), values.end(), v) ? e.result : nullptr;
+      }
+    }
+  }
+  /// Remembers that `block` became `*result` after the step `values` (one entry per block: a
+  /// later copy that made another step clones for itself).
+  void insert(const void* block, const SharedCounts* result, std::span<const int> values) {
+    assert(values.size() == stride_);
+    if (2 * (size_ + 1) > entries_.size()) grow();
+    const std::size_t mask = entries_.size() - 1;
+    std::size_t i = slot(block) & mask;
+    while (entries_[i].generation == generation_) {
+      if (entries_[i].block == block) return;
+      i = (i + 1) & mask;
+    }
+    entries_[i] = Entry{block, result, generation_};
+    std::copy(values.begin(), values.end(),
+              values_.begin() + static_cast<std::ptrdiff_t>(i * stride_));
+    ++size_;
+  }
+
+ private:
+  struct Entry {
+    const void* block = nullptr;
+    const SharedCounts* result = nullptr;
+    std::uint32_t generation = 0;  // live when equal to the memo's
+  };
+  static std::size_t slot(const void* block) noexcept {
+    // Blocks are at least 16-byte aligned: drop the low bits, then mix (Fibonacci hashing).
+    const auto k = static_cast<std::uint64_t>(reinterpret_cast<std::uintptr_t>(block) >> 4);
+    return static_cast<std::size_t>((k * 0x9E3779B97F4A7C15ULL) >> 17);
+  }
+  void grow() {
+    std::vector<Entry> old = std::move(entries_);
+    std::vector<int> old_values = std::move(values_);
+    entries_.assign(old.empty() ? 64 : 2 * old.size(), Entry{});
+    values_.assign(entries_.size() * stride_, 0);
+    const std::size_t live = size_;
+    size_ = 0;
+    for (std::size_t i = 0; i < old.size() && size_ < live; ++i) {
+      if (old[i].generation != generation_) continue;
+      insert(old[i].block, old[i].result,
+             std::span<const int>(old_values.data() + i * stride_, stride_));
+    }
+  }
+  std::vector<Entry> entries_;  // open addressing, a power of two of slots, at most half full
+  std::vector<int> values_;     // entries_.size() x stride_: each entry's step
+  std::size_t stride_ = 0;
+  std::size_t size_ = 0;
+  std::uint32_t generation_ = 0;
 };
 
 // ---- The particle -----------------------------------------------------------------------
@@ -495,9 +580,12 @@ class BayesAdaptiveModel {
   /// [x the evidence factor], increments the learned counts with (s, a, s', o) when that weight
   /// is positive, and moves the particle to s'. Throws fbrl::InvalidArgument on an observation
   /// of the wrong size; the action and values are checked in debug builds only. No allocation
-  /// unless shared counts must be cloned and the pool is empty.
+  /// unless shared counts must be cloned and the pool is empty. With a memo (one per update and
+  /// thread, see PropagateMemo), a particle whose counts another particle of this update cloned
+  /// after the same step takes that clone instead of making its own: the same counts, one block
+  /// fewer.
   double propagate(BayesAdaptiveParticle& particle, int action, const Percept& percept,
-                   bn::Rng& rng) const;
+                   bn::Rng& rng, PropagateMemo* memo = nullptr) const;
 
   /// Samples the next-state part of `values` ([s, s', o], s filled) from the particle's
   /// expected model of `action` (learned outputs from its counts, unlearned ones from the
@@ -672,7 +760,8 @@ class BayesAdaptiveModel {
 };
 
 inline double BayesAdaptiveModel::propagate(BayesAdaptiveParticle& particle, int action,
-                                            const Percept& percept, bn::Rng& rng) const {
+                                            const Percept& percept, bn::Rng& rng,
+                                            PropagateMemo* memo) const {
   assert(action >= 0 && action < spec_.num_actions);
   assert(particle.values_.size() == static_cast<std::size_t>(num_nodes()));
   if (percept.observation.size() != static_cast<std::size_t>(m_)) {
@@ -692,7 +781,20 @@ inline double BayesAdaptiveModel::propagate(BayesAdaptiveParticle& particle, int
         values.subspan(static_cast<std::size_t>(n_), static_cast<std::size_t>(n_));
     weight *= spec_.evidence(s, action, s_next, percept.reward, percept.terminal);
   }
-  if (weight > 0.0 && !graph.learned().empty()) add_counts(graph, handle.mutate(), values);
+  if (weight > 0.0 && !graph.learned().empty()) {
+    // The memo first: the last copy of a cloned block holds it alone and would otherwise write
+    // it in place, keeping two blocks with the same counts.
+    const SharedCounts* same = memo != nullptr ? memo->find(handle.id(), values) : nullptr;
+    if (same != nullptr) {
+      handle = *same;  // `graph` may be gone from here on
+    } else if (memo == nullptr || handle.use_count() == 1) {
+      add_counts(graph, handle.mutate(), values);
+    } else {
+      const void* before = handle.id();
+      add_counts(graph, handle.mutate(), values);
+      memo->insert(before, &handle, values);
+    }
+  }
   for (int i = 0; i < n_; ++i) values[i] = values[n_ + i];
   return weight;
 }
@@ -719,6 +821,46 @@ class BayesAdaptivePropagator {
   [[nodiscard]] const std::shared_ptr<const BayesAdaptiveModel>& model_ptr() const noexcept {
     return model_;
   }
+
+  /// The propagator for one block of one filter update (see SessionPropagator): when the
+  /// particles may hold copies, the same steps with a memo, so that copies that make the same
+  /// step keep sharing one counts block. Otherwise (no resampling since the last update) each
+  /// shared block is cloned once by each holder and then written in place, as without a session:
+  /// a memo would keep a group of copies sharing, and pay one clone per update for as long as it
+  /// lasts. The memo is the calling thread's and is reused; a session started while another is
+  /// alive on the thread runs without one.
+  class Session {
+   public:
+    Session(const BayesAdaptiveModel& model, bool copies) : model_(&model) {
+      static thread_local PropagateMemo memo;
+      static thread_local bool busy = false;
+      if (copies && !busy) {
+        busy = true;
+        busy_ = &busy;
+        memo_ = &memo;
+        memo_->begin(static_cast<std::size_t>(model.num_nodes()));
+      }
+    }
+    Session(const Session&) = delete;
+    Session& operator=(const Session&) = delete;
+    ~Session() {
+      if (busy_ != nullptr) *busy_ = false;
+    }
+    double operator()(BayesAdaptiveParticle& x, const int& action, const Percept& percept,
+                      bn::Rng& rng) const {
+      return model_->propagate(x, action, percept, rng, memo_);
+    }
+    double operator()(BayesAdaptiveParticle& x, const int& action,
+                      const std::vector<int>& observation, bn::Rng& rng) const {
+      return model_->propagate(x, action, Percept{observation, 0.0, false}, rng, memo_);
+    }
+
+   private:
+    const BayesAdaptiveModel* model_;
+    PropagateMemo* memo_ = nullptr;
+    bool* busy_ = nullptr;
+  };
+  [[nodiscard]] Session session(bool copies) const { return Session(*model_, copies); }
 
  private:
   std::shared_ptr<const BayesAdaptiveModel> model_;

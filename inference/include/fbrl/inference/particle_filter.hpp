@@ -86,6 +86,17 @@ concept ParticlePropagator = requires(P& p, Particle& x, const Action& a, const 
   double > ;
 };
 
+/// Optional: a propagator with a member `session(bool copies)` hands the filter, for each block
+/// of one update, a callable with the propagator's signature that it calls for the block's
+/// particles in order and destroys before resampling. `copies` says whether the particles may
+/// hold copies made since the last update (a resampling, or particles set from outside). A
+/// session may remember what it did to earlier particles of its block: BayesAdaptivePropagator's
+/// lets such copies share their new counts.
+template <class P>
+concept SessionPropagator = requires(P& p, bool copies) {
+  p.session(copies);
+};
+
 /// When update() resamples.
 enum class ResampleWhen {
   every_step,  ///< after every update (the paper's Algorithm "Importance Sampling")
@@ -235,7 +246,10 @@ class ParticleFilter {
   [[nodiscard]] bool empty() const noexcept { return particles_.empty(); }
   [[nodiscard]] std::span<const Particle> particles() const noexcept { return particles_; }
   /// Mutable access (e.g. to edit particles in place); weights are unaffected.
-  [[nodiscard]] std::span<Particle> mutable_particles() noexcept { return particles_; }
+  [[nodiscard]] std::span<Particle> mutable_particles() noexcept {
+    copies_ = true;  // the caller may copy particles into the span
+    return particles_;
+  }
   [[nodiscard]] const Particle& particle(std::size_t i) const { return particles_[i]; }
   /// Normalised weights (sum 1), parallel to particles().
   [[nodiscard]] std::span<const double> weights() const noexcept { return weights_; }
@@ -301,16 +315,23 @@ class ParticleFilter {
 
     // 1. Propagate and weigh: weights_[i] <- w_i l_i (linear) or log w_i + log l_i (log mode).
     auto body = [&](std::size_t begin, std::size_t end, fbrl::bn::Rng& engine) {
+      auto session = [this]() -> decltype(auto) {
+        if constexpr (SessionPropagator<Propagator>) {
+          return propagator_.session(copies_);
+        } else {
+          return std::ref(propagator_);
+        }
+      }();
       for (std::size_t i = begin; i < end; ++i) {
         if constexpr (kLogMode) {
-          const LogWeight lw = std::invoke(propagator_, particles_[i], action, observation, engine);
+          const LogWeight lw = std::invoke(session, particles_[i], action, observation, engine);
           if (std::isnan(lw.value) || lw.value == std::numeric_limits<double>::infinity()) {
             bad_factor(i, lw.value);
           }
           weights_[i] = safe_log(weights_[i]) + lw.value;
         } else {
-          const double l = static_cast<double>(
-              std::invoke(propagator_, particles_[i], action, observation, engine));
+          const double l =
+              static_cast<double>(std::invoke(session, particles_[i], action, observation, engine));
           if (!(l >= 0.0) || l == std::numeric_limits<double>::infinity()) bad_factor(i, l);
           weights_[i] *= l;
         }
@@ -369,6 +390,7 @@ class ParticleFilter {
       result.resampled = true;
     } else {
       rebuild_cumulative();
+      copies_ = false;
     }
     return result;
   }
@@ -384,6 +406,7 @@ class ParticleFilter {
       fbrl::inference::resample(options_.scheme, weights_, ancestors_, rng, cumulative_);
       copies = resample_in_place(std::span<Particle>(particles_), ancestors_, counts_, free_);
     }
+    copies_ = true;
     set_uniform_weights();
     return copies;
   }
@@ -427,6 +450,7 @@ class ParticleFilter {
     counts_.resize(n);
     free_.resize(n);
     uniform_ = true;
+    copies_ = true;
     log_likelihood_ = 0.0;
   }
 
@@ -477,6 +501,7 @@ class ParticleFilter {
   std::vector<std::uint32_t> free_;
   std::size_t last_positive_ = 0;
   bool uniform_ = true;
+  bool copies_ = true;  // resampled or set from outside since the last update
   double log_likelihood_ = 0.0;
 };
 
