@@ -217,5 +217,29 @@ TEST(ExactParentPosterior, LongHistoryTigerEdgeNearSixTenths) {
   std::printf("P(tiger edge) = %.4f, {tiger} : {f_j} = %.3f\n", tiger, ratio);
 }
 
+// Why the learned listening model stays spread over many parent sets when the agent listens
+// little (docs/experiments.md, "what the particles believe about listening"). The tiger and 2
+// exchangeable features, at most 2 parents of hear (prior: P(|S| = 0, 1, 2) = 1/7, 3/7, 3/7,
+// every edge 1/2). 16 episodes of 2 listens, 85% accurate, in typical proportions (12 agreeing
+// pairs, 4 split): the exact posterior puts more than the prior's 3/7 on two parents. A pair
+// carries the only evidence about hear's rows (whether its two listens agree), and says little
+// about which row its episode used, so the data do not penalise the superfluous rows of a latent
+// extra parent. Measured 0.56 (random histories of 12 to 30 such episodes: 0.50 to 0.57);
+// asserted with a margin of 0.05 over the prior, far above rounding (the program is exact).
+TEST(ExactParentPosterior, PairsOfListensDoNotPenaliseSuperfluousParents) {
+  const BayesAdaptiveModel model(tiger_like({.features = 3, .max_in_degree = 2}));
+  std::vector<std::vector<int>> pairs;
+  for (int e = 0; e < 16; ++e) {
+    const int side = e % 2;
+    pairs.push_back({side, e < 12 ? side : 1 - side});
+  }
+  const ExactParentPosterior p = exact_parent_posterior(model, listens(pairs), 0, 3);
+  ASSERT_TRUE(p.complete);
+  double two = 0.0;
+  for (const auto& s : p.sets) two += s.parents.size() == 2 ? s.probability : 0.0;
+  RecordProperty("two_parents", std::to_string(two));
+  EXPECT_GT(two, 3.0 / 7.0 + 0.05);
+}
+
 }  // namespace
 }  // namespace fbrl::inference

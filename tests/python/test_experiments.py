@@ -113,3 +113,56 @@ def test_sysadmin_topology_example_reads_a_real_run(cli, source_dir, tmp_path):
     assert len(rows) == 4 and rows[-1].startswith("| 2 | 1 | ")
     true_edge = float(rows[-1].split("|")[3].split("±")[0])
     assert 0.0 <= true_edge <= 1.0
+
+
+def _tiger_beliefs(source_dir):
+    import importlib.util
+    path = source_dir / "examples" / "python" / "tiger_beliefs.py"
+    spec = importlib.util.spec_from_file_location("tiger_beliefs", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+class _Particles:
+    """A stand-in agent: fixed weights and hear CPTs (node ids as Factored Tiger's, n = 2)."""
+
+    def __init__(self, weights, cpts):
+        self._w, self._cpts = np.asarray(weights), cpts
+        self.num_particles = len(weights)
+
+    def weights(self):
+        return self._w
+
+    def expected_cpt(self, i, action, node):
+        assert action == 2 and node == 4
+        return self._cpts[i]
+
+
+def test_tiger_beliefs_example_reads_the_listening_model(source_dir):
+    tb = _tiger_beliefs(source_dir)
+    # n = 2: tiger' is node 2, f1' node 3. Particle 0 reads the tiger only: accuracy
+    # (0.9 + 0.8) / 2. Particle 1 reads f1' and the tiger, in that order (axes f1, tiger, hear):
+    # with f1 = 0 the rows say 0.7 and 0.6, with f1 = 1 0.5 and 1.0, so (0.6 + 0.8) / 2 = 0.7.
+    # Particle 2 reads f1' alone and does not count for the accuracy.
+    p0 = ([2], [[0.9, 0.1], [0.2, 0.8]])
+    p1 = ([3, 2], [[[0.7, 0.3], [0.4, 0.6]], [[0.5, 0.5], [0.0, 1.0]]])
+    p2 = ([3], [[0.5, 0.5], [0.5, 0.5]])
+    share, parents, accuracy = tb.listening_summary(
+        _Particles([0.2, 0.3, 0.5], [p0, p1, p2]), 2)
+    assert share == pytest.approx(0.5)
+    assert parents == pytest.approx(0.2 * 1 + 0.3 * 2 + 0.5 * 1)
+    assert accuracy == pytest.approx((0.2 * 0.85 + 0.3 * 0.7) / 0.5)
+
+
+def test_tiger_beliefs_example_plays_an_agent(source_dir):
+    tb = _tiger_beliefs(source_dir)
+    # Knows structure holds the true graph: hear reads the tiger alone in every particle.
+    summaries, openings, returns = tb.play("knows-structure", 4, 1, {"simulations": 30}, blocks=2)
+    assert [s[0] for s in summaries] == [2, 4] and len(returns) == 4
+    for _, share, parents, accuracy in summaries:
+        assert share == pytest.approx(1.0) and parents == pytest.approx(1.0)
+        assert 0.0 < accuracy < 1.0
+    assert 1 <= len(openings) <= 4
+    assert np.all((openings[:, 1] >= 0.0) & (openings[:, 1] <= 1.0 + 1e-12))
+    assert set(openings[:, 2]) <= {0.0, 1.0}
