@@ -45,6 +45,7 @@ struct Params {
   double tiger_treasure_reward = 10.0;   ///< opening the door without the tiger
   double tiger_penalty = -100.0;         ///< opening the tiger's door
   double tiger_prior_correct = 0.6;      ///< p0 of the prior counts of o | listen
+  double tiger_edge_probability = 0.5;   ///< structure prior: P(feature -> o | listen)
   std::int64_t ca_width = 7;             ///< Collision Avoidance grid width
   std::int64_t ca_height = 7;            ///< Collision Avoidance grid height (odd)
   std::int64_t ca_obstacles = 1;         ///< obstacles, obstacle i in column i

@@ -228,6 +228,7 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
     t.treasure_reward = p.tiger_treasure_reward;
     t.tiger_reward = p.tiger_penalty;
     t.prior_correct = p.tiger_prior_correct;
+    t.edge_probability = p.tiger_edge_probability;
     t.prior_total = p.prior_total;
     t.known_count = p.known_count;
     t.discount = p.discount;

@@ -20,6 +20,8 @@ FactoredDomain make_tiger(const TigerParams& p) {
   require(p.listen_accuracy >= 0.0 && p.listen_accuracy <= 1.0,
           "tiger: listen_accuracy outside [0, 1]");
   require(p.prior_correct >= 0.0 && p.prior_correct <= 1.0, "tiger: prior_correct outside [0, 1]");
+  require(p.edge_probability > 0.0 && p.edge_probability < 1.0,
+          "tiger: edge_probability outside (0, 1)");
   require(p.prior_total > 0.0 && std::isfinite(p.prior_total), "tiger: prior_total must be > 0");
   require(p.known_count > 0.0 && std::isfinite(p.known_count), "tiger: known_count must be > 0");
   require(p.horizon >= 1, "tiger: horizon must be >= 1");
@@ -89,7 +91,7 @@ FactoredDomain make_tiger(const TigerParams& p) {
     std::vector<double> totals(static_cast<std::size_t>(n + m), p.known_count);
     if (a == tiger::kListen) {
       for (int i = 0; i < n; ++i) {
-        sp.set_edge_probability(n + i, hear, 0.5);
+        sp.set_edge_probability(n + i, hear, p.edge_probability);
       }
       learned[hear] = true;
       totals[hear] = p.prior_total;

@@ -53,6 +53,21 @@ TEST(PriorCounts, FactoredTigerHear) {
   expect_row(prior_table(d, tiger::kOpenLeft, hear, {}), 0, {5e3, 5e3});
 }
 
+// The structure prior of hear | listen: every feature an independent candidate, with the
+// paper's probability 1/2 unless set; probabilities outside (0, 1) are refused.
+TEST(PriorCounts, FactoredTigerEdgeProbability) {
+  const int n = 8, hear = n;  // node ids: next-state features n..2n-1; hear is output n
+  const FactoredDomain paper = make_factored_tiger();
+  const FactoredDomain sparse = make_factored_tiger({.k = 7, .edge_probability = 0.1});
+  for (int i = 0; i < n; ++i) {
+    EXPECT_EQ(paper.structure_prior[tiger::kListen].edge_probability(n + i, hear), 0.5);
+    EXPECT_EQ(sparse.structure_prior[tiger::kListen].edge_probability(n + i, hear), 0.1);
+  }
+  EXPECT_EQ(sparse.structure_prior[tiger::kOpenLeft].edge_probability(n, hear), 0.0);
+  EXPECT_THROW((void)make_factored_tiger({.k = 7, .edge_probability = 1.0}), InvalidArgument);
+  EXPECT_THROW((void)make_tiger({.edge_probability = 0.0}), InvalidArgument);
+}
+
 TEST(PriorCounts, CollisionAvoidanceObstacle) {
   const FactoredDomain d = make_collision_avoidance();  // x, y, obstacle_y: output 2
   const std::vector<int> own{2};

@@ -40,8 +40,11 @@ struct TigerParams {
   double treasure_reward = 10.0;  ///< opening the door without the tiger
   double tiger_reward = -100.0;   ///< opening the tiger's door
   double prior_correct = 0.6;     ///< p0: the prior's P(hear = tiger | listen)
-  double prior_total = 10.0;      ///< C: total prior count per parent configuration
-  double known_count = 1e4;       ///< total prior count of every known row
+  /// The structure prior's probability of each edge f_i' -> hear under listen, independently
+  /// for every feature (the paper: 1/2, so 2^(k+1) equally likely parent sets).
+  double edge_probability = 0.5;
+  double prior_total = 10.0;  ///< C: total prior count per parent configuration
+  double known_count = 1e4;   ///< total prior count of every known row
   double discount = 0.95;
   int horizon = 30;  ///< preset maximum episode length (not from the paper)
 };
