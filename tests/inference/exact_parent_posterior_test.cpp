@@ -11,6 +11,8 @@
 #include "exact_posterior.hpp"
 #include "fbrl/bn/error.hpp"
 #include "fbrl/inference/exact_posterior.hpp"
+#include "fbrl/inference/gibbs_chain.hpp"
+#include "fbrl_test.hpp"
 
 namespace fbrl::inference {
 namespace {
@@ -226,19 +228,70 @@ TEST(ExactParentPosterior, LongHistoryTigerEdgeNearSixTenths) {
 // about which row its episode used, so the data do not penalise the superfluous rows of a latent
 // extra parent. Measured 0.56 (random histories of 12 to 30 such episodes: 0.50 to 0.57);
 // asserted with a margin of 0.05 over the prior, far above rounding (the program is exact).
-TEST(ExactParentPosterior, PairsOfListensDoNotPenaliseSuperfluousParents) {
-  const BayesAdaptiveModel model(tiger_like({.features = 3, .max_in_degree = 2}));
+// 16 episodes of 2 listens in typical proportions at 85% accuracy: 12 agreeing pairs, 4 split.
+std::vector<std::vector<int>> typical_pairs() {
   std::vector<std::vector<int>> pairs;
   for (int e = 0; e < 16; ++e) {
     const int side = e % 2;
     pairs.push_back({side, e < 12 ? side : 1 - side});
   }
-  const ExactParentPosterior p = exact_parent_posterior(model, listens(pairs), 0, 3);
+  return pairs;
+}
+
+TEST(ExactParentPosterior, PairsOfListensDoNotPenaliseSuperfluousParents) {
+  const BayesAdaptiveModel model(tiger_like({.features = 3, .max_in_degree = 2}));
+  const ExactParentPosterior p = exact_parent_posterior(model, listens(typical_pairs()), 0, 3);
   ASSERT_TRUE(p.complete);
   double two = 0.0;
   for (const auto& s : p.sets) two += s.parents.size() == 2 ? s.probability : 0.0;
   RecordProperty("two_parents", std::to_string(two));
   EXPECT_GT(two, 3.0 / 7.0 + 0.05);
+}
+
+// The Gibbs chain on that history finds the same spread: its parent-set frequencies match the
+// exact posterior over all 7 admitted sets. 8 chains of 3000 recorded iterations after 100,
+// started from the three two-parent sets in turn. Bound: 5 standard errors of the mean over
+// the chains (the spread between chains includes the autocorrelation; with 7 degrees of freedom
+// 5 s.e. is a two-sided tail below 0.2%), plus 0.005. The s.e. are about 0.003, so the bound is
+// about 0.02, while the exact probabilities depart from the prior's 1/7 per set by up to 0.09.
+TEST(ExactParentPosterior, TheChainMatchesItOnPairsOfListens) {
+  const BayesAdaptiveModel model(tiger_like({.features = 3, .max_in_degree = 2}));
+  const History h = listens(typical_pairs());
+  const ExactParentPosterior exact = exact_parent_posterior(model, h, 0, 3);
+  ASSERT_EQ(exact.sets.size(), 7u);
+  const int n = model.num_state_features();
+  const std::vector<std::vector<int>> starts{{n, n + 1}, {n, n + 2}, {n + 1, n + 2}};
+  constexpr int kChains = 8, kBurnIn = 100, kSamples = 3000;
+  std::vector<std::vector<double>> freq(kChains, std::vector<double>(exact.sets.size(), 0.0));
+  for (int c = 0; c < kChains; ++c) {
+    bn::Rng rng(bn::derive_seed(fbrl::testing::seed(1240), static_cast<std::uint64_t>(c)));
+    std::vector<bn::TwoSliceStructure> graphs{model.required_structure(0),
+                                              model.required_structure(1)};
+    graphs[0].set_parents(n, starts[static_cast<std::size_t>(c) % starts.size()]);
+    BayesAdaptiveGibbs chain(model, h);
+    ASSERT_TRUE(chain.initialize(graphs, rng));
+    for (int i = 0; i < kBurnIn; ++i) chain.iterate(rng);
+    for (int i = 0; i < kSamples; ++i) {
+      chain.iterate(rng);
+      const auto parents = chain.graphs()[0].parents(n);
+      const auto it = std::find_if(exact.sets.begin(), exact.sets.end(), [&](const auto& s) {
+        return std::equal(s.parents.begin(), s.parents.end(), parents.begin(), parents.end());
+      });
+      ASSERT_NE(it, exact.sets.end());
+      freq[static_cast<std::size_t>(c)][static_cast<std::size_t>(it - exact.sets.begin())] +=
+          1.0 / kSamples;
+    }
+  }
+  for (std::size_t s = 0; s < exact.sets.size(); ++s) {
+    double mean = 0.0, var = 0.0;
+    for (int c = 0; c < kChains; ++c) mean += freq[static_cast<std::size_t>(c)][s] / kChains;
+    for (int c = 0; c < kChains; ++c) {
+      const double d = freq[static_cast<std::size_t>(c)][s] - mean;
+      var += d * d / (kChains - 1);
+    }
+    const double se = std::sqrt(var / kChains);
+    EXPECT_NEAR(mean, exact.sets[s].probability, 5.0 * se + 0.005) << "parent set " << s;
+  }
 }
 
 }  // namespace
