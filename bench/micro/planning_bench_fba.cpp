@@ -20,6 +20,8 @@
 //                       particles, horizon 30: agent 0 knows-structure (IS only), 1
 //                       no-reinvigoration, 2 fba-pomcp (amortised reinvigoration, threshold
 //                       -10), 3 POMCP on the true model, 4 BA-POMCP. Counter: ms per step.
+//   GibbsIterationCollisionAvoidance/<episodes>
+//                       one reinvigoration Gibbs iteration on Collision Avoidance (below).
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
@@ -27,10 +29,12 @@
 #include <vector>
 
 #include "fbrl/bn/random.hpp"
+#include "fbrl/domains/collision_avoidance.hpp"
 #include "fbrl/domains/simulator.hpp"
 #include "fbrl/domains/tabular.hpp"
 #include "fbrl/domains/tiger.hpp"
 #include "fbrl/inference/bayes_adaptive.hpp"
+#include "fbrl/inference/gibbs_chain.hpp"
 #include "fbrl/planning/agents.hpp"
 #include "fbrl/planning/factored_model.hpp"
 #include "fbrl/planning/fba_pomcp.hpp"
@@ -155,5 +159,38 @@ void AgentStep(benchmark::State& state) {
   state.counters["reinvigorations"] = static_cast<double>(agent->stats().reinvigorations);
 }
 BENCHMARK(AgentStep)->DenseRange(0, 4)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+// One MH-within-Gibbs iteration of FBA-POMCP's reinvigoration on Collision Avoidance 7x7 (343
+// states, 3 actions), defaults (a block of 8 episodes), on a history of <episodes> episodes
+// of a uniformly random policy. Counter: transition CPT rows drawn per iteration.
+void GibbsIterationCollisionAvoidance(benchmark::State& state) {
+  const auto d = domains::make_collision_avoidance();
+  const inference::BayesAdaptiveModel model(
+      planning::bayes_adaptive_spec(d, planning::StructureKnowledge::structure_prior));
+  inference::History h(d.observation_space.num_variables());
+  domains::DomainEnvironment env(d);
+  fbrl::bn::Rng rng(12);
+  for (std::int64_t e = 0; e < state.range(0); ++e) {
+    env.reset(rng);
+    h.begin_episode();
+    for (int t = 0; t < d.horizon; ++t) {
+      const int a = static_cast<int>(rng.below(static_cast<std::uint64_t>(d.num_actions)));
+      const auto r = env.step(a, rng);
+      h.add(a, inference::Percept{env.observation(), r.reward, r.terminal});
+      if (r.terminal) break;
+    }
+  }
+  inference::BayesAdaptiveGibbs chain(model, h);
+  if (!chain.initialize(d.prior_structure, rng)) state.SkipWithError("initialisation failed");
+  const std::int64_t rows = chain.transition_rows_drawn();
+  for (auto _ : state) chain.iterate(rng);
+  state.counters["rows"] = static_cast<double>(chain.transition_rows_drawn() - rows) /
+                           static_cast<double>(state.iterations());
+}
+BENCHMARK(GibbsIterationCollisionAvoidance)
+    ->Arg(1)
+    ->Arg(10)
+    ->Arg(100)
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -90,12 +90,24 @@ void CountTable::sample_dirichlet(Rng& rng, CountTable& out) const {
   if (out.num_configs_ != num_configs_ || out.cardinality_ != cardinality_) {
     out = CountTable(num_configs_, cardinality_);
   }
-  for (int c = 0; c < num_configs_; ++c) {
-    std::span<double> dst(out.data_.data() + static_cast<std::size_t>(c) * cardinality_,
-                          static_cast<std::size_t>(cardinality_));
-    dirichlet_variate(row(c), rng, dst);
-    out.totals_[c] = 1.0;
+  for (int c = 0; c < num_configs_; ++c) sample_dirichlet_row(c, rng, out);
+}
+
+void CountTable::sample_dirichlet_row(int config, Rng& rng, CountTable& out) const {
+  if (out.num_configs_ != num_configs_ || out.cardinality_ != cardinality_) {
+    throw InvalidArgument("CountTable::sample_dirichlet_row: the output has " +
+                          std::to_string(out.num_configs_) + " x " +
+                          std::to_string(out.cardinality_) + " cells, the counts " +
+                          std::to_string(num_configs_) + " x " + std::to_string(cardinality_));
   }
+  if (config < 0 || config >= num_configs_) {
+    throw InvalidArgument("CountTable::sample_dirichlet_row: row " + std::to_string(config) +
+                          " out of range (table has " + std::to_string(num_configs_) + " rows)");
+  }
+  std::span<double> dst(out.data_.data() + static_cast<std::size_t>(config) * cardinality_,
+                        static_cast<std::size_t>(cardinality_));
+  dirichlet_variate(row(config), rng, dst);
+  out.totals_[config] = 1.0;
 }
 
 }  // namespace fbrl::bn

@@ -242,7 +242,7 @@ void DbnHmm::distribution_of_outputs(const bn::Network& network, int num_inputs,
 }
 
 void DbnHmm::set_action_model(int action, const bn::Network& network, bool transitions,
-                              bool observations) {
+                              bool observations, std::span<const char> rows) {
   if (action < 0 || action >= num_actions_) {
     throw InvalidArgument("DbnHmm::set_action_model: action " + std::to_string(action) +
                           " outside 0.." + std::to_string(num_actions_ - 1));
@@ -278,9 +278,9 @@ void DbnHmm::set_action_model(int action, const bn::Network& network, bool trans
     } else {
       reset_[action] = 0;
       if (!evidence_) {
-        builder_.build_kernel(network, hmm_.kernel(action));
+        builder_.build_kernel(network, hmm_.kernel(action), rows);
       } else {
-        builder_.build_kernel(network, base_[action]);
+        builder_.build_kernel(network, base_[action], rows);
         rebuild_folded(action);
       }
     }

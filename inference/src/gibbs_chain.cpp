@@ -14,14 +14,22 @@
 
 namespace fbrl::inference {
 
-void sample_dirichlet_rows(const bn::CountTable& counts, bn::Rng& rng, bn::CountTable& out) {
-  counts.sample_dirichlet(rng, out);
-  for (int e = 0; e < counts.num_configs(); ++e) {
-    if (counts.total(e) > 0.0) continue;
-    const int k = counts.cardinality();
-    const int vertex = static_cast<int>(rng.below(static_cast<std::uint64_t>(k)));
-    for (int v = 0; v < k; ++v) out.set(e, v, v == vertex ? 1.0 : 0.0);
+void sample_dirichlet_row(const bn::CountTable& counts, int config, bn::Rng& rng,
+                          bn::CountTable& out) {
+  if (counts.total(config) > 0.0) {
+    counts.sample_dirichlet_row(config, rng, out);
+    return;
   }
+  const int k = counts.cardinality();
+  const int vertex = static_cast<int>(rng.below(static_cast<std::uint64_t>(k)));
+  for (int v = 0; v < k; ++v) out.set(config, v, v == vertex ? 1.0 : 0.0);
+}
+
+void sample_dirichlet_rows(const bn::CountTable& counts, bn::Rng& rng, bn::CountTable& out) {
+  if (out.num_configs() != counts.num_configs() || out.cardinality() != counts.cardinality()) {
+    out = bn::CountTable(counts.num_configs(), counts.cardinality());
+  }
+  for (int e = 0; e < counts.num_configs(); ++e) sample_dirichlet_row(counts, e, rng, out);
 }
 
 void check_options(const GibbsOptions& options) {
@@ -149,12 +157,24 @@ BayesAdaptiveGibbs::BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const Hi
   theta_.resize(actions);
   kernel_dirty_.assign(actions, 1);
   emission_dirty_.assign(actions, 1);
+  drawn_.resize(actions);
+  theta_complete_.assign(actions, 1);
+  restricted_.assign(actions, 0);
+  active_.resize(actions);
+  support_ = NetworkHmmBuilder(model.state_cardinalities());
+  support_offset_.assign(static_cast<std::size_t>(n_) + 1, 0);
+  for (int i = 0; i < n_; ++i) {
+    support_offset_[i + 1] =
+        support_offset_[i] + static_cast<std::size_t>(node_cardinality(n_ + i));
+  }
+  support_rows_.assign(support_offset_.back(), 0.0);
   fixed_.resize(actions);
   data_.resize(actions);
   learned_slot_.assign(actions, std::vector<int>(static_cast<std::size_t>(n_ + m_), -1));
   for (int a = 0; a < num_actions_; ++a) {
     const auto learned = model.learned_outputs(a);
     data_[a].resize(learned.size());
+    drawn_[a].resize(learned.size());
     for (std::size_t i = 0; i < learned.size(); ++i) learned_slot_[a][learned[i]] = int(i);
   }
   grow_layout();
@@ -345,8 +365,11 @@ void BayesAdaptiveGibbs::rebuild_networks(int action, bool transitions_changed,
     if (slot >= 0) {
       data_[action][slot].resize(
           static_cast<std::size_t>(prior.num_configs()) * prior.cardinality(), 0.0);
+      drawn_[action][slot].assign(static_cast<std::size_t>(prior.num_configs()), 0);
     }
   }
+  // theta_ is the prior until the next draw (which every path makes before the next FFBS).
+  theta_complete_[action] = 1;
   counts_stale_[action] = 1;
   if (transitions_changed) kernel_dirty_[action] = 1;
   if (observations_changed) emission_dirty_[action] = 1;
@@ -387,8 +410,190 @@ void BayesAdaptiveGibbs::draw_parameters(bn::Rng& rng, bool expected) {
       } else {
         sample_dirichlet_rows(counts_[a].table(j), rng, theta_[a].table(j));
       }
+      if (j < n_) transition_rows_drawn_ += theta_[a].table(j).num_configs();
       (j < n_ ? kernel_dirty_ : emission_dirty_)[a] = 1;
     }
+    theta_complete_[a] = 1;
+  }
+}
+
+bool BayesAdaptiveGibbs::state_independent(int action) const {
+  if (model_->spec().evidence) return false;
+  const auto& graph = graphs_[action];
+  for (int j = 0; j < n_; ++j) {
+    for (int p : graph.parents(j)) {
+      if (graph.is_input(p)) return false;
+    }
+  }
+  return true;
+}
+
+std::span<const double> BayesAdaptiveGibbs::transition_row(int action, int output, int config,
+                                                           bn::Rng& rng) {
+  bn::CountTable& table = theta_[action].table(output);
+  const int slot = learned_slot_[action][output];
+  if (slot >= 0 && !theta_complete_[action]) {
+    std::uint32_t& stamp = drawn_[action][slot][static_cast<std::size_t>(config)];
+    if (stamp != generation_) {
+      const bn::CountTable& counts = counts_[action].table(output);
+      if (options_.parameters == ParameterUpdate::expected_counts) {
+        table.set_row(config, counts.row(config));
+      } else {
+        sample_dirichlet_row(counts, config, rng, table);
+      }
+      stamp = generation_;
+      ++transition_rows_drawn_;
+    }
+  }
+  // The support pass needs only which values are possible; a normalised row keeps the
+  // enumerator's contract (and the same zeros as build_kernel's rows).
+  const int card = table.cardinality();
+  double* buf = support_rows_.data() + support_offset_[output];
+  const double total = table.total(config);
+  const auto row = table.row(config);
+  for (int v = 0; v < card; ++v) buf[v] = total > 0.0 ? row[v] / total : 1.0 / card;
+  return {buf, static_cast<std::size_t>(card)};
+}
+
+void BayesAdaptiveGibbs::complete_parameters(int action, bn::Rng& rng) {
+  if (theta_complete_[action]) return;
+  materialise_counts(action);
+  for (int j : model_->learned_outputs(action)) {
+    if (j >= n_) continue;
+    const int configs = theta_[action].table(j).num_configs();
+    for (int c = 0; c < configs; ++c) transition_row(action, j, c, rng);
+  }
+  theta_complete_[action] = 1;
+}
+
+// The support pass. For each episode of the block, the set of states the forward messages can
+// be positive on is propagated step by step: the start distribution's support, then the
+// successors (under this iteration's CPTs) of the states reached so far, kept where the step's
+// emission row is positive. A state reached before a step of action a gets its kernel row in
+// a's kernel; the rows of the other states are never read by the block's FFBS, which therefore
+// draws exactly what it would with full kernels. Each (action, state) is expanded once per
+// generation, drawing the CPT rows it reads on the way: the rows no reachable state reads are
+// not drawn (they would be independent Dirichlet draws that nothing uses). Ignoring the
+// transition evidence only enlarges the sets. The pass gives up (false) when it would expand
+// more than half of the states of the actions it restricts.
+bool BayesAdaptiveGibbs::mark_block_support(bn::Rng& rng) {
+  const History& h = *history_;
+  const auto states = static_cast<std::size_t>(hmm_.num_states());
+  const int used = h.num_actions_used();
+  std::int64_t budget = 0;
+  for (int a = 0; a < used; ++a) {
+    if (theta_complete_[a]) continue;
+    active_[a].assign(states, 0);
+    budget += static_cast<std::int64_t>(states) / 2;
+  }
+  if (budget == 0) return false;
+  const std::size_t keys = states * static_cast<std::size_t>(num_actions_);
+  if (expanded_.size() != keys) {
+    expanded_.assign(keys, 0);
+    succ_range_.assign(2 * keys, 0);
+  }
+  seen_.resize(states, 0);
+  succ_.clear();
+  const auto start = hmm_.start_distribution();
+  for (int e : block_) {
+    frontier_.clear();
+    for (std::size_t s = 0; s < states; ++s) {
+      if (start[s] > 0.0) frontier_.push_back(static_cast<std::int32_t>(s));
+    }
+    for (std::int64_t g = h.episode_begin(e); g < h.episode_end(e); ++g) {
+      const int a = h.action(g);
+      const auto emission = hmm_.step_emission(g);
+      const auto possible = [&](std::int32_t s) {
+        return emission.empty() || emission[static_cast<std::size_t>(s)] > 0.0;
+      };
+      next_frontier_.clear();
+      if (++seen_stamp_ == 0) {
+        std::fill(seen_.begin(), seen_.end(), 0);
+        seen_stamp_ = 1;
+      }
+      if (state_independent(a)) {
+        for (std::size_t s = 0; s < states; ++s) {
+          if (possible(static_cast<std::int32_t>(s))) {
+            next_frontier_.push_back(static_cast<std::int32_t>(s));
+          }
+        }
+      } else {
+        if (static_cast<std::int64_t>(frontier_.size()) > budget) return false;
+        for (std::int32_t s : frontier_) {
+          const std::size_t key =
+              static_cast<std::size_t>(a) * states + static_cast<std::size_t>(s);
+          if (expanded_[key] != generation_) {
+            if (--budget < 0) return false;
+            succ_range_[2 * key] = static_cast<std::int64_t>(succ_.size());
+            support_.enumerate_successors(
+                graphs_[a], hmm_.decode(s),
+                [&](int output, int config) { return transition_row(a, output, config, rng); },
+                [&](std::int32_t next, double) { succ_.push_back(next); });
+            succ_range_[2 * key + 1] = static_cast<std::int64_t>(succ_.size());
+            expanded_[key] = generation_;
+          }
+          if (!theta_complete_[a]) active_[a][static_cast<std::size_t>(s)] = 1;
+          for (auto k = succ_range_[2 * key]; k < succ_range_[2 * key + 1]; ++k) {
+            const std::int32_t next = succ_[static_cast<std::size_t>(k)];
+            if (seen_[static_cast<std::size_t>(next)] != seen_stamp_ && possible(next)) {
+              seen_[static_cast<std::size_t>(next)] = seen_stamp_;
+              next_frontier_.push_back(next);
+            }
+          }
+        }
+      }
+      std::swap(frontier_, next_frontier_);
+    }
+  }
+  return true;
+}
+
+void BayesAdaptiveGibbs::draw_parameters_for_block(bn::Rng& rng) {
+  const bool expected = options_.parameters == ParameterUpdate::expected_counts;
+  const int used = history_->num_actions_used();
+  ++generation_;
+  for (int a = 0; a < num_actions_; ++a) {
+    if (model_->learned_outputs(a).empty()) continue;
+    materialise_counts(a);
+    bool transitions = false;
+    for (int j : model_->learned_outputs(a)) {
+      if (j < n_) {
+        transitions = true;
+      } else if (expected) {
+        theta_[a].table(j) = counts_[a].table(j);
+        emission_dirty_[a] = 1;
+      } else {
+        sample_dirichlet_rows(counts_[a].table(j), rng, theta_[a].table(j));
+        emission_dirty_[a] = 1;
+      }
+    }
+    if (!transitions) continue;
+    kernel_dirty_[a] = 1;
+    theta_complete_[a] = 0;
+    // A state-independent transition is a distribution over every state, and an action the
+    // HMM has no model for yet gets one in full. (An action the history has not used keeps
+    // its rows undrawn until extend() completes them.)
+    if (a < used && (!hmm_.has_model(a) || state_independent(a))) complete_parameters(a, rng);
+  }
+  // The emissions first: the support pass reads them.
+  for (int a = 0; a < used; ++a) {
+    if (!emission_dirty_[a] && hmm_.has_model(a)) continue;
+    if (!hmm_.has_model(a)) kernel_dirty_[a] = 1;
+    hmm_.set_action_model(a, theta_[a], !hmm_.has_model(a), true);
+    emission_dirty_[a] = 0;
+  }
+  const bool restrict = mark_block_support(rng);
+  for (int a = 0; a < used; ++a) {
+    if (!kernel_dirty_[a]) continue;
+    if (restrict && !theta_complete_[a]) {
+      hmm_.set_action_model(a, theta_[a], true, false, active_[a]);
+      restricted_[a] = 1;
+    } else {
+      complete_parameters(a, rng);
+      hmm_.set_action_model(a, theta_[a], true, false);
+      restricted_[a] = 0;
+    }
+    kernel_dirty_[a] = 0;
   }
 }
 
@@ -402,8 +607,10 @@ void BayesAdaptiveGibbs::draw_parameters_from(const BayesAdaptiveParticle& parti
       } else {
         sample_dirichlet_rows(source, rng, theta_[a].table(j));
       }
+      if (j < n_) transition_rows_drawn_ += theta_[a].table(j).num_configs();
       (j < n_ ? kernel_dirty_ : emission_dirty_)[a] = 1;
     }
+    theta_complete_[a] = 1;
   }
 }
 
@@ -415,6 +622,10 @@ void BayesAdaptiveGibbs::mark_all_dirty() {
 void BayesAdaptiveGibbs::push_models() {
   const int used = history_->num_actions_used();
   for (int a = 0; a < used; ++a) {
+    // A restricted kernel serves only the block it was built for: rebuilt in full (the callers
+    // complete theta first).
+    if (restricted_[a]) kernel_dirty_[a] = 1;
+    restricted_[a] = 0;
     if (!kernel_dirty_[a] && !emission_dirty_[a] && hmm_.has_model(a)) continue;
     const bool kernel = kernel_dirty_[a] != 0 || !hmm_.has_model(a);
     const bool emission = emission_dirty_[a] != 0 || !hmm_.has_model(a);
@@ -426,7 +637,6 @@ void BayesAdaptiveGibbs::push_models() {
 
 bool BayesAdaptiveGibbs::sample_block(std::span<const int> block, bn::Rng& rng,
                                       bool keep_on_failure, int extra_draws) {
-  push_models();
   const History& h = *history_;
   std::size_t total = 0;
   for (int e : block) total += static_cast<std::size_t>(h.episode_length(e) + 1);
@@ -511,6 +721,7 @@ bool BayesAdaptiveGibbs::start_from(std::span<const bn::TwoSliceStructure> graph
     // The parameters come from the prior (or the particle): no sequence is counted yet.
     clear_counts();
     set_parameters();
+    push_models();
     if (!sample_block(block_, rng, false)) return false;
     // The sequences fit theta, but the chain must start where the collapsed posterior is
     // positive: no datum in a cell of prior count 0 and no mixed data in an all-zero prior row
@@ -559,6 +770,9 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
   }
   extension_log_weight_ = 0.0;
   if (!behind_history()) return true;
+  // The new steps may reach states whose transition rows the last iteration left undrawn: they
+  // are drawn now, given the current sequences (theta's full conditional, as in step 2).
+  for (int a = 0; a < num_actions_; ++a) complete_parameters(a, rng);
   // The last episode seen may have grown: it is redrawn whole, with the new episodes. Its part
   // seen so far, under the current CPTs, is what the weight divides out.
   const int first = std::max(synced_episodes_ - 1, 0);
@@ -573,6 +787,7 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
   grow_layout();
   block_.clear();
   for (int e = first; e < h.num_episodes(); ++e) block_.push_back(e);
+  push_models();
   if (!sample_block(block_, rng, false)) {
     initialized_ = false;
     return false;
@@ -583,7 +798,7 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
   return true;
 }
 
-void BayesAdaptiveGibbs::update_graphs_and_parameters(bn::Rng& rng) {
+void BayesAdaptiveGibbs::update_graphs(bn::Rng& rng) {
   // 1. G | sequences.
   if (!model_->actions_with_candidates().empty()) {
     GraphMove move{this};
@@ -595,8 +810,6 @@ void BayesAdaptiveGibbs::update_graphs_and_parameters(bn::Rng& rng) {
   if (!symmetries_.empty()) {
     for (int k = 0; k < options_.symmetry_moves_per_iteration; ++k) symmetry_move(rng);
   }
-  // 2. theta | G, sequences.
-  draw_parameters(rng, options_.parameters == ParameterUpdate::expected_counts);
 }
 
 void BayesAdaptiveGibbs::iterate(bn::Rng& rng) {
@@ -604,9 +817,11 @@ void BayesAdaptiveGibbs::iterate(bn::Rng& rng) {
   if (behind_history()) {
     throw InvalidArgument("BayesAdaptiveGibbs::iterate: the history grew; extend() first");
   }
-  update_graphs_and_parameters(rng);
-  // 3. sequences of a block | theta, G, history.
+  update_graphs(rng);
+  // 2. theta | G, sequences (the rows the block can read), then 3. the block's sequences |
+  // theta, G, history.
   choose_block(rng);
+  draw_parameters_for_block(rng);
   sample_block(block_, rng, true);
   ++iterations_;
 }
@@ -623,8 +838,9 @@ void BayesAdaptiveGibbs::iterate_and_draw(bn::Rng& rng, int draws,
   if (behind_history()) {
     throw InvalidArgument("BayesAdaptiveGibbs::iterate_and_draw: the history grew; extend() first");
   }
-  update_graphs_and_parameters(rng);
+  update_graphs(rng);
   choose_block(rng);
+  draw_parameters_for_block(rng);
   sample_block(block_, rng, true, draws - 1);
   out.push_back(make_particle(rng));
   ++iterations_;
@@ -770,6 +986,10 @@ bool BayesAdaptiveGibbs::iterate_original(bn::Rng& rng, std::vector<BayesAdaptiv
     if (model_->learned_outputs(a).empty()) continue;
     materialise_counts(a);
     theta_[a] = counts_[a];
+    theta_complete_[a] = 1;
+    for (int j : model_->learned_outputs(a)) {
+      if (j < n_) transition_rows_drawn_ += theta_[a].table(j).num_configs();
+    }
     kernel_dirty_[a] = 1;
     emission_dirty_[a] = 1;
   }
@@ -788,12 +1008,14 @@ bool BayesAdaptiveGibbs::iterate_original(bn::Rng& rng, std::vector<BayesAdaptiv
       for (int a = 0; a < num_actions_; ++a) {
         if (model_->learned_outputs(a).empty()) continue;
         theta_[a] = std::move(before[static_cast<std::size_t>(a)]);
+        theta_complete_[a] = 1;
         kernel_dirty_[a] = 1;
         emission_dirty_[a] = 1;
       }
     }
   }
   choose_block(rng);
+  push_models();
   sample_block(block_, rng, true);
   ++iterations_;
   return made;

@@ -60,44 +60,47 @@ void NetworkHmmBuilder::check_layout(const fbrl::bn::Network& network,
   }
 }
 
-void NetworkHmmBuilder::prepare_order(const fbrl::bn::Network& network) {
+void NetworkHmmBuilder::prepare_order(const fbrl::bn::TwoSliceStructure& structure) {
   const int f = num_features();
   bool same = true;
   std::size_t k = 0;
-  for (int j : network.structure().topological_order()) {
+  for (int j : structure.topological_order()) {
     if (j >= f) continue;
     if (order_[k] != j) same = false;
     order_[k++] = j;
   }
   if (!same) enumerator_ = FactoredSuccessorEnumerator(cards_, order_);
-  values_.resize(static_cast<std::size_t>(network.structure().num_nodes()), 0);
+  values_.resize(static_cast<std::size_t>(structure.num_nodes()), 0);
 }
 
-void NetworkHmmBuilder::build_kernel(const fbrl::bn::Network& network, SparseKernel& kernel) {
+void NetworkHmmBuilder::build_kernel(const fbrl::bn::Network& network, SparseKernel& kernel,
+                                     std::span<const char> rows) {
   check_layout(network, false);
-  prepare_order(network);
+  prepare_order(network.structure());
   const auto& st = network.structure();
   const int f = num_features();
-  build_factored_kernel(kernel, enumerator_, current_,
-                        [&](std::span<const int> cur, int feature, std::span<const int> next) {
-                          for (int i = 0; i < f; ++i) {
-                            values_[i] = cur[i];
-                            values_[f + i] = next[i];
-                          }
-                          const int config = st.parent_config(feature, values_);
-                          const auto& table = network.table(feature);
-                          const double total = table.total(config);
-                          const auto row = table.row(config);
-                          double* buf = scratch_.data() + scratch_offset_[feature];
-                          const int card = cards_[feature];
-                          if (total > 0.0) {
-                            const double inv = 1.0 / total;
-                            for (int v = 0; v < card; ++v) buf[v] = row[v] * inv;
-                          } else {
-                            for (int v = 0; v < card; ++v) buf[v] = 1.0 / card;
-                          }
-                          return std::span<const double>(buf, static_cast<std::size_t>(card));
-                        });
+  build_factored_kernel(
+      kernel, enumerator_, current_,
+      [&](std::span<const int> cur, int feature, std::span<const int> next) {
+        for (int i = 0; i < f; ++i) {
+          values_[i] = cur[i];
+          values_[f + i] = next[i];
+        }
+        const int config = st.parent_config(feature, values_);
+        const auto& table = network.table(feature);
+        const double total = table.total(config);
+        const auto row = table.row(config);
+        double* buf = scratch_.data() + scratch_offset_[feature];
+        const int card = cards_[feature];
+        if (total > 0.0) {
+          const double inv = 1.0 / total;
+          for (int v = 0; v < card; ++v) buf[v] = row[v] * inv;
+        } else {
+          for (int v = 0; v < card; ++v) buf[v] = 1.0 / card;
+        }
+        return std::span<const double>(buf, static_cast<std::size_t>(card));
+      },
+      rows);
 }
 
 void NetworkHmmBuilder::fill_emission(const fbrl::bn::Network& network,

@@ -272,6 +272,143 @@ TEST(PersistentChain, ExtendedByStepsAndEpisodesMatchesTheExactPosterior) {
   RecordProperty("design", std::to_string(pooled.design));
 }
 
+// ---- Iterations that draw only the rows their block can read -----------------------------
+//
+// A clock model: features c in {0, 1, 2} (known, c' = min(c + 1, 2)) and binary f; a binary
+// observation o. Node ids: 0 c, 1 f, 2 c', 3 f', 4 o. Under both actions f' | f is required and
+// learned, c -> f' is a candidate (p 1/2; prior rows keyed by f, replicated over c), and o | f'
+// is learned. Every episode starts at c = 0. In the history below action 0 is taken only at
+// c = 0 and action 1 only at c = 1, so a block can be in just 2 of the 6 states before a step of
+// either action: the support pass keeps each kernel to 2 rows and draws 2 rows of each f' table
+// (of 2 without the c edge, of 6 with it).
+BayesAdaptiveSpec clock_spec() {
+  BayesAdaptiveSpec spec;
+  const std::vector<int> cards{3, 2};
+  spec.state_space = bn::FactoredSpace::from_cardinalities(cards, "x");
+  spec.observation_space = bn::FactoredSpace::from_cardinalities(std::vector<int>{2}, "o");
+  spec.num_actions = 2;
+  spec.start = bn::Network(bn::TwoSliceStructure({}, cards));
+  spec.start.table(0).set_row(0, std::vector<double>{1.0, 0.0, 0.0});
+  spec.start.table(1).set_row(0, std::vector<double>{1.0, 1.0});
+  bn::StructurePrior prior(2, 3, 0.0, false);
+  prior.require_edge(0, 0);
+  prior.require_edge(1, 1);
+  prior.set_edge_probability(0, 1, 0.5);
+  prior.require_edge(3, 2);
+  spec.structure_prior = {prior, prior};
+  spec.learned = {{false, true, true}, {false, true, true}};
+  spec.prior_counts = [](int a, int j, std::span<const int> parents, bn::CountTable& out) {
+    for (int c = 0; c < out.num_configs(); ++c) {
+      if (j == 0) {  // c' = min(c + 1, 2): parents {c}
+        for (int v = 0; v < 3; ++v) out.set(c, v, v == std::min(c + 1, 2) ? 1.0 : 0.0);
+        continue;
+      }
+      // The value of the last parent (f for f', f' for o; both binary and listed last).
+      const int last = c % 2;
+      double r0 = last == 0 ? 3.0 : 1.0;
+      double total = 4.0;
+      if (j == 1) {  // weak: the data moves f'
+        r0 = a == 0 ? (last == 0 ? 0.6 : 0.2) : (last == 0 ? 0.2 : 0.4);
+        total = 0.8;
+      }
+      out.set(c, 0, r0);
+      out.set(c, 1, total - r0);
+      (void)parents;
+    }
+  };
+  return spec;
+}
+
+// Episodes: action 0 at c = 0, then action 1 at c = 1 (8 hidden states: 6^8 sequences).
+const std::vector<std::vector<TinyStep>> kClockEpisodes = {
+    {{0, 0}, {1, 1}}, {{0, 1}, {1, 1}}, {{0, 0}}};
+
+History clock_history(std::size_t episodes) {
+  History h(1);
+  for (std::size_t e = 0; e < episodes; ++e) {
+    h.begin_episode();
+    for (const auto& st : kClockEpisodes[e]) {
+      const int o = st.observation;
+      h.add(st.action, Percept{std::span<const int>(&o, 1)});
+    }
+  }
+  return h;
+}
+
+// DbnHmm with rows restricted to the states the episodes can occupy gives the same bits as with
+// full kernels (the skipped terms are exact zeros); without a state they need, it does not.
+TEST(RestrictedKernels, GiveTheFullKernelsBitsOnTheStatesTheEpisodesReach) {
+  const BayesAdaptiveModel model(clock_spec());
+  const History h = clock_history(3);
+  const auto make = [&](std::span<const char> rows0, std::span<const char> rows1) {
+    DbnHmm hmm(model.state_cardinalities(), model.observation_cardinalities(), 2,
+               model.spec().start, h);
+    hmm.set_action_model(0, model.prior_network(0, model.required_structure(0)), true, true, rows0);
+    hmm.set_action_model(1, model.prior_network(1, model.required_structure(1)), true, true, rows1);
+    return hmm;
+  };
+  // Flat state = 2 c + f.
+  const std::vector<char> at0{1, 1, 0, 0, 0, 0};
+  const std::vector<char> at1{0, 0, 1, 1, 0, 0};
+  const std::vector<char> half{1, 0, 0, 0, 0, 0};
+  DbnHmm full = make({}, {});
+  DbnHmm restricted = make(at0, at1);
+  DbnHmm missing = make(half, at1);
+  for (int e = 0; e < h.num_episodes(); ++e) {
+    const HmmResult a = full.log_likelihood(e);
+    ASSERT_TRUE(a.ok());
+    EXPECT_EQ(restricted.log_likelihood(e).log_likelihood, a.log_likelihood) << "episode " << e;
+    EXPECT_LT(missing.log_likelihood(e).log_likelihood, a.log_likelihood) << "episode " << e;
+    for (std::uint64_t k = 0; k < 20; ++k) {
+      std::vector<int> x(static_cast<std::size_t>(h.episode_length(e) + 1));
+      std::vector<int> y(x.size());
+      bn::Rng r1(fbrl::testing::seed(70 + k));
+      bn::Rng r2(fbrl::testing::seed(70 + k));
+      ASSERT_TRUE(full.sample(e, r1, x).ok());
+      ASSERT_TRUE(restricted.sample(e, r2, y).ok());
+      EXPECT_EQ(x, y);
+    }
+  }
+  EXPECT_EQ(restricted.num_kernel_nonzeros(), 4u * 2u);  // 2 rows per action, 2 successors each
+  EXPECT_THROW((void)make(std::vector<char>(5, 1), {}), InvalidArgument);
+}
+
+// The chain on the clock history: each iteration draws 2 rows of each f' table, and its states
+// follow the exact posterior over (graphs, current state). The chains start on the first
+// episode and are extended by the other two (extend() completes the undrawn rows first).
+TEST(RestrictedKernels, TheChainDrawsOnlyTheRowsItsBlockReadsAndMatchesTheExactPosterior) {
+  const auto model = std::make_shared<const BayesAdaptiveModel>(clock_spec());
+  const auto& exact =
+      fbrl::testing::cached_exact_posterior("clock/three-episodes", *model, clock_history(3));
+  const int samples = 1500;
+  std::vector<std::unique_ptr<History>> histories;
+  const auto pooled = pooled_against(
+      exact, *model, 10, samples, fbrl::testing::seed(65), [&](bn::Rng& rng, auto&& record) {
+        histories.push_back(std::make_unique<History>(clock_history(1)));
+        History& h = *histories.back();
+        BayesAdaptiveGibbs chain(*model, h, {.episodes_per_iteration = 2});
+        ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
+        for (int i = 0; i < 20; ++i) chain.iterate(rng);
+        for (std::size_t e = 1; e < kClockEpisodes.size(); ++e) {
+          h.begin_episode();
+          for (const auto& st : kClockEpisodes[e]) {
+            const int o = st.observation;
+            h.add(st.action, Percept{std::span<const int>(&o, 1)});
+          }
+        }
+        ASSERT_TRUE(chain.extend(rng));
+        for (int i = 0; i < 20; ++i) chain.iterate(rng);
+        const std::int64_t before = chain.transition_rows_drawn();
+        for (int i = 0; i < samples; ++i) {
+          chain.iterate(rng);
+          record(chain);
+        }
+        EXPECT_EQ(chain.transition_rows_drawn() - before, 4 * samples);
+      });
+  EXPECT_LT(pooled.tv, pooled.bound) << "design " << pooled.design;
+  RecordProperty("design", std::to_string(pooled.design));
+}
+
 // ---- Reinvigorator ----------------------------------------------------------------------
 
 // Kept chains: the second run extends them (no burn-in), its particles follow the exact

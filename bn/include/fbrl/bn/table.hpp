@@ -82,6 +82,10 @@ class CountTable {
   /// (every row total 1). Zero cells stay exactly 0; tiny parameters are handled in log space; a
   /// row of zeros becomes uniform. Resizes `out` only when its shape differs.
   void sample_dirichlet(Rng& rng, CountTable& out) const;
+  /// Row `config` of sample_dirichlet only: out's row `config` becomes one Dirichlet draw with
+  /// that row's counts as parameters, the other rows are untouched. `out` must have this
+  /// table's shape (fbrl::InvalidArgument otherwise). Allocation-free.
+  void sample_dirichlet_row(int config, Rng& rng, CountTable& out) const;
   /// All cells, row-major.
   [[nodiscard]] std::span<const double> data() const { return data_; }
   /// Sum of all cells.

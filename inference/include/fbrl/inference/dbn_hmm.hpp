@@ -182,8 +182,14 @@ class DbnHmm {
   /// Sets action a's transition (when `transitions`) and observation (when `observations`)
   /// model from `network` (layout of the file comment; read through expected CPTs). Rebuilding
   /// reuses storage. Throws fbrl::InvalidArgument on a bad action or layout.
+  ///
+  /// `rows` (empty, or one flag per state) restricts the transition kernel to the successors of
+  /// the flagged states; the other states' rows are empty. Forward-backward and FFBS of an
+  /// episode are then exact only when every state its forward messages put positive mass on
+  /// before a step of this action is flagged (BayesAdaptiveGibbs flags them by a support pass
+  /// over the episodes it redraws). A state-independent transition ignores `rows`.
   void set_action_model(int action, const bn::Network& network, bool transitions = true,
-                        bool observations = true);
+                        bool observations = true, std::span<const char> rows = {});
 
   /// FFBS: draws s_0..s_T of episode e from p(states | observations, evidence) into `states`
   /// (flat state indices, size episode_length(e) + 1). On HmmStatus::impossible `states` is
@@ -206,6 +212,12 @@ class DbnHmm {
   [[nodiscard]] bool is_state_independent(int action) const { return reset_[action] != 0; }
   /// The start distribution over flat states.
   [[nodiscard]] std::span<const double> start_distribution() const noexcept { return start_; }
+  /// The emission row (over flat states) of global history step t, or an empty span when the
+  /// step has no evidence on s_t. Requires t below the steps read by sync_history().
+  [[nodiscard]] std::span<const double> step_emission(std::int64_t t) const {
+    const int e = step_emission_[static_cast<std::size_t>(t)];
+    return e < 0 ? std::span<const double>() : hmm_.emission(e);
+  }
   /// Feature values of flat state s.
   [[nodiscard]] std::span<const int> decode(std::int32_t s) const {
     return {decoded_.data() + static_cast<std::size_t>(s) * n_, static_cast<std::size_t>(n_)};

@@ -227,11 +227,14 @@ class FactoredSuccessorEnumerator {
 /// of the feature's cardinality, valid as described for FactoredSuccessorEnumerator (one buffer
 /// per feature). A DBN implements it by looking up the CPT row of the feature's parent
 /// configuration (NetworkHmmBuilder does this for a bn::Network). `current_workspace` holds at
-/// least F ints. Cost O(sum over s of the enumeration tree size); allocation-free once the
-/// kernel's storage has grown to its size.
+/// least F ints. With `rows` (one flag per state) only the rows of the flagged states are
+/// enumerated; the others stay empty (a caller that knows which states a pass can occupy).
+/// Cost O(sum over s of the enumeration tree size); allocation-free once the kernel's storage
+/// has grown to its size.
 template <class Row>
 void build_factored_kernel(SparseKernel& kernel, FactoredSuccessorEnumerator& enumerator,
-                           std::span<int> current_workspace, Row&& row) {
+                           std::span<int> current_workspace, Row&& row,
+                           std::span<const char> rows = {}) {
   const int f = enumerator.num_features();
   if (current_workspace.size() < static_cast<std::size_t>(f)) {
     throw InvalidArgument("build_factored_kernel: the workspace needs one entry per feature");
@@ -239,12 +242,18 @@ void build_factored_kernel(SparseKernel& kernel, FactoredSuccessorEnumerator& en
   const auto cards = enumerator.cardinalities();
   std::span<int> current = current_workspace.first(static_cast<std::size_t>(f));
   for (auto& v : current) v = 0;
-  kernel.assign(static_cast<int>(enumerator.num_states()), [&](int, auto&& emit) {
-    enumerator.enumerate(
-        [&](int feature, std::span<const int> next) -> std::span<const double> {
-          return row(std::span<const int>(current), feature, next);
-        },
-        emit);
+  if (!rows.empty() && rows.size() != static_cast<std::size_t>(enumerator.num_states())) {
+    throw InvalidArgument("build_factored_kernel: " + std::to_string(rows.size()) +
+                          " row flags for " + std::to_string(enumerator.num_states()) + " states");
+  }
+  kernel.assign(static_cast<int>(enumerator.num_states()), [&](int s, auto&& emit) {
+    if (rows.empty() || rows[static_cast<std::size_t>(s)] != 0) {
+      enumerator.enumerate(
+          [&](int feature, std::span<const int> next) -> std::span<const double> {
+            return row(std::span<const int>(current), feature, next);
+          },
+          emit);
+    }
     // Advance `current` to the next state (odometer, last feature fastest).
     for (int g = f - 1; g >= 0; --g) {
       if (++current[g] < cards[g]) break;

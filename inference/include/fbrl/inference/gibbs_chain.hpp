@@ -40,6 +40,22 @@
 // family's score reads the maintained counts. Steps 1-2 and the kernel build of the actions
 // whose theta changed are independent of the history's length.
 //
+// Only the rows the block can read. The block is chosen before step 2, and step 2 draws a
+// learned transition row only when a support pass over the block's episodes reads it: from the
+// start distribution's support, each step keeps the successors (under this iteration's theta)
+// of the states reached so far where the step's emission is positive. The kernel of action a
+// then holds only the rows of the states reached before a step of a. The states the pass skips
+// have forward probability exactly 0, so the block's FFBS draws what it would draw with full
+// kernels; the rows nobody reads are independent Dirichlet draws that nothing depends on, and
+// leaving them undrawn changes nothing about the chain's law. When theta is needed in full
+// (extend(), which reaches new states), the missing rows are drawn then, from the current
+// sequences' counts: that is theta's full conditional given the chain's state, so the composite
+// is still a Gibbs step. In a domain whose known features pin the state down (Collision
+// Avoidance's position: 7 of 343 states per step), an iteration on a one-episode history draws
+// 26 rows where a full draw takes 7 to 343 per action (336 for three actions on average under
+// the structure prior). When the pass would expand more than half of the states it gives up
+// and the iteration draws and builds everything.
+//
 // A growing history (persistent chains). extend() reads the steps and episodes appended to the
 // history since the chain last saw it, and draws the sequences of the episodes they belong to
 // by FFBS under the chain's current (G, theta); then iterations continue under the posterior of
@@ -74,6 +90,7 @@
 #include "fbrl/inference/bayes_adaptive.hpp"
 #include "fbrl/inference/dbn_hmm.hpp"
 #include "fbrl/inference/metropolis_hastings.hpp"
+#include "fbrl/inference/network_hmm.hpp"
 #include "fbrl/inference/symmetry.hpp"
 
 namespace fbrl::inference {
@@ -82,6 +99,9 @@ namespace fbrl::inference {
 /// bn::dirichlet_variate for rows with a positive total (zero cells stay exactly 0), a
 /// uniformly chosen vertex for an all-zero row (the a -> 0 limit).
 void sample_dirichlet_rows(const bn::CountTable& counts, bn::Rng& rng, bn::CountTable& out);
+/// Row `config` of sample_dirichlet_rows only (`out` has the shape of `counts`).
+void sample_dirichlet_row(const bn::CountTable& counts, int config, bn::Rng& rng,
+                          bn::CountTable& out);
 
 /// How step 2 of an iteration sets the CPTs.
 enum class ParameterUpdate {
@@ -167,7 +187,8 @@ class BayesAdaptiveGibbs {
   [[nodiscard]] std::span<const int> states(int episode) const;
   /// Action a's counts prior(G) + N(current sequences and real observations).
   [[nodiscard]] const bn::Network& counts(int action);
-  /// Action a's CPTs used by the last FFBS.
+  /// Action a's CPTs used by the last FFBS. After iterate(), a learned transition row that no
+  /// state of the block's episodes could read holds an older draw (see the file comment).
   [[nodiscard]] const bn::Network& parameters(int action) const { return theta_[action]; }
   /// Sum over episodes of log p(episode | theta, G), each term from the episode's last FFBS
   /// (under the CPTs of that iteration).
@@ -201,6 +222,11 @@ class BayesAdaptiveGibbs {
   [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
   /// Episode sequences drawn by FFBS so far (a cost measure).
   [[nodiscard]] std::int64_t episodes_drawn() const noexcept { return episodes_drawn_; }
+  /// Rows of learned next-state CPTs drawn (or set to their expectation) so far: a cost measure
+  /// that shows the iterations drawing only the rows their block can read.
+  [[nodiscard]] std::int64_t transition_rows_drawn() const noexcept {
+    return transition_rows_drawn_;
+  }
   [[nodiscard]] const DbnHmm& hmm() const noexcept { return hmm_; }
 
   /// The current state as a particle; rng draws the start state when the last episode is
@@ -243,6 +269,18 @@ class BayesAdaptiveGibbs {
   // counts_[a] = prior(G) + N, materialised when stale.
   void materialise_counts(int action);
   void draw_parameters(bn::Rng& rng, bool expected);
+  // Step 2 for the block only, with the kernels pushed (see the file comment's Cost).
+  void draw_parameters_for_block(bn::Rng& rng);
+  // The support pass of draw_parameters_for_block; false when it gave up (too many states).
+  bool mark_block_support(bn::Rng& rng);
+  // theta_[a]'s row `config` of output j, drawn first when this generation has not drawn it,
+  // normalised into support_rows_.
+  std::span<const double> transition_row(int action, int output, int config, bn::Rng& rng);
+  // Draws the learned transition rows of `action` this generation has not drawn.
+  void complete_parameters(int action, bn::Rng& rng);
+  // Whether action a's transition ignores the state under graphs_[a] (DbnHmm then splits the
+  // episode instead of building a kernel).
+  [[nodiscard]] bool state_independent(int action) const;
   void draw_parameters_from(const BayesAdaptiveParticle& particle, bn::Rng& rng, bool expected);
   void push_models();
   // FFBS of the episodes in `block` (extra_draws more sets into extra_seq_, block by block).
@@ -250,7 +288,7 @@ class BayesAdaptiveGibbs {
   bool sample_block(std::span<const int> block, bn::Rng& rng, bool keep_on_failure,
                     int extra_draws = 0);
   void choose_block(bn::Rng& rng);
-  void update_graphs_and_parameters(bn::Rng& rng);  // steps 1 and 2 of an iteration
+  void update_graphs(bn::Rng& rng);  // step 1 of an iteration (graph and symmetry moves)
   bool start_from(std::span<const bn::TwoSliceStructure> graphs,
                   const BayesAdaptiveParticle* particle, bn::Rng& rng);
   void mark_all_dirty();
@@ -273,6 +311,26 @@ class BayesAdaptiveGibbs {
   std::vector<bn::Network> theta_;
   std::vector<char> kernel_dirty_;
   std::vector<char> emission_dirty_;
+  // Lazily drawn transition rows (draw_parameters_for_block). generation_ counts the theta
+  // draws; drawn_[a][slot][config] is the generation that last drew the row; theta_complete_[a]
+  // says every learned row of action a belongs to the current draw; restricted_[a] that a's
+  // kernel holds only the rows of active_[a] (per state: the block can be there before a step
+  // of action a).
+  std::uint32_t generation_ = 0;
+  std::vector<std::vector<std::vector<std::uint32_t>>> drawn_;
+  std::vector<char> theta_complete_;
+  std::vector<char> restricted_;
+  std::vector<std::vector<char>> active_;
+  NetworkHmmBuilder support_;
+  std::vector<std::uint32_t> expanded_;   // per (action, state): generation of its successors
+  std::vector<std::int64_t> succ_range_;  // per (action, state): [begin, end) in succ_
+  std::vector<std::int32_t> succ_;
+  std::vector<std::uint32_t> seen_;  // per state: the support pass's step stamp
+  std::uint32_t seen_stamp_ = 0;
+  std::vector<std::int32_t> frontier_;
+  std::vector<std::int32_t> next_frontier_;
+  std::vector<double> support_rows_;  // one normalised row per state feature
+  std::vector<std::size_t> support_offset_;
   std::unordered_map<bn::FamilyKey, bn::CountTable, bn::FamilyHash, bn::FamilyEqual> priors_;
 
   // Per action, per learned output (in learned_outputs order): exact data counts N
@@ -319,6 +377,7 @@ class BayesAdaptiveGibbs {
   std::int64_t ffbs_failures_ = 0;
   std::int64_t iterations_ = 0;
   std::int64_t episodes_drawn_ = 0;
+  std::int64_t transition_rows_drawn_ = 0;
 };
 
 }  // namespace fbrl::inference

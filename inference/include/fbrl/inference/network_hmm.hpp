@@ -37,9 +37,32 @@ class NetworkHmmBuilder {
   [[nodiscard]] std::int32_t num_states() const noexcept { return enumerator_.num_states(); }
   [[nodiscard]] int num_features() const noexcept { return enumerator_.num_features(); }
 
-  /// kernel(s, s') = prod over next-state outputs of the expected CPT entry. Throws
-  /// fbrl::InvalidArgument when the network does not have the layout above.
-  void build_kernel(const fbrl::bn::Network& network, SparseKernel& kernel);
+  /// kernel(s, s') = prod over next-state outputs of the expected CPT entry. With `rows` (one
+  /// flag per state) only the flagged states get their successors; the other rows stay empty.
+  /// Throws fbrl::InvalidArgument when the network does not have the layout above.
+  void build_kernel(const fbrl::bn::Network& network, SparseKernel& kernel,
+                    std::span<const char> rows = {});
+
+  /// The successors of one state under a 2-slice structure of the layout above whose CPT rows
+  /// come from the caller: `row(output, config)` returns the distribution of next-state output
+  /// `output` (a span of its cardinality, unchanged until the next call for that output) given
+  /// its parent configuration, and emit(next_state, probability) is called for every successor
+  /// of positive probability, in the structure's topological order. `state` holds the feature
+  /// values. This is build_kernel's enumeration for one row; it lets a caller read rows it
+  /// computes on demand. Allocation-free while the topological order stays the same.
+  template <class Row, class Emit>
+  void enumerate_successors(const fbrl::bn::TwoSliceStructure& structure,
+                            std::span<const int> state, Row&& row, Emit&& emit) {
+    prepare_order(structure);
+    const int f = num_features();
+    for (int i = 0; i < f; ++i) values_[i] = state[i];
+    enumerator_.enumerate(
+        [&](int output, std::span<const int> next) -> std::span<const double> {
+          for (int i = 0; i < f; ++i) values_[f + i] = next[i];
+          return row(output, structure.parent_config(output, values_));
+        },
+        emit);
+  }
 
   /// out[s'] = prod over observation outputs of the expected probability of `observation`
   /// (values of outputs F..O-1) given s'. out has num_states() entries.
@@ -48,7 +71,7 @@ class NetworkHmmBuilder {
 
  private:
   void check_layout(const fbrl::bn::Network& network, bool need_observations) const;
-  void prepare_order(const fbrl::bn::Network& network);
+  void prepare_order(const fbrl::bn::TwoSliceStructure& structure);
 
   std::vector<int> cards_;
   FactoredSuccessorEnumerator enumerator_;
