@@ -280,8 +280,9 @@ TEST(PersistentChain, ExtendedByStepsAndEpisodesMatchesTheExactPosterior) {
 // is learned. Every episode starts at c = 0. In the history below action 0 is taken only at
 // c = 0 and action 1 only at c = 1, so a block can be in just 2 of the 6 states before a step of
 // either action: the support pass keeps each kernel to 2 rows and draws 2 rows of each f' table
-// (of 2 without the c edge, of 6 with it).
-BayesAdaptiveSpec clock_spec() {
+// (of 2 without the c edge, of 6 with it). With `evidence` the reward of action 0 is f' (the
+// kernels are then folded with the evidence per (action, reward)).
+BayesAdaptiveSpec clock_spec(bool evidence = false) {
   BayesAdaptiveSpec spec;
   const std::vector<int> cards{3, 2};
   spec.state_space = bn::FactoredSpace::from_cardinalities(cards, "x");
@@ -316,22 +317,33 @@ BayesAdaptiveSpec clock_spec() {
       (void)parents;
     }
   };
+  if (evidence) {
+    spec.evidence = reward_terminal_evidence(
+        [](std::span<const int>, int a, std::span<const int> s_next) {
+          return a == 0 ? static_cast<double>(s_next[1]) : 0.0;
+        },
+        nullptr);
+  }
   return spec;
 }
 
-// Episodes: action 0 at c = 0, then action 1 at c = 1 (8 hidden states: 6^8 sequences).
+// Episodes: action 0 at c = 0, then action 1 at c = 1 (9 hidden states: 6^9 sequences). The
+// rewards matter only with evidence; the last step is action 1, whose reward says nothing, so
+// the current state stays uncertain with evidence too.
 const std::vector<std::vector<TinyStep>> kClockEpisodes = {
-    {{0, 0}, {1, 1}}, {{0, 1}, {1, 1}}, {{0, 0}}};
+    {{0, 0, 1.0}, {1, 1}}, {{0, 1, 0.0}, {1, 1}}, {{0, 0, 0.0}, {1, 0}}};
+
+void add_clock_episode(History& h, std::size_t e) {
+  h.begin_episode();
+  for (const auto& st : kClockEpisodes[e]) {
+    const int o = st.observation;
+    h.add(st.action, Percept{std::span<const int>(&o, 1), st.reward});
+  }
+}
 
 History clock_history(std::size_t episodes) {
   History h(1);
-  for (std::size_t e = 0; e < episodes; ++e) {
-    h.begin_episode();
-    for (const auto& st : kClockEpisodes[e]) {
-      const int o = st.observation;
-      h.add(st.action, Percept{std::span<const int>(&o, 1)});
-    }
-  }
+  for (std::size_t e = 0; e < episodes; ++e) add_clock_episode(h, e);
   return h;
 }
 
@@ -376,10 +388,13 @@ TEST(RestrictedKernels, GiveTheFullKernelsBitsOnTheStatesTheEpisodesReach) {
 // The chain on the clock history: each iteration draws 2 rows of each f' table, and its states
 // follow the exact posterior over (graphs, current state). The chains start on the first
 // episode and are extended by the other two (extend() completes the undrawn rows first).
-TEST(RestrictedKernels, TheChainDrawsOnlyTheRowsItsBlockReadsAndMatchesTheExactPosterior) {
-  const auto model = std::make_shared<const BayesAdaptiveModel>(clock_spec());
-  const auto& exact =
-      fbrl::testing::cached_exact_posterior("clock/three-episodes", *model, clock_history(3));
+// Without and with the reward as evidence.
+class RestrictedChain : public ::testing::TestWithParam<bool> {};
+
+TEST_P(RestrictedChain, DrawsOnlyTheRowsItsBlockReadsAndMatchesTheExactPosterior) {
+  const auto model = std::make_shared<const BayesAdaptiveModel>(clock_spec(GetParam()));
+  const auto& exact = fbrl::testing::cached_exact_posterior(
+      GetParam() ? "clock/evidence" : "clock/plain", *model, clock_history(3));
   const int samples = 1500;
   std::vector<std::unique_ptr<History>> histories;
   const auto pooled = pooled_against(
@@ -389,13 +404,7 @@ TEST(RestrictedKernels, TheChainDrawsOnlyTheRowsItsBlockReadsAndMatchesTheExactP
         BayesAdaptiveGibbs chain(*model, h, {.episodes_per_iteration = 2});
         ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
         for (int i = 0; i < 20; ++i) chain.iterate(rng);
-        for (std::size_t e = 1; e < kClockEpisodes.size(); ++e) {
-          h.begin_episode();
-          for (const auto& st : kClockEpisodes[e]) {
-            const int o = st.observation;
-            h.add(st.action, Percept{std::span<const int>(&o, 1)});
-          }
-        }
+        for (std::size_t e = 1; e < kClockEpisodes.size(); ++e) add_clock_episode(h, e);
         ASSERT_TRUE(chain.extend(rng));
         for (int i = 0; i < 20; ++i) chain.iterate(rng);
         const std::int64_t before = chain.transition_rows_drawn();
@@ -408,6 +417,8 @@ TEST(RestrictedKernels, TheChainDrawsOnlyTheRowsItsBlockReadsAndMatchesTheExactP
   EXPECT_LT(pooled.tv, pooled.bound) << "design " << pooled.design;
   RecordProperty("design", std::to_string(pooled.design));
 }
+
+INSTANTIATE_TEST_SUITE_P(Clock, RestrictedChain, ::testing::Bool());
 
 // ---- Reinvigorator ----------------------------------------------------------------------
 
