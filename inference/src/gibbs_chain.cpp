@@ -162,12 +162,6 @@ BayesAdaptiveGibbs::BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const Hi
   restricted_.assign(actions, 0);
   active_.resize(actions);
   support_ = NetworkHmmBuilder(model.state_cardinalities());
-  support_offset_.assign(static_cast<std::size_t>(n_) + 1, 0);
-  for (int i = 0; i < n_; ++i) {
-    support_offset_[i + 1] =
-        support_offset_[i] + static_cast<std::size_t>(node_cardinality(n_ + i));
-  }
-  support_rows_.assign(support_offset_.back(), 0.0);
   fixed_.resize(actions);
   data_.resize(actions);
   learned_slot_.assign(actions, std::vector<int>(static_cast<std::size_t>(n_ + m_), -1));
@@ -400,19 +394,23 @@ const bn::Network& BayesAdaptiveGibbs::counts(int action) {
   return counts_[action];
 }
 
+void BayesAdaptiveGibbs::set_parameters(int action, int output, const bn::CountTable& source,
+                                        bn::Rng& rng, bool expected) {
+  if (expected) {
+    theta_[action].table(output) = source;
+  } else {
+    sample_dirichlet_rows(source, rng, theta_[action].table(output));
+  }
+  if (output < n_) transition_rows_drawn_ += source.num_configs();
+  (output < n_ ? kernel_dirty_ : emission_dirty_)[action] = 1;
+}
+
 void BayesAdaptiveGibbs::draw_parameters(bn::Rng& rng, bool expected) {
   for (int a = 0; a < num_actions_; ++a) {
     if (model_->learned_outputs(a).empty()) continue;
     materialise_counts(a);
-    for (int j : model_->learned_outputs(a)) {
-      if (expected) {
-        theta_[a].table(j) = counts_[a].table(j);
-      } else {
-        sample_dirichlet_rows(counts_[a].table(j), rng, theta_[a].table(j));
-      }
-      if (j < n_) transition_rows_drawn_ += theta_[a].table(j).num_configs();
-      (j < n_ ? kernel_dirty_ : emission_dirty_)[a] = 1;
-    }
+    for (int j : model_->learned_outputs(a))
+      set_parameters(a, j, counts_[a].table(j), rng, expected);
     theta_complete_[a] = 1;
   }
 }
@@ -428,7 +426,7 @@ bool BayesAdaptiveGibbs::state_independent(int action) const {
   return true;
 }
 
-std::span<const double> BayesAdaptiveGibbs::transition_row(int action, int output, int config,
+const bn::CountTable& BayesAdaptiveGibbs::transition_table(int action, int output, int config,
                                                            bn::Rng& rng) {
   bn::CountTable& table = theta_[action].table(output);
   const int slot = learned_slot_[action][output];
@@ -445,14 +443,7 @@ std::span<const double> BayesAdaptiveGibbs::transition_row(int action, int outpu
       ++transition_rows_drawn_;
     }
   }
-  // The support pass needs only which values are possible; a normalised row keeps the
-  // enumerator's contract (and the same zeros as build_kernel's rows).
-  const int card = table.cardinality();
-  double* buf = support_rows_.data() + support_offset_[output];
-  const double total = table.total(config);
-  const auto row = table.row(config);
-  for (int v = 0; v < card; ++v) buf[v] = total > 0.0 ? row[v] / total : 1.0 / card;
-  return {buf, static_cast<std::size_t>(card)};
+  return table;
 }
 
 void BayesAdaptiveGibbs::complete_parameters(int action, bn::Rng& rng) {
@@ -461,7 +452,7 @@ void BayesAdaptiveGibbs::complete_parameters(int action, bn::Rng& rng) {
   for (int j : model_->learned_outputs(action)) {
     if (j >= n_) continue;
     const int configs = theta_[action].table(j).num_configs();
-    for (int c = 0; c < configs; ++c) transition_row(action, j, c, rng);
+    for (int c = 0; c < configs; ++c) (void)transition_table(action, j, c, rng);
   }
   theta_complete_[action] = 1;
 }
@@ -527,7 +518,9 @@ bool BayesAdaptiveGibbs::mark_block_support(bn::Rng& rng) {
             succ_range_[2 * key] = static_cast<std::int64_t>(succ_.size());
             support_.enumerate_successors(
                 graphs_[a], hmm_.decode(s),
-                [&](int output, int config) { return transition_row(a, output, config, rng); },
+                [&](int output, int config) -> const bn::CountTable& {
+                  return transition_table(a, output, config, rng);
+                },
                 [&](std::int32_t next, double) { succ_.push_back(next); });
             succ_range_[2 * key + 1] = static_cast<std::int64_t>(succ_.size());
             expanded_[key] = generation_;
@@ -559,12 +552,8 @@ void BayesAdaptiveGibbs::draw_parameters_for_block(bn::Rng& rng) {
     for (int j : model_->learned_outputs(a)) {
       if (j < n_) {
         transitions = true;
-      } else if (expected) {
-        theta_[a].table(j) = counts_[a].table(j);
-        emission_dirty_[a] = 1;
       } else {
-        sample_dirichlet_rows(counts_[a].table(j), rng, theta_[a].table(j));
-        emission_dirty_[a] = 1;
+        set_parameters(a, j, counts_[a].table(j), rng, expected);
       }
     }
     if (!transitions) continue;
@@ -601,14 +590,7 @@ void BayesAdaptiveGibbs::draw_parameters_from(const BayesAdaptiveParticle& parti
                                               bool expected) {
   for (int a = 0; a < num_actions_; ++a) {
     for (int j : model_->learned_outputs(a)) {
-      const bn::CountTable source = model_->table(particle, a, j);
-      if (expected) {
-        theta_[a].table(j) = source;
-      } else {
-        sample_dirichlet_rows(source, rng, theta_[a].table(j));
-      }
-      if (j < n_) transition_rows_drawn_ += theta_[a].table(j).num_configs();
-      (j < n_ ? kernel_dirty_ : emission_dirty_)[a] = 1;
+      set_parameters(a, j, model_->table(particle, a, j), rng, expected);
     }
     theta_complete_[a] = 1;
   }
@@ -982,6 +964,7 @@ bool BayesAdaptiveGibbs::iterate_original(bn::Rng& rng, std::vector<BayesAdaptiv
     throw InvalidArgument("BayesAdaptiveGibbs::iterate_original: the history grew; extend() first");
   }
   // The CPTs of this iteration's FFBS: the expected CPTs of prior(G) + N(current sequences).
+  // Whole networks: after an accepted move theta_ holds the networks of the graphs before it.
   for (int a = 0; a < num_actions_; ++a) {
     if (model_->learned_outputs(a).empty()) continue;
     materialise_counts(a);

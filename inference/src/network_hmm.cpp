@@ -86,19 +86,7 @@ void NetworkHmmBuilder::build_kernel(const fbrl::bn::Network& network, SparseKer
           values_[i] = cur[i];
           values_[f + i] = next[i];
         }
-        const int config = st.parent_config(feature, values_);
-        const auto& table = network.table(feature);
-        const double total = table.total(config);
-        const auto row = table.row(config);
-        double* buf = scratch_.data() + scratch_offset_[feature];
-        const int card = cards_[feature];
-        if (total > 0.0) {
-          const double inv = 1.0 / total;
-          for (int v = 0; v < card; ++v) buf[v] = row[v] * inv;
-        } else {
-          for (int v = 0; v < card; ++v) buf[v] = 1.0 / card;
-        }
-        return std::span<const double>(buf, static_cast<std::size_t>(card));
+        return expected_row(network.table(feature), feature, st.parent_config(feature, values_));
       },
       rows);
 }

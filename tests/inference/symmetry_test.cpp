@@ -439,6 +439,26 @@ TEST_F(SymmetryMoves, OriginalSamplerMakesAParticleOnlyPerAcceptedMove) {
   EXPECT_EQ(__builtin_popcount(static_cast<unsigned>(parent_set(r.particles[0].graph(0)) ^ 2)), 1);
 }
 
+// Every iteration's CPTs have the shape of the graphs they were made for, also in the iteration
+// after an accepted move (whose FFBS ran under the networks from before the move).
+TEST_F(SymmetryMoves, OriginalSamplerKeepsItsCptsShapedLikeTheirGraphs) {
+  bn::Rng rng(fbrl::testing::seed(1206));
+  BayesAdaptiveGibbs chain(*model_, data_->history, {.variant = McmcVariant::original});
+  ASSERT_TRUE(chain.initialize(adversarial_particle(*model_, 2, false), rng));
+  std::vector<BayesAdaptiveParticle> out;
+  int accepted = 0;
+  for (int i = 0; i < 200; ++i) {
+    accepted += chain.iterate_original(rng, out) ? 1 : 0;
+    const bn::Network& theta = chain.parameters(0);
+    for (int j = 0; j < theta.structure().num_outputs(); ++j) {
+      ASSERT_EQ(theta.table(j).num_configs(), theta.structure().num_parent_configs(j))
+          << "iteration " << i << " output " << j;
+    }
+    ASSERT_TRUE(std::isfinite(chain.log_likelihood())) << "iteration " << i;
+  }
+  EXPECT_GT(accepted, 0);
+}
+
 TEST_F(SymmetryMoves, OriginalSamplerStopsAtItsCapWhenNothingIsAccepted) {
   // The known structure: no candidate edge, so no move is ever proposed or accepted.
   const BayesAdaptiveModel known(tiger_spec({.with_candidates = false}));

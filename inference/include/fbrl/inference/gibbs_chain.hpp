@@ -273,9 +273,12 @@ class BayesAdaptiveGibbs {
   void draw_parameters_for_block(bn::Rng& rng);
   // The support pass of draw_parameters_for_block; false when it gave up (too many states).
   bool mark_block_support(bn::Rng& rng);
-  // theta_[a]'s row `config` of output j, drawn first when this generation has not drawn it,
-  // normalised into support_rows_.
-  std::span<const double> transition_row(int action, int output, int config, bn::Rng& rng);
+  // theta_[a]'s table of output j, with its row `config` drawn first when this generation has
+  // not drawn it.
+  const bn::CountTable& transition_table(int action, int output, int config, bn::Rng& rng);
+  // theta_[a]'s table of learned output j becomes `source` (expected) or a draw from it.
+  void set_parameters(int action, int output, const bn::CountTable& source, bn::Rng& rng,
+                      bool expected);
   // Draws the learned transition rows of `action` this generation has not drawn.
   void complete_parameters(int action, bn::Rng& rng);
   // Whether action a's transition ignores the state under graphs_[a] (DbnHmm then splits the
@@ -329,8 +332,6 @@ class BayesAdaptiveGibbs {
   std::uint32_t seen_stamp_ = 0;
   std::vector<std::int32_t> frontier_;
   std::vector<std::int32_t> next_frontier_;
-  std::vector<double> support_rows_;  // one normalised row per state feature
-  std::vector<std::size_t> support_offset_;
   std::unordered_map<bn::FamilyKey, bn::CountTable, bn::FamilyHash, bn::FamilyEqual> priors_;
 
   // Per action, per learned output (in learned_outputs order): exact data counts N

@@ -43,23 +43,24 @@ class NetworkHmmBuilder {
   void build_kernel(const fbrl::bn::Network& network, SparseKernel& kernel,
                     std::span<const char> rows = {});
 
-  /// The successors of one state under a 2-slice structure of the layout above whose CPT rows
-  /// come from the caller: `row(output, config)` returns the distribution of next-state output
-  /// `output` (a span of its cardinality, unchanged until the next call for that output) given
-  /// its parent configuration, and emit(next_state, probability) is called for every successor
-  /// of positive probability, in the structure's topological order. `state` holds the feature
-  /// values. This is build_kernel's enumeration for one row; it lets a caller read rows it
-  /// computes on demand. Allocation-free while the topological order stays the same.
-  template <class Row, class Emit>
+  /// The successors of one state under a 2-slice structure of the layout above whose CPTs come
+  /// from the caller: `table(output, config)` returns the table of next-state output `output`
+  /// (read through its expected row `config`, as build_kernel reads a network's), and
+  /// emit(next_state, probability) is called for every successor of positive probability, in
+  /// the structure's topological order. `state` holds the feature values. This is
+  /// build_kernel's enumeration for one row; the callback lets a caller fill a row on demand
+  /// before it is read. Allocation-free while the topological order stays the same.
+  template <class Table, class Emit>
   void enumerate_successors(const fbrl::bn::TwoSliceStructure& structure,
-                            std::span<const int> state, Row&& row, Emit&& emit) {
+                            std::span<const int> state, Table&& table, Emit&& emit) {
     prepare_order(structure);
     const int f = num_features();
     for (int i = 0; i < f; ++i) values_[i] = state[i];
     enumerator_.enumerate(
-        [&](int output, std::span<const int> next) -> std::span<const double> {
+        [&](int output, std::span<const int> next) {
           for (int i = 0; i < f; ++i) values_[f + i] = next[i];
-          return row(output, structure.parent_config(output, values_));
+          const int config = structure.parent_config(output, values_);
+          return expected_row(table(output, config), output, config);
         },
         emit);
   }
@@ -72,6 +73,21 @@ class NetworkHmmBuilder {
  private:
   void check_layout(const fbrl::bn::Network& network, bool need_observations) const;
   void prepare_order(const fbrl::bn::TwoSliceStructure& structure);
+  // Row `config` of `table` as probabilities (count / total; uniform when the total is 0), in
+  // output `output`'s scratch row.
+  std::span<const double> expected_row(const fbrl::bn::CountTable& table, int output, int config) {
+    const double total = table.total(config);
+    const auto row = table.row(config);
+    double* buf = scratch_.data() + scratch_offset_[output];
+    const int card = cards_[output];
+    if (total > 0.0) {
+      const double inv = 1.0 / total;
+      for (int v = 0; v < card; ++v) buf[v] = row[v] * inv;
+    } else {
+      for (int v = 0; v < card; ++v) buf[v] = 1.0 / card;
+    }
+    return {buf, static_cast<std::size_t>(card)};
+  }
 
   std::vector<int> cards_;
   FactoredSuccessorEnumerator enumerator_;
