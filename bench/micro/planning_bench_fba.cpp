@@ -20,8 +20,11 @@
 //                       particles, horizon 30: agent 0 knows-structure (IS only), 1
 //                       no-reinvigoration, 2 fba-pomcp (amortised reinvigoration, threshold
 //                       -10), 3 POMCP on the true model, 4 BA-POMCP. Counter: ms per step.
-//   GibbsIterationCollisionAvoidance/<episodes>
-//                       one reinvigoration Gibbs iteration on Collision Avoidance (below).
+//   FbaPomcpGridworld/<mode>   FBA-POMCP's search on Gridworld 5x5 (|S| = 150): 1000
+//                       simulations, depth 30, c = 1, from 100 prior particles; mode as above.
+//   GibbsIterationCollisionAvoidance/<episodes>, GibbsIterationGridworld/<episodes>
+//                       one reinvigoration Gibbs iteration on Collision Avoidance, Gridworld
+//                       (below).
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
@@ -30,6 +33,7 @@
 
 #include "fbrl/bn/random.hpp"
 #include "fbrl/domains/collision_avoidance.hpp"
+#include "fbrl/domains/gridworld.hpp"
 #include "fbrl/domains/simulator.hpp"
 #include "fbrl/domains/tabular.hpp"
 #include "fbrl/domains/tiger.hpp"
@@ -115,6 +119,20 @@ BENCHMARK(FbaPomcpFactoredTiger)
     ->Args({1, 0, 100000})
     ->Unit(benchmark::kMillisecond);
 
+void FbaPomcpGridworld(benchmark::State& state) {
+  const auto d = domains::make_gridworld();
+  const auto bam = std::make_shared<const inference::BayesAdaptiveModel>(
+      planning::bayes_adaptive_spec(d, planning::StructureKnowledge::structure_prior));
+  const planning::FbaModel model(bam, d.reward, d.terminal, d.discount,
+                                 {static_cast<planning::FbaCounts>(state.range(0))});
+  inference::BayesAdaptiveFilter filter{inference::BayesAdaptivePropagator(bam)};
+  fbrl::bn::Rng rng(7);
+  filter.assign(bam->sample_prior_particles(100, inference::PriorGraphs::sample, rng));
+  planning::FbaRootSampler sampler(filter);
+  run_searches(state, model, sampler, {.exploration = 1.0, .max_depth = 30, .simulations = 1000});
+}
+BENCHMARK(FbaPomcpGridworld)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+
 void AgentStep(benchmark::State& state) {
   const auto d = factored_tiger(false);
   planning::AgentOptions o;
@@ -160,11 +178,11 @@ void AgentStep(benchmark::State& state) {
 }
 BENCHMARK(AgentStep)->DenseRange(0, 4)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
-// One MH-within-Gibbs iteration of FBA-POMCP's reinvigoration on Collision Avoidance 7x7 (343
-// states, 3 actions), defaults (a block of 8 episodes), on a history of <episodes> episodes
-// of a uniformly random policy. Counter: transition CPT rows drawn per iteration.
-void GibbsIterationCollisionAvoidance(benchmark::State& state) {
-  const auto d = domains::make_collision_avoidance();
+// One MH-within-Gibbs iteration of FBA-POMCP's reinvigoration, defaults (a block of 8
+// episodes), on a history of <episodes> episodes of a uniformly random policy: Collision
+// Avoidance 7x7 (343 states, 3 actions), Gridworld 5x5 (150 states, 4 actions). Counter:
+// transition CPT rows drawn per iteration.
+void gibbs_iteration(benchmark::State& state, const domains::FactoredDomain& d) {
   const inference::BayesAdaptiveModel model(
       planning::bayes_adaptive_spec(d, planning::StructureKnowledge::structure_prior));
   inference::History h(d.observation_space.num_variables());
@@ -187,10 +205,17 @@ void GibbsIterationCollisionAvoidance(benchmark::State& state) {
   state.counters["rows"] = static_cast<double>(chain.transition_rows_drawn() - rows) /
                            static_cast<double>(state.iterations());
 }
+void GibbsIterationCollisionAvoidance(benchmark::State& state) {
+  gibbs_iteration(state, domains::make_collision_avoidance());
+}
 BENCHMARK(GibbsIterationCollisionAvoidance)
     ->Arg(1)
     ->Arg(10)
     ->Arg(100)
     ->Unit(benchmark::kMicrosecond);
+void GibbsIterationGridworld(benchmark::State& state) {
+  gibbs_iteration(state, domains::make_gridworld());
+}
+BENCHMARK(GibbsIterationGridworld)->Arg(1)->Arg(10)->Arg(100)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -140,6 +140,49 @@ TEST(CountTable, SampleFrequenciesMatchExpected) {
   }
 }
 
+// pick_cell against the early-exit scan it replaces, on rows with zero cells, for every u at
+// and around each partial sum (the boundaries are where the two could disagree), for short rows
+// (the branch-free scan) and long ones (the early exit); and the rounding fallback.
+TEST(PickCell, MatchesTheEarlyExitScanOnEveryBoundary) {
+  const auto reference = [](const std::vector<double>& row, double u) {
+    double acc = 0.0;
+    int last = 0;
+    for (int v = 0; v < static_cast<int>(row.size()); ++v) {
+      if (row[v] > 0.0) {
+        acc += row[v];
+        if (u < acc) return v;
+        last = v;
+      }
+    }
+    return last;
+  };
+  Rng rng(3);
+  for (int length : {1, 2, 5, 16, 17, 40}) {
+    for (int trial = 0; trial < 50; ++trial) {
+      std::vector<double> row(static_cast<std::size_t>(length));
+      for (double& c : row) c = rng.below(3) == 0 ? 0.0 : 0.1 + 9.9 * rng.uniform();
+      std::vector<double> probes{0.0};
+      double acc = 0.0;
+      for (double c : row) {
+        acc += c;
+        probes.insert(probes.end(), {std::nextafter(acc, 0.0), acc, std::nextafter(acc, 1e300)});
+      }
+      for (double u : probes) {
+        const int got = pick_cell(row.data(), length, u);
+        ASSERT_EQ(got, reference(row, u)) << "length " << length << " u " << u;
+        if (acc > 0.0) {
+          EXPECT_GT(row[static_cast<std::size_t>(got)], 0.0);
+        }
+      }
+    }
+  }
+  const std::vector<double> zeros(20, 0.0);
+  EXPECT_EQ(pick_cell(zeros.data(), 5, 0.0), 0);
+  EXPECT_EQ(pick_cell(zeros.data(), 20, 0.0), 0);
+  const std::vector<double> tail{1.0, 2.0, 0.0, 0.0};
+  EXPECT_EQ(pick_cell(tail.data(), 4, 3.0), 1);  // at the top: the last positive cell
+}
+
 TEST(CountTable, SampleDirichletKeepsZerosAndTinyAlphas) {
   CountTable t(3, 3);
   std::vector<double> r0{1.0, 0.0, 2.0}, r1{1e-300, 1e-300, 1e-300};

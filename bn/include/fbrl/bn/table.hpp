@@ -17,6 +17,36 @@
 
 namespace fbrl::bn {
 
+/// The cell of a row of non-negative weights whose cumulative interval holds `u`, for u drawn
+/// uniformly from [0, row total): the first v with u < row[0] + ... + row[v]. Never a zero cell
+/// (its partial sum equals the one before). Rounding can put u at or above the accumulated sum;
+/// then the last positive cell (0 when none is).
+///
+/// A short row (a CPT row) is scanned to its end, counting the partial sums at or below u: no
+/// branch depends on the data, which matters when the hit moves from call to call. A long row (a
+/// tabular transition row) stops at the hit, which saves more than a mispredicted branch costs.
+/// Both compute the same partial sums, so the result is the same bit for bit.
+[[nodiscard]] inline int pick_cell(const double* row, int cardinality, double u) noexcept {
+  constexpr int kBranchFreeCells = 16;
+  double acc = 0.0;
+  int v = 0;
+  if (cardinality <= kBranchFreeCells) {
+    for (int k = 0; k < cardinality; ++k) {
+      acc += row[k];
+      v += acc <= u ? 1 : 0;
+    }
+    if (v < cardinality) return v;
+  } else {
+    for (; v < cardinality; ++v) {
+      acc += row[v];
+      if (u < acc) return v;
+    }
+  }
+  v = cardinality - 1;
+  while (v > 0 && !(row[v] > 0.0)) --v;
+  return v;
+}
+
 class CountTable {
  public:
   CountTable() = default;
@@ -67,16 +97,7 @@ class CountTable {
     const double t = totals_[config];
     if (!(t > 0.0)) return static_cast<int>(rng.below(static_cast<std::uint64_t>(cardinality_)));
     const double* r = data_.data() + static_cast<std::size_t>(config) * cardinality_;
-    const double u = rng.uniform() * t;
-    double acc = 0.0;
-    // A zero cell leaves acc unchanged, so `u < acc` cannot first become true on it.
-    for (int v = 0; v < cardinality_; ++v) {
-      acc += r[v];
-      if (u < acc) return v;
-    }
-    int v = cardinality_ - 1;  // rounding: u landed at the very top of the row
-    while (v > 0 && !(r[v] > 0.0)) --v;
-    return v;
+    return pick_cell(r, cardinality_, rng.uniform() * t);
   }
   /// out = one Dirichlet draw per row with the counts as parameters: a table of probabilities
   /// (every row total 1). Zero cells stay exactly 0; tiny parameters are handled in log space; a

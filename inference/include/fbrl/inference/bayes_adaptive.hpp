@@ -683,17 +683,7 @@ class BayesAdaptiveModel {
     if (!(total > 0.0)) {
       return static_cast<int>(rng.below(static_cast<std::uint64_t>(cardinality)));
     }
-    const double u = rng.uniform() * total;
-    double acc = 0.0;
-    int last = 0;
-    for (int v = 0; v < cardinality; ++v) {
-      if (row[v] > 0.0) {
-        acc += row[v];
-        if (u < acc) return v;
-        last = v;
-      }
-    }
-    return last;
+    return bn::pick_cell(row, cardinality, rng.uniform() * total);
   }
   [[nodiscard]] int sample_learned(const ActionGraph& g, const ActionGraph::LearnedOutput& l,
                                    const double* block, std::span<const int> values,

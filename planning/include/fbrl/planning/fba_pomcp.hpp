@@ -244,17 +244,7 @@ class FbaModel {
                             std::span<double>(row, static_cast<std::size_t>(card)));
       d.stamp[c] = generation;
     }
-    const double u = rng.uniform();  // the row sums to 1 up to rounding
-    double acc = 0.0;
-    int last = 0;
-    for (int x = 0; x < card; ++x) {
-      if (row[x] > 0.0) {
-        acc += row[x];
-        if (u < acc) return x;
-        last = x;
-      }
-    }
-    return last;
+    return bn::pick_cell(row, card, rng.uniform());  // the row sums to 1 up to rounding
   }
 
   [[nodiscard]] double reward_of(int a, std::span<const int> v) const {

@@ -37,6 +37,7 @@
 
 #include "fbrl/bn/error.hpp"
 #include "fbrl/bn/random.hpp"
+#include "fbrl/bn/table.hpp"
 
 namespace fbrl::planning {
 
@@ -145,18 +146,7 @@ class CowRows {
 [[nodiscard]] inline int sample_from_counts(const double* counts, int length, double total,
                                             bn::Rng& rng) noexcept {
   if (!(total > 0.0)) return static_cast<int>(rng.below(static_cast<std::uint64_t>(length)));
-  const double target = rng.uniform() * total;
-  double cumulative = 0.0;
-  int last_positive = 0;
-  for (int i = 0; i < length; ++i) {
-    const double c = counts[i];
-    if (c > 0.0) {
-      cumulative += c;
-      if (target < cumulative) return i;
-      last_positive = i;
-    }
-  }
-  return last_positive;  // rounding: the target fell past the accumulated total
+  return bn::pick_cell(counts, length, rng.uniform() * total);
 }
 
 /// The tabular counts of a problem too large to hold: thrown before anything is allocated.
