@@ -184,6 +184,7 @@ void DbnHmm::sync_history() {
       if (inserted) {
         emission_action_.push_back(a);
         emission_step_.push_back(t);
+        emission_filled_.push_back(0);
         has_observation_[a] = 0;
       }
       step_emission_[t] = it->second;
@@ -241,19 +242,24 @@ void DbnHmm::distribution_of_outputs(const bn::Network& network, int num_inputs,
       [&](std::int32_t index, double p) { out[index] += p; });
 }
 
-void DbnHmm::set_action_model(int action, const bn::Network& network, bool transitions,
-                              bool observations, std::span<const char> rows) {
+void DbnHmm::check_network(int action, const bn::Network& network, const char* where) const {
   if (action < 0 || action >= num_actions_) {
-    throw InvalidArgument("DbnHmm::set_action_model: action " + std::to_string(action) +
+    throw InvalidArgument(std::string("DbnHmm::") + where + ": action " + std::to_string(action) +
                           " outside 0.." + std::to_string(num_actions_ - 1));
   }
   const auto& st = network.structure();
   if (st.num_inputs() != n_ || st.num_outputs() != n_ + m_) {
-    throw InvalidArgument("DbnHmm::set_action_model: action " + std::to_string(action) +
+    throw InvalidArgument(std::string("DbnHmm::") + where + ": action " + std::to_string(action) +
                           "'s network has " + std::to_string(st.num_inputs()) + " inputs and " +
                           std::to_string(st.num_outputs()) + " outputs; want " +
                           std::to_string(n_) + " and " + std::to_string(n_ + m_));
   }
+}
+
+void DbnHmm::set_action_model(int action, const bn::Network& network, bool transitions,
+                              bool observations, std::span<const char> rows) {
+  check_network(action, network, "set_action_model");
+  const auto& st = network.structure();
   if (transitions) {
     bool independent = !evidence_;
     for (int j = 0; j < n_ && independent; ++j) {
@@ -286,14 +292,24 @@ void DbnHmm::set_action_model(int action, const bn::Network& network, bool trans
     }
     has_transition_[action] = 1;
   }
-  if (observations && m_ > 0) {
+  if (observations) fill_emissions(action, network, false);
+}
+
+void DbnHmm::add_emissions(int action, const bn::Network& network) {
+  check_network(action, network, "add_emissions");
+  fill_emissions(action, network, true);
+}
+
+void DbnHmm::fill_emissions(int action, const bn::Network& network, bool only_new) {
+  if (m_ > 0) {
     for (std::size_t id = 0; id < emission_action_.size(); ++id) {
-      if (emission_action_[id] != action) continue;
+      if (emission_action_[id] != action || (only_new && emission_filled_[id])) continue;
       builder_.fill_emission(network, history_->observation(emission_step_[id]),
                              hmm_.emission(static_cast<int>(id)));
+      emission_filled_[id] = 1;
     }
-    has_observation_[action] = 1;
   }
+  has_observation_[action] = 1;
 }
 
 void DbnHmm::rebuild_folded(int action) {

@@ -566,9 +566,12 @@ void BayesAdaptiveGibbs::draw_parameters_for_block(bn::Rng& rng) {
   }
   // The emissions first: the support pass reads them.
   for (int a = 0; a < used; ++a) {
-    if (!emission_dirty_[a] && hmm_.has_model(a)) continue;
-    if (!hmm_.has_model(a)) kernel_dirty_[a] = 1;
-    hmm_.set_action_model(a, theta_[a], !hmm_.has_model(a), true);
+    if (!hmm_.has_transitions(a)) kernel_dirty_[a] = 1;
+    if (emission_dirty_[a]) {
+      hmm_.set_action_model(a, theta_[a], false, true);
+    } else if (!hmm_.has_model(a)) {
+      hmm_.add_emissions(a, theta_[a]);
+    }
     emission_dirty_[a] = 0;
   }
   const bool restrict = mark_block_support(rng);
@@ -608,10 +611,12 @@ void BayesAdaptiveGibbs::push_models() {
     // complete theta first).
     if (restricted_[a]) kernel_dirty_[a] = 1;
     restricted_[a] = 0;
-    if (!kernel_dirty_[a] && !emission_dirty_[a] && hmm_.has_model(a)) continue;
-    const bool kernel = kernel_dirty_[a] != 0 || !hmm_.has_model(a);
-    const bool emission = emission_dirty_[a] != 0 || !hmm_.has_model(a);
-    hmm_.set_action_model(a, theta_[a], kernel, emission);
+    // Rows of observations the history added since need filling; the others are current
+    // unless the observation CPTs changed.
+    const bool kernel = kernel_dirty_[a] != 0 || !hmm_.has_transitions(a);
+    const bool emission = emission_dirty_[a] != 0;
+    if (kernel || emission) hmm_.set_action_model(a, theta_[a], kernel, emission);
+    if (!hmm_.has_model(a)) hmm_.add_emissions(a, theta_[a]);
     kernel_dirty_[a] = 0;
     emission_dirty_[a] = 0;
   }

@@ -151,6 +151,50 @@ TEST(DbnHmmSync, AGrownHistoryGivesWhatAFreshHmmGives) {
   EXPECT_THROW(hmm.sync_history(), InvalidArgument);
 }
 
+// add_emissions fills the rows of the (action, observation) pairs a sync added and keeps the
+// rows set before: with a second network, the old step keeps the first network's row and the
+// new step gets the second's, each equal to what a fresh HMM of that network gives.
+TEST(DbnHmmSync, AddEmissionsFillsOnlyTheRowsOfNewObservations) {
+  const auto model = tiny_model();
+  bn::Rng rng(fbrl::testing::seed(61));
+  const auto draw = [&](int a) {
+    const bn::Network counts = model->prior_network(a, model->required_structure(a));
+    bn::Network theta = counts;
+    for (int j = 0; j < model->num_outputs(); ++j) {
+      sample_dirichlet_rows(counts.table(j), rng, theta.table(j));
+    }
+    return theta;
+  };
+  const bn::Network first = draw(0);
+  const bn::Network second = draw(0);
+  const bn::Network other = draw(1);
+  History h(1);
+  add_steps(h, 0, 1);  // action 0, observation 1
+  DbnHmm hmm(model->state_cardinalities(), model->observation_cardinalities(), 2,
+             model->spec().start, h);
+  hmm.set_action_model(0, first);
+  add_steps(h, 1, 3);  // action 1, observation 0; then action 0, observation 0 (a new pair)
+  hmm.sync_history();
+  EXPECT_TRUE(hmm.has_transitions(0));
+  EXPECT_FALSE(hmm.has_model(0));
+  hmm.add_emissions(0, second);
+  hmm.set_action_model(1, other);
+  EXPECT_TRUE(hmm.has_model(0));
+  const auto row = [&](const bn::Network& net, std::int64_t step) {
+    DbnHmm fresh(model->state_cardinalities(), model->observation_cardinalities(), 2,
+                 model->spec().start, h);
+    fresh.set_action_model(0, net);
+    const auto e = fresh.step_emission(step);
+    return std::vector<double>(e.begin(), e.end());
+  };
+  const auto old_row = hmm.step_emission(0);
+  const auto new_row = hmm.step_emission(2);
+  EXPECT_EQ(std::vector<double>(old_row.begin(), old_row.end()), row(first, 0));
+  EXPECT_EQ(std::vector<double>(new_row.begin(), new_row.end()), row(second, 2));
+  EXPECT_NE(row(first, 2), row(second, 2));  // the two networks do differ there
+  EXPECT_THROW(hmm.add_emissions(2, second), InvalidArgument);
+}
+
 // ---- Random scan and kept counts --------------------------------------------------------
 
 // The data counts N kept incrementally equal a count from scratch of the chain's sequences

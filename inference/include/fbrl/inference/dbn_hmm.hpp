@@ -178,6 +178,8 @@ class DbnHmm {
   [[nodiscard]] bool has_model(int action) const {
     return has_transition_[action] != 0 && has_observation_[action] != 0;
   }
+  /// Whether action a's transition model is set for every step read so far.
+  [[nodiscard]] bool has_transitions(int action) const { return has_transition_[action] != 0; }
 
   /// Sets action a's transition (when `transitions`) and observation (when `observations`)
   /// model from `network` (layout of the file comment; read through expected CPTs). Rebuilding
@@ -190,6 +192,11 @@ class DbnHmm {
   /// over the episodes it redraws). A state-independent transition ignores `rows`.
   void set_action_model(int action, const bn::Network& network, bool transitions = true,
                         bool observations = true, std::span<const char> rows = {});
+  /// Fills only the emission rows of action a that no set_action_model has filled yet (the
+  /// (action, observation) pairs sync_history read since), from `network`'s observation CPTs,
+  /// and keeps the others: for a caller whose observation CPTs have not changed since it last
+  /// set them. Throws like set_action_model.
+  void add_emissions(int action, const bn::Network& network);
 
   /// FFBS: draws s_0..s_T of episode e from p(states | observations, evidence) into `states`
   /// (flat state indices, size episode_length(e) + 1). On HmmStatus::impossible `states` is
@@ -239,6 +246,9 @@ class DbnHmm {
   HmmResult for_each_segment(int episode, Segment&& segment, std::int64_t max_steps = -1);
   void distribution_of_outputs(const bn::Network& network, int num_inputs, std::span<double> out);
   void rebuild_folded(int action);
+  void check_network(int action, const bn::Network& network, const char* where) const;
+  // The emission rows of `action` (only those not filled yet when `only_new`).
+  void fill_emissions(int action, const bn::Network& network, bool only_new);
 
   const History* history_ = nullptr;
   int n_ = 0;
@@ -269,6 +279,7 @@ class DbnHmm {
   // Emission id -> (action, a step whose observation it is).
   std::vector<int> emission_action_;
   std::vector<std::int64_t> emission_step_;
+  std::vector<char> emission_filled_;  // per emission id: its row is set
   // Folded kernel id - num_actions -> (action, reward, terminal); ids per action.
   std::vector<int> folded_action_;
   std::vector<double> folded_reward_;
