@@ -485,6 +485,7 @@ bool BayesAdaptiveGibbs::mark_block_support(bn::Rng& rng) {
   }
   seen_.resize(states, 0);
   succ_.clear();
+  succ_prob_.clear();
   const auto start = hmm_.start_distribution();
   for (int e : block_) {
     frontier_.clear();
@@ -521,7 +522,10 @@ bool BayesAdaptiveGibbs::mark_block_support(bn::Rng& rng) {
                 [&](int output, int config) -> const bn::CountTable& {
                   return transition_table(a, output, config, rng);
                 },
-                [&](std::int32_t next, double) { succ_.push_back(next); });
+                [&](std::int32_t next, double p) {
+                  succ_.push_back(next);
+                  succ_prob_.push_back(p);
+                });
             succ_range_[2 * key + 1] = static_cast<std::int64_t>(succ_.size());
             expanded_[key] = generation_;
           }
@@ -578,7 +582,14 @@ void BayesAdaptiveGibbs::draw_parameters_for_block(bn::Rng& rng) {
   for (int a = 0; a < used; ++a) {
     if (!kernel_dirty_[a]) continue;
     if (restrict && !theta_complete_[a]) {
-      hmm_.set_action_model(a, theta_[a], true, false, active_[a]);
+      // The pass enumerated every flagged state's successors after drawing the rows they
+      // read, so its lists are the kernel rows a build from theta would enumerate again.
+      hmm_.set_transition_rows(a, active_[a], [&](int s, auto&& emit) {
+        const std::size_t key = static_cast<std::size_t>(a) * hmm_.num_states() + s;
+        for (auto k = succ_range_[2 * key]; k < succ_range_[2 * key + 1]; ++k) {
+          emit(succ_[static_cast<std::size_t>(k)], succ_prob_[static_cast<std::size_t>(k)]);
+        }
+      });
       restricted_[a] = 1;
     } else {
       complete_parameters(a, rng);

@@ -410,21 +410,43 @@ TEST(RestrictedKernels, GiveTheFullKernelsBitsOnTheStatesTheEpisodesReach) {
   DbnHmm full = make({}, {});
   DbnHmm restricted = make(at0, at1);
   DbnHmm missing = make(half, at1);
+  // The same restricted kernels from successor lists the caller enumerated
+  // (set_transition_rows, as the chain's support pass does).
+  DbnHmm listed(model.state_cardinalities(), model.observation_cardinalities(), 2,
+                model.spec().start, h);
+  NetworkHmmBuilder builder(model.state_cardinalities());
+  for (int a = 0; a < 2; ++a) {
+    const bn::Network net = model.prior_network(a, model.required_structure(a));
+    listed.set_action_model(a, net, false, true);
+    listed.set_transition_rows(a, a == 0 ? at0 : at1, [&](int s, auto&& emit) {
+      builder.enumerate_successors(
+          net.structure(), listed.decode(s),
+          [&](int output, int) -> const bn::CountTable& { return net.table(output); }, emit);
+    });
+  }
   for (int e = 0; e < h.num_episodes(); ++e) {
     const HmmResult a = full.log_likelihood(e);
     ASSERT_TRUE(a.ok());
     EXPECT_EQ(restricted.log_likelihood(e).log_likelihood, a.log_likelihood) << "episode " << e;
+    EXPECT_EQ(listed.log_likelihood(e).log_likelihood, a.log_likelihood) << "episode " << e;
     EXPECT_LT(missing.log_likelihood(e).log_likelihood, a.log_likelihood) << "episode " << e;
     for (std::uint64_t k = 0; k < 20; ++k) {
       std::vector<int> x(static_cast<std::size_t>(h.episode_length(e) + 1));
       std::vector<int> y(x.size());
+      std::vector<int> z(x.size());
       bn::Rng r1(fbrl::testing::seed(70 + k));
       bn::Rng r2(fbrl::testing::seed(70 + k));
+      bn::Rng r3(fbrl::testing::seed(70 + k));
       ASSERT_TRUE(full.sample(e, r1, x).ok());
       ASSERT_TRUE(restricted.sample(e, r2, y).ok());
+      ASSERT_TRUE(listed.sample(e, r3, z).ok());
       EXPECT_EQ(x, y);
+      EXPECT_EQ(x, z);
     }
   }
+  EXPECT_EQ(listed.num_kernel_nonzeros(), restricted.num_kernel_nonzeros());
+  EXPECT_THROW(listed.set_transition_rows(0, std::vector<char>(5, 1), [](int, auto&&) {}),
+               InvalidArgument);
   EXPECT_EQ(restricted.num_kernel_nonzeros(), 4u * 2u);  // 2 rows per action, 2 successors each
   EXPECT_THROW((void)make(std::vector<char>(5, 1), {}), InvalidArgument);
 }

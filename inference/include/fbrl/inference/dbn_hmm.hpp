@@ -48,8 +48,10 @@
 #include <functional>
 #include <map>
 #include <span>
+#include <string>
 #include <vector>
 
+#include "fbrl/bn/error.hpp"
 #include "fbrl/bn/network.hpp"
 #include "fbrl/bn/random.hpp"
 #include "fbrl/inference/forward_backward.hpp"
@@ -192,6 +194,31 @@ class DbnHmm {
   /// over the episodes it redraws). A state-independent transition ignores `rows`.
   void set_action_model(int action, const bn::Network& network, bool transitions = true,
                         bool observations = true, std::span<const char> rows = {});
+  /// Sets action a's transition kernel from rows the caller already has: for every state s with
+  /// rows[s] set, successors(s, emit) calls emit(next, p) for the successors of s, in the order
+  /// and with the probabilities set_action_model would build from the caller's network (the
+  /// product of expected CPT entries, NetworkHmmBuilder::enumerate_successors); the other rows
+  /// stay empty, with the exactness condition of set_action_model's `rows`. For a caller that
+  /// enumerated those successors anyway. The transition must depend on the state (a
+  /// state-independent one is set by set_action_model). InvalidArgument on a bad action or
+  /// flag count.
+  template <class Successors>
+  void set_transition_rows(int action, std::span<const char> rows, Successors&& successors) {
+    if (action < 0 || action >= num_actions_ ||
+        rows.size() != static_cast<std::size_t>(num_states_)) {
+      throw InvalidArgument("DbnHmm::set_transition_rows: action " + std::to_string(action) +
+                            " with " + std::to_string(rows.size()) + " row flags (" +
+                            std::to_string(num_actions_) + " actions, " +
+                            std::to_string(num_states_) + " states)");
+    }
+    SparseKernel& kernel = evidence_ ? base_[action] : hmm_.kernel(action);
+    kernel.assign(num_states_, [&](int s, auto&& emit) {
+      if (rows[static_cast<std::size_t>(s)] != 0) successors(s, emit);
+    });
+    if (evidence_) rebuild_folded(action);
+    reset_[action] = 0;
+    has_transition_[action] = 1;
+  }
   /// Fills only the emission rows of action a that no set_action_model has filled yet (the
   /// (action, observation) pairs sync_history read since), from `network`'s observation CPTs,
   /// and keeps the others: for a caller whose observation CPTs have not changed since it last

@@ -327,7 +327,8 @@ class BayesAdaptiveGibbs {
   NetworkHmmBuilder support_;
   std::vector<std::uint32_t> expanded_;   // per (action, state): generation of its successors
   std::vector<std::int64_t> succ_range_;  // per (action, state): [begin, end) in succ_
-  std::vector<std::int32_t> succ_;
+  std::vector<std::int32_t> succ_;        // the successors and their kernel probabilities
+  std::vector<double> succ_prob_;
   std::vector<std::uint32_t> seen_;  // per state: the support pass's step stamp
   std::uint32_t seen_stamp_ = 0;
   std::vector<std::int32_t> frontier_;
