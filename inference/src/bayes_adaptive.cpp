@@ -700,18 +700,4 @@ bn::Network BayesAdaptiveModel::network(const BayesAdaptiveParticle& x, int acti
   return net;
 }
 
-void BayesAdaptiveModel::sample_observation(const BayesAdaptiveParticle& x, int action,
-                                            std::span<int> values, bn::Rng& rng) const {
-  const SharedCounts& h = x.models_[action];
-  const ActionGraph& g = h.graph();
-  const double* block = h.counts().data();
-  const ActionPlan& plan = plans_[action];
-  for (int j : g.structure().topological_order()) {
-    if (j < n_) continue;
-    const int li = g.learned_index(j);
-    values[n_ + j] = li >= 0 ? sample_learned(g, g.learned()[li], block, values, rng)
-                             : sample_known(plan.known_obs[plan.known_index[j]], values, rng);
-  }
-}
-
 }  // namespace fbrl::inference

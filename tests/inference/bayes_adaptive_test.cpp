@@ -261,16 +261,27 @@ TEST(BayesAdaptiveSteps, LoggedIncrementsUndoBitForBit) {
   auto x = model.sample_prior_particles(1, PriorGraphs::sample, rng)[0];
   const auto copy = x;
   const std::vector<double> before(x.counts(0).begin(), x.counts(0).end());
+  // The reference samples first and counts after, on a block of its own (cloned here, before
+  // sample_counted writes into the block x shares with `copy`).
+  auto reference = x;
+  (void)reference.mutable_counts(0);
   std::vector<CountsUndo> log;
-  auto& handle = x.shared_counts(0);
   for (int step = 0; step < 50; ++step) {
     auto v = x.node_values();
-    model.sample_next_state(x, 0, v, rng);
-    model.sample_observation(x, 0, v, rng);
-    model.add_counts_logged(x.action_graph(0), handle.get_unchecked(), v, log);
+    auto w = reference.node_values();
+    bn::Rng same = rng;
+    model.sample_counted(x, 0, v, rng, true, log);
+    model.sample_next_state(reference, 0, w, same);
+    model.sample_observation(reference, 0, w, same);
+    model.add_counts(reference.action_graph(0), reference.mutable_counts(0), w);
+    ASSERT_TRUE(std::equal(v.begin(), v.end(), w.begin())) << "step " << step;
     for (int i = 0; i < 2; ++i) v[i] = v[2 + i];
+    for (int i = 0; i < 2; ++i) w[i] = w[2 + i];
   }
   EXPECT_EQ(log.size(), 150u);
+  const auto counted = x.counts(0);
+  const auto added = reference.counts(0);
+  for (std::size_t i = 0; i < counted.size(); ++i) EXPECT_EQ(counted[i], added[i]) << i;
   BayesAdaptiveModel::undo_counts(log);
   EXPECT_TRUE(log.empty());
   const auto after = x.counts(0);

@@ -444,7 +444,7 @@ class BayesAdaptiveParticle {
 
 // ---- The model --------------------------------------------------------------------------
 
-/// One overwritten cell and row total of a counts block (BayesAdaptiveModel::add_counts_logged),
+/// One overwritten cell and row total of a counts block (BayesAdaptiveModel::sample_counted),
 /// so that undo_counts can restore the block bit for bit.
 struct CountsUndo {
   double* cell = nullptr;
@@ -595,11 +595,14 @@ class BayesAdaptiveModel {
   void sample_next_state(const BayesAdaptiveParticle& x, int action, std::span<int> values,
                          bn::Rng& rng) const {
     const SharedCounts& h = x.models_[action];
-    sample_next_state(h.graph(), h.counts().data(), action, values, rng);
+    sample_next_state(h.graph(), h.counts().data(), action, values, rng, kNoCount);
   }
   /// Samples the observation part of `values` ([s, s', o], s and s' filled). No allocation.
   void sample_observation(const BayesAdaptiveParticle& x, int action, std::span<int> values,
-                          bn::Rng& rng) const;
+                          bn::Rng& rng) const {
+    const SharedCounts& h = x.models_[action];
+    sample_observation(h.graph(), h.counts().data(), action, values, rng, kNoCount);
+  }
   /// P(o | s') under the particle's expected model of `action`, o and s' read from `values`.
   /// No allocation.
   [[nodiscard]] double observation_probability(const BayesAdaptiveParticle& x, int action,
@@ -607,25 +610,29 @@ class BayesAdaptiveModel {
     const SharedCounts& h = x.models_[action];
     return observation_probability(h.graph(), h.counts().data(), action, values);
   }
-  /// add_counts with amount 1 that first appends the cells and totals it overwrites to `log`
-  /// (only outputs with index < `outputs_end`: n_ + m_ for a whole step, n_ for the next-state
-  /// part only). Planners increment during a simulation and undo_counts at its end; restoring
-  /// saved values (not subtracting 1) keeps fractional counts exact. Allocation-free once `log`
-  /// has grown.
-  void add_counts_logged(const ActionGraph& graph, std::span<double> counts,
-                         std::span<const int> values, std::vector<CountsUndo>& log,
-                         int outputs_end = -1) const {
-    double* block = counts.data();
-    for (const auto& l : graph.learned()) {
-      if (outputs_end >= 0 && l.output >= outputs_end) break;
-      const int c = graph.config(l, values);
-      double* cell =
-          block + l.counts + static_cast<std::int64_t>(c) * l.cardinality + values[n_ + l.output];
-      double* row_total = block + l.totals + c;
+  /// Samples the next-state part of `values` as sample_next_state does, and the observation part
+  /// too when `observation` (as sample_observation), drawing exactly the same values, and adds 1
+  /// to the cell each learned output drew (and to its row total) in `x`'s counts block of
+  /// `action`, as soon as it is drawn: no output of a step reads another output's rows, so the
+  /// draws are those of sampling first and counting after. Each overwritten cell and row total
+  /// is first appended to `log`. Planners increment during a simulation and undo_counts at its
+  /// end; restoring saved values (not subtracting 1) keeps fractional counts exact. The block is
+  /// written in place even when other particles share it (see FbaModel for why a planner may).
+  /// Allocation-free once `log` has grown.
+  void sample_counted(BayesAdaptiveParticle& x, int action, std::span<int> values, bn::Rng& rng,
+                      bool observation, std::vector<CountsUndo>& log) const {
+    SharedCounts& h = x.models_[action];
+    const ActionGraph& g = h.graph();
+    double* block = h.get_unchecked().data();
+    const auto count = [&](const ActionGraph::LearnedOutput& l, int config, int value) {
+      double* cell = block + l.counts + static_cast<std::int64_t>(config) * l.cardinality + value;
+      double* row_total = block + l.totals + config;
       log.push_back(CountsUndo{cell, *cell, row_total, *row_total});
       *cell += 1.0;
       *row_total += 1.0;
-    }
+    };
+    sample_next_state(g, block, action, values, rng, count);
+    if (observation) sample_observation(g, block, action, values, rng, count);
   }
   /// Restores every logged cell, newest first, and clears the log.
   static void undo_counts(std::vector<CountsUndo>& log) noexcept {
@@ -685,30 +692,47 @@ class BayesAdaptiveModel {
     }
     return bn::pick_cell(row, cardinality, rng.uniform() * total);
   }
-  [[nodiscard]] int sample_learned(const ActionGraph& g, const ActionGraph::LearnedOutput& l,
-                                   const double* block, std::span<const int> values,
-                                   bn::Rng& rng) const {
+  // The value of learned output l from its block row; drawn(l, config, value) is told of it.
+  template <class Drawn>
+  [[nodiscard]] static int sample_learned(const ActionGraph& g, const ActionGraph::LearnedOutput& l,
+                                          const double* block, std::span<const int> values,
+                                          bn::Rng& rng, Drawn& drawn) {
     const int c = g.config(l, values);
-    return sample_row(block + l.counts + static_cast<std::int64_t>(c) * l.cardinality,
-                      block[l.totals + c], l.cardinality, rng);
+    const int v = sample_row(block + l.counts + static_cast<std::int64_t>(c) * l.cardinality,
+                             block[l.totals + c], l.cardinality, rng);
+    drawn(l, c, v);
+    return v;
   }
+  static constexpr auto kNoCount = [](const ActionGraph::LearnedOutput&, int, int) {};
+  template <class Drawn>
   void sample_next_state(const ActionGraph& g, const double* block, int action,
-                         std::span<int> values, bn::Rng& rng) const {
+                         std::span<int> values, bn::Rng& rng, Drawn drawn) const {
     const ActionPlan& plan = plans_[action];
     if (!plan.intra_slice) {
       for (const KnownOutput& k : plan.known_next)
         values[n_ + k.output] = sample_known(k, values, rng);
       for (const auto& l : g.learned()) {
         if (l.output >= n_) break;  // learned() is ascending: the rest are observations
-        values[n_ + l.output] = sample_learned(g, l, block, values, rng);
+        values[n_ + l.output] = sample_learned(g, l, block, values, rng, drawn);
       }
       return;
     }
     for (int j : g.structure().topological_order()) {
       if (j >= n_) continue;
       const int li = g.learned_index(j);
-      values[n_ + j] = li >= 0 ? sample_learned(g, g.learned()[li], block, values, rng)
+      values[n_ + j] = li >= 0 ? sample_learned(g, g.learned()[li], block, values, rng, drawn)
                                : sample_known(plan.known_next[plan.known_index[j]], values, rng);
+    }
+  }
+  template <class Drawn>
+  void sample_observation(const ActionGraph& g, const double* block, int action,
+                          std::span<int> values, bn::Rng& rng, Drawn drawn) const {
+    const ActionPlan& plan = plans_[action];
+    for (int j : g.structure().topological_order()) {
+      if (j < n_) continue;
+      const int li = g.learned_index(j);
+      values[n_ + j] = li >= 0 ? sample_learned(g, g.learned()[li], block, values, rng, drawn)
+                               : sample_known(plan.known_obs[plan.known_index[j]], values, rng);
     }
   }
   [[nodiscard]] double observation_probability(const ActionGraph& g, const double* block,
@@ -762,7 +786,7 @@ inline double BayesAdaptiveModel::propagate(BayesAdaptiveParticle& particle, int
   const std::span<int> values(particle.values_);
   SharedCounts& handle = particle.models_[action];
   const ActionGraph& graph = handle.graph();
-  sample_next_state(graph, handle.counts().data(), action, values, rng);
+  sample_next_state(graph, handle.counts().data(), action, values, rng, kNoCount);
   for (int k = 0; k < m_; ++k) values[2 * n_ + k] = percept.observation[k];
   double weight = observation_probability(graph, handle.counts().data(), action, values);
   if (weight > 0.0 && spec_.evidence) {

@@ -21,10 +21,10 @@
 // particle drawn at the root, an undo log). `FbaRootSampler` draws the particle by weight from a
 // BayesAdaptiveFilter and points the State at it. The increments of step 2 write straight into
 // the particle's counts block and log (cell, saved count, saved row total) through
-// BayesAdaptiveModel::add_counts_logged; `end_simulation`, which
-// POMCP calls when a simulation ends, writes the saved values back newest first, so every count
-// and every cached row total is bit-for-bit what it was (saved values, not "- 1": x + 1 - 1 != x
-// for fractional prior counts). No count table is copied per simulation and no memory is
+// BayesAdaptiveModel::sample_counted, which counts each cell as it is drawn; `end_simulation`,
+// which POMCP calls when a simulation ends, writes the saved values back newest first, so every
+// count and every cached row total is bit-for-bit what it was (saved values, not "- 1": x + 1 - 1
+// != x for fractional prior counts). No count table is copied per simulation and no memory is
 // allocated once the buffers have grown.
 //
 // # Why writing into shared copy-on-write counts is safe
@@ -187,17 +187,13 @@ class FbaModel {
       return;
     }
     // Expected CPTs: learned outputs from the particle's counts, unlearned from the known tables.
-    model_->sample_next_state(particle, a, v, rng);
-    if constexpr (kObservation) model_->sample_observation(particle, a, v, rng);
     if (options_.counts == FbaCounts::incremental) {
-      inference::SharedCounts& handle = particle.shared_counts(a);
-      const inference::ActionGraph& graph = handle.graph();
-      if (!graph.learned().empty()) {
-        // In place, without cloning shared counts: see "Why writing into shared copy-on-write
-        // counts is safe" in the file comment. Logged for end_simulation.
-        model_->add_counts_logged(graph, handle.get_unchecked(), v, st.undo,
-                                  kObservation ? -1 : n_);
-      }
+      // Each drawn cell counted in place, without cloning shared counts: see "Why writing into
+      // shared copy-on-write counts is safe" in the file comment. Logged for end_simulation.
+      model_->sample_counted(particle, a, v, rng, kObservation, st.undo);
+    } else {
+      model_->sample_next_state(particle, a, v, rng);
+      if constexpr (kObservation) model_->sample_observation(particle, a, v, rng);
     }
   }
 
