@@ -105,12 +105,12 @@ TEST(BaMemory, ThousandParticlesStayFarBelowThousandTableCopies) {
     const int a = static_cast<int>(rng.below(kActions));
     // Draw the true next state and observation from the true model (the prior's expectation).
     BaParticle world{truth.state, prior};
-    const int s_next = sample_from_counts(
+    const int s_next = bn::sample_cell(
         world.counts.transitions().row_data(world.counts.transition_row(truth.state, a)), kStates,
         world.counts.transition_total(truth.state, a), rng);
     const auto orow = world.counts.observation_row(a, s_next);
-    const int o = sample_from_counts(world.counts.observations().row_data(orow), kObservations,
-                                     world.counts.observations().total(orow), rng);
+    const int o = bn::sample_cell(world.counts.observations().row_data(orow), kObservations,
+                                  world.counts.observations().total(orow), rng);
     truth.state = s_next;
 
     double total = 0.0;

@@ -87,14 +87,14 @@ TEST(SampleFromCounts, FollowsCountsAndSkipsZeroCells) {
   std::vector<int> hits(5, 0);
   const int n = 40000;
   for (int i = 0; i < n; ++i)
-    ++hits[static_cast<std::size_t>(sample_from_counts(counts, 5, 4.0, rng))];
+    ++hits[static_cast<std::size_t>(bn::sample_cell(counts, 5, 4.0, rng))];
   EXPECT_EQ(hits[0] + hits[2] + hits[4], 0);
   // Binomial(n, 3/4): 5 sigma = 5 * sqrt(n * 0.75 * 0.25) = 433.
   EXPECT_NEAR(hits[1], 0.75 * n, 433.0);
   // A zero total is uniform.
   const double zeros[] = {0.0, 0.0};
   int ones = 0;
-  for (int i = 0; i < n; ++i) ones += sample_from_counts(zeros, 2, 0.0, rng);
+  for (int i = 0; i < n; ++i) ones += bn::sample_cell(zeros, 2, 0.0, rng);
   EXPECT_NEAR(ones, 0.5 * n, 5.0 * std::sqrt(n * 0.25));
 }
 

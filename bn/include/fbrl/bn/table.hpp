@@ -9,6 +9,7 @@
 
 #include <cassert>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <span>
 #include <vector>
@@ -45,6 +46,14 @@ namespace fbrl::bn {
   v = cardinality - 1;
   while (v > 0 && !(row[v] > 0.0)) --v;
   return v;
+}
+
+/// A cell of a row of non-negative counts drawn in proportion to them (pick_cell with a uniform
+/// draw scaled by the row total); a row whose total is not positive is uniform.
+[[nodiscard]] inline int sample_cell(const double* row, int cardinality, double total,
+                                     Rng& rng) noexcept {
+  if (!(total > 0.0)) return static_cast<int>(rng.below(static_cast<std::uint64_t>(cardinality)));
+  return pick_cell(row, cardinality, rng.uniform() * total);
 }
 
 class CountTable {
@@ -94,10 +103,8 @@ class CountTable {
   }
   /// A value drawn from the expected row; never a zero cell (uniform for an empty row).
   [[nodiscard]] int sample(int config, Rng& rng) const {
-    const double t = totals_[config];
-    if (!(t > 0.0)) return static_cast<int>(rng.below(static_cast<std::uint64_t>(cardinality_)));
-    const double* r = data_.data() + static_cast<std::size_t>(config) * cardinality_;
-    return pick_cell(r, cardinality_, rng.uniform() * t);
+    return sample_cell(data_.data() + static_cast<std::size_t>(config) * cardinality_, cardinality_,
+                       totals_[config], rng);
   }
   /// out = one Dirichlet draw per row with the counts as parameters: a table of probabilities
   /// (every row total 1). Zero cells stay exactly 0; tiny parameters are handled in log space; a

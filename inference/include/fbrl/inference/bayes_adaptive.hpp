@@ -684,22 +684,14 @@ class BayesAdaptiveModel {
     const int det = deterministic_[k.det_begin + config];
     return det >= 0 ? det : k.table->sample(config, rng);
   }
-  // CountTable::sample on a block row: never a zero cell; an empty row is uniform.
-  [[nodiscard]] static int sample_row(const double* row, double total, int cardinality,
-                                      bn::Rng& rng) {
-    if (!(total > 0.0)) {
-      return static_cast<int>(rng.below(static_cast<std::uint64_t>(cardinality)));
-    }
-    return bn::pick_cell(row, cardinality, rng.uniform() * total);
-  }
   // The value of learned output l from its block row; drawn(l, config, value) is told of it.
   template <class Drawn>
   [[nodiscard]] static int sample_learned(const ActionGraph& g, const ActionGraph::LearnedOutput& l,
                                           const double* block, std::span<const int> values,
                                           bn::Rng& rng, Drawn& drawn) {
     const int c = g.config(l, values);
-    const int v = sample_row(block + l.counts + static_cast<std::int64_t>(c) * l.cardinality,
-                             block[l.totals + c], l.cardinality, rng);
+    const int v = bn::sample_cell(block + l.counts + static_cast<std::int64_t>(c) * l.cardinality,
+                                  l.cardinality, block[l.totals + c], rng);
     drawn(l, c, v);
     return v;
   }

@@ -125,13 +125,13 @@ class BaPomdp {
     const std::int64_t tr = c.transition_row(s, a);
     double* trow = transitions.mutable_row_for_simulation(tr);
     double& ttotal = transitions.mutable_total_for_simulation(tr);
-    const int s_next = sample_from_counts(trow, num_states_, ttotal, rng);
+    const int s_next = bn::sample_cell(trow, num_states_, ttotal, rng);
 
     const CowRows& observations = c.observations();
     const std::int64_t orow_index = c.observation_row(a, s_next);
     double* orow = observations.mutable_row_for_simulation(orow_index);
     double& ototal = observations.mutable_total_for_simulation(orow_index);
-    const int o = sample_from_counts(orow, num_observations_, ototal, rng);
+    const int o = bn::sample_cell(orow, num_observations_, ototal, rng);
 
     if (options_.update_counts_in_simulation) {
       st.undo.push_back(Undo{&trow[s_next], trow[s_next]});
@@ -156,7 +156,7 @@ class BaPomdp {
     const std::int64_t tr = c.transition_row(s, a);
     double* trow = transitions.mutable_row_for_simulation(tr);
     double& ttotal = transitions.mutable_total_for_simulation(tr);
-    const int s_next = sample_from_counts(trow, num_states_, ttotal, rng);
+    const int s_next = bn::sample_cell(trow, num_states_, ttotal, rng);
     if (options_.update_counts_in_simulation) {
       st.undo.push_back(Undo{&trow[s_next], trow[s_next]});
       st.undo.push_back(Undo{&ttotal, ttotal});
@@ -179,8 +179,8 @@ class BaPomdp {
   double propagate(BaParticle& p, int action, int observation, bn::Rng& rng) const {
     TabularCounts& c = p.counts;
     const std::int64_t tr = c.transition_row(p.state, action);
-    const int s_next = sample_from_counts(c.transitions().row_data(tr), num_states_,
-                                          c.transitions().total(tr), rng);
+    const int s_next =
+        bn::sample_cell(c.transitions().row_data(tr), num_states_, c.transitions().total(tr), rng);
     const double weight = c.observation_probability(action, s_next, observation);
     c.add_transition(p.state, action, s_next);
     c.add_observation(action, s_next, observation);

@@ -141,14 +141,6 @@ class CowRows {
   detail::RowTop* top_ = nullptr;
 };
 
-/// Draws an index from a row of counts in proportion to them (a row with total <= 0 is uniform).
-/// Never returns a zero cell of a row with a positive total.
-[[nodiscard]] inline int sample_from_counts(const double* counts, int length, double total,
-                                            bn::Rng& rng) noexcept {
-  if (!(total > 0.0)) return static_cast<int>(rng.below(static_cast<std::uint64_t>(length)));
-  return bn::pick_cell(counts, length, rng.uniform() * total);
-}
-
 /// The tabular counts of a problem too large to hold: thrown before anything is allocated.
 class TabularTooLarge : public InvalidArgument {
  public:
