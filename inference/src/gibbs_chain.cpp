@@ -163,6 +163,7 @@ BayesAdaptiveGibbs::BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const Hi
   active_.resize(actions);
   support_ = NetworkHmmBuilder(model.state_cardinalities());
   fixed_.resize(actions);
+  layouts_.resize(actions);
   data_.resize(actions);
   learned_slot_.assign(actions, std::vector<int>(static_cast<std::size_t>(n_ + m_), -1));
   for (int a = 0; a < num_actions_; ++a) {
@@ -365,6 +366,7 @@ void BayesAdaptiveGibbs::rebuild_networks(int action, bool transitions_changed,
   // theta_ is the prior until the next draw (which every path makes before the next FFBS).
   theta_complete_[action] = 1;
   counts_stale_[action] = 1;
+  layouts_[action].reset();
   if (transitions_changed) kernel_dirty_[action] = 1;
   if (observations_changed) emission_dirty_[action] = 1;
 }
@@ -1039,14 +1041,43 @@ std::int32_t BayesAdaptiveGibbs::current_state() const {
 
 BayesAdaptiveParticle BayesAdaptiveGibbs::make_particle(bn::Rng& rng) {
   if (!initialized_) throw InvalidArgument("BayesAdaptiveGibbs::make_particle: not initialised");
-  for (int a = 0; a < num_actions_; ++a) materialise_counts(a);
-  BayesAdaptiveParticle x = model_->make_particle(counts_);
+  // Each block is the graph's prior block plus the data counts, added cell by cell in the
+  // order materialise_counts adds them, so the block equals the counts networks' bit for bit
+  // without building them.
+  std::vector<SharedCounts> models;
+  models.reserve(static_cast<std::size_t>(num_actions_));
   for (int a = 0; a < num_actions_; ++a) {
-    if (!model_->learned_outputs(a).empty()) continue;
-    // Actions without learned outputs have one graph and no counts: share one handle.
-    if (!fixed_[a]) fixed_[a] = x.shared_counts(a);
-    x.shared_counts(a) = fixed_[a];
+    auto& layout = layouts_[a];
+    if (!layout) layout = model_->action_graph(a, graphs_[a]);
+    if (model_->learned_outputs(a).empty()) {
+      // Actions without learned outputs have one graph and no counts: share one handle.
+      if (!fixed_[a]) fixed_[a] = SharedCounts(layout, layout->prior_block(), model_->pool());
+      models.push_back(fixed_[a]);
+      continue;
+    }
+    const auto prior = layout->prior_block();
+    block_scratch_.assign(prior.begin(), prior.end());
+    const auto learned = layout->learned();
+    for (std::size_t i = 0; i < learned.size(); ++i) {
+      const ActionGraph::LearnedOutput& l = learned[i];
+      const double* data = data_[a][i].data();
+      double* cells = block_scratch_.data() + l.counts;
+      double* totals = block_scratch_.data() + l.totals;
+      for (int c = 0; c < l.num_configs; ++c) {
+        double total = totals[c];
+        for (int v = 0; v < l.cardinality; ++v) {
+          const double x = data[static_cast<std::size_t>(c) * l.cardinality + v];
+          if (x != 0.0) {
+            cells[static_cast<std::size_t>(c) * l.cardinality + v] += x;
+            total += x;
+          }
+        }
+        totals[c] = total;
+      }
+    }
+    models.emplace_back(layout, block_scratch_, model_->pool());
   }
+  BayesAdaptiveParticle x = model_->make_particle(std::move(models));
   const std::int32_t s = current_state();
   if (s < 0) {
     model_->sample_start_state(x.mutable_state(), rng);

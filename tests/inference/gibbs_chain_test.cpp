@@ -208,9 +208,14 @@ TEST(GibbsChain, IncrementalCountsEqualARecountAfterEveryIteration) {
                            {.graph_moves_per_iteration = 2, .episodes_per_iteration = 2});
   bn::Rng rng(fbrl::testing::seed(61));
   ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
+  bn::Rng spare(fbrl::testing::seed(62));
   const auto check = [&] {
+    // A particle's blocks are built from the graphs' prior blocks and the data counts, not
+    // from the counts networks: they must be the same bits.
+    const auto particle = chain.make_particle(spare);
     for (int a = 0; a < 2; ++a) {
       const auto& g = chain.graphs()[a];
+      ASSERT_EQ(particle.graph(a), g);
       for (int j : model->learned_outputs(a)) {
         bn::CountTable expected;
         model->prior_counts(a, j, g.parents(j), expected);
@@ -227,7 +232,14 @@ TEST(GibbsChain, IncrementalCountsEqualARecountAfterEveryIteration) {
           }
         }
         const auto& actual = chain.counts(a).table(j);
+        const auto& layout = particle.action_graph(a);
+        const auto& l = layout.learned()[static_cast<std::size_t>(layout.learned_index(j))];
+        const auto block = particle.counts(a);
         for (int c = 0; c < expected.num_configs(); ++c) {
+          ASSERT_EQ(block[static_cast<std::size_t>(l.totals + c)], actual.total(c));
+          for (int v = 0; v < 2; ++v) {
+            ASSERT_EQ(block[static_cast<std::size_t>(l.counts + c * 2 + v)], actual.count(c, v));
+          }
           for (int v = 0; v < 2; ++v) {
             ASSERT_EQ(actual.count(c, v), expected.count(c, v) + data[std::size_t(c) * 2 + v])
                 << "action " << a << " output " << j << " config " << c;
