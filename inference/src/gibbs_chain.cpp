@@ -1055,14 +1055,14 @@ BayesAdaptiveParticle BayesAdaptiveGibbs::make_particle(bn::Rng& rng) {
       models.push_back(fixed_[a]);
       continue;
     }
-    const auto prior = layout->prior_block();
-    block_scratch_.assign(prior.begin(), prior.end());
+    SharedCounts& counts = models.emplace_back(layout, layout->prior_block(), model_->pool());
+    const std::span<double> block = counts.mutate();  // a fresh node: nothing to clone
     const auto learned = layout->learned();
     for (std::size_t i = 0; i < learned.size(); ++i) {
       const ActionGraph::LearnedOutput& l = learned[i];
       const double* data = data_[a][i].data();
-      double* cells = block_scratch_.data() + l.counts;
-      double* totals = block_scratch_.data() + l.totals;
+      double* cells = block.data() + l.counts;
+      double* totals = block.data() + l.totals;
       for (int c = 0; c < l.num_configs; ++c) {
         double total = totals[c];
         for (int v = 0; v < l.cardinality; ++v) {
@@ -1075,7 +1075,6 @@ BayesAdaptiveParticle BayesAdaptiveGibbs::make_particle(bn::Rng& rng) {
         totals[c] = total;
       }
     }
-    models.emplace_back(layout, block_scratch_, model_->pool());
   }
   BayesAdaptiveParticle x = model_->make_particle(std::move(models));
   const std::int32_t s = current_state();

@@ -364,9 +364,8 @@ class BayesAdaptiveGibbs {
   std::vector<int> parents_scratch_;
   std::vector<SharedCounts> fixed_;  // per action without learned outputs
   // Per action: the interned layout of graphs_[a] (null until make_particle needs it; reset by
-  // rebuild_networks), and the block make_particle fills from it.
+  // rebuild_networks).
   std::vector<std::shared_ptr<const ActionGraph>> layouts_;
-  std::vector<double> block_scratch_;
 
   // Symmetry moves.
   std::vector<StateSymmetry> symmetries_;
