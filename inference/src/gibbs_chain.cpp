@@ -481,9 +481,10 @@ bool BayesAdaptiveGibbs::mark_block_support(bn::Rng& rng) {
   }
   if (budget == 0) return false;
   const std::size_t keys = states * static_cast<std::size_t>(num_actions_);
-  if (expanded_.size() != keys) {
+  if (expanded_.size() != keys || ++pass_ == 0) {
     expanded_.assign(keys, 0);
     succ_range_.assign(2 * keys, 0);
+    pass_ = 1;
   }
   seen_.resize(states, 0);
   succ_.clear();
@@ -516,7 +517,7 @@ bool BayesAdaptiveGibbs::mark_block_support(bn::Rng& rng) {
         for (std::int32_t s : frontier_) {
           const std::size_t key =
               static_cast<std::size_t>(a) * states + static_cast<std::size_t>(s);
-          if (expanded_[key] != generation_) {
+          if (expanded_[key] != pass_) {
             if (--budget < 0) return false;
             succ_range_[2 * key] = static_cast<std::int64_t>(succ_.size());
             support_.enumerate_successors(
@@ -529,7 +530,7 @@ bool BayesAdaptiveGibbs::mark_block_support(bn::Rng& rng) {
                   succ_prob_.push_back(p);
                 });
             succ_range_[2 * key + 1] = static_cast<std::int64_t>(succ_.size());
-            expanded_[key] = generation_;
+            expanded_[key] = pass_;
           }
           if (!theta_complete_[a]) active_[a][static_cast<std::size_t>(s)] = 1;
           for (auto k = succ_range_[2 * key]; k < succ_range_[2 * key + 1]; ++k) {
@@ -570,6 +571,11 @@ void BayesAdaptiveGibbs::draw_parameters_for_block(bn::Rng& rng) {
     // its rows undrawn until extend() completes them.)
     if (a < used && (!hmm_.has_model(a) || state_independent(a))) complete_parameters(a, rng);
   }
+  set_block_models(rng);
+}
+
+void BayesAdaptiveGibbs::set_block_models(bn::Rng& rng) {
+  const int used = history_->num_actions_used();
   // The emissions first: the support pass reads them.
   for (int a = 0; a < used; ++a) {
     if (!hmm_.has_transitions(a)) kernel_dirty_[a] = 1;
@@ -770,24 +776,33 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
   }
   extension_log_weight_ = 0.0;
   if (!behind_history()) return true;
-  // The new steps may reach states whose transition rows the last iteration left undrawn: they
-  // are drawn now, given the current sequences (theta's full conditional, as in step 2).
-  for (int a = 0; a < num_actions_; ++a) complete_parameters(a, rng);
   // The last episode seen may have grown: it is redrawn whole, with the new episodes. Its part
   // seen so far, under the current CPTs, is what the weight divides out.
   const int first = std::max(synced_episodes_ - 1, 0);
+  const bool grown = first < synced_episodes_;
+  const std::int64_t seen_steps = grown ? synced_steps_ - h.episode_begin(first) : 0;
+  hmm_.sync_history();
+  block_.clear();
+  for (int e = first; e < h.num_episodes(); ++e) block_.push_back(e);
+  // The block may reach states whose transition rows the last iteration left undrawn: the
+  // support pass draws the ones it reads, from the counts of the current sequences (`first`
+  // still counted), as step 2 would (theta's full conditional). The kernels of the last block
+  // hold only its states: rebuilt for this one.
+  const int used = h.num_actions_used();
+  for (int a = 0; a < num_actions_; ++a) {
+    materialise_counts(a);
+    if (restricted_[a]) kernel_dirty_[a] = 1;
+    restricted_[a] = 0;
+    if (a < used && !theta_complete_[a] && state_independent(a)) complete_parameters(a, rng);
+  }
+  set_block_models(rng);
   double seen = 0.0;
-  if (first < synced_episodes_) {
-    push_models();
-    const HmmResult r = hmm_.log_likelihood(first, synced_steps_ - h.episode_begin(first));
+  if (grown) {
+    const HmmResult r = hmm_.log_likelihood(first, seen_steps);
     seen = r.ok() ? r.log_likelihood : 0.0;
     uncount_episode(first);
   }
-  hmm_.sync_history();
   grow_layout();
-  block_.clear();
-  for (int e = first; e < h.num_episodes(); ++e) block_.push_back(e);
-  push_models();
   if (!sample_block(block_, rng, false)) {
     initialized_ = false;
     return false;

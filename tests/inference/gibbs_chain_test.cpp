@@ -3,7 +3,9 @@
 // incrementally kept counts, and the Reinvigorator's kept chains.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -465,7 +467,7 @@ TEST(RestrictedKernels, GiveTheFullKernelsBitsOnTheStatesTheEpisodesReach) {
 
 // The chain on the clock history: each iteration draws 2 rows of each f' table, and its states
 // follow the exact posterior over (graphs, current state). The chains start on the first
-// episode and are extended by the other two (extend() completes the undrawn rows first).
+// episode and are extended by the other two (extend() draws the undrawn rows they read).
 // Without and with the reward as evidence.
 class RestrictedChain : public ::testing::TestWithParam<bool> {};
 
@@ -497,6 +499,88 @@ TEST_P(RestrictedChain, DrawsOnlyTheRowsItsBlockReadsAndMatchesTheExactPosterior
 }
 
 INSTANTIATE_TEST_SUITE_P(Clock, RestrictedChain, ::testing::Bool());
+
+// The extension itself, weighted: chains run to stationarity on the clock history's first
+// episode and the first step of the second, then extend() takes in the rest of the second
+// episode and a third: the third clock episode (which reaches only states the last block
+// reached, so no CPT row is drawn), or a one-step detour of action 1 at c = 0 observing 0 (it
+// observed 1 at c = 1), where action 1's f' rows (c = 0, f) are new when it has the c -> f'
+// edge: extend() draws those 2 rows, and only those. An extended state is the old posterior times
+// p(new sequences | G, theta), so weighted by exp(extension_log_weight()) the states follow the
+// exact posterior of the whole history. Without and with the reward as evidence.
+TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior) {
+  const auto model = std::make_shared<const BayesAdaptiveModel>(clock_spec(GetParam()));
+  const auto add_step = [](History& h, const TinyStep& st) {
+    const int o = st.observation;
+    h.add(st.action, Percept{std::span<const int>(&o, 1), st.reward});
+  };
+  const std::vector<TinyStep> detour{{1, 0}};
+  for (const bool take_detour : {false, true}) {
+    const std::vector<TinyStep>& last = take_detour ? detour : kClockEpisodes[2];
+    History full = clock_history(2);
+    full.begin_episode();
+    for (const auto& st : last) add_step(full, st);
+    const auto& exact = fbrl::testing::cached_exact_posterior(
+        std::string(GetParam() ? "clock/evidence" : "clock/plain") +
+            (take_detour ? "/detour" : "/three"),
+        *model, full);
+    const int chains = 10000;
+    std::vector<double> weights;
+    std::vector<std::size_t> cells;
+    double max_log = -std::numeric_limits<double>::infinity();
+    bn::Rng rng(fbrl::testing::seed(take_detour ? 67 : 66));
+    for (int c = 0; c < chains; ++c) {
+      History h = clock_history(1);
+      h.begin_episode();
+      add_step(h, kClockEpisodes[1][0]);
+      BayesAdaptiveGibbs chain(*model, h, {.episodes_per_iteration = 2});
+      ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
+      // 20 or 21 iterations: on this history the c edge's BD ratio and prior ratio are 1, so
+      // every graph move is accepted and the graphs' parity follows the iteration count.
+      const int burn_in = 20 + static_cast<int>(rng.below(2));
+      for (int i = 0; i < burn_in; ++i) chain.iterate(rng);
+      add_step(h, kClockEpisodes[1][1]);
+      h.begin_episode();
+      for (const auto& st : last) add_step(h, st);
+      const std::int64_t rows = chain.transition_rows_drawn();
+      ASSERT_TRUE(chain.extend(rng));
+      const bool new_rows = take_detour && chain.graphs()[1].parents(1).size() == 2;
+      ASSERT_EQ(chain.transition_rows_drawn() - rows, new_rows ? 2 : 0);
+      const int g = graph_set_index(exact.graph_sets, chain.graphs());
+      ASSERT_GE(g, 0);
+      ASSERT_GE(chain.current_state(), 0);
+      cells.push_back(static_cast<std::size_t>(g) * exact.num_states +
+                      static_cast<std::size_t>(chain.current_state()));
+      weights.push_back(chain.extension_log_weight());
+      max_log = std::max(max_log, weights.back());
+    }
+    double total = 0.0;
+    for (double& w : weights) total += (w = std::exp(w - max_log));
+    std::vector<double> estimate(exact.joint.size(), 0.0);
+    for (int c = 0; c < chains; ++c) estimate[cells[c]] += weights[c] / total;
+    // Each cell's self-normalised estimate has the delta-method variance
+    // sum_i wn_i^2 (1[cell_i = k] - estimate_k)^2 (wn the normalised weights); the bound is the
+    // 5-sigma bound of design_effect_tv_bound with twice these variances (for the start, which
+    // is near but not exactly at stationarity after 20 iterations). Without the weights the
+    // detour's estimate is 0.07 away, twice the bound.
+    double sum_s = 0.0, sum_s2 = 0.0;
+    for (std::size_t k = 0; k < estimate.size(); ++k) {
+      double var = 0.0;
+      for (int c = 0; c < chains; ++c) {
+        const double wn = weights[c] / total;
+        const double d = (cells[c] == k ? 1.0 : 0.0) - estimate[k];
+        var += wn * wn * d * d;
+      }
+      sum_s += std::sqrt(2.0 * var);
+      sum_s2 += 2.0 * var;
+    }
+    const double pi = 3.14159265358979323846;
+    const double bound =
+        0.5 * std::sqrt(2.0 / pi) * sum_s + 2.5 * std::sqrt((1.0 - 2.0 / pi) * sum_s2);
+    EXPECT_LT(fbrl::testing::total_variation(estimate, exact.joint), bound)
+        << (take_detour ? "detour" : "third episode");
+  }
+}
 
 // ---- Reinvigorator ----------------------------------------------------------------------
 

@@ -47,10 +47,11 @@
 // then holds only the rows of the states reached before a step of a. The states the pass skips
 // have forward probability exactly 0, so the block's FFBS draws what it would draw with full
 // kernels; the rows nobody reads are independent Dirichlet draws that nothing depends on, and
-// leaving them undrawn changes nothing about the chain's law. When theta is needed in full
-// (extend(), which reaches new states), the missing rows are drawn then, from the current
-// sequences' counts: that is theta's full conditional given the chain's state, so the composite
-// is still a Gibbs step. In a domain whose known features pin the state down (Collision
+// leaving them undrawn changes nothing about the chain's law. extend(), whose episodes may reach
+// states the last block did not, runs the same pass over them: the rows it reads that the last
+// iteration left undrawn are drawn then, from the counts of the current sequences (before the
+// grown episode is taken out): that is theta's full conditional given the chain's state, so the
+// composite is still a Gibbs step. In a domain whose known features pin the state down (Collision
 // Avoidance's position: 7 of 343 states per step), an iteration on a one-episode history draws
 // 26 rows where a full draw takes 7 to 343 per action (336 for three actions on average under
 // the structure prior). When the pass would expand more than half of the states it gives up
@@ -271,7 +272,12 @@ class BayesAdaptiveGibbs {
   void draw_parameters(bn::Rng& rng, bool expected);
   // Step 2 for the block only, with the kernels pushed (see the file comment's Cost).
   void draw_parameters_for_block(bn::Rng& rng);
-  // The support pass of draw_parameters_for_block; false when it gave up (too many states).
+  // The emissions of every used action, then the kernels marked dirty for the block: restricted
+  // to the support pass's states (drawing the rows it reads that this generation has not drawn)
+  // or, when it gives up, complete and in full. The last part of draw_parameters_for_block, and
+  // extend()'s.
+  void set_block_models(bn::Rng& rng);
+  // The support pass of set_block_models; false when it gave up (too many states).
   bool mark_block_support(bn::Rng& rng);
   // theta_[a]'s table of output j, with its row `config` drawn first when this generation has
   // not drawn it.
@@ -325,7 +331,8 @@ class BayesAdaptiveGibbs {
   std::vector<char> restricted_;
   std::vector<std::vector<char>> active_;
   NetworkHmmBuilder support_;
-  std::vector<std::uint32_t> expanded_;   // per (action, state): generation of its successors
+  std::vector<std::uint32_t> expanded_;  // per (action, state): the pass that listed its successors
+  std::uint32_t pass_ = 0;               // support passes so far (a pass per block)
   std::vector<std::int64_t> succ_range_;  // per (action, state): [begin, end) in succ_
   std::vector<std::int32_t> succ_;        // the successors and their kernel probabilities
   std::vector<double> succ_prob_;
