@@ -25,15 +25,15 @@ std::vector<FigurePreset> make_presets() {
        // about -1000): the curves are drawn as 25-episode moving averages.
        /*moving_average=*/25},
       // The README's main job, sized to about 10 minutes on 2 cores: the paper's planner (1000
-      // simulations), runs and episodes, except 100 particles and half of Gridworld's episodes.
-      // Measured with the five agents on 2 cores: 478 s wall, 945 s CPU (Collision Avoidance 301 s,
-      // Factored Tiger 57 s, Gridworld 587 s).
+      // simulations), runs and episodes, except 100 particles (the same runs as `paper
+      // --particles 100`). Measured with the five agents on 2 idle cores: 575 s wall, 1138 s CPU
+      // (Collision Avoidance 196 s, Factored Tiger 39 s, Gridworld 902 s).
       {"1",
        "quick",
-       "Figure 1 at 100 particles, Gridworld cut to 250 episodes (about 10 minutes on 2 cores)",
+       "Figure 1 at 100 particles (about 10 minutes on 2 cores)",
        {{"runs", "30"}, {"simulations", "1000"}, {"particles", "100"}, {"threshold", "-10"}},
        {{"collision-avoidance", kFigure1Agents, {{"episodes", "500"}}},
-        {"gridworld", kFigure1Agents, {{"episodes", "250"}}},
+        {"gridworld", kFigure1Agents, {{"episodes", "500"}}},
         {"factored-tiger", kFigure1Agents, {{"episodes", "400"}}}},
        /*moving_average=*/25},
       // The runner's own pipeline on the built-in test models (seconds).

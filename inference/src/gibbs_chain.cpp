@@ -568,7 +568,7 @@ void BayesAdaptiveGibbs::draw_parameters_for_block(bn::Rng& rng) {
     theta_complete_[a] = 0;
     // A state-independent transition is a distribution over every state, and an action the
     // HMM has no model for yet gets one in full. (An action the history has not used keeps
-    // its rows undrawn until extend() completes them.)
+    // its rows undrawn until a block that uses it reads them.)
     if (a < used && (!hmm_.has_model(a) || state_independent(a))) complete_parameters(a, rng);
   }
   set_block_models(rng);
