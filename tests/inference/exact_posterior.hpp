@@ -115,20 +115,28 @@ inline double total_variation(std::span<const double> p, std::span<const double>
   return 0.5 * d;
 }
 
-/// A 5-sigma bound on the total-variation distance between the exact p and an estimate from
-/// `total` correlated draws (weighted resampled particles, chain states) whose cell variances
-/// are design p_k (1 - p_k) / total: `design` is the variance inflation over independent draws
-/// (the design effect). For independent normal cell errors with sd s_k, TV = 0.5 sum |e_k| has
-/// mean 0.5 sqrt(2/pi) sum s_k and variance 0.25 (1 - 2/pi) sum s_k^2; the bound is mean + 5 sd.
-inline double design_effect_tv_bound(std::span<const double> p, double total, double design) {
+/// A 5-sigma bound on the total-variation distance between the exact p and an estimate whose
+/// cell k has an error of variance variances[k]. For independent normal cell errors with sd s_k,
+/// TV = 0.5 sum |e_k| has mean 0.5 sqrt(2/pi) sum s_k and variance 0.25 (1 - 2/pi) sum s_k^2;
+/// the bound is mean + 5 sd.
+inline double variance_tv_bound(std::span<const double> variances) {
   double sum_s = 0.0, sum_s2 = 0.0;
-  for (double q : p) {
-    const double var = design * q * (1.0 - q) / total;
+  for (double var : variances) {
     sum_s += std::sqrt(var);
     sum_s2 += var;
   }
   const double pi = 3.14159265358979323846;
   return 0.5 * std::sqrt(2.0 / pi) * sum_s + 2.5 * std::sqrt((1.0 - 2.0 / pi) * sum_s2);
+}
+
+/// variance_tv_bound for an estimate from `total` correlated draws (weighted resampled
+/// particles, chain states) whose cell variances are design p_k (1 - p_k) / total: `design` is
+/// the variance inflation over independent draws (the design effect).
+inline double design_effect_tv_bound(std::span<const double> p, double total, double design) {
+  std::vector<double> variances;
+  variances.reserve(p.size());
+  for (double q : p) variances.push_back(design * q * (1.0 - q) / total);
+  return variance_tv_bound(variances);
 }
 
 /// log DM of one family's counts (row-major [config][value]) under prior counts.

@@ -391,12 +391,14 @@ BayesAdaptiveSpec clock_spec(bool evidence = false) {
 const std::vector<std::vector<TinyStep>> kClockEpisodes = {
     {{0, 0, 1.0}, {1, 1}}, {{0, 1, 0.0}, {1, 1}}, {{0, 0, 0.0}, {1, 0}}};
 
+void add_clock_step(History& h, const TinyStep& st) {
+  const int o = st.observation;
+  h.add(st.action, Percept{std::span<const int>(&o, 1), st.reward});
+}
+
 void add_clock_episode(History& h, std::size_t e) {
   h.begin_episode();
-  for (const auto& st : kClockEpisodes[e]) {
-    const int o = st.observation;
-    h.add(st.action, Percept{std::span<const int>(&o, 1), st.reward});
-  }
+  for (const auto& st : kClockEpisodes[e]) add_clock_step(h, st);
 }
 
 History clock_history(std::size_t episodes) {
@@ -510,16 +512,12 @@ INSTANTIATE_TEST_SUITE_P(Clock, RestrictedChain, ::testing::Bool());
 // exact posterior of the whole history. Without and with the reward as evidence.
 TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior) {
   const auto model = std::make_shared<const BayesAdaptiveModel>(clock_spec(GetParam()));
-  const auto add_step = [](History& h, const TinyStep& st) {
-    const int o = st.observation;
-    h.add(st.action, Percept{std::span<const int>(&o, 1), st.reward});
-  };
   const std::vector<TinyStep> detour{{1, 0}};
   for (const bool take_detour : {false, true}) {
     const std::vector<TinyStep>& last = take_detour ? detour : kClockEpisodes[2];
     History full = clock_history(2);
     full.begin_episode();
-    for (const auto& st : last) add_step(full, st);
+    for (const auto& st : last) add_clock_step(full, st);
     const auto& exact = fbrl::testing::cached_exact_posterior(
         std::string(GetParam() ? "clock/evidence" : "clock/plain") +
             (take_detour ? "/detour" : "/three"),
@@ -532,16 +530,16 @@ TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior
     for (int c = 0; c < chains; ++c) {
       History h = clock_history(1);
       h.begin_episode();
-      add_step(h, kClockEpisodes[1][0]);
+      add_clock_step(h, kClockEpisodes[1][0]);
       BayesAdaptiveGibbs chain(*model, h, {.episodes_per_iteration = 2});
       ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
       // 20 or 21 iterations: on this history the c edge's BD ratio and prior ratio are 1, so
       // every graph move is accepted and the graphs' parity follows the iteration count.
       const int burn_in = 20 + static_cast<int>(rng.below(2));
       for (int i = 0; i < burn_in; ++i) chain.iterate(rng);
-      add_step(h, kClockEpisodes[1][1]);
+      add_clock_step(h, kClockEpisodes[1][1]);
       h.begin_episode();
-      for (const auto& st : last) add_step(h, st);
+      for (const auto& st : last) add_clock_step(h, st);
       const std::int64_t rows = chain.transition_rows_drawn();
       ASSERT_TRUE(chain.extend(rng));
       const bool new_rows = take_detour && chain.graphs()[1].parents(1).size() == 2;
@@ -560,23 +558,18 @@ TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior
     for (int c = 0; c < chains; ++c) estimate[cells[c]] += weights[c] / total;
     // Each cell's self-normalised estimate has the delta-method variance
     // sum_i wn_i^2 (1[cell_i = k] - estimate_k)^2 (wn the normalised weights); the bound is the
-    // 5-sigma bound of design_effect_tv_bound with twice these variances (for the start, which
-    // is near but not exactly at stationarity after 20 iterations). Without the weights the
-    // detour's estimate is 0.07 away, twice the bound.
-    double sum_s = 0.0, sum_s2 = 0.0;
+    // 5-sigma variance_tv_bound of twice these variances (for the start, which is near but not
+    // exactly at stationarity after 20 iterations). Without the weights the detour's estimate
+    // is 0.07 away, twice the bound.
+    std::vector<double> variances(estimate.size(), 0.0);
     for (std::size_t k = 0; k < estimate.size(); ++k) {
-      double var = 0.0;
       for (int c = 0; c < chains; ++c) {
         const double wn = weights[c] / total;
         const double d = (cells[c] == k ? 1.0 : 0.0) - estimate[k];
-        var += wn * wn * d * d;
+        variances[k] += 2.0 * wn * wn * d * d;
       }
-      sum_s += std::sqrt(2.0 * var);
-      sum_s2 += 2.0 * var;
     }
-    const double pi = 3.14159265358979323846;
-    const double bound =
-        0.5 * std::sqrt(2.0 / pi) * sum_s + 2.5 * std::sqrt((1.0 - 2.0 / pi) * sum_s2);
+    const double bound = fbrl::testing::variance_tv_bound(variances);
     EXPECT_LT(fbrl::testing::total_variation(estimate, exact.joint), bound)
         << (take_detour ? "detour" : "third episode");
   }
