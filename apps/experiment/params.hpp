@@ -26,7 +26,7 @@
 namespace fbrl::apps::experiment {
 
 /// Every setting of one experiment. Defaults are the paper's where it states them (see
-/// docs/experiments.md); domain presets and overrides are applied by resolve_params().
+/// docs/guide/run.md); domain presets and overrides are applied by resolve_params().
 struct Params {
   // --- experiment -------------------------------------------------------------------------
   std::string domain;             ///< registry name, or a path ending in ".pomdp"

@@ -83,7 +83,7 @@ struct Shard {
 void write_run_files(const fs::path& dir, const Params& params, const RunResult& run);
 
 /// One JSON line (with its newline) describing a reinvigoration at real step `step` of episode
-/// `episode` of run `run`; the keys are documented in docs/experiments.md
+/// `episode` of run `run`; the keys are documented in docs/guide/run.md
 /// ("reinvigorations.jsonl").
 [[nodiscard]] std::string reinvigoration_line(const Params& params, std::int64_t run,
                                               std::int64_t episode, int step,

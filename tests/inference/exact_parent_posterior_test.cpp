@@ -220,7 +220,7 @@ TEST(ExactParentPosterior, LongHistoryTigerEdgeNearSixTenths) {
 }
 
 // Why the learned listening model stays spread over many parent sets when the agent listens
-// little (docs/experiments.md, "what the particles believe about listening"). The tiger and 2
+// little (docs/studies/factored-tiger-listening.md). The tiger and 2
 // exchangeable features, at most 2 parents of hear (prior: P(|S| = 0, 1, 2) = 1/7, 3/7, 3/7,
 // every edge 1/2). 16 episodes of 2 listens, 85% accurate, in typical proportions (12 agreeing
 // pairs, 4 split): the exact posterior puts more than the prior's 3/7 on two parents. A pair
