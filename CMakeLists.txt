@@ -7,6 +7,8 @@ project(fbrl
 
 # Options. Each one is read only through target_* commands below; nothing global.
 option(FBRL_BUILD_TESTS "Build the GoogleTest suites and register them with CTest" ON)
+option(FBRL_BUILD_EXAMPLES
+  "Build the C++ examples in examples/cpp (and run them with the tests)" ${FBRL_BUILD_TESTS})
 option(FBRL_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks in bench/micro" ON)
 option(FBRL_BUILD_APPS "Build the fbrl command-line front end (needs CLI11 and nlohmann-json)" ON)
 option(FBRL_WITH_TBB "Use oneTBB for parallel runs, chains and particle batches" ON)
@@ -20,6 +22,7 @@ option(FBRL_BUILD_PYTHON
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(FbrlHelpers)
+include(FbrlDocs)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -61,6 +64,10 @@ if(FBRL_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+if(FBRL_BUILD_EXAMPLES)
+  add_subdirectory(examples/cpp)
+endif()
+
 if(FBRL_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED CONFIG)
   add_subdirectory(bench/micro)
@@ -70,5 +77,6 @@ if(FBRL_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
 
+fbrl_add_docs_target()
 fbrl_install_package()
 fbrl_print_summary()

@@ -203,12 +203,16 @@ struct RunCommand {
   std::string agent;
   std::string out;
   bool resume = false;
+  bool dry_run = false;
   ParamFlags params;
   ExecutionFlags execution;
 
   void add_to(CLI::App& app) {
     auto* sub = app.add_subcommand(
         "run", "Run an agent on a domain: runs x episodes, in parallel, resumable");
+    sub->add_flag("--dry-run", dry_run,
+                  "check every flag and print the resolved experiment as JSON; run and write "
+                  "nothing");
     sub->add_option("--domain", domain,
                     "domain: " + names(ex::domain_entries()) +
                         ", a PomdpX .pomdpx file, or a model file in Cassandra's format (any "
@@ -255,6 +259,10 @@ struct RunCommand {
     spec.params = ex::resolve_params(domain, agent, overrides, ex::Applicability::kStrict);
     spec.out = dir;
     spec.shard = shard.value_or(ex::Shard{});
+    if (dry_run) {
+      std::printf("%s\n", ex::to_json(spec.params).dump(2).c_str());
+      return;
+    }
     ex::ExecutionOptions options = execution.options();
     options.resume = resume;
     const ex::BatchOutcome outcome = ex::run_experiments({spec}, options);
@@ -337,6 +345,7 @@ struct ReproduceCommand {
   std::int64_t moving_average = 0;
   bool resume = true;
   bool slurm = false;
+  bool dry_run = false;
   ex::SlurmOptions slurm_options;
   std::vector<CLI::Option*> slurm_flags;  ///< those that need --slurm
   ParamFlags params;
@@ -358,6 +367,9 @@ struct ReproduceCommand {
                     "moving average of the plotted curves in episodes (default: the preset's)");
     sub->add_flag("--resume", resume,
                   "continue in --out (reproduce always does: finished runs are kept and skipped)");
+    sub->add_flag("--dry-run", dry_run,
+                  "check every flag and print each selected experiment (folder, parameters as "
+                  "JSON); run, write and submit nothing");
     params.add_to(sub);
     execution.add_to(sub);
     const char* g = "Slurm (with --slurm)";
@@ -441,6 +453,12 @@ struct ReproduceCommand {
     options.domains = split_list(domains);
     options.agents = split_list(agents);
     options.moving_average = moving_average;
+    if (dry_run) {
+      options.dry_run = true;
+      options.shard = execution.shard_option();
+      (void)ex::reproduce(options);
+      return;
+    }
     if (slurm) return submit(std::move(options));
     for (const auto* flag : slurm_flags)
       if (flag->count() > 0) throw InvalidArgument(flag->get_name() + " needs --slurm");

@@ -12,9 +12,10 @@ packages=(
   pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
 )
 if [[ "${1:-}" == "--dev" ]]; then
-  # Tools of the CI: formatting check, the clang build of the fuzzers, and Slurm with munge for
-  # the test cluster of tests/slurm (no service is started or configured by installing them).
-  packages+=(clang clang-format libclang-rt-14-dev slurm-wlm munge)
+  # Tools of the CI: formatting check, the clang build of the fuzzers, Slurm with munge for the
+  # test cluster of tests/slurm (no service is started or configured by installing them), and
+  # Doxygen for the API reference (the `docs` target).
+  packages+=(clang clang-format libclang-rt-14-dev slurm-wlm munge doxygen)
 fi
 
 missing=()

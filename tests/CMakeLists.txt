@@ -12,6 +12,7 @@ add_subdirectory(domains)
 add_subdirectory(planning)
 if(FBRL_BUILD_APPS)
   add_subdirectory(apps)
+  add_subdirectory(docs)
   # Real Slurm; not under sanitizers (the jobs would be slow, the code is tested above).
   if(NOT FBRL_SANITIZE)
     add_subdirectory(slurm)

@@ -75,6 +75,25 @@ std::string band_row(std::int64_t episode, const Interval& ci) {
          data_text(ci.high) + "\n";
 }
 
+// The extent of the values a panel plots, and the `set yrange` that shows them with a margin.
+struct YRange {
+  double low = INFINITY;
+  double high = -INFINITY;
+  void add(double y) {
+    if (std::isfinite(y)) {
+      low = std::min(low, y);
+      high = std::max(high, y);
+    }
+  }
+  [[nodiscard]] std::string gnuplot() const {
+    if (!(low <= high)) return "set autoscale y\n";  // nothing finite to plot
+    const double margin = high > low ? 0.05 * (high - low) : std::max(1e-3, 0.05 * std::abs(low));
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "set yrange [%.6g:%.6g]\n", low - margin, high + margin);
+    return buf;
+  }
+};
+
 struct Curve {
   std::string domain;
   std::string agent;
@@ -285,8 +304,14 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
   gp += output_line;
   gp += "set datafile missing '?'\n";
   const std::int64_t w = options.moving_average;
+  // Each panel's y-axis spans what it plots: every moving average, and the bands from the first
+  // full window on. The first w - 1 episodes average fewer episodes, so their bands are much
+  // wider (one episode's spread over runs, at episode 0); left to gnuplot's autoscale they set
+  // the axis and squeeze the curves into a fraction of the panel. They are drawn, clipped.
+  std::map<std::string, YRange> y_range;
   for (std::size_t k = 0; k < curves.size(); ++k) {
     const auto& c = curves[k];
+    YRange& range = y_range[c.domain];
     gp += "$curve" + std::to_string(k) + " << EOD\n";
     std::vector<double> values;
     for (std::int64_t e = 0; e < c.params.episodes; ++e) {
@@ -294,6 +319,11 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
       const std::int64_t lo = std::max<std::int64_t>(0, e - w + 1);
       for (const auto& [index, run] : c.runs) values.push_back(run_mean(run, lo, e + 1));
       const Interval ci = t_interval(values);
+      range.add(ci.mean);
+      if (e >= w - 1 || c.params.episodes < w) {
+        range.add(ci.low);
+        range.add(ci.high);
+      }
       gp += band_row(e, ci);
     }
     gp += "EOD\n";
@@ -309,6 +339,7 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
   std::map<std::string, std::string> other_colour;
   for (const auto& domain : domains) {
     gp += "set title " + quoted(domain_label(domain)) + "\n";
+    gp += y_range[domain].gnuplot();
     std::string bands;
     std::string lines;
     for (std::size_t k = 0; k < curves.size(); ++k) {

@@ -75,6 +75,11 @@ std::int64_t plotted_moving_average(const ReproduceOptions& options, const Figur
 ReproduceOutcome reproduce(const ReproduceOptions& options) {
   const FigurePreset& preset = find_figure_preset(options.figure, options.preset);
   std::vector<ExperimentSpec> specs = selected_specs(options, preset);
+  if (options.dry_run) {
+    for (const auto& spec : specs)
+      std::printf("%s %s\n", spec.out.string().c_str(), to_json(spec.params).dump().c_str());
+    return {};
+  }
   if (!options.shard) {
     for (auto& spec : specs) {
       // Gather the runs of earlier sharded invocations.

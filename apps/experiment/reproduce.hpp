@@ -29,6 +29,9 @@ struct ReproduceOptions {
   ExecutionOptions execution;
   std::int64_t moving_average = 0;  ///< of the plotted curves; 0: the preset's
   std::string gnuplot;              ///< see PlotOptions::gnuplot
+  /// Resolve and check every selected experiment and print it (folder and parameters as JSON,
+  /// one line each) instead of running: nothing is run or written.
+  bool dry_run = false;
 };
 
 struct ReproduceOutcome {
