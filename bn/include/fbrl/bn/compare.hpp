@@ -29,9 +29,13 @@ namespace fbrl::bn {
 /// How two DAGs differ: the pairs adjacent only in `b` (extra), only in `a` (missing), and in both
 /// with opposite directions (reversed). shd = extra + missing + reversed.
 struct StructureDifference {
+  /// Pairs adjacent in `b` only.
   int extra = 0;
+  /// Pairs adjacent in `a` only.
   int missing = 0;
+  /// Pairs adjacent in both, with opposite directions.
   int reversed = 0;
+  /// The structural Hamming distance: extra + missing + reversed.
   [[nodiscard]] int shd() const { return extra + missing + reversed; }
 };
 
@@ -46,20 +50,26 @@ struct StructureDifference {
 /// A CPDAG as an adjacency matrix over node ids: mark[u * n + v] is 1 when u -> v is directed,
 /// and both mark[u * n + v] and mark[v * n + u] are 1 for an undirected edge u - v.
 struct Cpdag {
+  /// Number of nodes (node ids 0..num_nodes-1).
   int num_nodes = 0;
+  /// The marks, row-major: mark[u * num_nodes + v].
   std::vector<char> mark;
+  /// u -> v is a directed edge of the CPDAG.
   [[nodiscard]] bool directed(int u, int v) const {
     return mark[static_cast<std::size_t>(u) * num_nodes + v] != 0 &&
            mark[static_cast<std::size_t>(v) * num_nodes + u] == 0;
   }
+  /// u - v is an undirected edge (the class holds both directions).
   [[nodiscard]] bool undirected(int u, int v) const {
     return mark[static_cast<std::size_t>(u) * num_nodes + v] != 0 &&
            mark[static_cast<std::size_t>(v) * num_nodes + u] != 0;
   }
+  /// u and v are joined by an edge, directed either way or undirected.
   [[nodiscard]] bool adjacent(int u, int v) const {
     return mark[static_cast<std::size_t>(u) * num_nodes + v] != 0 ||
            mark[static_cast<std::size_t>(v) * num_nodes + u] != 0;
   }
+  /// Equal marks on the same nodes.
   friend bool operator==(const Cpdag&, const Cpdag&) = default;
 };
 

@@ -12,6 +12,7 @@
 
 namespace fbrl::bn {
 
+/// A dataset of complete assignments (see the file comment).
 struct Dataset {
   /// The columns.
   FactoredSpace space;
@@ -19,14 +20,18 @@ struct Dataset {
   std::vector<int> values;
 
   Dataset() = default;
+  /// An empty dataset with the columns of `s`.
   explicit Dataset(FactoredSpace s) : space(std::move(s)) {}
 
+  /// The number of columns (variables of `space`).
   [[nodiscard]] int num_columns() const { return space.num_variables(); }
+  /// The number of rows (samples).
   [[nodiscard]] std::int64_t num_rows() const {
     return space.num_variables() == 0
                ? 0
                : static_cast<std::int64_t>(values.size()) / space.num_variables();
   }
+  /// Row `i`: num_columns() values, one per column, each in [0, cardinality).
   [[nodiscard]] std::span<const int> row(std::int64_t i) const {
     const auto w = static_cast<std::size_t>(space.num_variables());
     return {values.data() + static_cast<std::size_t>(i) * w, w};

@@ -13,9 +13,13 @@ enum class EditKind { kAdd, kRemove, kReverse };
 /// so the edge is parent -> output_node(child). A reverse turns parent -> child into
 /// child -> parent; it needs `parent` to be an output node.
 struct EdgeEdit {
+  /// Add, remove or reverse the edge.
   EditKind kind = EditKind::kAdd;
+  /// The parent's node id.
   int parent = 0;
+  /// The child's output index.
   int child = 0;
+  /// Same kind and same edge.
   friend bool operator==(const EdgeEdit&, const EdgeEdit&) = default;
 };
 

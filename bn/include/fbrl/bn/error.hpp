@@ -22,6 +22,8 @@ class InvalidArgument : public Error {
 /// file as a whole is wrong (line 0).
 class ParseError : public Error {
  public:
+  /// The error at line `line` (0: the whole file) of `source`; what() starts with "<source>:<line>:
+  /// ".
   ParseError(const std::string& source, int line, const std::string& what)
       : Error(message(source, line, what)), line_(line) {}
   /// The 1-based line of the offending token (0 when the file as a whole is wrong).

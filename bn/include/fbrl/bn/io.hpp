@@ -36,8 +36,11 @@ namespace fbrl::bn {
 /// A static Bayes net with names: variable i of `space` is output node i of `network` (which has
 /// no input nodes).
 struct BayesNet {
+  /// The network's name (from the file; "unknown" when it has none).
   std::string name = "unknown";
+  /// The variables: names, cardinalities and state names.
   FactoredSpace space;
+  /// The CPTs, as probability tables over `space`'s variables.
   Network network;
 };
 

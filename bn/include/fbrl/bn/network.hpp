@@ -14,15 +14,21 @@
 
 namespace fbrl::bn {
 
+/// A Bayes net over a two-slice structure: one CountTable per output node, read as Dirichlet
+/// counts or as probabilities (its expected CPT is each row divided by its total).
 class Network {
  public:
   Network() = default;
   /// One table per output, sized num_parent_configs(j) x cardinality, every cell `fill`.
   explicit Network(TwoSliceStructure structure, double fill = 0.0);
 
+  /// The graph.
   [[nodiscard]] const TwoSliceStructure& structure() const { return structure_; }
+  /// The number of output nodes (tables).
   [[nodiscard]] int num_outputs() const { return structure_.num_outputs(); }
+  /// The table of output `output` (a row per configuration of its parents).
   [[nodiscard]] const CountTable& table(int output) const { return tables_[output]; }
+  /// The table of output `output`, writable (its shape is fixed by the structure).
   [[nodiscard]] CountTable& table(int output) { return tables_[output]; }
   /// Changes the parents of one output and replaces its table by a fresh one filled with `fill`
   /// (InvalidArgument as TwoSliceStructure::set_parents).
@@ -46,6 +52,7 @@ class Network {
   /// negative entry or does not sum to 1 within `tol`.
   void validate_probabilities(double tol = 1e-9) const;
 
+  /// The same structure and the same tables, cell by cell.
   friend bool operator==(const Network&, const Network&) = default;
 
  private:

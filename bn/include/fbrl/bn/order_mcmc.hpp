@@ -51,12 +51,17 @@ class OrderScores {
   OrderScores(BDScore& score, const StructurePrior& prior, int max_parents,
               std::size_t max_entries = std::size_t{1} << 26);
 
+  /// The number of input nodes (fixed parents, never children).
   [[nodiscard]] int num_inputs() const { return num_inputs_; }
+  /// The number of output nodes (the ones ordered).
   [[nodiscard]] int num_outputs() const { return num_outputs_; }
+  /// Inputs plus outputs.
   [[nodiscard]] int num_nodes() const { return num_inputs_ + num_outputs_; }
+  /// The largest parent set scored (the constructor's bound, clipped to n - 1 and the prior's).
   [[nodiscard]] int max_parents() const { return k_; }
   /// Parent sets scored per output.
   [[nodiscard]] std::size_t sets_per_output() const { return per_output_; }
+  /// The cardinalities of every node, by node id.
   [[nodiscard]] std::span<const int> cardinalities() const { return cards_; }
 
   /// log P(D, <) up to a constant: the sum of node_log_sum over outputs. `order` lists the output
@@ -78,6 +83,7 @@ class OrderScores {
     double best = 0.0;              ///< highest log term (score + log prior) of a set
     std::vector<int> best_parents;  ///< that set (sorted node ids)
     std::vector<double> edge;       ///< [parent node]: P(parent -> c | order)
+    /// Scratch storage of summarise (no meaning to callers).
     std::vector<int> local, stack;  ///< scratch
   };
   /// Fills `out` for output c (allocation-free once `out` has been used).
@@ -116,30 +122,42 @@ class OrderScores {
   std::vector<double> node_max_;     // per output
 };
 
+/// Settings of order_mcmc: the chain over orders and what it records.
 struct OrderMcmcOptions {
   int max_parents = 3;              ///< the in-degree bound k of the order-modular prior
   std::int64_t iterations = 10000;  ///< recorded-phase iterations (after burn-in)
+  /// Iterations discarded first.
   std::int64_t burn_in = 1000;
+  /// Record every thin-th order (>= 1).
   std::int64_t thin = 1;
   /// The first order (output indices, earliest first); default a topological order of the
   /// required edges (by index among ties).
   std::optional<std::vector<int>> start_order;
 };
 
+/// What order_mcmc recorded: edge posteriors, the best DAG and the chain's acceptance.
 struct OrderMcmcResult {
   /// Mean over recorded orders of P(parent -> child | order, D): [parent * num_outputs + child].
   std::vector<double> edge_probability;
+  /// The number of outputs (the stride of edge_probability).
   int num_outputs = 0;
   TwoSliceStructure best;           ///< best DAG compatible with a recorded order
   double best_log_posterior = 0.0;  ///< its score + log structure prior
+  /// The chain's final order.
   std::vector<int> last_order;
+  /// log_order_score of the final order.
   double last_log_order_score = 0.0;
+  /// Swap proposals made (burn-in included).
   std::int64_t proposed = 0;
+  /// Swap proposals accepted.
   std::int64_t accepted = 0;
+  /// Orders recorded.
   std::int64_t samples = 0;
+  /// P(parent -> output child), averaged over the recorded orders.
   [[nodiscard]] double edge(int parent, int child) const {
     return edge_probability[static_cast<std::size_t>(parent) * num_outputs + child];
   }
+  /// accepted / proposed (0 when nothing was proposed).
   [[nodiscard]] double acceptance_rate() const {
     return proposed == 0 ? 0.0 : static_cast<double>(accepted) / static_cast<double>(proposed);
   }
@@ -150,13 +168,16 @@ class OrderSampler {
  public:
   /// InvalidArgument unless `order` is a permutation of the outputs.
   OrderSampler(const OrderScores& scores, std::vector<int> order);
+  /// The current order: output indices, earliest first.
   [[nodiscard]] std::span<const int> order() const { return order_; }
+  /// log_order_score of the current order.
   [[nodiscard]] double log_score() const { return log_score_; }
   /// One swap proposal and MH accept step. Returns whether it was accepted.
   bool step(Rng& rng);
   /// The order positions [first, last] the last accepted swap changed (their nodes' compatible
   /// sets changed; nobody else's did).
   [[nodiscard]] int changed_first() const { return first_; }
+  /// The last position changed by the last accepted swap (see changed_first).
   [[nodiscard]] int changed_last() const { return last_; }
 
  private:

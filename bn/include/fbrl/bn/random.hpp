@@ -26,12 +26,17 @@ namespace fbrl::bn {
   return splitmix64(splitmix64(root) ^ splitmix64(index + 0x632be59bd9b4e019ULL));
 }
 
+/// The random engine of fbrl (see the file comment). It satisfies
+/// std::uniform_random_bit_generator.
 class Rng {
  public:
+  /// The type of the raw 64-bit draws.
   using result_type = std::uint64_t;
 
+  /// An engine whose state is derived from `seed` (the same seed, the same sequence).
   explicit constexpr Rng(std::uint64_t seed = 0) noexcept { this->seed(seed); }
 
+  /// Resets the state from `seed`, as the constructor does.
   constexpr void seed(std::uint64_t seed) noexcept {
     for (auto& word : s_) {
       seed += 0x9e3779b97f4a7c15ULL;
@@ -39,9 +44,12 @@ class Rng {
     }
   }
 
+  /// The smallest raw draw (0).
   static constexpr result_type min() noexcept { return 0; }
+  /// The largest raw draw (2^64 - 1).
   static constexpr result_type max() noexcept { return std::numeric_limits<result_type>::max(); }
 
+  /// The next raw 64-bit draw.
   constexpr result_type operator()() noexcept {
     const std::uint64_t result = rotl(s_[0] + s_[3], 23) + s_[0];
     const std::uint64_t t = s_[1] << 17;
@@ -63,6 +71,7 @@ class Rng {
     return static_cast<std::uint64_t>((static_cast<u128>((*this)()) * n) >> 64);
   }
 
+  /// Same state: the two engines will draw the same sequence.
   friend constexpr bool operator==(const Rng&, const Rng&) = default;
 
  private:

@@ -67,7 +67,9 @@ class UniformBDTable {
   /// alpha > 0, cardinality >= 1, max_count >= 0 (InvalidArgument otherwise).
   UniformBDTable(double alpha, int cardinality, int max_count);
 
+  /// The cell count of the prior.
   [[nodiscard]] double alpha() const { return alpha_; }
+  /// The number of values of the child (the columns of the scored tables).
   [[nodiscard]] int cardinality() const { return cardinality_; }
   /// Score of a count table with cardinality() columns (any number of rows). No allocation.
   [[nodiscard]] double score(const CountTable& counts) const;
@@ -100,17 +102,22 @@ using IndexedPriorCountsFn =
 /// A prior-count policy (see the file comment).
 class PriorCounts {
  public:
+  /// Which policy: BDeu, K2 (every cell 1), BDe from a prior network, or a custom callback.
   enum class Kind { kBDeu, kK2, kBDe, kCustom };
 
   /// BDeu with equivalent sample size ess > 0 (InvalidArgument otherwise).
   [[nodiscard]] static PriorCounts bdeu(double ess = 1.0);
+  /// K2: every prior cell count is 1.
   [[nodiscard]] static PriorCounts k2();
   /// BDe from the joint distribution of `prior_network` (its tables read as expected CPTs) and
   /// ess > 0. Node ids of families are the prior network's node ids.
   [[nodiscard]] static PriorCounts bde(Network prior_network, double ess);
+  /// A policy whose counts `fn` fills (see PriorCountsFn).
   [[nodiscard]] static PriorCounts custom(PriorCountsFn fn);
 
+  /// The policy's kind.
   [[nodiscard]] Kind kind() const { return kind_; }
+  /// The equivalent sample size (BDeu, BDe; 1 for the others).
   [[nodiscard]] double ess() const { return ess_; }
   /// The common cell count when every cell of a q x r family has the same prior (BDeu, K2).
   [[nodiscard]] std::optional<double> uniform_cell(int num_configs, int cardinality) const;
@@ -131,13 +138,21 @@ class PriorCounts {
 /// outputs. Not thread-safe (caches, scratch): one per thread or chain.
 class BDScore {
  public:
+  /// Scores on `data`, whose first `num_inputs` columns are input nodes and the rest outputs, with
+  /// the prior counts of `prior`.
   BDScore(const Dataset& data, PriorCounts prior, int num_inputs = 0);
 
+  /// The number of input columns of the data.
   [[nodiscard]] int num_inputs() const { return num_inputs_; }
+  /// The number of output columns of the data.
   [[nodiscard]] int num_outputs() const { return stats_.num_columns() - num_inputs_; }
+  /// All columns: inputs then outputs.
   [[nodiscard]] int num_nodes() const { return stats_.num_columns(); }
+  /// The cardinality of every column, by node id.
   [[nodiscard]] std::span<const int> cardinalities() const { return stats_.cardinalities(); }
+  /// The prior-count policy.
   [[nodiscard]] const PriorCounts& prior() const { return prior_; }
+  /// The counts of the data (cached per family).
   [[nodiscard]] SufficientStatistics& statistics() { return stats_; }
 
   /// The (cached) family score of output index `output` under sorted parent node ids.
@@ -152,7 +167,9 @@ class BDScore {
   /// score(s after e) - score(s), touching only the families the edit changes. InvalidArgument
   /// when `e` is not applicable to `s`.
   double delta(const TwoSliceStructure& s, const EdgeEdit& e);
+  /// The number of family scores cached.
   [[nodiscard]] std::size_t cache_size() const { return cache_.size(); }
+  /// Forgets every cached family score.
   void clear_cache() { cache_.clear(); }
 
  private:

@@ -32,6 +32,8 @@
 
 namespace fbrl::bn {
 
+/// The scores of one current structure and of every single-edge move from it, kept up to date
+/// as moves are applied (only the families a move touches are rescored).
 class ScoreCache {
  public:
   /// `start` must match the score's nodes and be admitted by `prior` (InvalidArgument otherwise).
@@ -41,8 +43,11 @@ class ScoreCache {
   /// Replaces the current structure and recomputes every column (same checks as the constructor).
   void reset(TwoSliceStructure s);
 
+  /// The current structure.
   [[nodiscard]] const TwoSliceStructure& structure() const { return s_; }
+  /// The structure prior the moves are checked against.
   [[nodiscard]] const StructurePrior& prior() const { return *prior_; }
+  /// The BD score the families are scored with.
   [[nodiscard]] BDScore& bd_score() const { return *score_; }
   /// BD score of the current structure (sum of its family scores).
   [[nodiscard]] double score() const { return total_score_; }

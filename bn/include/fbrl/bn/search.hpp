@@ -30,6 +30,7 @@
 
 namespace fbrl::bn {
 
+/// Settings of hill_climb.
 struct HillClimbOptions {
   /// Starting graph; default the empty graph. Required edges are added to it; it must then be
   /// admitted by the prior (InvalidArgument otherwise).
@@ -40,14 +41,17 @@ struct HillClimbOptions {
   std::int64_t max_moves = std::numeric_limits<std::int64_t>::max();  ///< per climb
 };
 
+/// Settings of tabu_search.
 struct TabuOptions {
   std::optional<TwoSliceStructure> start;  ///< as in HillClimbOptions
   int tabu_length = 10;                    ///< graphs remembered (>= 1)
   int patience = 10;                       ///< moves without a new best before stopping (>= 1)
   double min_improvement = 1e-9;           ///< a new best must gain more than this
+  /// Moves at most (the climb stops there).
   std::int64_t max_moves = std::numeric_limits<std::int64_t>::max();
 };
 
+/// What a search found.
 struct SearchResult {
   TwoSliceStructure structure;  ///< the best graph found
   double score = 0.0;           ///< its BD score

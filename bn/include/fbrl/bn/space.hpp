@@ -16,7 +16,9 @@ namespace fbrl::bn {
 
 /// One discrete variable: a name, a cardinality K >= 1 and optional state names.
 struct Variable {
+  /// The variable's name (unique within a space).
   std::string name;
+  /// The number of values K (>= 1).
   int cardinality = 0;
   /// Names of the K states in order; empty means the states are called "0", "1", ..., "K-1".
   std::vector<std::string> states;
@@ -28,6 +30,7 @@ struct Variable {
   /// when v is outside [0, K).
   [[nodiscard]] std::string state_name(int v) const;
 
+  /// Same name, cardinality and state names.
   friend bool operator==(const Variable&, const Variable&) = default;
 };
 
@@ -42,10 +45,15 @@ class FactoredSpace {
   [[nodiscard]] static FactoredSpace from_cardinalities(std::span<const int> cards,
                                                         std::string_view prefix = "x");
 
+  /// The number of variables.
   [[nodiscard]] int num_variables() const { return static_cast<int>(variables_.size()); }
+  /// Variable `i`.
   [[nodiscard]] const Variable& variable(int i) const { return variables_[i]; }
+  /// All variables, in order.
   [[nodiscard]] std::span<const Variable> variables() const { return variables_; }
+  /// The cardinality of variable `i`.
   [[nodiscard]] int cardinality(int i) const { return cards_[i]; }
+  /// The cardinalities of all variables, in order.
   [[nodiscard]] std::span<const int> cardinalities() const { return cards_; }
   /// The number of joint values (product of cardinalities; 1 for an empty space). Throws
   /// InvalidArgument when the product does not fit in int64 (encode/decode are then unusable).
@@ -60,6 +68,7 @@ class FactoredSpace {
   /// Like index_of but returns -1 when there is no such variable.
   [[nodiscard]] int find(std::string_view name) const noexcept;
 
+  /// Same variables in the same order.
   friend bool operator==(const FactoredSpace& a, const FactoredSpace& b) {
     return a.variables_ == b.variables_;
   }

@@ -22,19 +22,25 @@ namespace fbrl::bn {
 
 /// A family key that can be looked up without allocating: (node, sorted parents).
 struct FamilyView {
+  /// The child's column.
   int node;
+  /// Its parents' columns, sorted.
   std::span<const int> parents;
 };
 
 /// Owning family key.
 struct FamilyKey {
+  /// The child's column.
   int node = 0;
+  /// Its parents' columns, sorted.
   std::vector<int> parents;
 };
 
 /// Transparent hash / equality for maps keyed by FamilyKey and probed with FamilyView.
 struct FamilyHash {
+  /// Lets maps keyed by FamilyKey be probed with a FamilyView.
   using is_transparent = void;
+  /// Hash of a family view.
   [[nodiscard]] std::size_t operator()(const FamilyView& f) const noexcept {
     std::uint64_t h = 0x9e3779b97f4a7c15ULL ^ static_cast<std::uint64_t>(f.node);
     for (int p : f.parents) {
@@ -42,14 +48,20 @@ struct FamilyHash {
     }
     return static_cast<std::size_t>(h);
   }
+  /// Hash of a family key (equal to that of its view).
   [[nodiscard]] std::size_t operator()(const FamilyKey& f) const noexcept {
     return (*this)(FamilyView{f.node, f.parents});
   }
 };
+/// Transparent equality of FamilyKey and FamilyView, in any combination.
 struct FamilyEqual {
+  /// Lets maps keyed by FamilyKey be probed with a FamilyView.
   using is_transparent = void;
+  /// The view of a key.
   static FamilyView view(const FamilyKey& k) { return {k.node, k.parents}; }
+  /// A view, unchanged.
   static FamilyView view(const FamilyView& v) { return v; }
+  /// Same child and same parents.
   template <class A, class B>
   [[nodiscard]] bool operator()(const A& a, const B& b) const noexcept {
     const FamilyView x = view(a), y = view(b);
@@ -58,14 +70,19 @@ struct FamilyEqual {
   }
 };
 
+/// The counts of a dataset by family, computed from column-major data and cached per family.
 class SufficientStatistics {
  public:
   /// Copies `data` into column-major form. Columns are the dataset's variables (node ids).
   explicit SufficientStatistics(const Dataset& data);
 
+  /// The number of columns (node ids).
   [[nodiscard]] int num_columns() const { return static_cast<int>(cards_.size()); }
+  /// The number of rows of the data.
   [[nodiscard]] std::int64_t num_rows() const { return rows_; }
+  /// The cardinality of column `column`.
   [[nodiscard]] int cardinality(int column) const { return cards_[column]; }
+  /// The cardinalities of every column.
   [[nodiscard]] std::span<const int> cardinalities() const { return cards_; }
 
   /// Number of parent configurations of `parents` (InvalidArgument when it does not fit in int).
@@ -80,7 +97,9 @@ class SufficientStatistics {
   /// The cached counts of a family with sorted parents (computed on first use). The reference
   /// stays valid until clear_cache().
   const CountTable& family(int node, std::span<const int> parents);
+  /// The number of families whose counts are cached.
   [[nodiscard]] std::size_t cache_size() const { return cache_.size(); }
+  /// Forgets every cached family (invalidates the references family() returned).
   void clear_cache() { cache_.clear(); }
 
   /// Throws InvalidArgument unless node and parents are distinct valid columns.

@@ -12,19 +12,26 @@
 
 namespace fbrl::bn {
 
+/// A two-slice DAG: input nodes (without parents) and output nodes, each output with a sorted
+/// list of parents among the inputs and the other outputs, kept acyclic, with each node's
+/// cardinality and the parent-configuration strides of each output.
 class TwoSliceStructure {
  public:
   TwoSliceStructure() = default;
   /// A structure without edges. Every cardinality must be >= 1 (InvalidArgument otherwise).
   TwoSliceStructure(std::vector<int> input_cardinalities, std::vector<int> output_cardinalities);
 
+  /// The number of input nodes (node ids 0..num_inputs-1).
   [[nodiscard]] int num_inputs() const { return num_inputs_; }
+  /// The number of output nodes (node ids num_inputs..num_nodes-1).
   [[nodiscard]] int num_outputs() const { return num_outputs_; }
+  /// Inputs plus outputs.
   [[nodiscard]] int num_nodes() const { return num_inputs_ + num_outputs_; }
   /// The node id of output index j (num_inputs() + j).
   [[nodiscard]] int output_node(int output) const { return num_inputs_ + output; }
   /// True for node ids 0..num_inputs()-1.
   [[nodiscard]] bool is_input(int node) const { return node < num_inputs_; }
+  /// The number of values of node `node`.
   [[nodiscard]] int cardinality(int node) const { return cards_[node]; }
   /// Cardinalities of all nodes, inputs first.
   [[nodiscard]] std::span<const int> cardinalities() const { return cards_; }
@@ -63,6 +70,7 @@ class TwoSliceStructure {
   /// Total number of edges.
   [[nodiscard]] int num_edges() const { return static_cast<int>(flat_parents_.size()); }
 
+  /// Same nodes, cardinalities and parent sets.
   friend bool operator==(const TwoSliceStructure& a, const TwoSliceStructure& b) {
     return a.num_inputs_ == b.num_inputs_ && a.cards_ == b.cards_ && a.begin_ == b.begin_ &&
            a.flat_parents_ == b.flat_parents_;

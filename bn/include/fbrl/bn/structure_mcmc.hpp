@@ -30,6 +30,7 @@ namespace fbrl::bn {
   return std::log(u) < log_ratio;
 }
 
+/// Settings of structure_mcmc: the edge chain and what it records.
 struct StructureMcmcOptions {
   std::int64_t iterations = 10000;   ///< recorded-phase iterations (after burn-in)
   std::int64_t burn_in = 1000;       ///< iterations discarded first
@@ -37,9 +38,11 @@ struct StructureMcmcOptions {
   double reverse_probability = 0.2;  ///< chance of a reverse proposal per iteration
 };
 
+/// What structure_mcmc recorded: edge posteriors, the best and the last graph, the acceptance.
 struct StructureMcmcResult {
   /// Posterior inclusion frequency of edge parent -> child: [parent * num_outputs + child].
   std::vector<double> edge_probability;
+  /// The number of outputs (the stride of edge_probability).
   int num_outputs = 0;
   TwoSliceStructure best;           ///< highest log posterior seen (burn-in included)
   double best_log_posterior = 0.0;  ///< its score + log prior
@@ -47,9 +50,11 @@ struct StructureMcmcResult {
   std::int64_t proposed = 0;        ///< proposals made (burn-in included)
   std::int64_t accepted = 0;        ///< proposals accepted
   std::int64_t samples = 0;         ///< states recorded
+  /// P(parent -> output child), the share of the recorded states holding the edge.
   [[nodiscard]] double edge(int parent, int child) const {
     return edge_probability[static_cast<std::size_t>(parent) * num_outputs + child];
   }
+  /// accepted / proposed (0 when nothing was proposed).
   [[nodiscard]] double acceptance_rate() const {
     return proposed == 0 ? 0.0 : static_cast<double>(accepted) / static_cast<double>(proposed);
   }

@@ -32,11 +32,16 @@ namespace fbrl::bn {
 
 /// An edge parent (node id) -> child (output index).
 struct Edge {
+  /// The parent's node id.
   int parent = 0;
+  /// The child's output index.
   int child = 0;
+  /// Same parent and same child.
   friend bool operator==(const Edge&, const Edge&) = default;
 };
 
+/// A prior over two-slice structures: an independent probability for every edge, required (1)
+/// and forbidden (0) edges, and optional bounds on the number of parents.
 class StructurePrior {
  public:
   StructurePrior() = default;
@@ -45,16 +50,22 @@ class StructurePrior {
   StructurePrior(int num_inputs, int num_outputs, double edge_probability = 0.5,
                  bool allow_intra_slice = true);
 
+  /// The number of input nodes.
   [[nodiscard]] int num_inputs() const { return num_inputs_; }
+  /// The number of output nodes.
   [[nodiscard]] int num_outputs() const { return num_outputs_; }
+  /// Inputs plus outputs.
   [[nodiscard]] int num_nodes() const { return num_inputs_ + num_outputs_; }
 
+  /// The prior probability of the edge parent -> output child.
   [[nodiscard]] double edge_probability(int parent, int child) const {
     return prob_[static_cast<std::size_t>(parent) * num_outputs_ + child];
   }
   /// p in [0, 1]; InvalidArgument on a bad id, a self-loop with p > 0, or p outside [0, 1].
   void set_edge_probability(int parent, int child, double p);
+  /// Makes parent -> output child required (probability 1).
   void require_edge(int parent, int child) { set_edge_probability(parent, child, 1.0); }
+  /// Forbids parent -> output child (probability 0).
   void forbid_edge(int parent, int child) { set_edge_probability(parent, child, 0.0); }
   /// Maximum number of parents of every output (k >= 0); default unbounded.
   void set_max_in_degree(int k);
@@ -67,6 +78,7 @@ class StructurePrior {
   /// The largest bound of any output (INT_MAX when one is unbounded; 0 without outputs).
   [[nodiscard]] int max_in_degree() const;
 
+  /// Whether parent -> output child is a candidate: allowed, and not required.
   [[nodiscard]] bool is_candidate(int parent, int child) const {
     const double p = edge_probability(parent, child);
     return p > 0.0 && p < 1.0;
@@ -101,8 +113,11 @@ class StructurePrior {
 
 /// A proposed edit with its legality and log proposal ratio log q(G | G') - log q(G' | G).
 struct Proposal {
+  /// The proposed edit (meaningless when not legal).
   EdgeEdit edit;
+  /// Whether a move was found (false: nothing to propose, the state is kept).
   bool legal = false;
+  /// log q(reverse move) - log q(move), for the Metropolis-Hastings ratio.
   double log_proposal_ratio = 0.0;
 };
 

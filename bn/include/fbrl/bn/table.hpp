@@ -56,6 +56,8 @@ namespace fbrl::bn {
   return pick_cell(row, cardinality, rng.uniform() * total);
 }
 
+/// A table of non-negative counts, num_configs rows of cardinality cells: a CPT's Dirichlet
+/// counts, or its probabilities (each row read as counts / row total).
 class CountTable {
  public:
   CountTable() = default;
@@ -63,14 +65,18 @@ class CountTable {
   /// non-positive sizes or a bad fill.
   CountTable(int num_configs, int cardinality, double fill = 0.0);
 
+  /// The number of rows (parent configurations).
   [[nodiscard]] int num_configs() const { return num_configs_; }
+  /// The number of cells per row (values of the child).
   [[nodiscard]] int cardinality() const { return cardinality_; }
+  /// The count of (config, value).
   [[nodiscard]] double count(int config, int value) const {
     assert(in_range(config, value));
     return data_[static_cast<std::size_t>(config) * cardinality_ + value];
   }
   /// Cached sum of row `config`.
   [[nodiscard]] double total(int config) const { return totals_[config]; }
+  /// Row `config`: cardinality() counts.
   [[nodiscard]] std::span<const double> row(int config) const {
     return {data_.data() + static_cast<std::size_t>(config) * cardinality_,
             static_cast<std::size_t>(cardinality_)};
@@ -119,6 +125,7 @@ class CountTable {
   /// Sum of all cells.
   [[nodiscard]] double grand_total() const;
 
+  /// Same shape and the same cells (row totals included).
   friend bool operator==(const CountTable& a, const CountTable& b) {
     return a.num_configs_ == b.num_configs_ && a.cardinality_ == b.cardinality_ &&
            a.data_ == b.data_;
