@@ -40,17 +40,24 @@ inline constexpr int kStay = 1;
 inline constexpr int kUp = 2;
 }  // namespace collision_avoidance
 
+/// The parameters of make_collision_avoidance (the paper's values by default).
 struct CollisionAvoidanceParams {
+  /// The grid's width (the plane moves one column left per step).
   int width = 7;
   int height = 7;  ///< odd
+  /// The number of obstacles.
   int num_obstacles = 1;
   double obstacle_stay = 0.5;   ///< true P(obstacle stays) away from the edges
   double observation_sd = 1.0;  ///< standard deviation of the obstacle observation noise
+  /// The reward of every step.
   double move_reward = -1.0;
+  /// The reward of a collision with an obstacle.
   double collision_reward = -1000.0;
   double prior_stay = 0.9;    ///< the prior's P(obstacle stays)
   double prior_total = 10.0;  ///< C
+  /// The prior total count of every known row.
   double known_count = 1e4;
+  /// The discount factor.
   double discount = 0.95;
   int horizon = 0;  ///< 0: width - 1 (the episode always ends at x = 0)
 };

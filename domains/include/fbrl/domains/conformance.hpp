@@ -31,6 +31,7 @@
 
 namespace fbrl::domains {
 
+/// Settings of the conformance checks.
 struct ConformanceOptions {
   std::uint64_t seed = 0x5eed5eedULL;  ///< for every random draw of the kit
   int episodes = 20;                   ///< random-action episodes for support/determinism
@@ -43,10 +44,13 @@ struct ConformanceOptions {
   std::int64_t max_tabular_entries = 5'000'000;  ///< skip the tabular check above this |S|^2|A|
 };
 
+/// The result of check_conformance: which checks passed, and a message for each failure.
 struct ConformanceReport {
+  /// The domain's name.
   std::string domain;
   std::vector<std::string> passed;    ///< names of the checks that passed
   std::vector<std::string> failures;  ///< "check: message" for every failure
+  /// No check failed.
   [[nodiscard]] bool ok() const { return failures.empty(); }
   /// A multi-line summary: the domain, then one line per check.
   [[nodiscard]] std::string to_string() const;

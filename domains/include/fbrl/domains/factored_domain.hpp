@@ -82,11 +82,15 @@ struct StructureProposal {
 
 /// A factored POMDP with known rewards, plus the prior knowledge of a Bayesian agent.
 struct FactoredDomain {
+  /// The domain's name (the `fbrl run --domain` name of the built-in ones).
   std::string name;
   bn::FactoredSpace state_space;        ///< n state features
   bn::FactoredSpace observation_space;  ///< m observation features
+  /// The number of actions.
   int num_actions = 0;
+  /// The actions' names, one per action.
   std::vector<std::string> action_names;
+  /// The discount factor, in (0, 1].
   double discount = 0.95;
   /// max r - min r over the domain: the preset UCB exploration constant.
   double reward_range = 1.0;
@@ -98,7 +102,9 @@ struct FactoredDomain {
   std::vector<bn::Network> true_model;
   /// A static network (no inputs) whose outputs are the state features: the start distribution.
   bn::Network start;
+  /// The known reward r(s, a, s').
   RewardFunction reward;
+  /// The known end of an episode.
   TerminalFunction terminal;
   /// The structure of each true_model network.
   std::vector<bn::TwoSliceStructure> true_structure;
@@ -119,9 +125,12 @@ struct FactoredDomain {
   /// model; known nodes equal the truth) and the per (action, output) total count of each row.
   /// prior_counts is derived from these by `counts_from_model`.
   std::vector<bn::Network> prior_model;
+  /// The prior totals: prior_totals[action][output] is the total count of every row of that node.
   std::vector<std::vector<double>> prior_totals;
 
+  /// The number n of state features.
   [[nodiscard]] int num_state_features() const { return state_space.num_variables(); }
+  /// The number m of observation features.
   [[nodiscard]] int num_observation_features() const { return observation_space.num_variables(); }
   /// 2n + m: the size of a full node assignment of one step.
   [[nodiscard]] int num_nodes() const {
@@ -137,7 +146,9 @@ struct FactoredDomain {
 
 /// What one step returned besides the sampled s' and o.
 struct StepOutcome {
+  /// The reward of the step.
   double reward = 0.0;
+  /// Whether the step ended the episode.
   bool terminal = false;
 };
 

@@ -69,32 +69,44 @@ struct FlatCommand {
 /// by const reference between threads (every const member is thread-safe).
 class FlatPomdp {
  public:
+  /// A state index, 0..num_states()-1.
   using State = int;
+  /// An action index, 0..num_actions()-1.
   using Action = int;
+  /// An observation index, 0..num_observations()-1.
   using Observation = int;
 
   /// What one simulated step returns (the next state is written into the `State&` argument).
   struct StepResult {
+    /// The observation drawn.
     Observation observation = 0;
+    /// The reward of the step.
     double reward = 0.0;
     bool terminal = false;  ///< the episode ended with this step
   };
 
   /// What a rollout step returns: the same transition as step() without the observation.
   struct RolloutStepResult {
+    /// The reward of the step.
     double reward = 0.0;
+    /// Whether the step ended the episode.
     bool terminal = false;
   };
 
   /// A sparse probability row: `ids[k]` (ascending) has probability `probabilities[k] > 0`.
   struct SparseRow {
+    /// The indices with positive probability, ascending.
     std::span<const int> ids;
+    /// Their probabilities, in the same order.
     std::span<const double> probabilities;
   };
 
   // --- sizes -------------------------------------------------------------------------------
+  /// The number of states.
   [[nodiscard]] int num_states() const noexcept { return num_states_; }
+  /// The number of actions.
   [[nodiscard]] int num_actions() const noexcept { return num_actions_; }
+  /// The number of observations.
   [[nodiscard]] int num_observations() const noexcept { return num_observations_; }
   /// The discount factor, in [0, 1].
   [[nodiscard]] double discount() const noexcept { return discount_; }
@@ -138,6 +150,7 @@ class FlatPomdp {
   [[nodiscard]] bool reward_depends_on_observation() const noexcept { return reward_uses_obs_; }
   /// The smallest and largest reward of a step with non-zero probability (for UCB constants).
   [[nodiscard]] double min_reward() const noexcept { return min_reward_; }
+  /// The largest reward of a step with non-zero probability.
   [[nodiscard]] double max_reward() const noexcept { return max_reward_; }
   /// Whether the step s --a--> next ends the episode.
   [[nodiscard]] bool terminal(State s, Action a, State next) const;
@@ -146,12 +159,17 @@ class FlatPomdp {
   [[nodiscard]] bool is_reset(State s, Action a) const;
 
   // --- names (optional; without them the index is the name) -------------------------------
+  /// The name of state `s` (its index when the model has no names).
   [[nodiscard]] std::string state_name(State s) const;
+  /// The name of action `a` (its index when the model has no names).
   [[nodiscard]] std::string action_name(Action a) const;
+  /// The name of observation `o` (its index when the model has no names).
   [[nodiscard]] std::string observation_name(Observation o) const;
   /// The index of a named state/action/observation, or -1 when there is no such name.
   [[nodiscard]] State find_state(std::string_view name) const;
+  /// The index of the action called `name`, or -1.
   [[nodiscard]] Action find_action(std::string_view name) const;
+  /// The index of the observation called `name`, or -1.
   [[nodiscard]] Observation find_observation(std::string_view name) const;
 
   /// Stored entries (transition and observation non-zeros, reward values): the memory size.
@@ -233,8 +251,11 @@ class FlatPomdp {
 /// fault (for a bad row: the last assignment that touched the row; 0 when none did).
 class FlatPomdpBuilder {
  public:
+  /// A state index.
   using State = FlatPomdp::State;
+  /// An action index.
   using Action = FlatPomdp::Action;
+  /// An observation index.
   using Observation = FlatPomdp::Observation;
 
   /// Wildcard index: every state / action / observation.
@@ -253,10 +274,13 @@ class FlatPomdpBuilder {
   FlatPomdpBuilder& set_discount(double discount);
   /// The start distribution, |S| probabilities (default: uniform).
   FlatPomdpBuilder& set_start(std::span<const double> probabilities);
+  /// A uniform start distribution (the default).
   FlatPomdpBuilder& set_start_uniform();
   /// Names, each list empty or of the matching size, without duplicates.
   FlatPomdpBuilder& set_state_names(std::vector<std::string> names);
+  /// The actions' names (empty, or one per action, without duplicates).
   FlatPomdpBuilder& set_action_names(std::vector<std::string> names);
+  /// The observations' names (empty, or one per observation, without duplicates).
   FlatPomdpBuilder& set_observation_names(std::vector<std::string> names);
   /// Row-sum tolerance (default 1e-5).
   FlatPomdpBuilder& set_tolerance(double tolerance);
@@ -269,9 +293,11 @@ class FlatPomdpBuilder {
   FlatPomdpBuilder& set_line(int line);
 
   // --- transitions T(next | s, a); s, a and next accept kAll -------------------------------
+  /// T(next | s, a) = p.
   FlatPomdpBuilder& set_transition(State s, Action a, State next, double p);
   /// The whole row T(. | s, a): |S| probabilities.
   FlatPomdpBuilder& set_transition_row(State s, Action a, std::span<const double> probabilities);
+  /// T(. | s, a) uniform over the states.
   FlatPomdpBuilder& set_transition_uniform(State s, Action a);
   /// T(. | s, a) = 1 at s (the state does not change).
   FlatPomdpBuilder& set_transition_identity(State s, Action a);
@@ -282,14 +308,17 @@ class FlatPomdpBuilder {
   FlatPomdpBuilder& set_transition_matrix(Action a, std::span<const double> matrix);
 
   // --- observations O(o | a, next); a, next and o accept kAll ------------------------------
+  /// O(o | a, next) = p.
   FlatPomdpBuilder& set_observation(Action a, State next, Observation o, double p);
   /// The whole row O(. | a, next): |O| probabilities.
   FlatPomdpBuilder& set_observation_row(Action a, State next, std::span<const double> row);
+  /// O(. | a, next) uniform over the observations.
   FlatPomdpBuilder& set_observation_uniform(Action a, State next);
   /// Every row of action a: an |S| x |O| matrix, row-major (row next, column o).
   FlatPomdpBuilder& set_observation_matrix(Action a, std::span<const double> matrix);
 
   // --- rewards R(s, a, next, o); every index accepts kAll ----------------------------------
+  /// R(s, a, next, o) = r.
   FlatPomdpBuilder& set_reward(State s, Action a, State next, Observation o, double r);
   /// R(s, a, next, .) for every o: |O| values.
   FlatPomdpBuilder& set_reward_row(State s, Action a, State next,
@@ -306,8 +335,11 @@ class FlatPomdpBuilder {
   /// Resolves and validates the assignments. The builder can be reused afterwards.
   [[nodiscard]] FlatPomdp build() const;
 
+  /// The number of states.
   [[nodiscard]] int num_states() const noexcept { return num_states_; }
+  /// The number of actions.
   [[nodiscard]] int num_actions() const noexcept { return num_actions_; }
+  /// The number of observations.
   [[nodiscard]] int num_observations() const noexcept { return num_observations_; }
 
  private:
@@ -348,6 +380,7 @@ struct FlatTigerOptions {
   /// placed again uniformly and the episode goes on (the classic Tiger file).
   bool episodic = true;
   double listen_accuracy = 0.85;  ///< P(hear the tiger's side | listen)
+  /// The discount factor.
   double discount = 0.95;
 };
 

@@ -46,19 +46,26 @@ inline constexpr int kLeft = 3;
 
 /// A grid cell.
 struct Cell {
+  /// The column, from 0.
   int x = 0;
+  /// The row, from 0.
   int y = 0;
+  /// Same column and row.
   friend bool operator==(const Cell&, const Cell&) = default;
 };
 
+/// The parameters of make_gridworld (the paper's values by default).
 struct GridworldParams {
   int size = 5;                ///< N >= 3
   double success = 0.95;       ///< P(move succeeds) off the traps
   double trap_success = 0.15;  ///< P(move succeeds) on a trap cell
+  /// The reward of reaching the goal.
   double goal_reward = 1.0;
   double prior_success = 0.95;  ///< the prior's P(move succeeds), on every cell
   double prior_total = 10.0;    ///< C
+  /// The prior total count of every known row.
   double known_count = 1e4;
+  /// The discount factor.
   double discount = 0.95;
   int horizon = 30;  ///< preset maximum episode length (not from the paper)
 };

@@ -64,10 +64,12 @@
 
 namespace fbrl::domains {
 
+/// Settings of the PomdpX reader.
 struct PomdpxReadOptions {
   /// The discount when the file has none (without it such a file is an error); with
   /// discount_overrides_file it replaces the file's value too.
   std::optional<double> discount;
+  /// Use `discount` even when the file gives one.
   bool discount_overrides_file = false;
   /// The domain's horizon (PomdpX has none).
   int horizon = 30;
@@ -89,6 +91,7 @@ struct PomdpxReadOptions {
 [[nodiscard]] FactoredDomain read_pomdpx_file(const std::string& path,
                                               const PomdpxReadOptions& options = {});
 
+/// Settings of the PomdpX writer.
 struct PomdpxWriteOptions {
   /// Refuse domains with more than this many (s, a, s') triples: the reward and terminal
   /// functions are tabulated by enumerating them.

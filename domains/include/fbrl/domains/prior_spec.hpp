@@ -17,13 +17,16 @@ namespace fbrl::domains {
 /// One learned node (output `output` of action `action`'s network; node ids as in
 /// factored_domain.hpp).
 struct LearnedNodeSpec {
+  /// The action whose network holds the node.
   int action = 0;
+  /// The node's output index in that network.
   int output = 0;
   /// Parents every admitted graph has (node ids).
   std::vector<int> required;
   /// Parents the structure prior may add or leave out (node ids), each with its inclusion
   /// probability (1/2 for all: uniform over the admitted parent sets).
   std::vector<int> candidates;
+  /// The inclusion probability of each candidate, in the order of `candidates`.
   std::vector<double> edge_probability;
   /// The maximum number of parents of this node (at least the number of required parents); -1
   /// for no bound (StructurePrior::set_max_in_degree(output, k)).
@@ -31,11 +34,16 @@ struct LearnedNodeSpec {
   /// The prior mean CPT over `mean_parents` (sorted node ids): one row per configuration
   /// (first parent most significant), each summing to 1; and the total count C of every row.
   std::vector<int> mean_parents;
+  /// The rows of the prior mean CPT, concatenated (row-major).
   std::vector<double> mean_rows;
+  /// The total count C of every row of the prior counts.
   double total = 10.0;
 };
 
+/// The prior knowledge of a domain read from a prior file: the nodes that are learned (every
+/// other node is known).
 struct PriorSpec {
+  /// The learned nodes.
   std::vector<LearnedNodeSpec> nodes;
 };
 

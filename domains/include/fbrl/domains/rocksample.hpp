@@ -44,15 +44,22 @@
 
 namespace fbrl::domains {
 
+/// The parameters of make_rocksample (RockSample(7, 8) by default).
 struct RockSampleParams {
   int size = 7;   ///< n
   int rocks = 8;  ///< k
+  /// The distance at which the sensor's efficiency has halved (it is 2^(-distance / this)).
   double half_efficiency_distance = 20.0;
   int distance_buckets = 4;  ///< D
+  /// The prior's accuracy of the sensor.
   double prior_accuracy = 0.75;
+  /// The prior total count C of the learned rows.
   double prior_total = 10.0;
+  /// The prior total count of every known row.
   double known_count = 1e4;
+  /// The discount factor.
   double discount = 0.95;
+  /// The preset maximum episode length.
   int horizon = 50;
   std::uint64_t layout_seed = 0;  ///< rock positions when (n, k) is not (7, 8)
 };

@@ -32,8 +32,11 @@ namespace fbrl::domains {
 /// What one step of a domain returned: the flat observation index, the reward, whether the
 /// episode ended.
 struct ObservedStep {
+  /// The flat index of the observation features.
   std::int64_t observation = 0;
+  /// The reward of the step.
   double reward = 0.0;
+  /// Whether the step ended the episode.
   bool terminal = false;
 };
 
@@ -45,23 +48,37 @@ class FactoredSimulator {
   /// state is its first n values. Default-constructed States are empty: use make_state() or
   /// assign from one (copy-assignment reuses the buffer).
   struct State {
+    /// The node values [s, s', o].
     std::vector<int> values;
+    /// The current state: the first n values.
     [[nodiscard]] std::span<const int> features(std::size_t n) const { return {values.data(), n}; }
+    /// Same values.
     friend bool operator==(const State&, const State&) = default;
   };
+  /// An action index.
   using Action = int;
+  /// A flat observation index.
   using Observation = std::int64_t;
+  /// What step() returns.
   using StepResult = ObservedStep;
+  /// What rollout_step() returns: the step without its observation.
   struct RolloutStepResult {
+    /// The reward of the step.
     double reward = 0.0;
+    /// Whether the step ended the episode.
     bool terminal = false;
   };
 
+  /// A simulator of `domain`, which must outlive it.
   explicit FactoredSimulator(const FactoredDomain& domain);
 
+  /// The number of actions.
   [[nodiscard]] int num_actions() const noexcept { return domain_->num_actions; }
+  /// The discount factor.
   [[nodiscard]] double discount() const noexcept { return domain_->discount; }
+  /// The domain simulated.
   [[nodiscard]] const FactoredDomain& domain() const noexcept { return *domain_; }
+  /// The number n of state features.
   [[nodiscard]] std::size_t num_state_features() const noexcept { return n_; }
 
   /// A state of the right size (all features 0).
@@ -119,6 +136,7 @@ class FactoredSimulator {
 /// num_actions, discount.)
 class DomainEnvironment {
  public:
+  /// The world of `domain`, which must outlive it. Call reset() before the first step.
   explicit DomainEnvironment(const FactoredDomain& domain);
   /// Draws a start state.
   void reset(bn::Rng& rng);
@@ -126,7 +144,9 @@ class DomainEnvironment {
   /// the flat observation index, the reward and the terminal flag; s' becomes the current state.
   /// No allocation.
   ObservedStep step(int action, bn::Rng& rng);
+  /// The number of actions.
   [[nodiscard]] int num_actions() const noexcept { return domain_->num_actions; }
+  /// The discount factor.
   [[nodiscard]] double discount() const noexcept { return domain_->discount; }
   /// The current state's features.
   [[nodiscard]] std::span<const int> state() const { return {values_.data(), n_}; }
@@ -136,6 +156,7 @@ class DomainEnvironment {
   [[nodiscard]] std::int64_t observation_index() const;
   /// Flat index of the current state.
   [[nodiscard]] std::int64_t state_index() const;
+  /// The domain this world steps.
   [[nodiscard]] const FactoredDomain& domain() const { return *domain_; }
 
  private:

@@ -28,7 +28,9 @@
 
 namespace fbrl::domains {
 
+/// The parameters of make_sysadmin.
 struct SysAdminParams {
+  /// The number of machines (at most 10).
   int machines = 8;
   std::string topology = "ring";  ///< "ring" or "star"
   double up_stay = 0.95;          ///< P(up' | up, every neighbour up)
@@ -37,9 +39,13 @@ struct SysAdminParams {
   double signal_accuracy = 0.9;   ///< P(signal = status')
   int max_parents = 4;            ///< own status + at most 3 other machines
   double prior_stay = 0.8;        ///< the prior's P(status' = status)
+  /// The prior total count C of the learned rows.
   double prior_total = 10.0;
+  /// The prior total count of every known row.
   double known_count = 1e4;
+  /// The discount factor.
   double discount = 0.95;
+  /// The preset maximum episode length.
   int horizon = 30;
 };
 

@@ -27,23 +27,31 @@ namespace fbrl::domains {
 
 /// Sparse rows of non-negative counts (compressed sparse rows, columns ascending in a row).
 struct SparseCounts {
+  /// The number of columns of every row.
   std::int64_t num_columns = 0;
   std::vector<std::int64_t> row_begin{0};  ///< row r is entries [row_begin[r], row_begin[r+1])
+  /// The column of each stored entry, row by row.
   std::vector<std::int64_t> column;
+  /// The count of each stored entry, row by row.
   std::vector<double> count;
+  /// The total count of each row.
   std::vector<double> row_total;
 
+  /// The number of rows.
   [[nodiscard]] std::int64_t num_rows() const {
     return static_cast<std::int64_t>(row_begin.size()) - 1;
   }
+  /// The number of stored entries.
   [[nodiscard]] std::int64_t num_entries() const {
     return static_cast<std::int64_t>(column.size());
   }
+  /// The columns of row `row`, ascending.
   [[nodiscard]] std::span<const std::int64_t> columns(std::int64_t row) const {
     return std::span<const std::int64_t>(column).subspan(
         static_cast<std::size_t>(row_begin[row]),
         static_cast<std::size_t>(row_begin[row + 1] - row_begin[row]));
   }
+  /// The counts of row `row`, in the order of columns(row).
   [[nodiscard]] std::span<const double> counts(std::int64_t row) const {
     return std::span<const double>(count).subspan(
         static_cast<std::size_t>(row_begin[row]),
@@ -59,8 +67,11 @@ struct SparseCounts {
 
 /// A flat BA-POMDP prior.
 struct TabularPrior {
+  /// The number of flat states.
   std::int64_t num_states = 0;
+  /// The number of actions.
   int num_actions = 0;
+  /// The number of flat observations.
   std::int64_t num_observations = 0;
   /// Row s * num_actions + a, column s'.
   SparseCounts transitions;
@@ -69,14 +80,17 @@ struct TabularPrior {
   /// The start distribution over flat states (dense, sums to 1).
   std::vector<double> start;
 
+  /// The row of `transitions` for (s, a).
   [[nodiscard]] std::int64_t transition_row(std::int64_t s, int a) const {
     return s * num_actions + a;
   }
+  /// The row of `observations` for (a, s').
   [[nodiscard]] std::int64_t observation_row(int a, std::int64_t s_next) const {
     return a * num_states + s_next;
   }
 };
 
+/// Settings of make_tabular_prior and make_tabular_truth.
 struct TabularPriorOptions {
   /// Refuse domains whose flat model would have more entries than this (InvalidArgument).
   std::int64_t max_entries = 50'000'000;
@@ -89,9 +103,13 @@ struct TabularPriorOptions {
 /// kMaxFeatures state features.
 class FlatRewardTerminal {
  public:
+  /// The most state features a domain may have.
   static constexpr int kMaxFeatures = 64;
+  /// Copies what it needs of `domain`'s reward, terminal and state space.
   explicit FlatRewardTerminal(const FactoredDomain& domain);
+  /// r(s, a, s') on flat state indices.
   [[nodiscard]] double reward(std::int64_t s, int a, std::int64_t s_next) const;
+  /// Whether (s, a, s') ends the episode, on flat state indices.
   [[nodiscard]] bool terminal(std::int64_t s, int a, std::int64_t s_next) const;
 
  private:

@@ -32,10 +32,12 @@ inline constexpr int kLeft = 0;   ///< tiger behind the left door / hear left
 inline constexpr int kRight = 1;  ///< tiger behind the right door / hear right
 }  // namespace tiger
 
+/// The parameters of make_tiger and make_factored_tiger (the paper's values by default).
 struct TigerParams {
   int k = 0;                      ///< uninformative binary features (Factored Tiger: 7)
   bool episodic = true;           ///< opening a door ends the episode (else: uniform reset)
   double listen_accuracy = 0.85;  ///< P(hear = tiger | listen)
+  /// The reward of a listen.
   double listen_reward = -1.0;
   double treasure_reward = 10.0;  ///< opening the door without the tiger
   double tiger_reward = -100.0;   ///< opening the tiger's door
@@ -45,6 +47,7 @@ struct TigerParams {
   double edge_probability = 0.5;
   double prior_total = 10.0;  ///< C: total prior count per parent configuration
   double known_count = 1e4;   ///< total prior count of every known row
+  /// The discount factor.
   double discount = 0.95;
   int horizon = 30;  ///< preset maximum episode length (not from the paper)
 };
