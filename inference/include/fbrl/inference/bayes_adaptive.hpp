@@ -93,6 +93,7 @@ namespace fbrl::inference {
 /// one of its candidate edges uniformly (bn::propose_toggle / bn::propose_reverse). The action
 /// choice does not depend on the graph, so the proposal ratio is bn's.
 struct StructureProposalSpec {
+  /// The probability of a reverse move (the rest are toggles), in [0, 1].
   double reverse_probability = 0.0;
 };
 
@@ -102,6 +103,7 @@ struct BayesAdaptiveSpec {
   bn::FactoredSpace state_space;
   /// m observation features (m >= 0).
   bn::FactoredSpace observation_space;
+  /// The number of actions (>= 1): one network and one structure prior each.
   int num_actions = 0;
   /// The start distribution: no inputs, one output per state feature (same cardinalities), read
   /// through expected CPTs. Known: episodes start from it, it is never learned.
@@ -110,6 +112,7 @@ struct BayesAdaptiveSpec {
   /// observation nodes into next-state outputs and from inputs into observation outputs must be
   /// forbidden (probability 0).
   std::vector<bn::StructurePrior> structure_prior;
+  /// The structure proposal of the chains.
   StructureProposalSpec proposal;
   /// Prior Dirichlet counts of (action, output, sorted parent node ids): fills `out`, which
   /// arrives sized num_parent_configs x cardinality and zeroed. Any parent set the structure
@@ -138,17 +141,24 @@ class CountsPool;
 /// doubles). Configurations are bn's mixed radix (first parent most significant).
 class ActionGraph {
  public:
+  /// Where one learned output's counts sit in a counts block.
   struct LearnedOutput {
+    /// The output index.
     int output = 0;
+    /// The number of values of the output.
     int cardinality = 0;
+    /// The number of configurations of its parents (rows).
     int num_configs = 0;
     std::int64_t counts = 0;  ///< offset of the counts in the block
     std::int64_t totals = 0;  ///< offset of the row totals in the block
     int parents_begin = 0;    ///< [parents_begin, parents_end) in parents()/strides()
+    /// End of its parents in parents()/strides() (see parents_begin).
     int parents_end = 0;
   };
 
+  /// The action whose graph this is.
   [[nodiscard]] int action() const noexcept { return action_; }
+  /// The graph.
   [[nodiscard]] const bn::TwoSliceStructure& structure() const noexcept { return structure_; }
   /// The learned outputs, ascending.
   [[nodiscard]] std::span<const LearnedOutput> learned() const noexcept { return learned_; }
@@ -211,6 +221,7 @@ struct CountsNode {
 /// own). Thread-safe (a mutex around the free list).
 class CountsPool {
  public:
+  /// A new, empty pool (see the class comment for its lifetime).
   [[nodiscard]] static std::shared_ptr<CountsPool> create() {
     return std::shared_ptr<CountsPool>(new CountsPool(), [](CountsPool* p) { p->orphan(); });
   }
@@ -252,10 +263,13 @@ class SharedCounts {
   /// (graph->block_size() values; InvalidArgument otherwise).
   SharedCounts(std::shared_ptr<const ActionGraph> graph, std::span<const double> counts,
                const std::shared_ptr<CountsPool>& pool);
+  /// Shares `other`'s block.
   SharedCounts(const SharedCounts& other) noexcept : node_(other.node_) {
     if (node_) node_->refs.fetch_add(1, std::memory_order_relaxed);
   }
+  /// Takes over `other`'s block; `other` becomes empty.
   SharedCounts(SharedCounts&& other) noexcept : node_(std::exchange(other.node_, nullptr)) {}
+  /// Shares `other`'s block, releasing this handle's.
   SharedCounts& operator=(const SharedCounts& other) noexcept {
     if (node_ != other.node_) {
       SharedCounts copy(other);
@@ -263,6 +277,7 @@ class SharedCounts {
     }
     return *this;
   }
+  /// Takes over `other`'s block, releasing this handle's; `other` becomes empty.
   SharedCounts& operator=(SharedCounts&& other) noexcept {
     if (this != &other) {
       reset();
@@ -272,9 +287,11 @@ class SharedCounts {
   }
   ~SharedCounts() { reset(); }
 
+  /// Whether the handle holds a block.
   [[nodiscard]] explicit operator bool() const noexcept { return node_ != nullptr; }
   /// The graph (the handle must not be empty).
   [[nodiscard]] const ActionGraph& graph() const noexcept { return *node_->graph; }
+  /// The graph, shared (the handle must not be empty).
   [[nodiscard]] const std::shared_ptr<const ActionGraph>& graph_ptr() const noexcept {
     return node_->graph;
   }
@@ -301,6 +318,7 @@ class SharedCounts {
   }
   /// The shared block's identity (null for an empty handle): equal for handles that share.
   [[nodiscard]] const void* id() const noexcept { return node_; }
+  /// Releases the block; the handle becomes empty.
   void reset() noexcept;
 
  private:
@@ -401,18 +419,22 @@ class BayesAdaptiveParticle {
  public:
   BayesAdaptiveParticle() = default;
 
+  /// The number n of state features.
   [[nodiscard]] int num_state_features() const noexcept { return n_; }
+  /// The number of actions (one graph and counts block each).
   [[nodiscard]] int num_actions() const noexcept { return static_cast<int>(models_.size()); }
   /// The state s (n values).
   [[nodiscard]] std::span<const int> state() const noexcept {
     return {values_.data(), static_cast<std::size_t>(n_)};
   }
+  /// The state s, writable.
   [[nodiscard]] std::span<int> mutable_state() noexcept {
     return {values_.data(), static_cast<std::size_t>(n_)};
   }
   /// The full node assignment [s, s', o] of the last step (2n + m values): a step's scratch
   /// whose s part is the state. A planner can sample into it with the model's helpers.
   [[nodiscard]] std::span<int> node_values() noexcept { return values_; }
+  /// The full node assignment [s, s', o] of the last step, read-only.
   [[nodiscard]] std::span<const int> node_values() const noexcept { return values_; }
 
   /// Action a's graph and counts layout.
@@ -433,6 +455,7 @@ class BayesAdaptiveParticle {
   [[nodiscard]] bool counts_are_shared(int action) const { return models_[action].use_count() > 1; }
   /// The handle of action a (e.g. for get_unchecked(); see SharedCounts).
   [[nodiscard]] SharedCounts& shared_counts(int action) { return models_[action]; }
+  /// The handle of action a, read-only.
   [[nodiscard]] const SharedCounts& shared_counts(int action) const { return models_[action]; }
 
  private:
@@ -447,9 +470,13 @@ class BayesAdaptiveParticle {
 /// One overwritten cell and row total of a counts block (BayesAdaptiveModel::sample_counted),
 /// so that undo_counts can restore the block bit for bit.
 struct CountsUndo {
+  /// The overwritten cell.
   double* cell = nullptr;
+  /// Its value before.
   double cell_value = 0.0;
+  /// The overwritten row total.
   double* total = nullptr;
+  /// Its value before.
   double total_value = 0.0;
 };
 
@@ -471,20 +498,27 @@ class BayesAdaptiveModel {
   BayesAdaptiveModel(const BayesAdaptiveModel&) = delete;
   BayesAdaptiveModel& operator=(const BayesAdaptiveModel&) = delete;
 
+  /// The validated spec.
   [[nodiscard]] const BayesAdaptiveSpec& spec() const noexcept { return spec_; }
+  /// The number n of state features.
   [[nodiscard]] int num_state_features() const noexcept { return n_; }
+  /// The number m of observation features.
   [[nodiscard]] int num_observation_features() const noexcept { return m_; }
+  /// The number of actions.
   [[nodiscard]] int num_actions() const noexcept { return spec_.num_actions; }
   /// 2n + m: the size of a full node assignment [s, s', o].
   [[nodiscard]] int num_nodes() const noexcept { return 2 * n_ + m_; }
   /// n + m.
   [[nodiscard]] int num_outputs() const noexcept { return n_ + m_; }
+  /// The cardinalities of the state features.
   [[nodiscard]] std::span<const int> state_cardinalities() const noexcept {
     return spec_.state_space.cardinalities();
   }
+  /// The cardinalities of the observation features.
   [[nodiscard]] std::span<const int> observation_cardinalities() const noexcept {
     return spec_.observation_space.cardinalities();
   }
+  /// Whether output `output` of action `action` is learned.
   [[nodiscard]] bool is_learned(int action, int output) const {
     return learned_flag_[static_cast<std::size_t>(action) * num_outputs() + output] != 0;
   }
@@ -809,10 +843,12 @@ inline double BayesAdaptiveModel::propagate(BayesAdaptiveParticle& particle, int
 /// Holds the model by shared pointer (copies share it).
 class BayesAdaptivePropagator {
  public:
+  /// A propagator of `model` (not null; InvalidArgument otherwise).
   explicit BayesAdaptivePropagator(std::shared_ptr<const BayesAdaptiveModel> model)
       : model_(std::move(model)) {
     if (!model_) throw InvalidArgument("BayesAdaptivePropagator: null model");
   }
+  /// One importance-sampling step of `x` with the real percept: model.propagate(...).
   double operator()(BayesAdaptiveParticle& x, const int& action, const Percept& percept,
                     bn::Rng& rng) const {
     return model_->propagate(x, action, percept, rng);
@@ -823,7 +859,9 @@ class BayesAdaptivePropagator {
                     const std::vector<int>& observation, bn::Rng& rng) const {
     return model_->propagate(x, action, Percept{observation, 0.0, false}, rng);
   }
+  /// The model.
   [[nodiscard]] const BayesAdaptiveModel& model() const noexcept { return *model_; }
+  /// The model, shared.
   [[nodiscard]] const std::shared_ptr<const BayesAdaptiveModel>& model_ptr() const noexcept {
     return model_;
   }
@@ -837,6 +875,7 @@ class BayesAdaptivePropagator {
   /// alive on the thread runs without one.
   class Session {
    public:
+    /// A session of `model`; with a memo when `copies` (the particles may hold copies).
     Session(const BayesAdaptiveModel& model, bool copies) : model_(&model) {
       static thread_local PropagateMemo memo;
       static thread_local bool busy = false;
@@ -852,10 +891,12 @@ class BayesAdaptivePropagator {
     ~Session() {
       if (busy_ != nullptr) *busy_ = false;
     }
+    /// One importance-sampling step of `x`, with the session's memo if it has one.
     double operator()(BayesAdaptiveParticle& x, const int& action, const Percept& percept,
                       bn::Rng& rng) const {
       return model_->propagate(x, action, percept, rng, memo_);
     }
+    /// The same for an observation without reward or terminal information.
     double operator()(BayesAdaptiveParticle& x, const int& action,
                       const std::vector<int>& observation, bn::Rng& rng) const {
       return model_->propagate(x, action, Percept{observation, 0.0, false}, rng, memo_);
@@ -866,6 +907,7 @@ class BayesAdaptivePropagator {
     PropagateMemo* memo_ = nullptr;
     bool* busy_ = nullptr;
   };
+  /// A session for one block of one update (see Session).
   [[nodiscard]] Session session(bool copies) const { return Session(*model_, copies); }
 
  private:

@@ -63,8 +63,11 @@ namespace fbrl::inference {
 /// optional evidence, the reward and whether the step ended the episode. A view: `observation`
 /// must stay valid for the call it is passed to.
 struct Percept {
+  /// The values of the observation features.
   std::span<const int> observation;
+  /// The reward of the step (used only by transition evidence).
   double reward = 0.0;
+  /// Whether the step ended the episode (used only by transition evidence).
   bool terminal = false;
 };
 
@@ -87,6 +90,7 @@ using TerminalFn =
 struct RewardTerminalEvidenceOptions {
   bool use_reward = true;    ///< require |reward(s, a, s') - r| <= tolerance
   bool use_terminal = true;  ///< require terminal(s, a, s') == term
+  /// The largest |reward(s, a, s') - r| that still counts as the same reward.
   double tolerance = 1e-9;
 };
 
@@ -115,27 +119,38 @@ class History {
   /// Removes every episode.
   void clear();
 
+  /// The number m of observation features of every step.
   [[nodiscard]] int num_observation_features() const noexcept { return m_; }
+  /// The number of episodes (the last one may be empty).
   [[nodiscard]] int num_episodes() const noexcept { return static_cast<int>(starts_.size()); }
+  /// The number of steps over all episodes.
   [[nodiscard]] std::int64_t num_steps() const noexcept {
     return static_cast<std::int64_t>(actions_.size());
   }
+  /// The index of episode e's first step.
   [[nodiscard]] std::int64_t episode_begin(int e) const { return starts_[e]; }
+  /// One past the index of episode e's last step.
   [[nodiscard]] std::int64_t episode_end(int e) const {
     return e + 1 < num_episodes() ? starts_[e + 1] : num_steps();
   }
+  /// The number of steps of episode e.
   [[nodiscard]] std::int64_t episode_length(int e) const {
     return episode_end(e) - episode_begin(e);
   }
   /// The largest action id recorded plus one (0 when empty).
   [[nodiscard]] int num_actions_used() const noexcept { return max_action_ + 1; }
 
+  /// The action of step t.
   [[nodiscard]] int action(std::int64_t t) const { return actions_[t]; }
+  /// The observation of step t (num_observation_features() values).
   [[nodiscard]] std::span<const int> observation(std::int64_t t) const {
     return {observations_.data() + static_cast<std::size_t>(t) * m_, static_cast<std::size_t>(m_)};
   }
+  /// The reward of step t.
   [[nodiscard]] double reward(std::int64_t t) const { return rewards_[t]; }
+  /// Whether step t ended its episode.
   [[nodiscard]] bool terminal(std::int64_t t) const { return terminals_[t] != 0; }
+  /// The percept of step t.
   [[nodiscard]] Percept percept(std::int64_t t) const {
     return {observation(t), reward(t), terminal(t)};
   }
@@ -166,9 +181,13 @@ class DbnHmm {
          int num_actions, const bn::Network& start, const History& history,
          TransitionEvidenceFn evidence = {});
 
+  /// The number of flat states.
   [[nodiscard]] std::int32_t num_states() const noexcept { return num_states_; }
+  /// The number n of state features.
   [[nodiscard]] int num_state_features() const noexcept { return n_; }
+  /// The number of actions.
   [[nodiscard]] int num_actions() const noexcept { return num_actions_; }
+  /// The history this HMM reads.
   [[nodiscard]] const History& history() const noexcept { return *history_; }
   /// Reads the steps appended to the history since construction or the last sync (O(new steps)).
   /// A step with an (action, observation) pair, or with evidence an (action, reward, terminal)

@@ -39,6 +39,7 @@
 
 namespace fbrl::inference {
 
+/// Limits of exact_parent_posterior.
 struct ExactPosteriorOptions {
   /// Enumerate only parent sets of at most this many candidates (-1: every admissible set). The
   /// result then holds p(S | h, |S| <= max_parents) and says it is not complete.
@@ -54,6 +55,7 @@ struct ParentSetPosterior {
   double probability = 0.0;  ///< normalised over the enumerated sets
 };
 
+/// The exact posterior over one node's parent sets (exact_parent_posterior).
 struct ExactParentPosterior {
   /// Every enumerated admissible parent set, most probable first.
   std::vector<ParentSetPosterior> sets;

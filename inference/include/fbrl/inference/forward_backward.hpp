@@ -63,8 +63,11 @@ class SparseKernel {
  public:
   /// The nonzero entries of one row or column: parallel arrays of states and probabilities.
   struct Entries {
+    /// The states with a nonzero entry.
     std::span<const std::int32_t> states;
+    /// Their probabilities, in the same order.
     std::span<const double> probabilities;
+    /// The number of entries.
     [[nodiscard]] std::size_t size() const noexcept { return states.size(); }
   };
 
@@ -87,7 +90,9 @@ class SparseKernel {
     finish_assign();
   }
 
+  /// The number of states S.
   [[nodiscard]] int num_states() const noexcept { return num_states_; }
+  /// The number of nonzero entries.
   [[nodiscard]] std::size_t num_nonzeros() const noexcept { return row_state_.size(); }
 
   /// The successors s' of s with K(s, s') > 0.
@@ -113,10 +118,15 @@ class SparseKernel {
   /// Compressed storage, for code that wants raw loops: row r has entries
   /// [row_starts()[r], row_starts()[r+1]) of row_states()/row_probabilities(); likewise columns.
   [[nodiscard]] std::span<const std::int64_t> row_starts() const noexcept { return row_start_; }
+  /// The successor state of each entry, row by row (see row_starts).
   [[nodiscard]] std::span<const std::int32_t> row_states() const noexcept { return row_state_; }
+  /// The probability of each entry, row by row.
   [[nodiscard]] std::span<const double> row_probabilities() const noexcept { return row_prob_; }
+  /// Where each column's entries start in column_states()/column_probabilities() (S + 1 values).
   [[nodiscard]] std::span<const std::int64_t> column_starts() const noexcept { return col_start_; }
+  /// The predecessor state of each entry, column by column.
   [[nodiscard]] std::span<const std::int32_t> column_states() const noexcept { return col_state_; }
+  /// The probability of each entry, column by column.
   [[nodiscard]] std::span<const double> column_probabilities() const noexcept { return col_prob_; }
 
  private:
@@ -159,9 +169,13 @@ class FactoredSuccessorEnumerator {
   explicit FactoredSuccessorEnumerator(std::span<const int> cardinalities,
                                        std::span<const int> order = {});
 
+  /// The number F of features.
   [[nodiscard]] int num_features() const noexcept { return static_cast<int>(cards_.size()); }
+  /// The number of joint states (the product of the cardinalities).
   [[nodiscard]] std::int32_t num_states() const noexcept { return num_states_; }
+  /// The features' cardinalities.
   [[nodiscard]] std::span<const int> cardinalities() const noexcept { return cards_; }
+  /// The features' strides in the flat index (feature 0 most significant).
   [[nodiscard]] std::span<const std::int32_t> strides() const noexcept { return strides_; }
 
   /// Calls emit(next_state, probability) for every next state of nonzero probability.
@@ -271,8 +285,11 @@ class HiddenMarkovModel {
   /// Throws fbrl::InvalidArgument for num_states < 1 or negative counts.
   HiddenMarkovModel(int num_states, int num_kernels, int num_emissions);
 
+  /// The number of states S.
   [[nodiscard]] int num_states() const noexcept { return num_states_; }
+  /// The number of kernels.
   [[nodiscard]] int num_kernels() const noexcept { return static_cast<int>(kernels_.size()); }
+  /// The number of emission rows.
   [[nodiscard]] int num_emissions() const noexcept { return num_emissions_; }
 
   /// Resizes the kernel list (new kernels are empty; existing ones keep their storage).
@@ -280,12 +297,15 @@ class HiddenMarkovModel {
   /// Resizes the emission table (new rows are all ones: no evidence).
   void set_num_emissions(int n);
 
+  /// Kernel k.
   [[nodiscard]] SparseKernel& kernel(int k) { return kernels_.at(static_cast<std::size_t>(k)); }
+  /// Kernel k, read-only.
   [[nodiscard]] const SparseKernel& kernel(int k) const {
     return kernels_.at(static_cast<std::size_t>(k));
   }
   /// Emission row m: S non-negative likelihoods e_m(s). Writable in place.
   [[nodiscard]] std::span<double> emission(int m);
+  /// Emission row m, read-only.
   [[nodiscard]] std::span<const double> emission(int m) const;
 
   /// Throws fbrl::InvalidArgument naming the first kernel whose size is not num_states().
@@ -302,8 +322,11 @@ class HiddenMarkovModel {
 /// the emission id emissions[t-1] (-1 = no evidence at that step; an empty span = none at all).
 /// A view: the caller owns the arrays. T = kernels.size() may be 0 (only s_0, weighted by pi).
 struct EpisodeView {
+  /// The start distribution pi (S values).
   std::span<const double> initial;
+  /// The kernel id of each step.
   std::span<const int> kernels;
+  /// The emission id of each step (-1: no evidence at that step).
   std::span<const int> emissions;
 };
 
@@ -312,7 +335,9 @@ enum class HmmStatus {
   impossible,  ///< the evidence has probability zero under the model (see failed_step)
 };
 
+/// The result of a forward-backward pass: whether the evidence is possible, and its likelihood.
 struct HmmResult {
+  /// Whether the evidence has positive probability.
   HmmStatus status = HmmStatus::ok;
   /// log p(evidence of the episode); -inf when impossible.
   double log_likelihood = 0.0;
@@ -320,7 +345,9 @@ struct HmmResult {
   /// distribution is all zero); -1 when ok.
   std::int64_t failed_step = -1;
 
+  /// The evidence has positive probability.
   [[nodiscard]] bool ok() const noexcept { return status == HmmStatus::ok; }
+  /// ok().
   explicit operator bool() const noexcept { return ok(); }
 };
 

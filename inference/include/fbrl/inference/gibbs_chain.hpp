@@ -118,6 +118,7 @@ enum class McmcVariant {
 
 /// Options of one MH-within-Gibbs chain.
 struct GibbsOptions {
+  /// The parameter step: a Dirichlet draw of the CPTs (exact) or their expectation (the paper's).
   ParameterUpdate parameters = ParameterUpdate::dirichlet_draw;
   /// Metropolis-Hastings graph proposals per iteration (each changes one family; >= 0).
   int graph_moves_per_iteration = 1;
@@ -131,6 +132,7 @@ struct GibbsOptions {
   /// ratio of the theta-collapsed posterior. 0 turns them off; a model without symmetries makes
   /// none whatever the value.
   int symmetry_moves_per_iteration = 1;
+  /// The exact sampler, or the published one's bookkeeping (an ablation).
   McmcVariant variant = McmcVariant::exact;
 };
 
@@ -144,6 +146,7 @@ void check_options(const GibbsOptions& options);
 /// thread-safe; independent chains may run concurrently.
 class BayesAdaptiveGibbs {
  public:
+  /// A chain of `model` over `history` (both must outlive it); call initialize() before iterating.
   BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const History& history,
                      GibbsOptions options = {});
 
@@ -154,6 +157,7 @@ class BayesAdaptiveGibbs {
   /// Starts from a particle: its graphs, theta drawn from its counts, then FFBS. Falls back to
   /// the expected CPTs of its counts and then to prior draws; false when nothing fits.
   bool initialize(const BayesAdaptiveParticle& particle, bn::Rng& rng);
+  /// Whether the chain has a state (a successful initialize() and no failed extend() since).
   [[nodiscard]] bool initialized() const noexcept { return initialized_; }
 
   /// Takes in the steps and episodes the history gained since the chain last saw it: their
@@ -182,7 +186,9 @@ class BayesAdaptiveGibbs {
 
   // -- The chain's state -------------------------------------------------------------------
 
+  /// The history the chain targets.
   [[nodiscard]] const History& history() const noexcept { return *history_; }
+  /// The current graphs, one per action.
   [[nodiscard]] std::span<const bn::TwoSliceStructure> graphs() const noexcept { return graphs_; }
   /// Flat state indices s_0..s_T of episode e.
   [[nodiscard]] std::span<const int> states(int episode) const;
@@ -220,6 +226,7 @@ class BayesAdaptiveGibbs {
   bool iterate_original(bn::Rng& rng, std::vector<BayesAdaptiveParticle>& out);
   /// Episodes whose FFBS failed and kept their previous sequence.
   [[nodiscard]] std::int64_t ffbs_failures() const noexcept { return ffbs_failures_; }
+  /// Iterations run so far.
   [[nodiscard]] std::int64_t iterations() const noexcept { return iterations_; }
   /// Episode sequences drawn by FFBS so far (a cost measure).
   [[nodiscard]] std::int64_t episodes_drawn() const noexcept { return episodes_drawn_; }
@@ -228,6 +235,7 @@ class BayesAdaptiveGibbs {
   [[nodiscard]] std::int64_t transition_rows_drawn() const noexcept {
     return transition_rows_drawn_;
   }
+  /// The HMM of the current CPTs.
   [[nodiscard]] const DbnHmm& hmm() const noexcept { return hmm_; }
 
   /// The current state as a particle; rng draws the start state when the last episode is

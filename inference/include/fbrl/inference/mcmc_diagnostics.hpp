@@ -63,17 +63,21 @@ namespace fbrl::inference {
 struct ParentSetShare {
   std::vector<int> parents;        ///< node ids, sorted (required parents included)
   std::vector<std::string> names;  ///< their names, in the same order
+  /// The share of the new particles with this parent set.
   double share = 0.0;
 };
 
 /// The structure diagnostics of one learned node whose parents can change (it has candidate
 /// edges in its action's structure prior).
 struct NodeDiagnostics {
+  /// The action whose network holds the node.
   int action = 0;
   int output = 0;  ///< output index in the action's two-slice network
+  /// The node's name (a next-state feature is `name'`).
   std::string name;
   /// The candidate parents (node ids, ascending) and their names.
   std::vector<int> candidates;
+  /// The candidates' names, in the same order.
   std::vector<std::string> candidate_names;
   /// Per candidate: the share of the new particles with that edge (the posterior edge
   /// probability as the belief holds it).
@@ -83,6 +87,7 @@ struct NodeDiagnostics {
   /// Split R-hat and ESS across chains of the indicator "the node's parent set is the most common
   /// one among the recorded iterations" (nullopt: too few recorded iterations).
   std::optional<double> rhat_parent_set;
+  /// ESS of the same indicator (nullopt: too few recorded iterations).
   std::optional<double> ess_parent_set;
 };
 
@@ -91,13 +96,16 @@ struct NodeDiagnostics {
 struct ReinvigorationDiagnostics {
   /// Episodes and steps of the history the chains targeted.
   int history_episodes = 0;
+  /// Steps of that history.
   std::int64_t history_steps = 0;
   /// Chains that ran, and the recorded iterations per chain the R-hat and ESS use (the chains'
   /// common length: they differ by at most one).
   int chains = 0;
+  /// Recorded iterations per chain.
   int recorded_iterations = 0;
   /// Split R-hat and ESS across chains of log p(history | theta, G) at the recorded iterations.
   std::optional<double> rhat_log_likelihood;
+  /// ESS of the same log-likelihood.
   std::optional<double> ess_log_likelihood;
   /// One entry per learned node with candidate parents, by action then output (nodes with more
   /// than 64 candidate parents are left out).

@@ -49,7 +49,9 @@ namespace fbrl::inference {
 /// A proposed edit with its log proposal ratio log q(x | x') - log q(x' | x).
 template <class Edit>
 struct MhProposal {
+  /// The proposed edit.
   Edit edit{};
+  /// log q(x | x') - log q(x' | x).
   double log_proposal_ratio = 0.0;
   /// False when the edit leaves the support (the step is then a rejection).
   bool valid = true;
@@ -60,7 +62,9 @@ enum class MhOutcome { accepted, rejected, invalid };
 
 /// Counts of a chain's steps. accepted + rejected + invalid = proposed.
 struct MhStatistics {
+  /// Steps made.
   std::uint64_t proposed = 0;
+  /// Steps accepted.
   std::uint64_t accepted = 0;
   std::uint64_t rejected = 0;  ///< evaluated and rejected
   std::uint64_t invalid = 0;   ///< proposals outside the support
@@ -74,12 +78,14 @@ struct MhStatistics {
     const std::uint64_t v = accepted + rejected;
     return v == 0 ? 0.0 : static_cast<double>(accepted) / static_cast<double>(v);
   }
+  /// Counts one step's outcome.
   void record(MhOutcome o) noexcept {
     ++proposed;
     if (o == MhOutcome::accepted) ++accepted;
     if (o == MhOutcome::rejected) ++rejected;
     if (o == MhOutcome::invalid) ++invalid;
   }
+  /// Adds another chain's counts.
   MhStatistics& operator+=(const MhStatistics& o) noexcept {
     proposed += o.proposed;
     accepted += o.accepted;
@@ -87,6 +93,7 @@ struct MhStatistics {
     invalid += o.invalid;
     return *this;
   }
+  /// Sets every count to 0.
   void reset() noexcept { *this = MhStatistics{}; }
 };
 
@@ -122,17 +129,21 @@ concept MhMove = requires(M& m, const State& cx, State& x, fbrl::bn::Rng& rng,
 template <class State, class Propose, class LogTarget>
 class StateProposalMove {
  public:
+  /// The edit is the proposed state.
   using edit_type = State;
 
+  /// A move from a proposal and a log-target function (see the class comment).
   StateProposalMove(Propose propose, LogTarget log_target)
       : propose_(std::move(propose)), log_target_(std::move(log_target)) {}
 
+  /// Draws x' and its log proposal ratio.
   MhProposal<State> propose(const State& x, fbrl::bn::Rng& rng) {
     MhProposal<State> p;
     p.edit = x;
     p.log_proposal_ratio = static_cast<double>(propose_(x, p.edit, rng));
     return p;
   }
+  /// log p(x') - log p(x) (the current state's log-target cached).
   double log_target_delta(const State& x, const State& proposed) {
     if (!cached_) {
       current_ = static_cast<double>(log_target_(x));
@@ -141,10 +152,12 @@ class StateProposalMove {
     pending_ = static_cast<double>(log_target_(proposed));
     return log_ratio(pending_, current_);
   }
+  /// Moves to x'.
   void apply(State& x, const State& proposed) {
     x = proposed;
     current_ = pending_;
   }
+  /// Forgets the cached log-target (after x changed behind the move's back).
   void reset_cache() noexcept { cached_ = false; }
 
  private:

@@ -34,7 +34,9 @@ class NetworkHmmBuilder {
   /// fbrl::InvalidArgument for bad cardinalities or more than 2^31 - 1 states.
   explicit NetworkHmmBuilder(std::span<const int> state_cardinalities);
 
+  /// The number of joint states.
   [[nodiscard]] std::int32_t num_states() const noexcept { return enumerator_.num_states(); }
+  /// The number of state features.
   [[nodiscard]] int num_features() const noexcept { return enumerator_.num_features(); }
 
   /// kernel(s, s') = prod over next-state outputs of the expected CPT entry. With `rows` (one

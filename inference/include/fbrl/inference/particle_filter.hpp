@@ -68,6 +68,7 @@ namespace fbrl::inference {
 /// when its factors may underflow (many observation nodes, densities); the filter then works in
 /// log space for that update (one log and one exp per particle more).
 struct LogWeight {
+  /// log of the weight factor (-inf: weight 0).
   double value = kLogZero;
 };
 
@@ -106,7 +107,9 @@ enum class ResampleWhen {
 
 /// Options of a ParticleFilter. Defaults follow the paper: multinomial resampling every step.
 struct ParticleFilterOptions {
+  /// How the particles are resampled.
   ResamplingScheme scheme = ResamplingScheme::multinomial;
+  /// When the particles are resampled.
   ResampleWhen when = ResampleWhen::every_step;
   /// Fraction of N below which the effective sample size triggers resampling (ess_below only).
   double ess_threshold = 0.5;
@@ -125,6 +128,7 @@ enum class UpdateStatus {
 
 /// What an update did.
 struct UpdateResult {
+  /// Whether some particle had a positive weight.
   UpdateStatus status = UpdateStatus::ok;
   /// log L = log sum_i w_i l_i (w normalised before the update); -inf when all weights are zero.
   double log_likelihood = 0.0;
@@ -136,7 +140,9 @@ struct UpdateResult {
   /// Copy-assignments done by resampling (particles without offspring overwritten).
   std::size_t copies = 0;
 
+  /// Some particle had a positive weight.
   [[nodiscard]] bool ok() const noexcept { return status == UpdateStatus::ok; }
+  /// ok().
   explicit operator bool() const noexcept { return ok(); }
 };
 
@@ -146,12 +152,19 @@ struct UpdateResult {
 /// -inf contributions are allowed and make it fire until reset.
 class LikelihoodTrigger {
  public:
+  /// A trigger that fires below `threshold`.
   explicit LikelihoodTrigger(double threshold = -10.0) : threshold_(threshold) {}
+  /// Adds one update's log-likelihood.
   void add(double log_likelihood) noexcept { accumulated_ += log_likelihood; }
+  /// Whether the accumulated log-likelihood is below the threshold.
   [[nodiscard]] bool fired() const noexcept { return accumulated_ < threshold_; }
+  /// The log-likelihood accumulated since the last reset.
   [[nodiscard]] double accumulated() const noexcept { return accumulated_; }
+  /// The threshold.
   [[nodiscard]] double threshold() const noexcept { return threshold_; }
+  /// Sets the threshold (the accumulated sum is kept).
   void set_threshold(double threshold) noexcept { threshold_ = threshold; }
+  /// Starts accumulating from 0 again.
   void reset() noexcept { accumulated_ = 0.0; }
 
  private:
@@ -177,9 +190,12 @@ class LikelihoodTrigger {
 template <std::copyable Particle, class Propagator>
 class ParticleFilter {
  public:
+  /// The particle type.
   using particle_type = Particle;
+  /// The propagator type.
   using propagator_type = Propagator;
 
+  /// An empty filter: set its particles with initialize() or assign().
   explicit ParticleFilter(Propagator propagator, ParticleFilterOptions options = {})
       : propagator_(std::move(propagator)), options_(options) {
     check_options(options_);
@@ -242,20 +258,26 @@ class ParticleFilter {
 
   // ---- Reading the belief ----------------------------------------------------------------
 
+  /// The number of particles N.
   [[nodiscard]] std::size_t size() const noexcept { return particles_.size(); }
+  /// Whether there is no particle.
   [[nodiscard]] bool empty() const noexcept { return particles_.empty(); }
+  /// The particles.
   [[nodiscard]] std::span<const Particle> particles() const noexcept { return particles_; }
   /// Mutable access (e.g. to edit particles in place); weights are unaffected.
   [[nodiscard]] std::span<Particle> mutable_particles() noexcept {
     copies_ = true;  // the caller may copy particles into the span
     return particles_;
   }
+  /// Particle i.
   [[nodiscard]] const Particle& particle(std::size_t i) const { return particles_[i]; }
   /// Normalised weights (sum 1), parallel to particles().
   [[nodiscard]] std::span<const double> weights() const noexcept { return weights_; }
+  /// The weight of particle i.
   [[nodiscard]] double weight(std::size_t i) const { return weights_[i]; }
   /// True when every weight is exactly 1/N (right after resampling or assignment).
   [[nodiscard]] bool has_uniform_weights() const noexcept { return uniform_; }
+  /// 1 / sum_i w_i^2 (N with uniform weights).
   [[nodiscard]] double effective_sample_size() const noexcept {
     return uniform_ ? static_cast<double>(size())
                     : fbrl::inference::effective_sample_size(weights_);
@@ -416,16 +438,21 @@ class ParticleFilter {
   /// Sum of the update log-likelihoods since the last reset (assignment resets it too); -inf
   /// after an all-weights-zero update.
   [[nodiscard]] double log_likelihood() const noexcept { return log_likelihood_; }
+  /// Starts accumulating the log-likelihood from 0 again.
   void reset_log_likelihood() noexcept { log_likelihood_ = 0.0; }
 
   // ---- Options and propagator ------------------------------------------------------------
 
+  /// The options.
   [[nodiscard]] const ParticleFilterOptions& options() const noexcept { return options_; }
+  /// Replaces the options (checked first; InvalidArgument).
   void set_options(const ParticleFilterOptions& options) {
     check_options(options);
     options_ = options;
   }
+  /// The propagator.
   [[nodiscard]] Propagator& propagator() noexcept { return propagator_; }
+  /// The propagator, read-only.
   [[nodiscard]] const Propagator& propagator() const noexcept { return propagator_; }
 
  private:

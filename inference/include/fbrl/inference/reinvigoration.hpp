@@ -83,7 +83,9 @@ struct ReinvigorationOptions {
   /// kernel build are most of an iteration's cost) but correlates the particles of one
   /// iteration: they share its graphs and every sequence outside its block. Default 4.
   int draws_per_iteration = 4;
+  /// Where cold chains start (see ChainStart).
   ChainStart start = ChainStart::particles;
+  /// The options of each chain.
   GibbsOptions gibbs;
   /// Keep the chains between reinvigorations and extend them with the new steps (warm start);
   /// false starts every reinvigoration cold. Only a Reinvigorator (and so the belief) keeps
@@ -110,7 +112,9 @@ enum class ReinvigorationStatus {
   impossible,  ///< no chain did: the history has probability zero wherever we looked
 };
 
+/// The new particles of a reinvigoration, and what its chains did.
 struct ReinvigorationResult {
+  /// Whether every chain, some or none found a start that fits the history.
   ReinvigorationStatus status = ReinvigorationStatus::ok;
   /// The new particles, chain by chain (empty when impossible).
   std::vector<BayesAdaptiveParticle> particles;
@@ -118,9 +122,11 @@ struct ReinvigorationResult {
   MhStatistics graph_moves;
   /// Symmetry (relabelling) moves of all chains (zero when the chains propose none).
   MhStatistics symmetry_moves;
+  /// Iterations of all chains (burn-in included).
   std::int64_t iterations = 0;
   /// Episode sequences drawn by FFBS (the cost: an iteration draws its block of episodes).
   std::int64_t episodes_drawn = 0;
+  /// Episodes whose FFBS failed and kept their previous sequence.
   std::int64_t ffbs_failures = 0;
   /// Chains continued from a kept state (the others started cold).
   int warm_chains = 0;
@@ -161,8 +167,11 @@ class Reinvigorator {
  public:
   /// Throws fbrl::InvalidArgument on bad options.
   explicit Reinvigorator(ReinvigorationOptions options = {});
+  /// A copy with the same options and no kept chains.
   Reinvigorator(const Reinvigorator& other) : Reinvigorator(other.options_) {}
+  /// A reinvigorator with `other`'s options and no kept chains.
   Reinvigorator(Reinvigorator&& other) noexcept : options_(other.options_) {}
+  /// Takes `other`'s options and forgets the kept chains.
   Reinvigorator& operator=(const Reinvigorator& other) {
     if (this != &other) {
       options_ = other.options_;
@@ -170,6 +179,7 @@ class Reinvigorator {
     }
     return *this;
   }
+  /// Takes `other`'s options and forgets the kept chains.
   Reinvigorator& operator=(Reinvigorator&& other) noexcept {
     options_ = other.options_;
     clear();
@@ -184,6 +194,7 @@ class Reinvigorator {
                            std::span<const double> weights, bn::Rng& rng);
   /// Forgets the kept chains (the next run starts cold).
   void clear() noexcept;
+  /// The options.
   [[nodiscard]] const ReinvigorationOptions& options() const noexcept { return options_; }
   /// Chains kept for the next run.
   [[nodiscard]] int num_kept_chains() const noexcept;
@@ -224,24 +235,31 @@ class Reinvigorator {
 
 /// Options of BayesAdaptiveBelief.
 struct BayesAdaptiveBeliefOptions {
+  /// The number of particles.
   std::size_t num_particles = 100;
   /// Graphs of the prior particles.
   PriorGraphs prior_graphs = PriorGraphs::sample;
+  /// The filter's resampling options.
   ParticleFilterOptions filter{};
   /// Reinvigorate when the log-likelihood accumulated since the last reinvigoration (or reset)
   /// falls below `threshold` (an all-zero-weights update makes it -inf).
   bool reinvigorate = true;
+  /// The log-likelihood below which the belief is reinvigorated (< 0).
   double threshold = -10.0;
+  /// The reinvigoration's options.
   ReinvigorationOptions reinvigoration{};
 };
 
 /// What BayesAdaptiveBelief::update did.
 struct BeliefUpdateResult {
+  /// What the importance-sampling update did.
   UpdateResult filter;
+  /// Whether the particles were replaced by a reinvigoration.
   bool reinvigorated = false;
   /// Whether the trigger fired (a reinvigoration ran, whatever it found; its record is
   /// BayesAdaptiveBelief::last_reinvigoration()).
   bool triggered = false;
+  /// The reinvigoration's status, when one ran.
   ReinvigorationStatus reinvigoration = ReinvigorationStatus::ok;
 };
 
@@ -267,6 +285,7 @@ struct BeliefUpdateResult {
 /// every step). Not thread-safe.
 class BayesAdaptiveBelief {
  public:
+  /// A belief of `model` (not null): call reset() before the first update.
   BayesAdaptiveBelief(std::shared_ptr<const BayesAdaptiveModel> model,
                       BayesAdaptiveBeliefOptions options = {});
 
@@ -281,14 +300,21 @@ class BayesAdaptiveBelief {
   /// filter, so the returned result's `particles` is empty; its status and statistics remain).
   ReinvigorationResult reinvigorate_now(bn::Rng& rng);
 
+  /// A particle drawn by weight (POMCP root sampling).
   [[nodiscard]] const BayesAdaptiveParticle& sample(bn::Rng& rng) const {
     return filter_.sample(rng);
   }
+  /// The particle filter.
   [[nodiscard]] const BayesAdaptiveFilter& filter() const noexcept { return filter_; }
+  /// The particle filter, writable.
   [[nodiscard]] BayesAdaptiveFilter& filter() noexcept { return filter_; }
+  /// The real history so far.
   [[nodiscard]] const History& history() const noexcept { return history_; }
+  /// The model.
   [[nodiscard]] const BayesAdaptiveModel& model() const noexcept { return *model_; }
+  /// The options.
   [[nodiscard]] const BayesAdaptiveBeliefOptions& options() const noexcept { return options_; }
+  /// Reinvigorations so far.
   [[nodiscard]] std::size_t num_reinvigorations() const noexcept { return reinvigorations_; }
   /// The result of the last reinvigoration run (found or not), without its particles: status,
   /// move statistics and diagnostics. Default-constructed before the first.

@@ -48,6 +48,7 @@ concept ObservationSimulator = requires(S& s, Particle& x, const Action& a, fbrl
   const Observation& > ;
 };
 
+/// Options of a RejectionBelief.
 struct RejectionOptions {
   /// Particles wanted after an update; 0 keeps the belief's size at its last assignment.
   std::size_t num_particles = 0;
@@ -61,14 +62,20 @@ enum class RejectionStatus {
   failed,   ///< none was accepted; the belief is unchanged
 };
 
+/// What a rejection-sampling update did.
 struct RejectionResult {
+  /// Whether the target, some or no particles were accepted.
   RejectionStatus status = RejectionStatus::ok;
+  /// Particles accepted (the belief's new size when any).
   std::size_t accepted = 0;
+  /// Simulations made.
   std::size_t attempts = 0;
   /// log(accepted / attempts), an estimate of log p(o | b, a); -inf when none was accepted.
   double log_likelihood = 0.0;
 
+  /// The target number was accepted.
   [[nodiscard]] bool ok() const noexcept { return status == RejectionStatus::ok; }
+  /// ok().
   explicit operator bool() const noexcept { return ok(); }
 };
 
@@ -76,8 +83,10 @@ struct RejectionResult {
 template <std::copyable Particle, class Simulator>
 class RejectionBelief {
  public:
+  /// The particle type.
   using particle_type = Particle;
 
+  /// An empty belief: set its particles with initialize() or assign().
   explicit RejectionBelief(Simulator simulator, RejectionOptions options = {})
       : simulator_(std::move(simulator)), options_(options) {
     check_options(options_);
@@ -100,11 +109,15 @@ class RejectionBelief {
     assigned_size_ = n;
   }
 
+  /// The number of particles.
   [[nodiscard]] std::size_t size() const noexcept { return size_; }
+  /// Whether there is no particle.
   [[nodiscard]] bool empty() const noexcept { return size_ == 0; }
+  /// The particles.
   [[nodiscard]] std::span<const Particle> particles() const noexcept {
     return std::span<const Particle>(particles_).first(size_);
   }
+  /// The particles, writable.
   [[nodiscard]] std::span<Particle> mutable_particles() noexcept {
     return std::span<Particle>(particles_).first(size_);
   }
@@ -118,6 +131,7 @@ class RejectionBelief {
     if (size_ == 0) throw InvalidArgument("RejectionBelief::sample: the belief is empty");
     return particles_[rng.below(size_)];
   }
+  /// Copies a particle drawn uniformly at random into `out`.
   void sample(Particle& out, fbrl::bn::Rng& rng) const { out = sample(rng); }
 
   /// One rejection-sampling update with the real observation (see the file comment).
@@ -148,11 +162,14 @@ class RejectionBelief {
     return r;
   }
 
+  /// The options.
   [[nodiscard]] const RejectionOptions& options() const noexcept { return options_; }
+  /// Replaces the options (checked first; InvalidArgument).
   void set_options(const RejectionOptions& options) {
     check_options(options);
     options_ = options;
   }
+  /// The simulator.
   [[nodiscard]] Simulator& simulator() noexcept { return simulator_; }
 
  private:

@@ -47,11 +47,14 @@ namespace fbrl::inference {
 
 /// One involution of the state values (see the file comment).
 struct StateSymmetry {
+  /// The two kinds of involution: exchange two values of a feature, or exchange two features.
   enum class Kind { relabel_values, swap_features };
+  /// Which kind this is.
   Kind kind = Kind::relabel_values;
   /// relabel_values: the feature and the two values exchanged (first < second);
   /// swap_features: the two features (first < second).
   int first = 0;
+  /// The second value (relabel_values) or feature (swap_features).
   int second = 0;
   int feature = 0;  ///< relabel_values only: the relabelled feature
   /// tau: feature i of a state becomes feature feature_map[i] of its image.
@@ -78,10 +81,13 @@ struct StateSymmetry {
 
 /// A (reward, terminal) pair at which the finder tests the transition evidence.
 struct EvidenceProbe {
+  /// The reward to test.
   double reward = 0.0;
+  /// The terminal flag to test.
   bool terminal = false;
 };
 
+/// Settings of find_symmetries.
 struct SymmetryFinderOptions {
   /// Value relabellings are tried for features of at most this many values (all pairs).
   int max_relabel_cardinality = 16;
@@ -90,7 +96,9 @@ struct SymmetryFinderOptions {
   /// |S|^2 |A| is at most that). Empty: the evidence is not tested (the chain's acceptance
   /// ratio still includes it exactly).
   std::vector<EvidenceProbe> evidence_probes;
+  /// The number of transitions the evidence is tested on.
   int evidence_samples = 256;
+  /// The seed of those draws.
   std::uint64_t seed = 0x5eed5eedULL;
 };
 
@@ -105,8 +113,11 @@ struct SymmetryFinderOptions {
 /// nodes of cardinalities `node_cards`: its child, its sorted parents, and for every cell
 /// config * card + v of the family's table the cell of the image's table it goes to.
 struct FamilyImage {
+  /// The image's child (output index).
   int child = 0;
+  /// The image's parents (sorted node ids).
   std::vector<int> parents;
+  /// For each cell of the family's table, the cell of the image's table.
   std::vector<int> cell_map;
 };
 void map_family(const StateSymmetry& sym, int num_inputs, int num_state_features,
