@@ -18,7 +18,9 @@ namespace fbrl::planning {
 /// What one real step of the environment returned.
 struct EnvironmentStep {
   std::int64_t observation = 0;  ///< flat observation index
+  /// The reward of the step.
   double reward = 0.0;
+  /// Whether the step ended the episode.
   bool terminal = false;
 };
 
@@ -28,8 +30,11 @@ class Environment {
   virtual ~Environment() = default;
   /// Draws the start state of a new episode.
   virtual void reset(bn::Rng& rng) = 0;
+  /// Applies `action` and returns what the agent perceives.
   virtual EnvironmentStep step(int action, bn::Rng& rng) = 0;
+  /// The number of actions.
   [[nodiscard]] virtual int num_actions() const = 0;
+  /// The discount factor.
   [[nodiscard]] virtual double discount() const = 0;
 };
 
@@ -59,6 +64,7 @@ class Agent {
                        bn::Rng& rng) = 0;
   /// Starts a new episode: the state belief resets to the start distribution.
   virtual void end_episode(bn::Rng& rng) = 0;
+  /// What the agent has done so far (see AgentStats).
   [[nodiscard]] virtual AgentStats stats() const = 0;
   /// Appends the records of the reinvigorations run since the last call to `out` and forgets
   /// them. Agents that never reinvigorate have none.

@@ -145,15 +145,19 @@ class FactoredBayesAgent final : public Agent {
   void observe(int action, std::int64_t observation, double reward, bool terminal,
                bn::Rng& rng) override;
   void end_episode(bn::Rng& rng) override;
+  /// The agent's statistics so far.
   [[nodiscard]] AgentStats stats() const override { return stats_; }
   void take_reinvigorations(std::vector<ReinvigorationRecord>& out) override;
 
   /// Builds the prior belief now (otherwise the first call does it).
   void initialize(bn::Rng& rng);
+  /// Whether the belief has been built.
   [[nodiscard]] bool initialized() const noexcept { return initialized_; }
   /// The belief (prior particles before initialization: empty).
   [[nodiscard]] const inference::BayesAdaptiveBelief& belief() const noexcept { return belief_; }
+  /// The model the planner simulates.
   [[nodiscard]] const FbaModel& model() const noexcept { return model_; }
+  /// The options.
   [[nodiscard]] const AgentOptions& options() const noexcept { return options_; }
   /// The result of the last search (empty before the first act).
   [[nodiscard]] const SearchResult& last_search() const noexcept { return last_; }
@@ -176,8 +180,11 @@ class FactoredBayesAgent final : public Agent {
 
 /// A real observation of a flat model with the optional evidence of its step.
 struct FlatPercept {
+  /// The flat observation index.
   int observation = 0;
+  /// The reward of the step (evidence only).
   double reward = 0.0;
+  /// Whether the step ended the episode (evidence only).
   bool terminal = false;
 };
 
@@ -188,9 +195,12 @@ struct FlatPercept {
 template <KnownRewardTerminal Known>
 class BaEvidencePropagator {
  public:
+  /// A step of `model`'s particles; with `use_evidence` the reward and terminal flag are weighed
+  /// too.
   BaEvidencePropagator(const BaPomdp<Known>& model, bool use_evidence) noexcept
       : model_(&model), use_evidence_(use_evidence) {}
 
+  /// One importance-sampling step of `p` with the real percept; returns the weight factor.
   double operator()(BaParticle& p, const int& action, const FlatPercept& percept,
                     bn::Rng& rng) const {
     TabularCounts& c = p.counts;
@@ -224,7 +234,9 @@ class BaEvidencePropagator {
 template <class Filter>
 class BaFilterSampler {
  public:
+  /// A sampler of `filter`, which must outlive it.
   explicit BaFilterSampler(Filter& filter) noexcept : filter_(&filter) {}
+  /// Points `out` at a particle drawn by weight (its state and counts).
   template <class State>
   void sample(State& out, bn::Rng& rng) const {
     BaParticle& p = filter_->mutable_particles()[filter_->sample_index(rng)];
@@ -240,11 +252,14 @@ class BaFilterSampler {
 /// into a stack buffer: no allocation, thread-safe). KnownRewardTerminal for BA-POMCP.
 class FactoredFlatRewardTerminal {
  public:
+  /// The most state features a space may have.
   static constexpr int kMaxFeatures = 64;
   /// InvalidArgument when the space has more than kMaxFeatures features or a function is null.
   FactoredFlatRewardTerminal(bn::FactoredSpace space, inference::RewardFn reward,
                              inference::TerminalFn terminal);
+  /// r(s, a, s') on flat state indices.
   [[nodiscard]] double reward(int s, int a, int s_next) const;
+  /// Whether (s, a, s') ends the episode, on flat state indices.
   [[nodiscard]] bool terminal(int s, int a, int s_next) const;
 
  private:
@@ -258,6 +273,7 @@ class FactoredFlatRewardTerminal {
 template <KnownRewardTerminal Known>
 class TabularBayesAgent final : public Agent {
  public:
+  /// The belief: BA particles updated by importance sampling.
   using Filter = inference::ParticleFilter<BaParticle, BaEvidencePropagator<Known>>;
 
   /// `prior`: the prior counts (every particle starts with them, shared); `start`: the start
@@ -320,6 +336,7 @@ class TabularBayesAgent final : public Agent {
     step_ = 0;
   }
 
+  /// The agent's statistics so far.
   [[nodiscard]] AgentStats stats() const override { return stats_; }
 
   /// Builds the prior belief now (otherwise the first call does it).
@@ -334,9 +351,13 @@ class TabularBayesAgent final : public Agent {
     initialized_ = true;
     step_ = 0;
   }
+  /// Whether the belief has been built.
   [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+  /// The belief.
   [[nodiscard]] const Filter& belief() const noexcept { return belief_; }
+  /// The model the planner simulates.
   [[nodiscard]] const BaPomdp<Known>& model() const noexcept { return model_; }
+  /// The result of the last search (empty before the first act).
   [[nodiscard]] const SearchResult& last_search() const noexcept { return last_; }
 
  private:
@@ -422,12 +443,18 @@ class KnownModelAgent final : public Agent {
   void observe(int action, std::int64_t observation, double reward, bool terminal,
                bn::Rng& rng) override;
   void end_episode(bn::Rng& rng) override;
+  /// The agent's statistics so far.
   [[nodiscard]] AgentStats stats() const override { return stats_; }
 
+  /// Builds the belief now (otherwise the first call does it).
   void initialize(bn::Rng& rng);
+  /// Whether the belief has been built.
   [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+  /// The belief.
   [[nodiscard]] const FactoredStateFilter& belief() const noexcept { return belief_; }
+  /// The true model the planner simulates.
   [[nodiscard]] const FactoredModel& model() const noexcept { return model_; }
+  /// The result of the last search (empty before the first act).
   [[nodiscard]] const SearchResult& last_search() const noexcept { return last_; }
 
  private:
@@ -450,19 +477,27 @@ class KnownModelAgent final : public Agent {
 template <class Flat>
 class FlatModel {
  public:
+  /// A flat state index.
   using State = int;
+  /// An action index.
   using Action = int;
+  /// An observation index.
   using Observation = int;
+  /// A generative model of `flat` (not null; InvalidArgument otherwise).
   explicit FlatModel(std::shared_ptr<const Flat> flat) : flat_(std::move(flat)) {
     if (!flat_) throw InvalidArgument("FlatModel: null model");
   }
+  /// One simulated step from `s` (updated in place).
   StepResult<int> step(int& s, int a, bn::Rng& rng) const {
     const auto r = flat_->step(s, a, rng);
     return {static_cast<int>(r.observation), static_cast<double>(r.reward),
             static_cast<bool>(r.terminal)};
   }
+  /// The number of actions.
   [[nodiscard]] int num_actions() const { return flat_->num_actions(); }
+  /// The discount factor.
   [[nodiscard]] double discount() const { return flat_->discount(); }
+  /// The flat model.
   [[nodiscard]] const Flat& flat() const noexcept { return *flat_; }
 
  private:
@@ -474,8 +509,10 @@ class FlatModel {
 template <class Flat>
 class FlatStatePropagator {
  public:
+  /// A step of `flat`'s states; with `use_evidence` the reward and terminal flag are weighed too.
   FlatStatePropagator(const Flat& flat, bool use_evidence) noexcept
       : flat_(&flat), use_evidence_(use_evidence) {}
+  /// One importance-sampling step of `s` with the real percept; returns the weight factor.
   double operator()(int& s, const int& action, const FlatPercept& percept, bn::Rng& rng) const {
     const int s_next = flat_->sample_next_state(s, action, rng);
     double w = flat_->observation_probability(action, s_next, percept.observation);
@@ -498,8 +535,10 @@ class FlatStatePropagator {
 template <class Flat>
 class FlatKnownModelAgent final : public Agent {
  public:
+  /// The belief: flat states updated by importance sampling.
   using Filter = inference::ParticleFilter<int, FlatStatePropagator<Flat>>;
 
+  /// POMCP on `flat` (not null) with `options` (checked; InvalidArgument).
   FlatKnownModelAgent(std::shared_ptr<const Flat> flat, const AgentOptions& options)
       : options_(checked(options)),
         model_(std::move(flat)),
@@ -537,16 +576,21 @@ class FlatKnownModelAgent final : public Agent {
     planner_.clear();
     step_ = 0;
   }
+  /// The agent's statistics so far.
   [[nodiscard]] AgentStats stats() const override { return stats_; }
 
+  /// Builds the belief now (otherwise the first call does it).
   void initialize(bn::Rng& rng) {
     belief_.initialize(
         options_.particles, [&](int& s, bn::Rng& r) { s = model_.flat().sample_start(r); }, rng);
     initialized_ = true;
     step_ = 0;
   }
+  /// Whether the belief has been built.
   [[nodiscard]] bool initialized() const noexcept { return initialized_; }
+  /// The belief.
   [[nodiscard]] const Filter& belief() const noexcept { return belief_; }
+  /// The result of the last search (empty before the first act).
   [[nodiscard]] const SearchResult& last_search() const noexcept { return last_; }
 
  private:
@@ -653,6 +697,8 @@ template <class Flat>
 template <class Flat>
 class FlatModelRewardTerminal {
  public:
+  /// The known functions of `flat` (not null); InvalidArgument when its rewards depend on the
+  /// observation.
   explicit FlatModelRewardTerminal(std::shared_ptr<const Flat> flat) : flat_(std::move(flat)) {
     if (!flat_) throw InvalidArgument("FlatModelRewardTerminal: no model");
     if (flat_->reward_depends_on_observation()) {
@@ -661,9 +707,11 @@ class FlatModelRewardTerminal {
           "model's rewards do");
     }
   }
+  /// R(s, a, s') (the model's reward, which does not depend on the observation).
   [[nodiscard]] double reward(int s, int a, int s_next) const {
     return flat_->reward(s, a, s_next, 0);
   }
+  /// Whether (s, a, s') ends the episode.
   [[nodiscard]] bool terminal(int s, int a, int s_next) const {
     return flat_->terminal(s, a, s_next);
   }

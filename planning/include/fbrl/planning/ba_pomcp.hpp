@@ -63,10 +63,13 @@ concept KnownRewardTerminal = requires(const K& k, int s, int a, int s_next) {
 
 /// A BA-POMDP particle: a flat state and its own (copy-on-write shared) counts.
 struct BaParticle {
+  /// The flat state.
   int state = 0;
+  /// The particle's Dirichlet counts.
   TabularCounts counts;
 };
 
+/// Settings of BaPomdp.
 struct BaOptions {
   /// Increment the counts during simulations (and undo at the end); false = frozen counts.
   bool update_counts_in_simulation = true;
@@ -79,18 +82,25 @@ class BaPomdp {
  public:
   /// One saved value of the undo log.
   struct Undo {
+    /// The overwritten count.
     double* where;
+    /// Its value before.
     double value;
   };
 
   /// The simulator state: the flat state, the particle's counts (mutated in place during a
   /// simulation), and the undo log (its capacity is reused between simulations).
   struct State {
+    /// The flat state.
     int state = 0;
+    /// The counts being simulated (a particle's, changed in place and restored).
     TabularCounts* counts = nullptr;
+    /// The undo log of the simulation.
     std::vector<Undo> undo;
   };
+  /// An action index.
   using Action = int;
+  /// An observation index.
   using Observation = int;
 
   /// Sizes must match the particles' counts. Throws InvalidArgument on bad sizes or discount.
@@ -110,11 +120,17 @@ class BaPomdp {
     }
   }
 
+  /// The number of actions.
   [[nodiscard]] int num_actions() const noexcept { return num_actions_; }
+  /// The number of flat states.
   [[nodiscard]] int num_states() const noexcept { return num_states_; }
+  /// The number of observations.
   [[nodiscard]] int num_observations() const noexcept { return num_observations_; }
+  /// The discount factor.
   [[nodiscard]] double discount() const noexcept { return discount_; }
+  /// The known reward and terminal functions.
   [[nodiscard]] const Known& known() const noexcept { return known_; }
+  /// The options.
   [[nodiscard]] const BaOptions& options() const noexcept { return options_; }
 
   /// Algorithm BA-POMCP-step, counts incremented in place (logged for end_simulation).
@@ -219,7 +235,9 @@ class BaPomdp {
 ///     inference::ParticleFilter<BaParticle, BaPropagator<K>> belief(BaPropagator<K>{&model});
 template <KnownRewardTerminal Known>
 struct BaPropagator {
+  /// The model (borrowed).
   const BaPomdp<Known>* model = nullptr;
+  /// One importance-sampling step of `p` with the real observation; returns the weight factor.
   double operator()(BaParticle& p, const int& action, const int& observation, bn::Rng& rng) const {
     return model->propagate(p, action, observation, rng);
   }
@@ -228,17 +246,21 @@ struct BaPropagator {
 /// Dense known reward and terminal tables indexed (s, a, s').
 class DenseRewardTerminal {
  public:
+  /// All rewards 0 and no step terminal, for `num_states` states and `num_actions` actions.
   DenseRewardTerminal(int num_states, int num_actions)
       : num_states_(num_states),
         num_actions_(num_actions),
         reward_(static_cast<std::size_t>(num_states) * num_actions * num_states, 0.0),
         terminal_(reward_.size(), 0) {}
+  /// r(s, a, s').
   [[nodiscard]] double reward(int s, int a, int s_next) const noexcept {
     return reward_[index(s, a, s_next)];
   }
+  /// Whether (s, a, s') ends the episode.
   [[nodiscard]] bool terminal(int s, int a, int s_next) const noexcept {
     return terminal_[index(s, a, s_next)] != 0;
   }
+  /// Sets r(s, a, s') and whether the step ends the episode.
   void set(int s, int a, int s_next, double reward, bool terminal) {
     reward_[index(s, a, s_next)] = reward;
     terminal_[index(s, a, s_next)] = terminal ? 1 : 0;
@@ -297,6 +319,7 @@ class BaParticleSampler {
     return lo;
   }
 
+  /// Points `out` at a particle drawn from the belief (its state and counts).
   template <class State>
   void sample(State& out, bn::Rng& rng) const noexcept {
     BaParticle& p = particles_[draw(rng)];

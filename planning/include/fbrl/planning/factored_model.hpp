@@ -64,8 +64,11 @@ struct FactoredModelSpec {
   std::vector<bn::Network> dynamics;
   /// The start distribution: no inputs, one output per state feature.
   bn::Network start;
+  /// The known reward r(s, a, s').
   inference::RewardFn reward;
+  /// The known end of an episode.
   inference::TerminalFn terminal;
+  /// The discount factor.
   double discount = 0.95;
 };
 
@@ -90,19 +93,28 @@ class FactoredModel {
  public:
   /// The full node assignment [s, s', o] of one step; the current state is the first n values.
   struct State {
+    /// The node values [s, s', o].
     std::vector<int> values;
+    /// Same values.
     friend bool operator==(const State&, const State&) = default;
   };
+  /// An action index.
   using Action = int;
+  /// A flat observation index.
   using Observation = std::int64_t;
 
   /// Validates and takes the spec (InvalidArgument naming the first problem).
   explicit FactoredModel(FactoredModelSpec spec);
 
+  /// The number of actions.
   [[nodiscard]] int num_actions() const noexcept { return static_cast<int>(spec_.dynamics.size()); }
+  /// The discount factor.
   [[nodiscard]] double discount() const noexcept { return spec_.discount; }
+  /// The spec.
   [[nodiscard]] const FactoredModelSpec& spec() const noexcept { return spec_; }
+  /// The number n of state features.
   [[nodiscard]] int num_state_features() const noexcept { return n_; }
+  /// The number m of observation features.
   [[nodiscard]] int num_observation_features() const noexcept { return m_; }
   /// 2n + m.
   [[nodiscard]] int num_nodes() const noexcept { return 2 * n_ + m_; }
@@ -175,10 +187,12 @@ class FactoredModel {
     }
   }
   /// r(s, a, s') and terminal(s, a, s') of the s and s' parts of `values`.
+  /// The reward of the step whose [s, s', o] are `values`.
   [[nodiscard]] double reward_of(int a, std::span<const int> values) const {
     return spec_.reward(values.first(static_cast<std::size_t>(n_)), a,
                         values.subspan(static_cast<std::size_t>(n_), static_cast<std::size_t>(n_)));
   }
+  /// Whether the step whose [s, s', o] are `values` ends the episode.
   [[nodiscard]] bool terminal_of(int a, std::span<const int> values) const {
     return spec_.terminal(
         values.first(static_cast<std::size_t>(n_)), a,
@@ -213,10 +227,12 @@ class FactoredModel {
 /// propagator of `FactoredStateFilter`. Holds the model by pointer (it must outlive the filter).
 class FactoredStatePropagator {
  public:
+  /// A propagator of `model` (which must outlive it), with optional transition evidence.
   explicit FactoredStatePropagator(const FactoredModel& model,
                                    inference::TransitionEvidenceFn evidence = {})
       : model_(&model), evidence_(std::move(evidence)) {}
 
+  /// One importance-sampling step of `x` with the real percept; returns the weight factor.
   double operator()(FactoredModel::State& x, const int& action, const inference::Percept& percept,
                     bn::Rng& rng) const {
     const std::span<int> v(x.values);

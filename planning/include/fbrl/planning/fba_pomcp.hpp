@@ -100,7 +100,9 @@ enum class FbaCounts {
 /// The inverse of to_string (also accepts "root_sample"); InvalidArgument listing the choices.
 [[nodiscard]] FbaCounts parse_fba_counts(std::string_view name);
 
+/// Settings of FbaModel.
 struct FbaOptions {
+  /// What simulations do with the counts (see FbaCounts).
   FbaCounts counts = FbaCounts::incremental;
 };
 
@@ -112,7 +114,9 @@ class FbaModel {
   /// Root-sample draws of one (action, output): probabilities per (config, value) and the
   /// simulation number that drew each config's row.
   struct RowDraws {
+    /// The drawn probabilities, [config][value].
     std::vector<double> probabilities;
+    /// The simulation that drew each configuration's row.
     std::vector<std::uint64_t> stamp;
   };
   /// The simulator state (buffers grow once and are reused).
@@ -123,7 +127,9 @@ class FbaModel {
     std::vector<inference::CountsUndo> undo;               ///< increments of this simulation
     std::vector<RowDraws> draws;                           ///< root_sample: per (action, output)
   };
+  /// An action index.
   using Action = int;
+  /// A flat observation index.
   using Observation = std::int64_t;
 
   /// `reward` and `terminal` are the known functions of (s, a, s'); discount in [0, 1].
@@ -131,12 +137,17 @@ class FbaModel {
   FbaModel(std::shared_ptr<const inference::BayesAdaptiveModel> model, inference::RewardFn reward,
            inference::TerminalFn terminal, double discount, FbaOptions options = {});
 
+  /// The number of actions.
   [[nodiscard]] int num_actions() const noexcept { return num_actions_; }
+  /// The discount factor.
   [[nodiscard]] double discount() const noexcept { return discount_; }
+  /// The options.
   [[nodiscard]] const FbaOptions& options() const noexcept { return options_; }
+  /// The Bayes-adaptive model of the particles.
   [[nodiscard]] const inference::BayesAdaptiveModel& bayes_model() const noexcept {
     return *model_;
   }
+  /// The Bayes-adaptive model, shared.
   [[nodiscard]] const std::shared_ptr<const inference::BayesAdaptiveModel>& bayes_model_ptr()
       const noexcept {
     return model_;
@@ -271,8 +282,10 @@ class FbaModel {
 /// unchanged (no update, no resampling) while a search uses the sampler.
 class FbaRootSampler {
  public:
+  /// A sampler of `filter`, which must outlive it.
   explicit FbaRootSampler(inference::BayesAdaptiveFilter& filter) noexcept : filter_(&filter) {}
 
+  /// Draws a particle by weight into `out` (its node values, and a pointer to its counts).
   void sample(FbaModel::State& out, bn::Rng& rng) const {
     inference::BayesAdaptiveParticle& p = filter_->mutable_particles()[filter_->sample_index(rng)];
     const std::span<const int> v = p.node_values();

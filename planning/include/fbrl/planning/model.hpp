@@ -62,14 +62,19 @@ namespace fbrl::planning {
 /// What one simulated step produced. Named fields: nobody has to remember the order.
 template <class Observation>
 struct StepResult {
+  /// The observation drawn.
   Observation observation{};
+  /// The reward of the step.
   double reward = 0.0;
+  /// Whether the step ended the episode.
   bool terminal = false;
 };
 
 /// What a rollout step produced (a step whose observation nobody looks at).
 struct RolloutStepResult {
+  /// The reward of the step.
   double reward = 0.0;
+  /// Whether the step ended the episode.
   bool terminal = false;
 };
 
@@ -201,6 +206,7 @@ template <class M>
 /// The default rollout: uniform over the legal actions (rejection sampling when the model has
 /// legal-action rules; one draw otherwise).
 struct UniformRollout {
+  /// A uniformly drawn legal action of `m` at `s`.
   template <class M>
   int operator()(const M& m, const typename M::State& s, bn::Rng& rng) const {
     const auto n = static_cast<std::uint64_t>(m.num_actions());

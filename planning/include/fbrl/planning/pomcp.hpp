@@ -95,8 +95,11 @@ struct SearchResult {
 template <GenerativeModel Model, RolloutPolicy<Model> Rollout = UniformRollout>
 class Pomcp {
  public:
+  /// The model's state type.
   using State = typename Model::State;
+  /// The model's action type.
   using Action = typename Model::Action;
+  /// The model's observation type.
   using Observation = typename Model::Observation;
 
   /// Children lists longer than this are also indexed in the hash table.
@@ -128,7 +131,9 @@ class Pomcp {
     }
     options_ = options;
   }
+  /// The options.
   [[nodiscard]] const PomcpOptions& options() const noexcept { return options_; }
+  /// The model searched.
   [[nodiscard]] const Model& model() const noexcept { return *model_; }
   /// Points the planner at another model object (for owners that move: an agent holding both
   /// its model and its planner re-points the planner after a move). Must have the same number

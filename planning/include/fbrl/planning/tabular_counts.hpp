@@ -88,25 +88,35 @@ class CowRows {
   /// `num_rows` rows of `row_length` counts, every count `fill` (>= 0, finite). Every row is a
   /// separate allocation (rows of one table never alias). Throws InvalidArgument on bad sizes.
   CowRows(std::int64_t num_rows, int row_length, double fill = 0.0);
+  /// Shares `other`'s rows (no copy until a write).
   CowRows(const CowRows& other) noexcept;
+  /// Takes over `other`'s rows; `other` becomes empty.
   CowRows(CowRows&& other) noexcept : top_(other.top_) { other.top_ = nullptr; }
+  /// Shares `other`'s rows (no copy until a write).
   CowRows& operator=(const CowRows& other) noexcept;
+  /// Takes over `other`'s rows; `other` becomes empty.
   CowRows& operator=(CowRows&& other) noexcept;
   ~CowRows();
 
+  /// Whether there are no rows.
   [[nodiscard]] bool empty() const noexcept { return top_ == nullptr; }
+  /// The number of rows.
   [[nodiscard]] std::int64_t num_rows() const noexcept { return top_ ? top_->num_rows : 0; }
+  /// The number of counts per row.
   [[nodiscard]] int row_length() const noexcept { return top_ ? top_->row_length : 0; }
 
   /// Counts of row r (no bounds check in release builds).
   [[nodiscard]] const double* row_data(std::int64_t r) const noexcept { return row_ptr(r)->data(); }
+  /// Row r.
   [[nodiscard]] std::span<const double> row(std::int64_t r) const noexcept {
     const detail::CountRow* p = row_ptr(r);
     return {p->data(), static_cast<std::size_t>(p->length)};
   }
+  /// The count (r, column).
   [[nodiscard]] double count(std::int64_t r, int column) const noexcept {
     return row_ptr(r)->data()[column];
   }
+  /// The total of row r.
   [[nodiscard]] double total(std::int64_t r) const noexcept { return row_ptr(r)->total; }
 
   /// Adds `amount` to count (r, column) and to the row total, cloning shared parts first.
@@ -118,6 +128,7 @@ class CowRows {
   [[nodiscard]] double* mutable_row_for_simulation(std::int64_t r) const noexcept {
     return row_ptr(r)->data();
   }
+  /// The total of row r, in place (see mutable_row_for_simulation).
   [[nodiscard]] double& mutable_total_for_simulation(std::int64_t r) const noexcept {
     return row_ptr(r)->total;
   }
@@ -173,39 +184,53 @@ class TabularCounts {
   /// allocating) when check_tabular_counts_fit refuses the sizes.
   TabularCounts(int num_states, int num_actions, int num_observations, double fill = 0.0);
 
+  /// The number of flat states.
   [[nodiscard]] int num_states() const noexcept { return num_states_; }
+  /// The number of actions.
   [[nodiscard]] int num_actions() const noexcept { return num_actions_; }
+  /// The number of observations.
   [[nodiscard]] int num_observations() const noexcept { return num_observations_; }
 
+  /// The row of the transition counts of (s, a).
   [[nodiscard]] std::int64_t transition_row(int s, int a) const noexcept {
     return static_cast<std::int64_t>(s) * num_actions_ + a;
   }
+  /// The row of the observation counts of (a, s').
   [[nodiscard]] std::int64_t observation_row(int a, int s_next) const noexcept {
     return static_cast<std::int64_t>(a) * num_states_ + s_next;
   }
 
+  /// The transition counts: row (s, a), column s'.
   [[nodiscard]] const CowRows& transitions() const noexcept { return transitions_; }
+  /// The observation counts: row (a, s'), column o.
   [[nodiscard]] const CowRows& observations() const noexcept { return observations_; }
 
+  /// The count of (s, a, s').
   [[nodiscard]] double transition_count(int s, int a, int s_next) const noexcept {
     return transitions_.count(transition_row(s, a), s_next);
   }
+  /// The count of (a, s', o).
   [[nodiscard]] double observation_count(int a, int s_next, int o) const noexcept {
     return observations_.count(observation_row(a, s_next), o);
   }
+  /// The total of row (s, a).
   [[nodiscard]] double transition_total(int s, int a) const noexcept {
     return transitions_.total(transition_row(s, a));
   }
+  /// The total of row (a, s').
   [[nodiscard]] double observation_total(int a, int s_next) const noexcept {
     return observations_.total(observation_row(a, s_next));
   }
   /// Expected probabilities (count / row total; a row with total 0 is uniform).
   [[nodiscard]] double transition_probability(int s, int a, int s_next) const noexcept;
+  /// The expected P(o | a, s') (uniform when the row total is 0).
   [[nodiscard]] double observation_probability(int a, int s_next, int o) const noexcept;
 
+  /// Adds `amount` to the count of (s, a, s').
   void add_transition(int s, int a, int s_next, double amount = 1.0) {
     transitions_.add(transition_row(s, a), s_next, amount);
   }
+  /// Adds `amount` to the count of (a, s', o).
   void add_observation(int a, int s_next, int o, double amount = 1.0) {
     observations_.add(observation_row(a, s_next), o, amount);
   }
@@ -213,6 +238,7 @@ class TabularCounts {
   void set_transition_row(int s, int a, std::span<const double> counts) {
     transitions_.set_row(transition_row(s, a), counts);
   }
+  /// Replaces the row (a, s') (size num_observations(); values >= 0, finite).
   void set_observation_row(int a, int s_next, std::span<const double> counts) {
     observations_.set_row(observation_row(a, s_next), counts);
   }

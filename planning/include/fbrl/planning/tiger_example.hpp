@@ -17,27 +17,45 @@
 
 namespace fbrl::planning::examples {
 
+/// The classic Tiger problem as a small generative model, for examples and tests: states 0
+/// (tiger left) and 1 (tiger right); actions open-left, open-right, listen; observations 0
+/// (heard left) and 1 (heard right).
 class Tiger {
  public:
+  /// 0 tiger left, 1 tiger right.
   using State = int;
+  /// kOpenLeft, kOpenRight or kListen.
   using Action = int;
+  /// 0 heard left, 1 heard right.
   using Observation = int;
 
+  /// Opens the left door.
   static constexpr int kOpenLeft = 0;
+  /// Opens the right door.
   static constexpr int kOpenRight = 1;
+  /// Listens (-1; hears the tiger's side with probability `accuracy`).
   static constexpr int kListen = 2;
 
+  /// Tiger with the given discount; continuing (a door resets the tiger) or episodic (a door
+  /// ends the episode); `accuracy` of a listen.
   explicit constexpr Tiger(double discount = 0.95, bool continuing = true,
                            double accuracy = 0.85) noexcept
       : discount_(discount), accuracy_(accuracy), continuing_(continuing) {}
 
+  /// Three actions.
   [[nodiscard]] constexpr int num_actions() const noexcept { return 3; }
+  /// Two states.
   [[nodiscard]] constexpr int num_states() const noexcept { return 2; }
+  /// Two observations.
   [[nodiscard]] constexpr int num_observations() const noexcept { return 2; }
+  /// The discount factor.
   [[nodiscard]] constexpr double discount() const noexcept { return discount_; }
+  /// Whether opening a door resets the tiger instead of ending the episode.
   [[nodiscard]] constexpr bool continuing() const noexcept { return continuing_; }
+  /// P(hear the tiger's side | listen).
   [[nodiscard]] constexpr double accuracy() const noexcept { return accuracy_; }
 
+  /// One step from `s` (updated in place).
   StepResult<int> step(int& s, int a, bn::Rng& rng) const noexcept {
     if (a == kListen) {
       const int heard = rng.uniform() < accuracy_ ? s : 1 - s;
@@ -58,6 +76,7 @@ class Tiger {
   }
 
   // The explicit model (for exact solvers and for building Bayes-adaptive priors).
+  /// R(s, a): -1 for a listen, -100 for the tiger's door, 10 for the other door.
   [[nodiscard]] static constexpr double reward(int s, int a) noexcept {
     if (a == kListen) return -1.0;
     return a == s ? -100.0 : 10.0;
@@ -72,6 +91,7 @@ class Tiger {
     if (a != kListen) return 0.5;
     return o == s_next ? accuracy_ : 1.0 - accuracy_;
   }
+  /// Whether action `a` ends the episode (a door, in the episodic variant).
   [[nodiscard]] constexpr bool terminal(int a) const noexcept {
     return !continuing_ && a != kListen;
   }
@@ -84,7 +104,9 @@ class Tiger {
 
 /// A belief over the Tiger state: P(tiger right) = p_right. Root sampler for POMCP.
 struct TigerBelief {
+  /// P(tiger right).
   double p_right = 0.5;
+  /// Draws a state from the belief.
   void sample(int& out, bn::Rng& rng) const noexcept { out = rng.uniform() < p_right ? 1 : 0; }
 };
 
