@@ -7,7 +7,17 @@ class Discrete:
     """The integers 0 .. n-1 (Gymnasium's ``Discrete(n)``: ``n``, ``contains``, ``sample``)."""
 
     def __init__(self, n: int):
-        self.n = int(n)
+        import operator
+
+        from ._fbrl import InvalidArgumentError
+
+        try:
+            n = operator.index(n)
+        except TypeError:
+            raise InvalidArgumentError(f"n: expected an integer, got {type(n).__name__}") from None
+        if n < 0:
+            raise InvalidArgumentError(f"n must be >= 0, got {n}")
+        self.n = n
 
     def contains(self, x) -> bool:
         """True when ``x`` is an integer in [0, n)."""

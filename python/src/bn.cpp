@@ -30,13 +30,44 @@ bn::Dataset to_dataset(const py::object& data, const NetworkView* schema) {
   return dataset_from_array(int_array(data, "data"), space);
 }
 
-int node_index(const bn::FactoredSpace& space, const py::handle& node) {
-  if (py::isinstance<py::str>(node)) return space.index_of(node.cast<std::string>());
-  const int i = node.cast<int>();
-  if (i < 0 || i >= space.num_variables())
-    throw InvalidArgument("variable " + std::to_string(i) + " outside [0, " +
-                          std::to_string(space.num_variables()) + ")");
-  return i;
+/// Throws InvalidArgument unless `s` is a static structure on the variables of `space` (their
+/// count and cardinalities).
+void check_on_space(const TwoSliceStructure& s, const bn::FactoredSpace& space) {
+  const auto cards = space.cardinalities();
+  const auto have = s.cardinalities();
+  if (s.num_inputs() != 0 || !std::equal(have.begin(), have.end(), cards.begin(), cards.end()))
+    throw InvalidArgument("parents: a structure of " + std::to_string(s.num_inputs()) +
+                          " inputs and " + std::to_string(s.num_outputs()) +
+                          " outputs (or other cardinalities) for " +
+                          std::to_string(space.num_variables()) + " variables of the data");
+}
+
+/// Throws InvalidArgument unless `s` has the node counts `prior` is over.
+void check_shapes(const TwoSliceStructure& s, const bn::StructurePrior& prior) {
+  if (s.num_inputs() != prior.num_inputs() || s.num_outputs() != prior.num_outputs())
+    throw InvalidArgument("structure of " + std::to_string(s.num_inputs()) + " inputs and " +
+                          std::to_string(s.num_outputs()) + " outputs with a prior over " +
+                          std::to_string(prior.num_inputs()) + " inputs and " +
+                          std::to_string(prior.num_outputs()) + " outputs");
+}
+
+/// The largest StructurePrior accepted: (inputs + outputs) x outputs edge probabilities (8 bytes
+/// each) are stored, so the size is checked before they are allocated.
+constexpr std::int64_t kMaxPriorEntries = std::int64_t{1} << 26;
+
+bn::StructurePrior make_structure_prior(std::int64_t num_inputs, std::int64_t num_outputs,
+                                        double edge_probability, bool allow_intra_slice) {
+  if (num_inputs < 0 || num_outputs < 0)
+    throw InvalidArgument("num_inputs and num_outputs must be >= 0, got " +
+                          std::to_string(num_inputs) + " and " + std::to_string(num_outputs));
+  if (num_outputs > 0 && num_inputs > kMaxPriorEntries / num_outputs - num_outputs)
+    throw InvalidArgument("a structure prior over " + std::to_string(num_inputs) + " inputs and " +
+                          std::to_string(num_outputs) +
+                          " outputs would hold (inputs + outputs) x outputs edge probabilities; "
+                          "at most " +
+                          std::to_string(kMaxPriorEntries) + " are supported");
+  return {static_cast<int>(num_inputs), static_cast<int>(num_outputs), edge_probability,
+          allow_intra_slice};
 }
 
 /// The structure `parents` describes on the variables of `space` (a static network: no inputs):
@@ -44,14 +75,21 @@ int node_index(const bn::FactoredSpace& space, const py::handle& node) {
 /// with variables as names or indices.
 TwoSliceStructure to_structure(const py::object& parents, const bn::FactoredSpace& space) {
   const std::vector<int> cards(space.cardinalities().begin(), space.cardinalities().end());
-  if (py::isinstance<TwoSliceStructure>(parents)) return parents.cast<TwoSliceStructure>();
-  if (py::isinstance<NetworkView>(parents))
-    return parents.cast<const NetworkView&>().network.structure();
+  if (py::isinstance<TwoSliceStructure>(parents)) {
+    auto s = parents.cast<TwoSliceStructure>();
+    check_on_space(s, space);
+    return s;
+  }
+  if (py::isinstance<NetworkView>(parents)) {
+    auto s = parents.cast<const NetworkView&>().network.structure();
+    check_on_space(s, space);
+    return s;
+  }
   std::vector<std::vector<int>> lists(cards.size());
   if (py::isinstance<py::dict>(parents)) {
     for (const auto& [child, ps] : parents.cast<py::dict>()) {
-      auto& list = lists[static_cast<std::size_t>(node_index(space, child))];
-      for (const auto& p : ps) list.push_back(node_index(space, p));
+      auto& list = lists[static_cast<std::size_t>(node_index(space, child, "parents (child)"))];
+      for (const auto& p : ps) list.push_back(node_index(space, p, "parents (parent)"));
     }
   } else {
     const auto seq = parents.cast<py::sequence>();
@@ -59,7 +97,8 @@ TwoSliceStructure to_structure(const py::object& parents, const bn::FactoredSpac
       throw InvalidArgument("parents: " + std::to_string(seq.size()) + " parent lists for " +
                             std::to_string(cards.size()) + " variables");
     for (std::size_t c = 0; c < cards.size(); ++c)
-      for (const auto& p : seq[c].cast<py::sequence>()) lists[c].push_back(node_index(space, p));
+      for (const auto& p : seq[c].cast<py::sequence>())
+        lists[c].push_back(node_index(space, p, "parents (parent)"));
   }
   TwoSliceStructure s({}, cards);
   // Each intermediate structure holds a subset of the final edges, so it is acyclic when the
@@ -116,6 +155,9 @@ McmcResult structure_mcmc(const py::object& data, std::int64_t iterations, std::
                           const NetworkView* prior, int max_parents, double reverse_probability,
                           std::int64_t thin) {
   if (iterations < 0 || burn_in < 0) throw InvalidArgument("iterations and burn_in must be >= 0");
+  if (max_parents < -1)
+    throw InvalidArgument("max_parents must be >= 0 (or -1: unbounded), got " +
+                          std::to_string(max_parents));
   const bn::Dataset d = to_dataset(data, prior);
   const int n = d.num_columns();
   McmcResult r;
@@ -123,7 +165,7 @@ McmcResult structure_mcmc(const py::object& data, std::int64_t iterations, std::
   {
     py::gil_scoped_release release;
     bn::BDScore scorer(d, make_prior(score, ess, prior));
-    bn::StructurePrior structure_prior(0, n);
+    bn::StructurePrior structure_prior = make_structure_prior(0, n, 0.5, true);
     if (max_parents >= 0) structure_prior.set_max_in_degree(max_parents);
     TwoSliceStructure start(
         {}, std::vector<int>(d.space.cardinalities().begin(), d.space.cardinalities().end()));
@@ -172,12 +214,21 @@ void register_bn(py::module_& m) {
                       "explicitly. Passed to the proposals below.")
       .def(py::init<std::uint64_t>(), py::arg("seed"), "An engine seeded with `seed`.")
       .def("uniform", &bn::Rng::uniform, "A uniform double in [0, 1).")
-      .def("below", &bn::Rng::below, py::arg("n"), "A uniform integer in [0, n).");
+      .def(
+          "below",
+          [](bn::Rng& r, std::uint64_t n) {
+            if (n == 0) throw InvalidArgument("n must be >= 1");
+            return r.below(n);
+          },
+          py::arg("n"), "A uniform integer in [0, n), n >= 1.");
 
   py::class_<bn::EdgeEdit>(m, "Edit",
                            "One edge edit: kind 'add', 'remove' or 'reverse' of the edge "
                            "parent (a node id) -> child (an OUTPUT index).")
       .def(py::init([](const std::string& kind, int parent, int child) {
+             if (parent < 0 || child < 0)
+               throw InvalidArgument("Edit: parent and child must be >= 0, got " +
+                                     std::to_string(parent) + " and " + std::to_string(child));
              return bn::EdgeEdit{parse_kind(kind), parent, child};
            }),
            py::arg("kind"), py::arg("parent"), py::arg("child"),
@@ -213,11 +264,9 @@ void register_bn(py::module_& m) {
           "Cardinality of every node (inputs first).")
       .def(
           "parents",
-          [](const TwoSliceStructure& s, int output) {
-            if (output < 0 || output >= s.num_outputs())
-              throw InvalidArgument("output " + std::to_string(output) + " outside [0, " +
-                                    std::to_string(s.num_outputs()) + ")");
-            return std::vector<int>(s.parents(output).begin(), s.parents(output).end());
+          [](const TwoSliceStructure& s, std::int64_t output) {
+            const auto p = s.parents(checked_index(output, s.num_outputs(), "output"));
+            return std::vector<int>(p.begin(), p.end());
           },
           py::arg("output"), "The parents (node ids, ascending) of output `output`.")
       .def("parent_lists", &parent_lists, "Every output's parents.")
@@ -232,10 +281,20 @@ void register_bn(py::module_& m) {
           "Every edge as (parent node, child output), by child then parent.")
       .def("set_parents", &TwoSliceStructure::set_parents, py::arg("output"), py::arg("parents"),
            "Replaces the parents of `output` (InvalidArgumentError on a bad id or a cycle).")
-      .def("has_edge", &TwoSliceStructure::has_edge, py::arg("parent"), py::arg("output"),
-           "Is node `parent` a parent of output `output`?")
-      .def("creates_cycle", &TwoSliceStructure::creates_cycle, py::arg("parent"), py::arg("output"),
-           "Would adding parent -> output close a cycle?")
+      .def(
+          "has_edge",
+          [](const TwoSliceStructure& s, std::int64_t parent, std::int64_t output) {
+            return s.has_edge(checked_index(parent, s.num_nodes(), "parent"),
+                              checked_index(output, s.num_outputs(), "output"));
+          },
+          py::arg("parent"), py::arg("output"), "Is node `parent` a parent of output `output`?")
+      .def(
+          "creates_cycle",
+          [](const TwoSliceStructure& s, std::int64_t parent, std::int64_t output) {
+            return s.creates_cycle(checked_index(parent, s.num_nodes(), "parent"),
+                                   checked_index(output, s.num_outputs(), "output"));
+          },
+          py::arg("parent"), py::arg("output"), "Would adding parent -> output close a cycle?")
       .def(
           "can_apply",
           [](const TwoSliceStructure& s, const bn::EdgeEdit& e) { return bn::is_applicable(s, e); },
@@ -261,20 +320,30 @@ void register_bn(py::module_& m) {
       m, "StructurePrior",
       "A prior over structures: an independent probability per edge (0 forbidden, 1 required, "
       "else a candidate) and an optional in-degree bound.")
-      .def(py::init<int, int, double, bool>(), py::arg("num_inputs"), py::arg("num_outputs"),
+      .def(py::init(&make_structure_prior),
+           py::arg("num_inputs"), py::arg("num_outputs"),
            py::arg("edge_probability") = 0.5, py::arg("allow_intra_slice") = true,
            "Every input -> output edge (and output -> output when allow_intra_slice) gets "
            "`edge_probability`; self-loops are impossible.")
-      .def("edge_probability", &bn::StructurePrior::edge_probability, py::arg("parent"),
-           py::arg("child"), "Prior probability of parent node -> child output.")
+      .def(
+          "edge_probability",
+          [](const bn::StructurePrior& p, std::int64_t parent, std::int64_t child) {
+            return p.edge_probability(checked_index(parent, p.num_nodes(), "parent"),
+                                      checked_index(child, p.num_outputs(), "child"));
+          },
+          py::arg("parent"), py::arg("child"), "Prior probability of parent node -> child output.")
       .def("set_edge_probability", &bn::StructurePrior::set_edge_probability, py::arg("parent"),
            py::arg("child"), py::arg("p"), "Sets it (0: forbidden, 1: required).")
       .def("set_max_in_degree", py::overload_cast<int>(&bn::StructurePrior::set_max_in_degree),
            py::arg("k"), "At most k parents per output.")
       .def("set_max_in_degree", py::overload_cast<int, int>(&bn::StructurePrior::set_max_in_degree),
            py::arg("child"), py::arg("k"), "At most k parents of output `child` only.")
-      .def("max_in_degree", py::overload_cast<int>(&bn::StructurePrior::max_in_degree, py::const_),
-           py::arg("child"), "The bound of output `child` (a very large number when unbounded).")
+      .def(
+          "max_in_degree",
+          [](const bn::StructurePrior& p, std::int64_t child) {
+            return p.max_in_degree(checked_index(child, p.num_outputs(), "child"));
+          },
+          py::arg("child"), "The bound of output `child` (a very large number when unbounded).")
       .def("admits", &bn::StructurePrior::admits, py::arg("structure"),
            "Required edges present, no forbidden edge, in-degree bound respected?")
       .def("log_prior", &bn::StructurePrior::log_prior, py::arg("structure"),
@@ -295,12 +364,33 @@ void register_bn(py::module_& m) {
       .def_readonly("legal", &bn::Proposal::legal, "False when nothing could be proposed.")
       .def_readonly("log_proposal_ratio", &bn::Proposal::log_proposal_ratio,
                     "log q(G | G') - log q(G' | G).");
-  m.def("propose_toggle", &bn::propose_toggle, py::arg("structure"), py::arg("prior"),
-        py::arg("rng"), "Toggles a uniformly drawn candidate edge of `prior`.");
-  m.def("propose_reverse", &bn::propose_reverse, py::arg("structure"), py::arg("prior"),
-        py::arg("rng"), "Reverses a uniformly drawn reversible edge.");
-  m.def("toggle_proposal", &bn::toggle_proposal, py::arg("structure"), py::arg("prior"),
-        py::arg("index"), "The toggle of candidate number `index`.");
+  m.def(
+      "propose_toggle",
+      [](const TwoSliceStructure& s, const bn::StructurePrior& prior, bn::Rng& rng) {
+        check_shapes(s, prior);
+        return bn::propose_toggle(s, prior, rng);
+      },
+      py::arg("structure"), py::arg("prior"), py::arg("rng"),
+      "Toggles a uniformly drawn candidate edge of `prior` (InvalidArgumentError when the "
+      "structure's node counts differ from the prior's).");
+  m.def(
+      "propose_reverse",
+      [](const TwoSliceStructure& s, const bn::StructurePrior& prior, bn::Rng& rng) {
+        check_shapes(s, prior);
+        return bn::propose_reverse(s, prior, rng);
+      },
+      py::arg("structure"), py::arg("prior"), py::arg("rng"),
+      "Reverses a uniformly drawn reversible edge (shapes checked as propose_toggle).");
+  m.def(
+      "toggle_proposal",
+      [](const TwoSliceStructure& s, const bn::StructurePrior& prior, std::int64_t index) {
+        check_shapes(s, prior);
+        return bn::toggle_proposal(
+            s, prior,
+            checked_index(index, static_cast<std::int64_t>(prior.candidates().size()), "index"));
+      },
+      py::arg("structure"), py::arg("prior"), py::arg("index"),
+      "The toggle of candidate number `index` (0 <= index < len(prior.candidates())).");
 
   register_network(m);
 

@@ -37,6 +37,14 @@ class MissingFile : public Error {
 /// file is told apart from an unreadable or malformed one).
 void require_file(const std::string& path);
 
+/// `i` when 0 <= i < n; otherwise InvalidArgument "<what> <i> outside [0, n)" (`what` names the
+/// keyword). Bindings take indices as int64 and check them here before any array is read.
+int checked_index(std::int64_t i, std::int64_t n, const char* what);
+
+/// A node given as a name (looked up in `space`) or an index (checked against its size); `what`
+/// names the keyword in the message. Any other type, or an integer beyond int64, is refused.
+int node_index(const bn::FactoredSpace& space, const py::handle& node, const char* what);
+
 /// A C-contiguous int array (any integer dtype is converted; floats are refused).
 using IntArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
 

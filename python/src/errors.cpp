@@ -23,6 +23,31 @@ void require_file(const std::string& path) {
     throw MissingFile("cannot open file '" + path + "'");
 }
 
+int checked_index(std::int64_t i, std::int64_t n, const char* what) {
+  if (i < 0 || i >= n)
+    throw InvalidArgument(std::string(what) + " " + std::to_string(i) + " outside [0, " +
+                          std::to_string(n) + ")");
+  return static_cast<int>(i);
+}
+
+int node_index(const bn::FactoredSpace& space, const py::handle& node, const char* what) {
+  if (py::isinstance<py::str>(node)) return space.index_of(node.cast<std::string>());
+  // Integers and numpy integers (__index__); not bool, not float.
+  PyObject* index = py::isinstance<py::bool_>(node) ? nullptr : PyNumber_Index(node.ptr());
+  if (index == nullptr) {
+    PyErr_Clear();
+    throw InvalidArgument(std::string(what) + ": expected a name or an integer index, got " +
+                          py::str(node.get_type().attr("__name__")).cast<std::string>());
+  }
+  const auto value = py::reinterpret_steal<py::object>(index);
+  int overflow = 0;
+  const long long i = PyLong_AsLongLongAndOverflow(value.ptr(), &overflow);
+  if (overflow != 0)
+    throw InvalidArgument(std::string(what) + " " + py::str(value).cast<std::string>() +
+                          " outside [0, " + std::to_string(space.num_variables()) + ")");
+  return checked_index(i, space.num_variables(), what);
+}
+
 IntArray int_array(const py::handle& obj, const char* what) {
   const py::array a = py::module_::import("numpy").attr("asarray")(obj);
   const char kind = a.dtype().kind();

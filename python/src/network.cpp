@@ -1,5 +1,6 @@
 // fbrl.bn.Network (see network_view.hpp).
 #include <algorithm>
+#include <limits>
 
 #include "network_view.hpp"
 
@@ -7,12 +8,7 @@ namespace fbrl::python {
 namespace {
 
 int node_of(const NetworkView& n, const py::handle& node) {
-  if (py::isinstance<py::str>(node)) return n.nodes.index_of(node.cast<std::string>());
-  const int i = node.cast<int>();
-  if (i < 0 || i >= n.nodes.num_variables())
-    throw InvalidArgument("node " + std::to_string(i) + " outside [0, " +
-                          std::to_string(n.nodes.num_variables()) + ")");
-  return i;
+  return node_index(n.nodes, node, "node");
 }
 
 int output_of(const NetworkView& n, const py::handle& node) {
@@ -105,10 +101,15 @@ void register_network(py::module_& m) {
       .def(
           "sample",
           [](const NetworkView& n, std::int64_t rows, std::uint64_t seed) {
-            if (rows < 0) throw InvalidArgument("rows must be >= 0");
+            if (rows < 0) throw InvalidArgument("n must be >= 0, got " + std::to_string(rows));
             if (n.network.structure().num_inputs() != 0)
               throw InvalidArgument("sample needs a network without inputs");
             const auto w = static_cast<py::ssize_t>(n.nodes.num_variables());
+            // The array's size is checked before it is allocated (numpy's index type).
+            if (w > 0 && rows > std::numeric_limits<py::ssize_t>::max() /
+                                    static_cast<py::ssize_t>(sizeof(int)) / w)
+              throw InvalidArgument("n = " + std::to_string(rows) + " rows of " +
+                                    std::to_string(w) + " values do not fit in memory");
             py::array_t<int> out({static_cast<py::ssize_t>(rows), w});
             int* data = out.mutable_data();
             {
@@ -125,7 +126,8 @@ void register_network(py::module_& m) {
           "sample --rows n --seed seed`. Releases the GIL.")
       .def(
           "log_probability",
-          [](const NetworkView& n, const IntArray& values) {
+          [](const NetworkView& n, const py::object& given) {
+            const IntArray values = int_array(given, "values");
             if (values.ndim() != 1 || values.shape(0) != n.nodes.num_variables())
               throw InvalidArgument("log_probability: expected one value per node");
             for (int i = 0; i < n.nodes.num_variables(); ++i)
