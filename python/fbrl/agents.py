@@ -16,6 +16,10 @@ A loop that repeats the runner reproduces its returns bit for bit (see :func:`ru
     returns = [fbrl.agents.run_episode(agent, env, reset=(e > 0)) for e in range(10)]
 """
 
+import operator
+
+from . import _params
+from ._fbrl import InvalidArgumentError
 from ._fbrl import agents as _core
 from ._fbrl.agents import Agent  # noqa: F401
 
@@ -29,7 +33,15 @@ def make(name: str, domain, seed: int = 0, **params) -> Agent:
     flag names); the domain's own parameters come from ``domain``. Raises
     fbrl.InvalidArgumentError with the runner's message on a bad name or parameter.
     """
-    return _core.make(str(name), domain, int(seed), params)
+    try:
+        seed = operator.index(seed)
+    except TypeError:
+        raise InvalidArgumentError(f"seed: expected an integer, got {type(seed).__name__}") \
+            from None
+    return _core.make(str(name), domain, seed, params)
+
+
+_params.attach(make, ("belief", "reinvigoration", "planner"))
 
 
 def names() -> "list[str]":

@@ -9,7 +9,7 @@ parameters go to :func:`fbrl.agents.make`.
 The returned :class:`Domain` follows Gymnasium's calling convention without needing Gymnasium::
 
     env = fbrl.domains.make("factored-tiger", tiger_features=2)
-    obs, info = env.reset(seed=1)              # obs is None: an episode starts unobserved
+    obs, info = env.reset(seed=1)              # obs == env.no_observation: nothing heard yet
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 
 An observation is the flat index of the observation features (feature 0 most significant): the
@@ -18,6 +18,7 @@ value agents observe. ``info["observation_features"]`` holds the features of a f
 
 from ._fbrl import domains as _core
 from ._fbrl.domains import Domain  # noqa: F401
+from . import _params
 from .spaces import Discrete
 
 __all__ = ["Discrete", "Domain", "make", "names", "read_pomdp"]
@@ -29,8 +30,9 @@ def _action_space(self) -> Discrete:
 
 
 def _observation_space(self) -> Discrete:
-    """The flat observation indices 0 .. num_observations-1."""
-    return Discrete(self.num_observations)
+    """The flat observation indices 0 .. num_observations-1, and num_observations: the
+    ``no_observation`` that reset() returns (nothing heard yet)."""
+    return Discrete(self.num_observations + 1)
 
 
 Domain.action_space = property(_action_space)
@@ -42,9 +44,12 @@ def make(name: str, **params) -> Domain:
 
     Raises fbrl.InvalidArgumentError (a ValueError) with the runner's message for an unknown
     name, an unknown parameter or a value out of range, and fbrl.FileNotFoundError for a
-    ``.pomdp`` path that does not exist.
+    ``.pomdp`` or ``.pomdpx`` path (or a prior file) that does not exist. ``name`` may be a
+    ``pathlib.Path``.
     """
-    return _core.make(str(name), params)
+    import os
+
+    return _core.make(os.fspath(name), params)
 
 
 def read_pomdp(path, **params) -> Domain:
@@ -52,6 +57,10 @@ def read_pomdp(path, **params) -> Domain:
     import os
 
     return _core.make(os.fspath(path), params)
+
+
+_params.attach(make, ("experiment", "domain"), exclude=("runs", "episodes", "seed"))
+_params.attach(read_pomdp, ("experiment", "domain"), exclude=("runs", "episodes", "seed"))
 
 
 def names() -> "list[str]":

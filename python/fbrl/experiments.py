@@ -14,24 +14,40 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _params
 from ._fbrl import experiments as _core
+from ._fbrl import InvalidArgumentError
 from ._fbrl.experiments import run_seeds  # noqa: F401
 
 __all__ = ["Results", "load", "plot", "run", "run_seeds"]
 
 
-def run(domain: str, agent: str, runs: int, episodes: int, out, threads: int = 0,
-        resume: bool = False, progress: bool = True, **params) -> dict:
+def run(domain=None, agent=None, runs=None, episodes=None, out=None, threads: int = 0,
+        resume: bool = False, progress: bool = True, shard=None, run_limit: int = 0,
+        quiet: bool = False, max_total_episodes: float = 1e7, **params) -> dict:
     """Runs an experiment exactly as ``fbrl run`` does and writes it to the folder ``out``.
 
-    ``params``: every other flag of ``fbrl run`` in snake_case (``seed``, ``particles``,
-    ``simulations``, ``tiger_features``, ...). ``threads=0`` uses every core; the results do not
-    depend on it. Releases the GIL while the runs play. Returns a summary dict (``out``,
-    ``runs_finished``, ``mean_return``, ``ci95``, ``closing_line``, ...). Raises
-    fbrl.InvalidArgumentError with the runner's message before any run starts on bad input.
+    Every option of ``fbrl run`` is a keyword: ``domain``, ``agent`` (a name or a model file,
+    str or ``pathlib.Path``), ``runs``, ``episodes``, ``out``; ``threads`` (0: every core; the
+    results do not depend on it), ``resume`` (continue ``out``; what is not given is taken from
+    its config.json, as ``fbrl run --resume``), ``shard`` (``"i/N"`` or ``(i, N)``: only the runs
+    with index % N == i - 1; default from SLURM_ARRAY_TASK_ID as the command line),
+    ``run_limit`` (start at most this many runs now; 0: all), ``quiet`` (no progress line; as
+    ``progress=False``), ``max_total_episodes``; and every parameter of the table below.
+    Releases the GIL while the runs play. Returns a summary dict (``out``, ``runs_finished``,
+    ``complete``, ``limited``, ``mean_return``, ``ci95``, ``closing_line``, ...). Raises
+    fbrl.InvalidArgumentError with the runner's message (naming the keyword) before any run
+    starts on bad input, fbrl.FileNotFoundError for a missing model or prior file.
     """
-    return _core.run(str(domain), str(agent), int(runs), int(episodes), os.fspath(out),
-                     int(threads), bool(resume), bool(progress), params)
+    if out is None:
+        raise InvalidArgumentError("missing out (the output folder)")
+    return _core.run("" if domain is None else os.fspath(domain),
+                     "" if agent is None else str(agent), runs, episodes, out, threads,
+                     resume, progress, shard, run_limit, quiet, max_total_episodes, params)
+
+
+_params.attach(run, ("experiment", "domain", "belief", "reinvigoration", "planner"),
+               exclude=("runs", "episodes"))
 
 
 @dataclass

@@ -303,6 +303,26 @@ void register_bn(py::module_& m) {
            "Applies `edit` in place (InvalidArgumentError, unchanged, when it is not legal).")
       .def(
           "copy", [](const TwoSliceStructure& s) { return s; }, "An independent copy.")
+      .def(py::pickle(
+          [](const TwoSliceStructure& s) {
+            const auto cards = s.cardinalities();
+            const auto inputs = static_cast<std::ptrdiff_t>(s.num_inputs());
+            return py::make_tuple(std::vector<int>(cards.begin(), cards.begin() + inputs),
+                                  std::vector<int>(cards.begin() + inputs, cards.end()),
+                                  parent_lists(s));
+          },
+          [](const py::tuple& t) {
+            if (t.size() != 3) throw InvalidArgument("Structure: a pickle of another version");
+            TwoSliceStructure s(t[0].cast<std::vector<int>>(), t[1].cast<std::vector<int>>());
+            const auto lists = t[2].cast<std::vector<std::vector<int>>>();
+            if (static_cast<int>(lists.size()) != s.num_outputs())
+              throw InvalidArgument("Structure: a pickle of another version");
+            // Parents in topological order would be needed only for intermediate cycles, which
+            // a subset of an acyclic graph's edges cannot have.
+            for (int c = 0; c < s.num_outputs(); ++c)
+              s.set_parents(c, lists[static_cast<std::size_t>(c)]);
+            return s;
+          }))
       .def("__eq__",
            [](const TwoSliceStructure& a, const TwoSliceStructure& b) {
              return a.cardinalities().size() == b.cardinalities().size() &&
@@ -320,8 +340,7 @@ void register_bn(py::module_& m) {
       m, "StructurePrior",
       "A prior over structures: an independent probability per edge (0 forbidden, 1 required, "
       "else a candidate) and an optional in-degree bound.")
-      .def(py::init(&make_structure_prior),
-           py::arg("num_inputs"), py::arg("num_outputs"),
+      .def(py::init(&make_structure_prior), py::arg("num_inputs"), py::arg("num_outputs"),
            py::arg("edge_probability") = 0.5, py::arg("allow_intra_slice") = true,
            "Every input -> output edge (and output -> output when allow_intra_slice) gets "
            "`edge_probability`; self-loops are impossible.")
@@ -396,7 +415,8 @@ void register_bn(py::module_& m) {
 
   m.def(
       "read_bif",
-      [](const std::string& path) {
+      [](const py::object& given) {
+        const std::string path = path_arg(given, "path");
         require_file(path);
         return NetworkView::from(bn::read_bif(path));
       },
@@ -406,7 +426,8 @@ void register_bn(py::module_& m) {
       py::arg("text"), "Parses BIF text into a Network.");
   m.def(
       "write_bif",
-      [](const NetworkView& net, const std::string& path) {
+      [](const NetworkView& net, const py::object& given) {
+        const std::string path = path_arg(given, "path");
         const std::string text = bn::to_bif(net.bayes_net());
         bn::BayesNet check = bn::parse_bif(text);  // fails loudly rather than write a bad file
         (void)check;

@@ -41,6 +41,14 @@ void require_file(const std::string& path);
 /// keyword). Bindings take indices as int64 and check them here before any array is read.
 int checked_index(std::int64_t i, std::int64_t n, const char* what);
 
+/// An integer argument (int or numpy integer; bool and float refused), InvalidArgument naming
+/// `what` otherwise or beyond int64.
+std::int64_t integer_arg(const py::handle& value, const char* what);
+
+/// A path argument: str or os.PathLike (pathlib.Path), as text; InvalidArgument naming `what`
+/// otherwise.
+std::string path_arg(const py::handle& value, const char* what);
+
 /// A node given as a name (looked up in `space`) or an index (checked against its size); `what`
 /// names the keyword in the message. Any other type, or an integer beyond int64, is refused.
 int node_index(const bn::FactoredSpace& space, const py::handle& node, const char* what);
@@ -66,6 +74,9 @@ py::array_t<double> table_array(std::span<const double> values, std::span<const 
 /// values); without one, column j is named "X<j>" with cardinality max + 1 (at least 1).
 /// InvalidArgument on a wrong shape or a value out of range, naming the row and column.
 bn::Dataset dataset_from_array(const IntArray& data, const bn::FactoredSpace* space);
+
+/// `message` with the command line's flags ("--discount") as Python keywords ("discount").
+std::string python_names(const std::string& message);
 
 void register_errors(py::module_& m);
 void register_bn(py::module_& m);

@@ -1,7 +1,9 @@
 // fbrl.domains: the domains of `fbrl run` through the runner's registry, as environments in the
 // Gymnasium calling convention, with their names and true models.
+#include <cctype>
 #include <cmath>
 #include <sstream>
+#include <variant>
 
 #include "experiment/registry.hpp"
 #include "fbrl/domains/pomdp_reader.hpp"
@@ -10,12 +12,54 @@
 
 namespace fbrl::python {
 
+std::string python_names(const std::string& message) {
+  // "--name-with-dashes" of a parameter (or of an execution option) -> "name_with_dashes".
+  static const char* const kExecution[] = {"threads", "shard",  "run_limit",
+                                           "quiet",   "resume", "out",
+                                           "domain",  "agent",  "max_total_episodes"};
+  std::string out;
+  std::size_t i = 0;
+  while (i < message.size()) {
+    if (message.compare(i, 2, "--") == 0 && i + 2 < message.size() &&
+        std::islower(static_cast<unsigned char>(message[i + 2])) != 0) {
+      std::size_t j = i + 2;
+      while (j < message.size() &&
+             (std::isalnum(static_cast<unsigned char>(message[j])) != 0 || message[j] == '-'))
+        ++j;
+      std::string name = message.substr(i + 2, j - i - 2);
+      for (char& c : name)
+        if (c == '-') c = '_';
+      bool known = experiment::find_param(name) != nullptr;
+      for (const char* e : kExecution) known = known || name == e;
+      if (known) {
+        out += name;
+        i = j;
+        continue;
+      }
+    }
+    out += message[i++];
+  }
+  return out;
+}
+
 experiment::Overrides to_overrides(const py::dict& kwargs) {
   experiment::Overrides out;
   for (const auto& [key, value] : kwargs) {
     std::string name = key.cast<std::string>();
     for (char& c : name)
       if (c == '-') c = '_';
+    // An integer parameter takes integers only: 3.0 is refused rather than read as 3.
+    if (const auto* spec = experiment::find_param(name);
+        spec != nullptr &&
+        (std::holds_alternative<std::int64_t experiment::Params::*>(spec->member) ||
+         std::holds_alternative<std::uint64_t experiment::Params::*>(spec->member))) {
+      const bool is_float = py::isinstance<py::float_>(value) ||
+                            (py::hasattr(value, "dtype") &&
+                             py::str(value.attr("dtype").attr("kind")).cast<std::string>() == "f");
+      if (is_float)
+        throw InvalidArgument(name + ": expected an integer, got " +
+                              py::repr(value).cast<std::string>());
+    }
     std::string text;
     if (py::isinstance<py::bool_>(value)) {
       text = value.cast<bool>() ? "true" : "false";
@@ -68,7 +112,10 @@ std::shared_ptr<PyDomain> make_domain(const std::string& name, const py::dict& k
   check_groups(d->overrides, {"experiment", "domain"},
                "a domain (give belief, reinvigoration and planner parameters to "
                "fbrl.agents.make)");
-  if (experiment::is_model_file(name)) require_file(name);
+  if (experiment::is_model_file(name) || experiment::is_pomdpx_file(name)) require_file(name);
+  for (const char* file : {"prior", "prior_pomdp"})
+    if (auto it = d->overrides.find(file); it != d->overrides.end() && !it->second.empty())
+      require_file(it->second);
   d->params = experiment::resolve_params(name, "random", d->overrides);
   d->env = experiment::make_environment(name, d->params);
   if (experiment::is_factored(name)) {
@@ -136,8 +183,8 @@ void register_domains(py::module_& m) {
 Gymnasium): reset(seed=...) -> (observation, info); step(action) -> (observation, reward,
 terminated, truncated, info). An observation is the flat index of the observation features
 (feature 0 most significant; info['observation_features'] holds the features of a factored
-domain) -- the index agents observe. reset() returns observation None: an episode starts without
-one. An episode is truncated after `horizon` steps. The engine is seeded by reset(seed=s) and
+domain) -- the index agents observe. reset() returns `no_observation` (= num_observations, the
+last value of observation_space): an episode starts with nothing heard. An episode is truncated after `horizon` steps. The engine is seeded by reset(seed=s) and
 then carries over between episodes (the first reset without a seed uses seed 0).)")
       .def_readonly("name", &PyDomain::name, "The registry name or the .pomdp path.")
       .def_property_readonly(
@@ -259,25 +306,48 @@ then carries over between episodes (the first reset without a seed uses seed 0).
       .def(
           "reset",
           [](PyDomain& d, std::optional<std::uint64_t> seed, const py::object& options) {
-            (void)options;
-            if (seed) d.rng = bn::Rng(*seed);
+            if (d.closed) throw InvalidArgument("reset() after close()");
+            if (!options.is_none() && !(py::isinstance<py::dict>(options) && py::len(options) == 0))
+              throw InvalidArgument("options: no reset option exists (give None)");
+            if (seed) {
+              d.rng = bn::Rng(*seed);
+              d.np_random = py::module_::import("numpy").attr("random").attr("default_rng")(*seed);
+            }
             d.env->reset(d.rng);
             d.steps = 0;
             d.started = true;
             d.done = false;
-            return py::make_tuple(py::none(), info_of(d, -1));
+            return py::make_tuple(d.num_observations, info_of(d, -1));
           },
           py::kw_only(), py::arg("seed") = py::none(), py::arg("options") = py::none(),
-          "Starts an episode: (None, info). With `seed` the engine is reseeded first.")
+          "Starts an episode: (no_observation, info). With `seed` the engine (and np_random) is "
+          "reseeded first.")
+      .def_property_readonly(
+          "no_observation", [](const PyDomain& d) { return d.num_observations; },
+          "The observation reset() returns: nothing heard yet. It is num_observations, the last "
+          "value of observation_space; no step returns it and agents do not take it.")
+      .def_property_readonly(
+          "np_random",
+          [](PyDomain& d) {
+            if (!d.np_random || d.np_random.is_none())
+              d.np_random = py::module_::import("numpy").attr("random").attr("default_rng")();
+            return d.np_random;
+          },
+          "A numpy Generator for your own draws (e.g. action_space.sample(env.np_random)), "
+          "seeded by reset(seed=...); the domain's own draws use fbrl's engine, not this one.")
+      .def(
+          "close", [](PyDomain& d) { d.closed = true; },
+          "Ends the domain's use: reset() and step() raise afterwards. Nothing else to free.")
+      .def_property_readonly(
+          "closed", [](const PyDomain& d) { return d.closed; }, "Whether close() was called.")
       .def(
           "step",
-          [](PyDomain& d, int action) {
+          [](PyDomain& d, std::int64_t action) {
+            if (d.closed) throw InvalidArgument("step() after close()");
             if (!d.started) throw InvalidArgument("step() before reset()");
             if (d.done) throw InvalidArgument("step() after the episode ended: call reset()");
-            if (action < 0 || action >= d.env->num_actions())
-              throw InvalidArgument("action " + std::to_string(action) + " outside 0.." +
-                                    std::to_string(d.env->num_actions() - 1));
-            const planning::EnvironmentStep s = d.env->step(action, d.rng);
+            const planning::EnvironmentStep s =
+                d.env->step(checked_index(action, d.env->num_actions(), "action"), d.rng);
             ++d.steps;
             const bool truncated = !s.terminal && d.steps >= d.params.horizon;
             d.done = s.terminal || truncated;
@@ -285,6 +355,16 @@ then carries over between episodes (the first reset without a seed uses seed 0).
                                   info_of(d, s.observation));
           },
           py::arg("action"), "One real step: (observation, reward, terminated, truncated, info).")
+      .def(py::pickle(
+          [](const PyDomain& d) {
+            py::dict params;
+            for (const auto& [k, v] : d.overrides) params[py::str(k)] = v;
+            return py::make_tuple(d.name, params);
+          },
+          [](const py::tuple& t) {
+            if (t.size() != 2) throw InvalidArgument("Domain: a pickle of another version");
+            return make_domain(t[0].cast<std::string>(), t[1].cast<py::dict>());
+          }))
       .def("__repr__", [](const PyDomain& d) { return "<fbrl.domains.Domain '" + d.name + "'>"; });
 
   m.def("make", &make_domain, py::arg("name"), py::arg("params"),

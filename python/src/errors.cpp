@@ -30,21 +30,35 @@ int checked_index(std::int64_t i, std::int64_t n, const char* what) {
   return static_cast<int>(i);
 }
 
-int node_index(const bn::FactoredSpace& space, const py::handle& node, const char* what) {
-  if (py::isinstance<py::str>(node)) return space.index_of(node.cast<std::string>());
+std::int64_t integer_arg(const py::handle& value, const char* what) {
   // Integers and numpy integers (__index__); not bool, not float.
-  PyObject* index = py::isinstance<py::bool_>(node) ? nullptr : PyNumber_Index(node.ptr());
+  PyObject* index = py::isinstance<py::bool_>(value) ? nullptr : PyNumber_Index(value.ptr());
   if (index == nullptr) {
     PyErr_Clear();
-    throw InvalidArgument(std::string(what) + ": expected a name or an integer index, got " +
-                          py::str(node.get_type().attr("__name__")).cast<std::string>());
+    throw InvalidArgument(std::string(what) + ": expected an integer, got " +
+                          py::str(value.get_type().attr("__name__")).cast<std::string>());
   }
-  const auto value = py::reinterpret_steal<py::object>(index);
+  const auto number = py::reinterpret_steal<py::object>(index);
   int overflow = 0;
-  const long long i = PyLong_AsLongLongAndOverflow(value.ptr(), &overflow);
+  const long long i = PyLong_AsLongLongAndOverflow(number.ptr(), &overflow);
   if (overflow != 0)
-    throw InvalidArgument(std::string(what) + " " + py::str(value).cast<std::string>() +
-                          " outside [0, " + std::to_string(space.num_variables()) + ")");
+    throw InvalidArgument(std::string(what) + " " + py::str(number).cast<std::string>() +
+                          " is beyond the range of a 64-bit integer");
+  return i;
+}
+
+std::string path_arg(const py::handle& value, const char* what) {
+  if (py::isinstance<py::str>(value) || py::hasattr(value, "__fspath__")) {
+    const py::object p = py::module_::import("os").attr("fspath")(value);
+    if (py::isinstance<py::str>(p)) return p.cast<std::string>();
+  }
+  throw InvalidArgument(std::string(what) + ": expected a path (str or pathlib.Path), got " +
+                        py::str(value.get_type().attr("__name__")).cast<std::string>());
+}
+
+int node_index(const bn::FactoredSpace& space, const py::handle& node, const char* what) {
+  if (py::isinstance<py::str>(node)) return space.index_of(node.cast<std::string>());
+  const std::int64_t i = integer_arg(node, what);
   return checked_index(i, space.num_variables(), what);
 }
 
@@ -131,7 +145,7 @@ void translate(std::exception_ptr p) {
   } catch (const ParseError& e) {
     PyErr_SetString(g_parse, e.what());
   } catch (const InvalidArgument& e) {
-    PyErr_SetString(g_invalid, e.what());
+    PyErr_SetString(g_invalid, python_names(e.what()).c_str());
   } catch (const NumericalError& e) {
     PyErr_SetString(g_numerical, e.what());
   } catch (const Error& e) {

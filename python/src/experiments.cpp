@@ -1,5 +1,9 @@
 // fbrl.experiments: the runner of `fbrl run` (same parameters, threads, output folder and
 // progress line on stderr), and the seeds it gives each run.
+#include <type_traits>
+#include <variant>
+
+#include "experiment/registry.hpp"
 #include "experiment/results.hpp"
 #include "experiment/runner.hpp"
 #include "objects.hpp"
@@ -7,19 +11,75 @@
 namespace fbrl::python {
 namespace {
 
-py::dict run(const std::string& domain, const std::string& agent, std::int64_t runs,
-             std::int64_t episodes, const std::string& out, int threads, bool resume, bool progress,
-             const py::dict& kwargs) {
+py::dict run(std::string domain, std::string agent, const py::object& runs,
+             const py::object& episodes, const py::object& out_arg, std::int64_t threads,
+             bool resume, bool progress, const py::object& shard_arg, std::int64_t run_limit,
+             bool quiet, double max_total_episodes, const py::dict& kwargs) {
+  // As `fbrl run` (apps/experiment_commands.cpp): the same checks, resume from config.json, the
+  // same pinning of model files by their absolute path.
+  if (threads < 0) throw InvalidArgument("threads must be >= 0 (0: every core)");
+  if (run_limit < 0) throw InvalidArgument("run_limit must be >= 0 (0: no limit)");
+  if (!(max_total_episodes >= 1)) throw InvalidArgument("max_total_episodes must be >= 1");
+  const std::string out = path_arg(out_arg, "out");
   experiment::Overrides overrides = to_overrides(kwargs);
-  overrides["runs"] = std::to_string(runs);
-  overrides["episodes"] = std::to_string(episodes);
+  if (!runs.is_none()) overrides["runs"] = std::to_string(integer_arg(runs, "runs"));
+  if (!episodes.is_none())
+    overrides["episodes"] = std::to_string(integer_arg(episodes, "episodes"));
+  for (const char* file : {"prior", "prior_pomdp"})
+    if (auto it = overrides.find(file); it != overrides.end() && !it->second.empty())
+      require_file(it->second);
+  if (auto it = overrides.find("prior_pomdp"); it != overrides.end() && !it->second.empty())
+    it->second = std::filesystem::absolute(it->second).string();
+  if (experiment::is_model_file(domain) || experiment::is_pomdpx_file(domain)) {
+    require_file(domain);
+    if (experiment::is_model_file(domain)) domain = std::filesystem::absolute(domain).string();
+  }
+  std::optional<experiment::Shard> shard;
+  if (!shard_arg.is_none()) {
+    if (py::isinstance<py::tuple>(shard_arg) && py::len(shard_arg) == 2) {
+      const auto t = shard_arg.cast<py::tuple>();
+      shard = experiment::parse_shard(std::to_string(integer_arg(t[0], "shard")) + "/" +
+                                      std::to_string(integer_arg(t[1], "shard")));
+    } else if (py::isinstance<py::str>(shard_arg)) {
+      shard = experiment::parse_shard(shard_arg.cast<std::string>());
+    } else {
+      throw InvalidArgument("shard: expected 'i/N' or a tuple (i, N)");
+    }
+  } else {
+    shard = experiment::shard_from_slurm();
+  }
+  const std::filesystem::path dir(out);
+  double limit = max_total_episodes;
+  if (resume && std::filesystem::exists(dir / "config.json")) {
+    const experiment::StoredConfig stored = experiment::read_config(dir);
+    if (domain.empty()) domain = stored.params.domain;
+    if (agent.empty()) agent = stored.params.agent;
+    experiment::Overrides merged = experiment::overrides_from_json(stored.json["experiment"]);
+    for (const auto& [k, v] : overrides) merged[k] = v;
+    overrides = std::move(merged);
+    if (!shard) shard = stored.shard;
+    const auto exec = stored.json.value("execution", nlohmann::ordered_json());
+    if (exec.is_object() && max_total_episodes == experiment::kDefaultMaxTotalEpisodes)
+      if (const auto it = exec.find("max_total_episodes"); it != exec.end() && it->is_number())
+        limit = std::max(limit, it->get<double>());
+  } else if (resume && domain.empty()) {
+    throw InvalidArgument("resume: no experiment in '" + out +
+                          "' (no config.json); start one without resume=True");
+  }
+  if (domain.empty()) throw InvalidArgument("missing domain");
+  if (agent.empty()) throw InvalidArgument("missing agent");
+  if (overrides.count("runs") == 0) throw InvalidArgument("missing runs");
+  if (overrides.count("episodes") == 0) throw InvalidArgument("missing episodes");
   experiment::ExperimentSpec spec;
   spec.params = experiment::resolve_params(domain, agent, overrides);
-  spec.out = out;
+  spec.out = dir;
+  spec.shard = shard.value_or(experiment::Shard{});
   experiment::ExecutionOptions options;
-  options.threads = threads;
+  options.threads = static_cast<int>(std::min<std::int64_t>(threads, 1 << 16));
   options.resume = resume;
-  options.progress = progress;
+  options.progress = progress && !quiet;
+  options.run_limit = run_limit;
+  options.max_total_episodes = limit;
   options.command = "python";
   std::vector<experiment::ExperimentSpec> specs;
   specs.push_back(std::move(spec));
@@ -35,6 +95,8 @@ py::dict run(const std::string& domain, const std::string& agent, std::int64_t r
   result["runs_resumed"] = e.runs_resumed;
   result["complete"] = e.complete();
   result["interrupted"] = outcome.interrupted;
+  result["limited"] = outcome.limited;
+  result["shard"] = py::make_tuple(e.shard.index, e.shard.count);
   result["mean_return"] = e.overall.mean;
   result["ci95"] = py::make_tuple(e.overall.low, e.overall.high);
   result["closing_line"] = e.closing_line;
@@ -44,7 +106,8 @@ py::dict run(const std::string& domain, const std::string& agent, std::int64_t r
 
 /// A folder read by the runner's own readers (read_config, load_runs): the config, the finished
 /// runs as runs x episodes arrays, and the run files that were left out (with the reason).
-py::dict load(const std::string& folder) {
+py::dict load(const py::object& folder_arg) {
+  const std::string folder = path_arg(folder_arg, "folder");
   require_file((std::filesystem::path(folder) / "config.json").string());
   const experiment::StoredConfig config = experiment::read_config(folder);
   const experiment::LoadedRuns loaded = experiment::load_runs(folder, config.params);
@@ -81,10 +144,49 @@ py::dict load(const std::string& folder) {
 
 }  // namespace
 
+/// The parameter table of `fbrl run` (experiment::param_specs), one dict per row.
+py::list param_table() {
+  const experiment::Params defaults;
+  py::list out;
+  for (const auto& spec : experiment::param_specs()) {
+    py::dict row;
+    row["name"] = std::string(spec.name);
+    row["group"] = std::string(spec.group);
+    row["help"] = std::string(spec.help);
+    row["flag"] = experiment::flag_of(spec);
+    std::visit(
+        [&](auto member) {
+          using T = std::remove_cvref_t<decltype(defaults.*member)>;
+          row["default"] = defaults.*member;
+          row["type"] = std::is_same_v<T, bool>          ? "bool"
+                        : std::is_same_v<T, double>      ? "float"
+                        : std::is_same_v<T, std::string> ? "str"
+                                                         : "int";
+        },
+        spec.member);
+    row["min"] = spec.min;
+    row["max"] = spec.max;
+    row["min_open"] = spec.min_open;
+    row["max_open"] = spec.max_open;
+    std::vector<std::string> choices(spec.choices.begin(), spec.choices.end());
+    std::vector<std::string> domains(spec.domains.begin(), spec.domains.end());
+    row["choices"] = choices;
+    row["domains"] = domains;
+    out.append(row);
+  }
+  return out;
+}
+
 void register_experiments(py::module_& m) {
+  m.def("param_table", &param_table,
+        "The parameter table of `fbrl run` (name, group, help, flag, default, type, min, max, "
+        "min_open, max_open, choices, domains per row): what the keyword arguments of "
+        "domains.make, agents.make and experiments.run accept.");
   m.def("run", &run, py::arg("domain"), py::arg("agent"), py::arg("runs"), py::arg("episodes"),
         py::arg("out"), py::arg("threads") = 0, py::arg("resume") = false,
-        py::arg("progress") = true, py::arg("params"),
+        py::arg("progress") = true, py::arg("shard") = py::none(), py::arg("run_limit") = 0,
+        py::arg("quiet") = false,
+        py::arg("max_total_episodes") = experiment::kDefaultMaxTotalEpisodes, py::arg("params"),
         "Internal: use fbrl.experiments.run(domain, agent, runs, episodes, out, **params).");
   m.def("load", &load, py::arg("folder"), "Internal: use fbrl.experiments.load(folder).");
   m.def(

@@ -18,6 +18,13 @@ struct NetworkView {
   static NetworkView from(bn::BayesNet net) {
     return {std::move(net.name), std::move(net.space), std::move(net.network)};
   }
+  /// A network from Python values: variables [(name, cardinality or [state names])], inputs
+  /// first; parents {node: [parents]} (names or indices; None: no edges); cpts {node: array of
+  /// shape (parent cardinalities..., cardinality)} for every non-input node (probabilities or
+  /// counts: each row is read normalised). InvalidArgument naming the node on any mismatch.
+  static NetworkView from_arrays(const py::sequence& variables, const py::object& cpts,
+                                 const py::object& parents, std::int64_t num_inputs,
+                                 const std::string& name);
   /// The static network as a bn::BayesNet (InvalidArgument when it has inputs).
   [[nodiscard]] bn::BayesNet bayes_net() const;
 };

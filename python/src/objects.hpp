@@ -40,6 +40,8 @@ struct PyDomain {
   std::int64_t steps = 0;
   bool started = false;
   bool done = false;
+  bool closed = false;
+  py::object np_random;  ///< numpy Generator for the user's own draws (seeded by reset(seed))
 };
 
 }  // namespace fbrl::python

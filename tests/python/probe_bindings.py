@@ -180,6 +180,11 @@ CLASSES = {
     "window": P("size", const(1)),
     # seeds
     "seed": P("seed", const(1)),
+    # execution options of experiments.run
+    "shard": P("free", const(None), const(["0/2", "3/2", (0, 2), "x", 5])),
+    "run_limit": P("size", const(0)),
+    "quiet": P("plain", const(True)),
+    "max_total_episodes": P("free", const(1e7), const([0, -1.0, float("nan")])),
     # shaped objects
     "structure": P("shape", lambda: bn.Structure([2, 2], [2, 2]), mismatched_structures),
     "prior": P("shape", lambda: bn.StructurePrior(2, 2), mismatched_priors),
@@ -255,7 +260,9 @@ OVERRIDES = {
     "domains.make": {"name": const("factored-tiger")},
     "agents.make": {"name": const("fba-pomcp"), "params": const({"particles": 4,
                                                                "simulations": 8})},
+    "Network.__init__": {"parents": const({"b": ["a"]})},
     "experiments.run": {"domain": const("factored-tiger"), "agent": const("fba-pomcp"),
+                        "runs": const(1), "episodes": const(1), "out": fresh_folder,
                         "params": const({"particles": 4, "simulations": 8, "horizon": 3})},
     "experiments.load": {"folder": experiment_folder},
     "Discrete.__init__": {},
@@ -273,6 +280,18 @@ RENAMED = {
     ("run", "domain"): P("plain", const("factored-tiger")),
     ("run", "agent"): P("plain", const("fba-pomcp")),
     ("Discrete.__init__", "n"): P("size", const(3), const([-5, -1])),
+    ("Network.__init__", "variables"): P("free", const([("a", 2), ("b", ["x", "y"])]),
+                                         const([[("a", 0)], [("a", -1)], [("a", 2.5)], [("a",)],
+                                                ["ab"], [("a", 2**31)]])),
+    ("Network.__init__", "cpts"): P("shape", const({"a": [.5, .5], "b": [[.9, .1], [.2, .8]]}),
+                                    const([{"a": [.5, .5]}, {"a": [.5, .5], "b": [.5, .5]},
+                                           {"a": [-1, 2], "b": [[.9, .1], [.2, .8]]},
+                                           {"a": [.5, .5], "b": [[.9, .1], [.2, .8]], "c": [1]},
+                                           {"a": ["x", "y"], "b": [[.9, .1], [.2, .8]]}])),
+    ("Network.__init__", "parents"): P("shape", const({"b": ["a"]}),
+                                       const([{"b": ["zz"]}, {"a": ["b"], "b": ["a"]},
+                                              {"b": [10**6]}, {"b": ["b"]}])),
+    ("Network.__init__", "num_inputs"): P("index", const(0)),
     ("Rng.below", "n"): P("free", const(3), const([0, -1, 2**64])),
     ("Structure.set_parents", "parents"): P("shape", const([0]), bad_parent_lists),
     ("Results.__init__", "folder"): P("plain", const("x")),
@@ -415,11 +434,39 @@ def lookup(table, qual, short, cname):
     return None
 
 
+TABLE = {r["name"]: r for r in fbrl._fbrl.experiments.param_table()}
+
+
+def table_bad(row):
+    """Values outside a row of the runner's table: below its minimum, above its maximum, a float
+    for an integer, an unknown choice."""
+    out = []
+    if row["type"] in ("int", "float"):
+        if row["min"] > -1e299:
+            out.append(row["min"] - 1 if row["type"] == "float" or not row["min_open"]
+                       else row["min"])
+        if row["max"] < 1e299:
+            out.append(row["max"] + 1)
+        if row["type"] == "int":
+            out += [2.5, 2**63]
+        else:
+            out.append(float("nan"))
+    if row["choices"]:
+        out.append("no-such-choice")
+    return [int(v) if row["type"] == "int" and isinstance(v, float) and v.is_integer() else v
+            for v in out]
+
+
 def classify(qual, short, cname, param):
     for key in (qual, f"{cname}.{short}" if cname else None, short):
         if key is not None and (key, param) in RENAMED:
             return RENAMED[(key, param)]
-    return CLASSES.get(param)
+    if param in CLASSES:
+        return CLASSES[param]
+    if param in TABLE:  # a parameter of `fbrl run`: refused outside the table's range
+        row = TABLE[param]
+        return P("table", const(row["default"]), lambda row=row: table_bad(row))
+    return None
 
 
 def expect_refused(exc, value):
@@ -466,7 +513,7 @@ def make_probes():
                 if cls == "shape":
                     must = len(shaped) > 1 or cname in SHAPED_SELF
                 else:
-                    must = cls in ("index", "size", "seed")
+                    must = cls in ("index", "size", "seed", "table")
                 for v in values:
                     probes.append((tag, "bad", qual, short, cname, obj, params, (pname, v), must))
     return probes
@@ -475,7 +522,10 @@ def make_probes():
 def call(qual, short, cname, obj, params, bad):
     over = lookup(OVERRIDES, qual, short, cname) or {}
     kwargs = {}
-    for pname, _ in params:
+    for pname, has_default in params:
+        # Parameters with a default keep it unless a valid value is listed for this callable.
+        if has_default and pname not in over:
+            continue
         valid = classify(qual, short, cname, pname)[1]
         kwargs[pname] = over.get(pname, valid)()
     if bad is not None:

@@ -103,7 +103,7 @@ def test_bad_agent_arguments():
         agents.make("nosuch", env)
     with pytest.raises(ValueError, match="is not a parameter of an agent"):
         agents.make("fba-pomcp", env, tiger_features=3)
-    with pytest.raises(ValueError, match="--particles"):
+    with pytest.raises(ValueError, match="^particles: must be in"):
         agents.make("fba-pomcp", env, particles=0)
     agent = agents.make("pomcp", env, seed=1, **AGENT)
     with pytest.raises(ValueError, match="action 5 outside"):

@@ -198,3 +198,30 @@ def test_numpy_arrays_in_and_out(asia):
     # structure MCMC's matrix is indexed [parent, child] by the data's columns
     res = bn.structure_mcmc(data, iterations=100, burn_in=0, seed=1, prior=asia)
     assert res.variables == asia.variables and res.edge_probability.shape == (8, 8)
+
+
+def test_networks_from_arrays_paths_and_pickles(tmp_path, asia_path):
+    import pathlib
+    import pickle
+
+    net = bn.Network([("rain", ["no", "yes"]), ("wet", 2)],
+                     cpts={"rain": [0.8, 0.2], "wet": [[0.9, 0.1], [0.2, 0.8]]},
+                     parents={"wet": ["rain"]}, name="lawn")
+    assert net.parents("wet") == [0] and net.states[0] == ["no", "yes"]
+    assert np.allclose(net.cpt("wet"), [[0.9, 0.1], [0.2, 0.8]])
+    # log P(rain=yes, wet=1) = log 0.2 + log 0.8
+    assert abs(net.log_probability(np.array([1, 1])) - np.log(0.16)) < 1e-12
+    bn.write_bif(net, tmp_path / "lawn.bif")  # a pathlib.Path
+    back = bn.read_bif(tmp_path / "lawn.bif")
+    assert back.to_bif() == net.to_bif()
+    with pytest.raises(fbrl.InvalidArgumentError, match=r"cpts\['wet'\]: shape \(2,\) where \(2, 2\)"):
+        bn.Network([("rain", 2), ("wet", 2)], cpts={"rain": [1, 1], "wet": [1, 1]},
+                   parents={"wet": ["rain"]})
+    with pytest.raises(fbrl.InvalidArgumentError, match="no CPT for 'wet'"):
+        bn.Network([("rain", 2), ("wet", 2)], cpts={"rain": [1, 1]})
+    # Pickles: a static network, a 2-slice one and structures come back equal.
+    asia = bn.read_bif(pathlib.Path(asia_path))
+    assert pickle.loads(pickle.dumps(asia)) == asia
+    model = fbrl.domains.make("factored-tiger", tiger_features=1).true_model(0)
+    assert pickle.loads(pickle.dumps(model)) == model
+    assert pickle.loads(pickle.dumps(asia.structure)) == asia.structure

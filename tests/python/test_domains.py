@@ -1,5 +1,7 @@
 """fbrl.domains: the registry's domains in the Gymnasium calling convention."""
 
+import pathlib
+
 import numpy as np
 import pytest
 
@@ -15,7 +17,9 @@ def test_names_and_spaces():
     assert env.state_variables == [("tiger", ["left", "right"]), ("f1", ["0", "1"]),
                                    ("f2", ["0", "1"])]
     assert env.observation_variables == [("hear", ["hear-left", "hear-right"])]
-    assert env.observation_space.n == env.num_observations == 2
+    # The observations, then no_observation (what reset() returns: nothing heard yet).
+    assert env.num_observations == 2 and env.observation_space.n == 3
+    assert env.no_observation == 2
     assert env.params["tiger_features"] == 2
     assert env.horizon == 30 and env.discount == 0.95
 
@@ -23,11 +27,13 @@ def test_names_and_spaces():
 def test_reset_step_convention():
     env = domains.make("factored-tiger", tiger_features=1, horizon=4)
     obs, info = env.reset(seed=3)
-    assert obs is None and info["steps"] == 0
+    assert obs == env.no_observation and env.observation_space.contains(obs)
+    assert info["steps"] == 0
     listen = env.action_names.index("listen")
     for t in range(1, 5):
         obs, reward, terminated, truncated, info = env.step(listen)
         assert isinstance(obs, int) and env.observation_space.contains(obs)
+        assert obs != env.no_observation
         assert isinstance(reward, float) and reward == -1.0
         assert terminated is False
         assert truncated is (t == 4)  # the horizon cuts the episode
@@ -86,7 +92,9 @@ def test_bad_arguments_raise_with_the_cli_message(cli):
         domains.make("factored-tiger", tiger_listen_accuracy=1.5)
     p = cli("run", "--domain", "factored-tiger", "--agent", "random", "--runs", 1, "--episodes", 1,
             "--tiger-listen-accuracy", 1.5, "--out", "/nonexistent/x", check=False)
-    assert p.returncode == 2 and str(err.value) in p.stderr
+    # The command line's message, with the keyword in place of the flag.
+    assert str(err.value) == "tiger_listen_accuracy: must be in [0, 1], got '1.5'"
+    assert p.returncode == 2 and "--tiger-listen-accuracy: must be in [0, 1], got '1.5'" in p.stderr
     with pytest.raises(ValueError, match="unknown domain"):
         domains.make("nosuch")
     with pytest.raises(ValueError, match="does not apply to domain 'tiger'"):
@@ -99,7 +107,7 @@ def test_bad_arguments_raise_with_the_cli_message(cli):
     with pytest.raises(ValueError, match=r"step\(\) before reset\(\)"):
         env.step(0)
     env.reset(seed=1)
-    with pytest.raises(ValueError, match="action 7 outside 0..2"):
+    with pytest.raises(ValueError, match=r"action 7 outside \[0, 3\)"):
         env.step(7)
     with pytest.raises(TypeError):
         env.step("left")
@@ -135,3 +143,60 @@ R: flip : * : * : * -1
     assert domains.read_pomdp(path, discount=0.5).discount == 0.5
     env.reset(seed=2)
     assert env.step(1)[1] == -1.0
+
+
+def test_convention_close_np_random_pickle():
+    import pickle
+
+    env = domains.make("factored-tiger", tiger_features=1, horizon=5)
+    obs, _ = env.reset(seed=3)
+    draws = env.np_random.integers(100, size=5).tolist()
+    env.reset(seed=3)
+    assert env.np_random.integers(100, size=5).tolist() == draws  # seeded by reset(seed)
+    # A pickled domain is the same domain (its parameters), to be reset.
+    copy = pickle.loads(pickle.dumps(env))
+    assert copy.params == env.params and copy.name == env.name
+    listen = env.action_names.index("listen")
+    a = [env.reset(seed=9)[0]] + [env.step(listen)[0] for _ in range(4)]
+    b = [copy.reset(seed=9)[0]] + [copy.step(listen)[0] for _ in range(4)]
+    assert a == b
+    env.close()
+    assert env.closed
+    with pytest.raises(fbrl.InvalidArgumentError, match="after close"):
+        env.reset()
+    with pytest.raises(fbrl.InvalidArgumentError, match="after close"):
+        env.step(0)
+
+
+def test_keywords_floats_paths_and_missing_files(tmp_path):
+    with pytest.raises(fbrl.InvalidArgumentError, match="^tiger_features: expected an integer"):
+        domains.make("factored-tiger", tiger_features=3.0)
+    with pytest.raises(fbrl.InvalidArgumentError, match="^horizon: expected an integer"):
+        domains.make("factored-tiger", horizon=np.float64(4))
+    assert domains.make("factored-tiger", tiger_features=np.int64(3)).params["tiger_features"] == 3
+    with pytest.raises(fbrl.InvalidArgumentError, match="^discount: must be in"):
+        domains.make("factored-tiger", discount=2.0)
+    for missing in ("nothing.pomdpx", "nothing.pomdp", tmp_path / "nothing.pomdpx"):
+        with pytest.raises(FileNotFoundError, match="nothing"):
+            domains.make(missing)
+    with pytest.raises(FileNotFoundError, match="no-prior.json"):
+        domains.make(pathlib.Path(__file__).parent.parent.parent / "domains" / "data" /
+                     "tiger.95.pomdp", prior_pomdp=tmp_path / "no-prior.json")
+
+
+def test_signature_and_help_come_from_the_table():
+    import inspect
+    import pydoc
+
+    sig = inspect.signature(domains.make)
+    assert sig.parameters["tiger_features"].default == 7
+    assert sig.parameters["tiger_features"].kind is inspect.Parameter.KEYWORD_ONLY
+    assert "particles" not in sig.parameters  # an agent's parameter
+    text = pydoc.render_doc(domains.make, renderer=pydoc.plaintext)
+    assert "tiger_listen_accuracy: float = 0.85  [0, 1]" in text
+    agent_sig = inspect.signature(fbrl.agents.make)
+    assert agent_sig.parameters["particles"].default == 1000
+    assert "resampling: str = 'multinomial'  one of multinomial" in fbrl.agents.make.__doc__
+    run_sig = inspect.signature(fbrl.experiments.run)
+    for name in ("shard", "run_limit", "quiet", "threads", "resume", "seed", "particles"):
+        assert name in run_sig.parameters

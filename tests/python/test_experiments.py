@@ -33,7 +33,7 @@ def test_run_equals_cli_and_load(cli, tmp_path, capfd):
 
 
 def test_run_refuses_bad_input_before_running(tmp_path):
-    with pytest.raises(ValueError, match="--particles"):
+    with pytest.raises(ValueError, match="^particles: must be in"):
         experiments.run("factored-tiger", "fba-pomcp", 1, 1, tmp_path / "x", particles=-1)
     out = tmp_path / "twice"
     experiments.run("tiger", "random", 1, 2, out, progress=False)
@@ -166,3 +166,28 @@ def test_tiger_beliefs_example_plays_an_agent(source_dir):
     assert 1 <= len(openings) <= 4
     assert np.all((openings[:, 1] >= 0.0) & (openings[:, 1] <= 1.0 + 1e-12))
     assert set(openings[:, 2]) <= {0.0, 1.0}
+
+
+def test_run_takes_every_execution_option_of_the_cli(tmp_path, cli, capfd):
+    args = dict(seed=5, tiger_features=1, horizon=6, particles=20, simulations=20)
+    out = tmp_path / "py"
+    s = experiments.run("factored-tiger", "fba-pomcp", 4, 2, out, threads=1, shard="2/2",
+                        run_limit=1, quiet=True, **args)
+    assert capfd.readouterr().err == ""  # quiet: no progress line
+    assert s["limited"] and s["runs_finished"] == 1 and s["shard"] == (2, 2)
+    # resume takes the rest from config.json, as `fbrl run --resume`.
+    s = experiments.run(out=out, resume=True, threads=1, quiet=True)
+    assert s["complete"] and s["runs_finished"] == 2
+    cli("run", "--domain", "factored-tiger", "--agent", "fba-pomcp", "--runs", 4, "--episodes", 2,
+        "--seed", 5, "--tiger-features", 1, "--horizon", 6, "--particles", 20,
+        "--simulations", 20, "--threads", 1, "--shard", "2/2", "--quiet",
+        "--out", tmp_path / "cli")
+    a, b = experiments.load(out), experiments.load(tmp_path / "cli")
+    assert a.runs.tolist() == b.runs.tolist() == [1, 3]
+    assert a.returns.tolist() == b.returns.tolist()
+    with pytest.raises(fbrl.InvalidArgumentError, match="^run_limit must be >= 0"):
+        experiments.run("tiger", "random", 1, 1, tmp_path / "x", run_limit=-1)
+    with pytest.raises(fbrl.InvalidArgumentError, match="^runs: expected an integer"):
+        experiments.run("tiger", "random", 1.0, 1, tmp_path / "x")
+    with pytest.raises(FileNotFoundError):
+        experiments.run(tmp_path / "missing.pomdpx", "pomcp", 1, 1, tmp_path / "x")
