@@ -9,9 +9,10 @@ probability of every possible parent of the observation node after listening.
     PYTHONPATH=build/release/python python3 examples/python/learn_factored_tiger.py [OUT_DIR]
 
 Takes about ten seconds on two cores (OUT_DIR defaults to ./factored-tiger-example); raise
-RUNS, EPISODES and the simulations for a clearer picture.
+--runs, --episodes and --simulations for a clearer picture (--help lists the options).
 """
 
+import argparse
 import os
 import sys
 
@@ -24,6 +25,7 @@ RUNS, EPISODES = 6, 30
 
 
 def main(out_dir: str) -> None:
+    os.makedirs(out_dir, exist_ok=True)
     folders = []
     for agent in ("fba-pomcp", "knows-structure"):
         folder = os.path.join(out_dir, agent)
@@ -57,7 +59,18 @@ def main(out_dir: str) -> None:
 
 
 if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out_dir", nargs="?", default="factored-tiger-example",
+                    help="folder of the experiments and the plot (default: %(default)s)")
+    ap.add_argument("--runs", type=int, default=RUNS, help="runs per agent (%(default)s)")
+    ap.add_argument("--episodes", type=int, default=EPISODES, help="episodes per run (%(default)s)")
+    ap.add_argument("--particles", type=int, default=AGENT["particles"], help="(%(default)s)")
+    ap.add_argument("--simulations", type=int, default=AGENT["simulations"],
+                    help="POMCP simulations per step (%(default)s)")
+    args = ap.parse_args()
+    RUNS, EPISODES = args.runs, args.episodes
+    AGENT.update(particles=args.particles, simulations=args.simulations)
     try:
-        main(sys.argv[1] if len(sys.argv) > 1 else "factored-tiger-example")
+        main(args.out_dir)
     except fbrl.Error as e:
         sys.exit(f"error: {e}")

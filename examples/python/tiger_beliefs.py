@@ -44,7 +44,7 @@ def listening_summary(agent, n):
 def play(agent_name, episodes, seed, params, blocks=5):
     domain, env = domains.make("factored-tiger"), domains.make("factored-tiger")
     n = len(domain.state_variables)
-    agent = agents.make(agent_name, domain, seed=seed, particles=100, **params)
+    agent = agents.make(agent_name, domain, seed=seed, **params)
     openings, summaries, returns = [], [], []
     for e in range(episodes):
         env.reset(seed=seed * 100003 + e)
@@ -73,12 +73,17 @@ def play(agent_name, episodes, seed, params, blocks=5):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--agent", default="fba-pomcp")
-    ap.add_argument("--episodes", type=int, default=500)
-    ap.add_argument("--seeds", default="21,22,23,24")
-    ap.add_argument("--param", action="append", default=[], help="agent parameter KEY=VALUE")
+    # The agents whose model belief (particles with graphs and counts) the summary reads.
+    ap.add_argument("--agent", default="fba-pomcp",
+                    choices=["fba-pomcp", "no-reinvigoration", "knows-structure"],
+                    help="an agent with a model belief (default: %(default)s)")
+    ap.add_argument("--episodes", type=int, default=500, help="(default: %(default)s)")
+    ap.add_argument("--seeds", default="21,22,23,24", help="(default: %(default)s)")
+    ap.add_argument("--particles", type=int, default=100, help="(default: %(default)s)")
+    ap.add_argument("--param", action="append", default=[],
+                    help="another agent parameter KEY=VALUE (e.g. simulations=200)")
     args = ap.parse_args()
-    params = {}
+    params = {"particles": args.particles}
     for kv in args.param:
         key, value = kv.split("=", 1)
         params[key] = int(value) if value.lstrip("-").isdigit() else value
