@@ -12,6 +12,7 @@ Everything here is fbrl's C++ (``fbrl bn score|sample|mcmc`` compute the same nu
 
 from ._fbrl.bn import (  # noqa: F401
     Edit,
+    LearnResult,
     McmcResult,
     Network,
     Proposal,
@@ -20,17 +21,23 @@ from ._fbrl.bn import (  # noqa: F401
     Structure,
     StructurePrior,
     bd_score,
+    compare,
+    fit_cpts,
+    hill_climb,
+    order_mcmc,
     parse_bif,
     propose_reverse,
     propose_toggle,
     read_bif,
     structure_mcmc,
+    tabu_search,
     toggle_proposal,
     write_bif,
 )
 
 __all__ = [
     "Edit",
+    "LearnResult",
     "McmcResult",
     "Network",
     "Proposal",
@@ -39,11 +46,16 @@ __all__ = [
     "Structure",
     "StructurePrior",
     "bd_score",
+    "compare",
+    "fit_cpts",
+    "hill_climb",
+    "order_mcmc",
     "parse_bif",
     "propose_reverse",
     "propose_toggle",
     "read_bif",
     "structure_mcmc",
+    "tabu_search",
     "toggle_proposal",
     "write_bif",
 ]

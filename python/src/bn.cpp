@@ -189,6 +189,133 @@ McmcResult structure_mcmc(const py::object& data, std::int64_t iterations, std::
   return r;
 }
 
+McmcResult order_mcmc(const py::object& data, std::int64_t iterations, std::int64_t burn_in,
+                      std::uint64_t seed, const std::string& score, double ess,
+                      const NetworkView* prior, int max_parents, std::int64_t thin) {
+  // As `fbrl bn mcmc --sampler order`: max_parents -1 means the sampler's bound 3.
+  if (iterations < 1) throw InvalidArgument("iterations must be >= 1 (order MCMC records samples)");
+  if (burn_in < 0) throw InvalidArgument("burn_in must be >= 0");
+  if (thin < 1) throw InvalidArgument("thin must be >= 1");
+  if (max_parents < -1)
+    throw InvalidArgument("max_parents must be >= 0 (or -1: 3), got " +
+                          std::to_string(max_parents));
+  const bn::Dataset d = to_dataset(data, prior);
+  const int n = d.num_columns();
+  bn::StructurePrior structure_prior = make_structure_prior(0, n, 0.5, true);
+  if (max_parents >= 0) structure_prior.set_max_in_degree(max_parents);
+  McmcResult r;
+  bn::OrderMcmcResult result;
+  {
+    py::gil_scoped_release release;
+    bn::BDScore scorer(d, make_prior(score, ess, prior));
+    bn::OrderMcmcOptions options;
+    options.max_parents = max_parents < 0 ? 3 : max_parents;
+    options.iterations = iterations;
+    options.burn_in = burn_in;
+    options.thin = thin;
+    bn::Rng rng(seed);
+    result = bn::run_order_mcmc(scorer, structure_prior, options, rng);
+    r.best_score = scorer.total(result.best);
+  }
+  r.edge_probability = py::array_t<double>({n, n});
+  std::copy(result.edge_probability.begin(), result.edge_probability.end(),
+            r.edge_probability.mutable_data());
+  r.best = result.best;
+  r.best_log_posterior = result.best_log_posterior;
+  r.acceptance_rate = result.acceptance_rate();
+  r.samples = result.samples;
+  for (const auto& v : d.space.variables()) r.variables.push_back(v.name);
+  return r;
+}
+
+struct LearnResult {
+  TwoSliceStructure structure;
+  double score = 0.0;
+  double objective = 0.0;
+  std::int64_t moves = 0;
+  int climbs = 0;
+  std::vector<std::string> variables;
+  py::dict parents;  ///< {variable: [parent names]}
+};
+
+/// Edges (from, to) given by name or index, as node ids of `space`.
+std::vector<std::pair<int, int>> edge_list(const py::object& edges, const bn::FactoredSpace& space,
+                                           const char* what) {
+  std::vector<std::pair<int, int>> out;
+  if (edges.is_none()) return out;
+  for (const auto& e : edges) {
+    if (!py::isinstance<py::sequence>(e) || py::isinstance<py::str>(e) || py::len(e) != 2)
+      throw InvalidArgument(std::string(what) + ": expected (from, to) pairs");
+    const auto pair = e.cast<py::sequence>();
+    const int f = node_index(space, pair[0], what);
+    const int t = node_index(space, pair[1], what);
+    if (f == t)
+      throw InvalidArgument(std::string(what) + ": edge from '" + space.variable(f).name +
+                            "' to itself");
+    out.emplace_back(f, t);
+  }
+  return out;
+}
+
+/// `fbrl bn learn`: hill climbing (method "hc") or tabu search on data, with the same prior
+/// (max_parents, whitelist, blacklist) and options.
+LearnResult learn(const std::string& method, const py::object& data, const std::string& score,
+                  double ess, const NetworkView* prior, int max_parents, int restarts,
+                  int perturbation, int tabu_length, int patience, const py::object& whitelist,
+                  const py::object& blacklist, const py::object& start, std::uint64_t seed) {
+  if (max_parents < -1)
+    throw InvalidArgument("max_parents must be >= 0 (or -1: unbounded), got " +
+                          std::to_string(max_parents));
+  if (perturbation < 0)
+    throw InvalidArgument("perturbation must be >= 0, got " + std::to_string(perturbation));
+  const bn::Dataset d = to_dataset(data, prior);
+  const int n = d.num_columns();
+  bn::StructurePrior structure_prior = make_structure_prior(0, n, 0.5, true);
+  if (max_parents >= 0) structure_prior.set_max_in_degree(max_parents);
+  for (const auto& [f, t] : edge_list(blacklist, d.space, "blacklist"))
+    structure_prior.forbid_edge(f, t);
+  for (const auto& [f, t] : edge_list(whitelist, d.space, "whitelist")) {
+    if (structure_prior.edge_probability(f, t) == 0.0)
+      throw InvalidArgument("edge " + d.space.variable(f).name + " -> " + d.space.variable(t).name +
+                            " is both whitelisted and blacklisted");
+    structure_prior.require_edge(f, t);
+  }
+  std::optional<TwoSliceStructure> first;
+  if (!start.is_none()) first = to_structure(start, d.space);
+  bn::SearchResult r;
+  {
+    py::gil_scoped_release release;
+    bn::BDScore scorer(d, make_prior(score, ess, prior));
+    if (method == "hc") {
+      bn::HillClimbOptions options;
+      options.start = first;
+      options.restarts = restarts;
+      options.perturbation = perturbation;
+      bn::Rng rng(seed);
+      r = bn::hill_climb(scorer, structure_prior, options, rng);
+    } else {
+      bn::TabuOptions options;
+      options.start = first;
+      options.tabu_length = tabu_length;
+      options.patience = patience;
+      r = bn::tabu_search(scorer, structure_prior, options);
+    }
+  }
+  LearnResult out;
+  out.structure = r.structure;
+  out.score = r.score;
+  out.objective = r.objective;
+  out.moves = r.moves;
+  out.climbs = r.climbs;
+  for (const auto& v : d.space.variables()) out.variables.push_back(v.name);
+  for (int c = 0; c < r.structure.num_outputs(); ++c) {
+    py::list ps;
+    for (int p : r.structure.parents(c)) ps.append(d.space.variable(p).name);
+    out.parents[py::str(d.space.variable(c).name)] = ps;
+  }
+  return out;
+}
+
 std::vector<std::vector<int>> parent_lists(const TwoSliceStructure& s) {
   std::vector<std::vector<int>> out;
   for (int c = 0; c < s.num_outputs(); ++c)
@@ -470,6 +597,99 @@ The same computation as `fbrl bn score`. Releases the GIL.)");
       .def_readonly("acceptance_rate", &McmcResult::acceptance_rate, "Accepted / proposed.")
       .def_readonly("samples", &McmcResult::samples, "States recorded.")
       .def_readonly("variables", &McmcResult::variables, "The variables, in matrix order.");
+  m.def("order_mcmc", &order_mcmc, py::arg("data"), py::arg("iterations") = 10000,
+        py::arg("burn_in") = 1000, py::arg("seed") = 1, py::arg("score") = "bdeu",
+        py::arg("ess") = 1.0, py::arg("prior") = nullptr, py::arg("max_parents") = -1,
+        py::arg("thin") = 1,
+        R"(Order MCMC (Friedman and Koller's sampler over node orders) on data: edge posteriors.
+
+The same chain as `fbrl bn mcmc --sampler order` with the same arguments and seed (max_parents
+-1: the sampler's bound of 3 parents). data as for bd_score. Returns an McmcResult.
+Releases the GIL.)");
+
+  py::class_<LearnResult>(m, "LearnResult", "What a structure search found.")
+      .def_readonly("structure", &LearnResult::structure, "The best Structure found.")
+      .def_readonly("score", &LearnResult::score, "Its BD score.")
+      .def_readonly("objective", &LearnResult::objective, "Its BD score + log structure prior.")
+      .def_readonly("moves", &LearnResult::moves, "Moves applied (perturbations included).")
+      .def_readonly("climbs", &LearnResult::climbs, "Hill climbs run (1 for tabu search).")
+      .def_readonly("variables", &LearnResult::variables, "The variables, in column order.")
+      .def_readonly("parents", &LearnResult::parents, "{variable: [parent names]}.")
+      .def("__repr__", [](const LearnResult& r) {
+        return "<fbrl.bn.LearnResult score=" + std::to_string(r.score) + ", " +
+               std::to_string(r.structure.num_edges()) + " edges>";
+      });
+  m.def(
+      "hill_climb",
+      [](const py::object& data, const std::string& score, double ess, const NetworkView* prior,
+         int max_parents, int restarts, int perturbation, const py::object& whitelist,
+         const py::object& blacklist, const py::object& start, std::uint64_t seed) {
+        return learn("hc", data, score, ess, prior, max_parents, restarts, perturbation, 10, 10,
+                     whitelist, blacklist, start, seed);
+      },
+      py::arg("data"), py::arg("score") = "bdeu", py::arg("ess") = 1.0, py::arg("prior") = nullptr,
+      py::arg("max_parents") = -1, py::arg("restarts") = 0, py::arg("perturbation") = 1,
+      py::arg("whitelist") = py::none(), py::arg("blacklist") = py::none(),
+      py::arg("start") = py::none(), py::arg("seed") = 1,
+      R"(Greedy hill climbing with random restarts: `fbrl bn learn --method hc`.
+
+data as for bd_score; whitelist / blacklist: (from, to) edges (names or indices) every result
+must have / may not have; start: a first structure (as bd_score's parents); seed: the restarts'
+perturbations. Returns a LearnResult (structure, score, objective, moves, climbs, parents).)");
+  m.def(
+      "tabu_search",
+      [](const py::object& data, const std::string& score, double ess, const NetworkView* prior,
+         int max_parents, int tabu_length, int patience, const py::object& whitelist,
+         const py::object& blacklist, const py::object& start) {
+        return learn("tabu", data, score, ess, prior, max_parents, 0, 1, tabu_length, patience,
+                     whitelist, blacklist, start, 1);
+      },
+      py::arg("data"), py::arg("score") = "bdeu", py::arg("ess") = 1.0, py::arg("prior") = nullptr,
+      py::arg("max_parents") = -1, py::arg("tabu_length") = 10, py::arg("patience") = 10,
+      py::arg("whitelist") = py::none(), py::arg("blacklist") = py::none(),
+      py::arg("start") = py::none(),
+      R"(Tabu search: `fbrl bn learn --method tabu` (deterministic). Arguments as hill_climb.)");
+  m.def(
+      "compare",
+      [](const py::object& a, const py::object& b) {
+        const auto& sa = a.cast<const TwoSliceStructure&>();
+        const auto& sb = b.cast<const TwoSliceStructure&>();
+        if (sa.num_inputs() != sb.num_inputs() || sa.num_outputs() != sb.num_outputs())
+          throw InvalidArgument("compare: structures of " + std::to_string(sa.num_nodes()) +
+                                " and " + std::to_string(sb.num_nodes()) + " nodes");
+        const bn::StructureDifference d = bn::compare_structures(sa, sb);
+        const int cpdag = bn::cpdag_hamming_distance(sa, sb);
+        py::dict out;
+        out["shd"] = d.shd();
+        out["extra"] = d.extra;
+        out["missing"] = d.missing;
+        out["reversed"] = d.reversed;
+        out["cpdag_shd"] = cpdag;
+        out["markov_equivalent"] = cpdag == 0;
+        out["edges_a"] = sa.num_edges();
+        out["edges_b"] = sb.num_edges();
+        return out;
+      },
+      py::arg("a"), py::arg("b"),
+      "`fbrl bn compare A B` on two Structures (a Network's .structure): shd, extra, missing, "
+      "reversed (of b against a), cpdag_shd, markov_equivalent, edges_a, edges_b.");
+  m.def(
+      "fit_cpts",
+      [](const py::object& data, const py::object& parents, const std::string& score, double ess,
+         const NetworkView* prior, const std::string& name) {
+        const bn::Dataset d = to_dataset(data, prior);
+        const TwoSliceStructure s = to_structure(parents, d.space);
+        bn::BayesNet fitted;
+        fitted.name = name;
+        fitted.space = d.space;
+        fitted.network = bn::fit_network(d, s, make_prior(score, ess, prior));
+        return NetworkView::from(std::move(fitted));
+      },
+      py::arg("data"), py::arg("parents"), py::arg("score") = "bdeu", py::arg("ess") = 1.0,
+      py::arg("prior") = nullptr, py::arg("name") = "learned",
+      "A Network with the structure `parents` and the CPTs fitted to data: the posterior mean "
+      "under the score's prior counts (the BIF `fbrl bn learn --format bif` writes).");
+
   m.def("structure_mcmc", &structure_mcmc, py::arg("data"), py::arg("iterations") = 10000,
         py::arg("burn_in") = 1000, py::arg("seed") = 1, py::arg("score") = "bdeu",
         py::arg("ess") = 1.0, py::arg("prior") = nullptr, py::arg("max_parents") = -1,

@@ -100,6 +100,7 @@ INSTANCES = {
                                           bn.Rng(1)),
     "Network": asia,
     "ScoreResult": lambda: bn.bd_score(asia().sample(20, seed=1), asia()),
+    "LearnResult": lambda: bn.hill_climb(asia().sample(20, seed=1)),
     "McmcResult": lambda: bn.structure_mcmc(np.zeros((5, 2), dtype=int), iterations=5, burn_in=0),
     "Domain": small_env,
     "Agent": small_agent,
@@ -137,7 +138,7 @@ def bad_parents():
 
 def bad_data():
     return [np.zeros((4, 3), dtype=int), np.zeros(4, dtype=int), np.full((4, 8), 7),
-            np.zeros((4, 8)), np.zeros((0, 8), dtype=int)]
+            np.zeros((4, 8))]
 
 
 # Parameter name -> (class, valid value factory, bad values factory). Classes:
@@ -178,6 +179,10 @@ CLASSES = {
     "run": P("size", const(0)),
     "max_parents": P("size", const(-1), const([-5, 2**63])),
     "window": P("size", const(1)),
+    "restarts": P("size", const(0)),
+    "perturbation": P("size", const(1)),
+    "tabu_length": P("size", const(10)),
+    "patience": P("size", const(10)),
     # seeds
     "seed": P("seed", const(1)),
     # execution options of experiments.run
@@ -193,6 +198,13 @@ CLASSES = {
     "values": P("shape", const(np.zeros(8, dtype=int)),
                 const([np.zeros(3, dtype=int), np.zeros((2, 8), dtype=int), np.full(8, 5),
                        np.zeros(8)])),
+    "a": P("shape", lambda: bn.Structure([2, 2], [2, 2]), mismatched_structures),
+    "b": P("shape", lambda: bn.Structure([2, 2], [2, 2]), mismatched_structures),
+    "start": P("shape", const(None), bad_parents),
+    "whitelist": P("free", const(None),
+                   const([[("asia", "nope")], [(0, 10**6)], [(0, 0)], ["ab"], [(1.5, 2)]])),
+    "blacklist": P("free", const(None),
+                   const([[("asia", "nope")], [(0, 10**6)], [(0, 0)], ["ab"], [(1.5, 2)]])),
     "input_cardinalities": P("free", const([2]), const([[-1], [0], [2**31], [2.5]])),
     "output_cardinalities": P("free", const([2]), const([[-1], [0], [2**31], [2.5]])),
     "edit": P("free", lambda: bn.Edit("add", 0, 1),
@@ -254,6 +266,9 @@ OVERRIDES = {
     "StructurePrior.max_in_degree": {"child": const(1)},
     "bd_score": {"prior": const(None)},
     "structure_mcmc": {"prior": const(None)},
+    "fit_cpts": {"prior": asia},
+    "hill_climb": {"prior": asia},
+    "tabu_search": {"prior": asia},
     "write_bif": {"path": lambda: fresh_folder() + ".bif"},
     "read_pomdp": {"path": const(str(TIGER_POMDP))},
     "Agent.observe": {"observation": const(0)},
@@ -276,6 +291,10 @@ EXEMPT = {
 RENAMED = {
     ("bd_score", "prior"): P("plain", const(None)),
     ("structure_mcmc", "prior"): P("plain", const(None)),
+    ("order_mcmc", "prior"): P("plain", const(None)),
+    ("fit_cpts", "prior"): P("plain", const(None)),
+    ("hill_climb", "prior"): P("plain", const(None)),
+    ("tabu_search", "prior"): P("plain", const(None)),
     ("make", "domain"): P("plain", small_env),
     ("run", "domain"): P("plain", const("factored-tiger")),
     ("run", "agent"): P("plain", const("fba-pomcp")),

@@ -225,3 +225,59 @@ def test_networks_from_arrays_paths_and_pickles(tmp_path, asia_path):
     model = fbrl.domains.make("factored-tiger", tiger_features=1).true_model(0)
     assert pickle.loads(pickle.dumps(model)) == model
     assert pickle.loads(pickle.dumps(asia.structure)) == asia.structure
+
+
+def _sample_csv(cli, asia_path, tmp_path, rows=500, seed=3):
+    data = tmp_path / "d.csv"
+    cli("bn", "sample", "--network", asia_path, "--rows", rows, "--seed", seed, "--output", data)
+    return data
+
+
+@pytest.mark.parametrize("method", ["hc", "tabu"])
+def test_structure_search_equals_bn_learn(cli, asia_path, tmp_path, method):
+    data = _sample_csv(cli, asia_path, tmp_path)
+    (tmp_path / "white.txt").write_text("asia -> tub\n")
+    (tmp_path / "black.txt").write_text("smoke -> lung\n")
+    extra = ["--restarts", 2, "--perturbation", 3, "--seed", 5] if method == "hc" else \
+        ["--tabu-length", 5, "--patience", 4]
+    j = json.loads(cli("bn", "learn", "--data", data, "--method", method, "--max-parents", 2,
+                       "--whitelist", tmp_path / "white.txt", "--blacklist",
+                       tmp_path / "black.txt", "--json", *extra).stdout)
+    common = dict(max_parents=2, whitelist=[("asia", "tub")], blacklist=[("smoke", "lung")])
+    if method == "hc":
+        r = bn.hill_climb(data, restarts=2, perturbation=3, seed=5, **common)
+    else:
+        r = bn.tabu_search(data, tabu_length=5, patience=4, **common)
+    assert r.parents == j["parents"]
+    assert r.score == j["score"] and r.objective == j["log_posterior"]
+    assert (r.moves, r.climbs, r.structure.num_edges) == (j["moves"], j["climbs"], j["edges"])
+    # CPT fitting: the BIF `bn learn --format bif` writes.
+    out = tmp_path / "learned.bif"
+    cli("bn", "learn", "--data", data, "--method", method, "--max-parents", 2, "--whitelist",
+        tmp_path / "white.txt", "--blacklist", tmp_path / "black.txt", "--output", out, *extra)
+    assert bn.fit_cpts(data, r.structure).to_bif() == out.read_text()
+
+
+def test_order_mcmc_equals_bn_mcmc_sampler_order(cli, asia_path, tmp_path):
+    data = _sample_csv(cli, asia_path, tmp_path)
+    j = json.loads(cli("bn", "mcmc", "--data", data, "--sampler", "order", "--iterations", 200,
+                       "--burn-in", 50, "--seed", 4, "--max-parents", 2, "--json").stdout)
+    r = bn.order_mcmc(data, iterations=200, burn_in=50, seed=4, max_parents=2)
+    names = r.variables
+    got = {(names[p], names[c]): r.edge_probability[p, c]
+           for p in range(len(names)) for c in range(len(names)) if r.edge_probability[p, c] > 0}
+    want = {(e["from"], e["to"]): e["probability"] for e in j["edges"]}
+    assert got == want and r.acceptance_rate == j["acceptance_rate"]
+
+
+def test_compare_equals_bn_compare(cli, asia_path, tmp_path):
+    data = _sample_csv(cli, asia_path, tmp_path, rows=200)
+    learned = tmp_path / "l.bif"
+    cli("bn", "learn", "--data", data, "--output", learned)
+    j = json.loads(cli("bn", "compare", asia_path, learned, "--json").stdout)
+    truth = bn.read_bif(asia_path)
+    got = bn.compare(truth.structure, bn.read_bif(learned).structure)
+    assert got == j
+    assert bn.compare(truth.structure, truth.structure)["shd"] == 0
+    with pytest.raises(fbrl.InvalidArgumentError, match="compare: structures of"):
+        bn.compare(truth.structure, bn.Structure([], [2, 2]))
