@@ -70,6 +70,21 @@ class Results:
     belief_failures: np.ndarray
     params: dict = field(default_factory=dict)
     problems: list = field(default_factory=list)
+    #: One entry per reinvigoration of the rows' runs (runs/run-<i>.reinvigorations.jsonl), as
+    #: numpy arrays of equal length keyed by the file's scalar fields (``run``, ``episode``,
+    #: ``step``, ``status``, ``chains``, ``graph_acceptance`` (NaN for null), ...).
+    reinvigoration_records: dict = field(default_factory=dict)
+    #: One entry per (reinvigoration, action, learned node, candidate parent): ``record`` (its
+    #: index in reinvigoration_records), ``run``, ``episode``, ``step``, ``action``, ``node``,
+    #: ``parent`` (names) and ``probability`` (the particles' edge posterior).
+    reinvigoration_edges: dict = field(default_factory=dict)
+
+    def reinvigoration_frame(self, edges: bool = False):
+        """reinvigoration_records (or, with ``edges``, reinvigoration_edges) as a pandas
+        DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.reinvigoration_edges if edges else self.reinvigoration_records)
 
     @property
     def label(self) -> str:
@@ -153,11 +168,52 @@ def load(folder) -> Results:
     the folder holds no config.json and fbrl.ParseError when config.json is malformed.
     """
     d = _core.load(os.fspath(folder))
-    return Results(folder=os.fspath(folder), config=d["config"], runs=d["runs"],
+    records, edges = _reinvigorations(os.fspath(folder), [int(r) for r in d["runs"]])
+    return Results(reinvigoration_records=records, reinvigoration_edges=edges,folder=os.fspath(folder), config=d["config"], runs=d["runs"],
                    returns=d["returns"], steps=d["steps"],
                    seconds_per_step=d["seconds_per_step"],
                    reinvigorations=d["reinvigorations"], belief_failures=d["belief_failures"],
                    params=d["config"].get("experiment", {}), problems=list(d["problems"]))
+
+
+def _reinvigorations(folder, runs):
+    """The reinvigoration records of `runs` (their run files) as columns of numpy arrays."""
+    import json
+
+    rows = []
+    for run in runs:
+        path = os.path.join(folder, "runs", f"run-{run:06d}.reinvigorations.jsonl")
+        if not os.path.exists(path):
+            continue
+        with open(path) as f:
+            rows += [json.loads(line) for line in f if line.strip()]
+    scalars = []
+    for r in rows:
+        for k, v in r.items():
+            if k != "nodes" and k not in scalars:
+                scalars.append(k)
+
+    def column(values):
+        if all(isinstance(v, str) for v in values):
+            return np.array(values, dtype=object)
+        if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+            return np.array(values, dtype=np.int64)
+        return np.array([np.nan if v is None else float(v) for v in values])
+
+    records = {k: column([r.get(k) for r in rows]) for k in scalars}
+    edges = {k: [] for k in ("record", "run", "episode", "step", "action", "node", "parent",
+                             "probability")}
+    for i, r in enumerate(rows):
+        for n in r.get("nodes", []):
+            for parent, p in zip(n["candidates"], n["edge_probability"]):
+                for k, v in (("record", i), ("run", r["run"]), ("episode", r["episode"]),
+                             ("step", r["step"]), ("action", n["action"]), ("node", n["node"]),
+                             ("parent", parent), ("probability", p)):
+                    edges[k].append(v)
+    edges = {k: (np.array(v, dtype=object) if k in ("node", "parent") else
+                 np.array(v, dtype=float if k == "probability" else np.int64))
+             for k, v in edges.items()}
+    return records, edges
 
 
 def plot(folders, ax=None, labels=None, window: int = 1, band: bool = True, output=None):

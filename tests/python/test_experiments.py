@@ -191,3 +191,26 @@ def test_run_takes_every_execution_option_of_the_cli(tmp_path, cli, capfd):
         experiments.run("tiger", "random", 1.0, 1, tmp_path / "x")
     with pytest.raises(FileNotFoundError):
         experiments.run(tmp_path / "missing.pomdpx", "pomcp", 1, 1, tmp_path / "x")
+
+
+def test_reinvigoration_records_as_arrays(tmp_path, cli):
+    out = tmp_path / "rv"
+    cli("run", "--domain", "factored-tiger", "--agent", "fba-pomcp", "--runs", 2, "--episodes", 3,
+        "--tiger-features", 1, "--particles", 20, "--simulations", 20, "--threshold", -0.5,
+        "--quiet", "--threads", 1, "--out", out)
+    res = experiments.load(out)
+    lines = [json.loads(x) for x in (out / "reinvigorations.jsonl").read_text().splitlines()]
+    rec = res.reinvigoration_records
+    assert len(lines) > 0 and len(rec["run"]) == len(lines)
+    assert rec["run"].dtype == np.int64 and rec["status"].dtype == object
+    # The counts per episode agree with the records.
+    for run in (0, 1):
+        for e in range(3):
+            n = int(np.sum((rec["run"] == run) & (rec["episode"] == e)))
+            assert res.reinvigorations[run, e] == n
+    edges = res.reinvigoration_edges
+    want = [(r["run"], n["node"], c, p) for r in lines for n in r["nodes"]
+            for c, p in zip(n["candidates"], n["edge_probability"])]
+    got = list(zip(edges["run"].tolist(), edges["node"].tolist(), edges["parent"].tolist(),
+                   edges["probability"].tolist()))
+    assert sorted(got) == sorted(want)
