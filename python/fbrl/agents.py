@@ -23,7 +23,7 @@ from ._fbrl import InvalidArgumentError
 from ._fbrl import agents as _core
 from ._fbrl.agents import Agent  # noqa: F401
 
-__all__ = ["Agent", "make", "names", "run_episode"]
+__all__ = ["Agent", "make", "names", "rollout_policies", "run_episode"]
 
 
 def make(name: str, domain, seed: int = 0, **params) -> Agent:
@@ -47,6 +47,11 @@ _params.attach(make, ("belief", "reinvigoration", "planner"))
 def names() -> "list[str]":
     """The built-in agent names."""
     return _core.names()
+
+
+def rollout_policies() -> "list[str]":
+    """The planner's rollout policies (the values of the ``rollout`` parameter)."""
+    return _core.rollout_policies()
 
 
 def run_episode(agent: Agent, env, reset: bool = True, seed=None) -> float:

@@ -37,6 +37,26 @@ std::shared_ptr<PyAgent> make_agent(const std::string& name, std::shared_ptr<PyD
   return a;
 }
 
+/// The last search of the agent's planner, or nullptr for an agent without one (the agent
+/// types the runner's registry makes).
+const planning::SearchResult* last_search(const planning::Agent& a) {
+  using Flat = domains::FlatPomdp;
+  if (const auto* p = dynamic_cast<const planning::FactoredBayesAgent*>(&a))
+    return &p->last_search();
+  if (const auto* p = dynamic_cast<const planning::KnownModelAgent*>(&a)) return &p->last_search();
+  if (const auto* p =
+          dynamic_cast<const planning::TabularBayesAgent<planning::FactoredFlatRewardTerminal>*>(
+              &a))
+    return &p->last_search();
+  if (const auto* p = dynamic_cast<const planning::FlatKnownModelAgent<Flat>*>(&a))
+    return &p->last_search();
+  if (const auto* p =
+          dynamic_cast<const planning::TabularBayesAgent<planning::FlatModelRewardTerminal<Flat>>*>(
+              &a))
+    return &p->last_search();
+  return nullptr;
+}
+
 planning::FactoredBayesAgent& factored(PyAgent& a) {
   if (a.factored == nullptr)
     throw InvalidArgument("agent '" + a.name +
@@ -158,6 +178,30 @@ does. act, observe and end_episode release the GIL.)")
           },
           "{'reinvigorations', 'belief_failures'} since construction.")
       .def_property_readonly(
+          "root_statistics",
+          [](const PyAgent& a) {
+            const planning::SearchResult* r = last_search(*a.agent);
+            if (r == nullptr)
+              throw InvalidArgument("agent '" + a.name + "' does not plan (no search tree)");
+            if (r->visits.empty())
+              throw InvalidArgument("root_statistics: no search yet (call act() first)");
+            py::dict d;
+            d["action"] = r->action;
+            d["value"] = r->value;
+            d["simulations"] = r->simulations;
+            d["root_visits"] = r->root_visits;
+            d["nodes"] = r->nodes;
+            d["visits"] = py::array_t<std::int64_t>(static_cast<py::ssize_t>(r->visits.size()),
+                                                    r->visits.data());
+            d["values"] =
+                py::array_t<double>(static_cast<py::ssize_t>(r->values.size()), r->values.data());
+            return d;
+          },
+          "What the last act() searched: the chosen action, its value Q(root, action), the "
+          "simulations run, N(root) (visits kept by tree reuse included), the tree's nodes, and "
+          "per action the visits N(root, a) and values Q(root, a) (0 where unvisited) as numpy "
+          "arrays.")
+      .def_property_readonly(
           "has_model_belief", [](const PyAgent& a) { return a.factored != nullptr; },
           "True for the factored Bayes-adaptive agents (fba-pomcp, no-reinvigoration, "
           "knows-structure), whose belief the methods below read.")
@@ -237,6 +281,13 @@ does. act, observe and end_episode release the GIL.)")
 
   m.def("make", &make_agent, py::arg("name"), py::arg("domain"), py::arg("seed"), py::arg("params"),
         "Internal: use fbrl.agents.make(name, domain, seed=..., **params).");
+  m.def(
+      "rollout_policies",
+      [] {
+        const auto* spec = experiment::find_param("rollout");
+        return std::vector<std::string>(spec->choices.begin(), spec->choices.end());
+      },
+      "The rollout policies of the planner (the choices of the `rollout` parameter).");
   m.def(
       "names",
       [] {

@@ -112,3 +112,23 @@ def test_bad_agent_arguments():
         agent.observe(0, 99, 0.0, False)
     with pytest.raises(TypeError):
         agents.make("pomcp", "factored-tiger")
+
+
+@pytest.mark.parametrize("name", ["pomcp", "fba-pomcp", "ba-pomcp", "knows-structure"])
+def test_root_statistics_after_act(name):
+    env = domains.make("factored-tiger", tiger_features=1, horizon=5)
+    env.reset(seed=2)
+    agent = agents.make(name, env, seed=3, particles=20, simulations=64)
+    with pytest.raises(fbrl.InvalidArgumentError, match="no search yet"):
+        agent.root_statistics
+    action = agent.act()
+    r = agent.root_statistics
+    # Every simulation visits the root once and one of its actions once (no tree reuse).
+    assert r["simulations"] == 64 == r["root_visits"] == int(r["visits"].sum())
+    assert r["action"] == action and r["value"] == r["values"][action]
+    visited = r["visits"] > 0
+    assert r["values"][action] == r["values"][visited].max()  # the best visited action
+    assert np.all(r["values"][~visited] == 0.0)
+    assert agents.rollout_policies() == ["uniform"]
+    with pytest.raises(fbrl.InvalidArgumentError, match="does not plan"):
+        agents.make("random", env, seed=1).root_statistics
