@@ -317,6 +317,8 @@ RENAMED = {
     ("Results.__init__", "config"): P("plain", const({})),
     ("Results.__init__", "params"): P("plain", const({})),
     ("Results.__init__", "problems"): P("plain", const([])),
+    ("Results.__init__", "reinvigoration_records"): P("plain", const({})),
+    ("Results.__init__", "reinvigoration_edges"): P("plain", const({})),
     **{("Results.__init__", f): P("plain", lambda f=f: getattr(results(), f))
        for f in ("runs", "returns", "steps", "seconds_per_step", "reinvigorations",
                  "belief_failures")},
@@ -328,6 +330,7 @@ RENAMED = {
 # Callables not called (they would block or need a display), with the reason.
 SKIP = {
     "plot": "draws with matplotlib (a Python function over load(); nothing compiled)",
+    "reinvigoration_frame": "a pandas DataFrame of two dicts (pandas may be absent)",
 }
 
 # The instance of a class some methods need instead of INSTANCES' (Class.name -> factory).
@@ -582,7 +585,10 @@ def main():
                 except TypeError:
                     pass
             elif kind == "get":
-                getattr(instance(cname, short), short)
+                try:
+                    getattr(instance(cname, short), short)
+                except fbrl.Error:
+                    pass  # a refusal (e.g. no search yet) is fine; a crash is not
             else:
                 try:
                     call(qual, short, cname, obj, params, bad)
