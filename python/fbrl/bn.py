@@ -35,6 +35,15 @@ from ._fbrl.bn import (  # noqa: F401
     write_bif,
 )
 
+from . import _signature
+
+# inspect.signature and help() show each function's parameters and defaults.
+for _name in ("bd_score", "compare", "fit_cpts", "hill_climb", "order_mcmc", "parse_bif",
+              "propose_reverse", "propose_toggle", "read_bif", "structure_mcmc", "tabu_search",
+              "toggle_proposal", "write_bif"):
+    globals()[_name] = _signature.wrap(globals()[_name])
+del _name
+
 __all__ = [
     "Edit",
     "LearnResult",

@@ -18,6 +18,9 @@ from . import _params
 from ._fbrl import experiments as _core
 from ._fbrl import InvalidArgumentError
 from ._fbrl.experiments import run_seeds  # noqa: F401
+from ._signature import wrap as _wrap
+
+run_seeds = _wrap(run_seeds)
 
 __all__ = ["Results", "load", "plot", "run", "run_seeds"]
 

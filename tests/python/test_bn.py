@@ -281,3 +281,14 @@ def test_compare_equals_bn_compare(cli, asia_path, tmp_path):
     assert bn.compare(truth.structure, truth.structure)["shd"] == 0
     with pytest.raises(fbrl.InvalidArgumentError, match="compare: structures of"):
         bn.compare(truth.structure, bn.Structure([], [2, 2]))
+
+
+def test_compiled_functions_have_signatures():
+    import inspect
+
+    sig = inspect.signature(bn.hill_climb)
+    assert list(sig.parameters)[:3] == ["data", "score", "ess"]
+    assert sig.parameters["restarts"].default == 0 and sig.parameters["score"].default == "bdeu"
+    assert inspect.signature(bn.read_bif).parameters["path"].default is inspect.Parameter.empty
+    assert list(inspect.signature(fbrl.experiments.run_seeds).parameters) == ["seed", "run"]
+    assert bn.hill_climb.__doc__ == fbrl._fbrl.bn.hill_climb.__doc__
