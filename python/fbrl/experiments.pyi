@@ -8,8 +8,12 @@ import numpy.typing as npt
 
 Folder = Union[str, os.PathLike]
 
-def run(domain: str, agent: str, runs: int, episodes: int, out: Folder, threads: int = 0,
-        resume: bool = False, progress: bool = True, **params: Any) -> dict[str, Any]: ...
+def run(domain: Union[str, os.PathLike, None] = None, agent: str | None = None,
+        runs: int | None = None, episodes: int | None = None, out: Folder | None = None,
+        threads: int = 0, resume: bool = False, progress: bool = True,
+        shard: Union[str, tuple[int, int], None] = None, run_limit: int = 0,
+        quiet: bool = False, max_total_episodes: float = 1e7,
+        **params: Any) -> dict[str, Any]: ...
 def run_seeds(seed: int, run: int) -> tuple[int, int]: ...
 
 @dataclass
@@ -24,6 +28,9 @@ class Results:
     belief_failures: npt.NDArray[np.int64]
     params: dict[str, Any]
     problems: list[str]
+    reinvigoration_records: dict[str, npt.NDArray[Any]]
+    reinvigoration_edges: dict[str, npt.NDArray[Any]]
+    def reinvigoration_frame(self, edges: bool = False) -> Any: ...
     @property
     def label(self) -> str: ...
     def mean_curve(
