@@ -19,9 +19,10 @@ value agents observe. ``info["observation_features"]`` holds the features of a f
 from ._fbrl import domains as _core
 from ._fbrl.domains import Domain  # noqa: F401
 from . import _params
+from ._factored import FactoredModel
 from .spaces import Discrete
 
-__all__ = ["Discrete", "Domain", "make", "names", "read_pomdp"]
+__all__ = ["Discrete", "Domain", "FactoredModel", "make", "names", "prior_dict", "read_pomdp"]
 
 
 def _action_space(self) -> Discrete:
@@ -61,6 +62,12 @@ def read_pomdp(path, **params) -> Domain:
 
 _params.attach(make, ("experiment", "domain"), exclude=("runs", "episodes", "seed"))
 _params.attach(read_pomdp, ("experiment", "domain"), exclude=("runs", "episodes", "seed"))
+
+
+def prior_dict(domain: Domain) -> dict:
+    """The prior of a factored domain as the content of a JSON prior file (``fbrl export
+    --prior-out``): what :meth:`FactoredModel.make` takes as ``prior``."""
+    return _core.prior_dict(domain)
 
 
 def names() -> "list[str]":

@@ -5,8 +5,10 @@
 #include <sstream>
 #include <variant>
 
+#include "experiment/prior_file.hpp"
 #include "experiment/registry.hpp"
 #include "fbrl/domains/pomdp_reader.hpp"
+#include "fbrl/domains/pomdpx.hpp"
 #include "network_view.hpp"
 #include "objects.hpp"
 
@@ -172,6 +174,95 @@ py::dict info_of(const PyDomain& d, std::int64_t observation) {
     info["observation_features"] = features;
   }
   return info;
+}
+
+/// A factored POMDP from Python's pieces, as PomdpX text (domains::pomdpx_string): `models`
+/// per action (inputs s, outputs s' then o), `start` (the state variables), reward[s, a, s'] and
+/// terminal[s, a, s'] over the flat state indices.
+std::string factored_pomdpx(const std::string& name, const std::vector<std::string>& actions,
+                            const std::vector<NetworkView>& models, const NetworkView& start,
+                            const py::object& reward_obj, const py::object& terminal_obj,
+                            double discount, std::int64_t horizon) {
+  if (!(discount > 0.0 && discount <= 1.0))
+    throw InvalidArgument("discount must be in (0, 1], got " + std::to_string(discount));
+  if (actions.empty() || models.size() != actions.size())
+    throw InvalidArgument("actions: " + std::to_string(models.size()) + " models for " +
+                          std::to_string(actions.size()) + " actions (at least one)");
+  domains::FactoredDomain d;
+  d.name = name;
+  d.state_space = start.nodes;
+  const int n = d.state_space.num_variables();
+  if (n == 0 || start.network.structure().num_inputs() != 0)
+    throw InvalidArgument("start: a static network over the state variables");
+  const auto& first = models.front().nodes;
+  std::vector<bn::Variable> obs;
+  for (int i = 2 * n; i < first.num_variables(); ++i) obs.push_back(first.variable(i));
+  if (obs.empty()) throw InvalidArgument("observations: at least one observation variable");
+  d.observation_space = bn::FactoredSpace(std::move(obs));
+  d.num_actions = static_cast<int>(actions.size());
+  d.action_names = actions;
+  d.discount = discount;
+  // PomdpX has no horizon; the model's checks want one (the domain's is a `make` parameter).
+  d.horizon = static_cast<int>(checked_index(horizon, 1 << 30, "horizon"));
+  if (d.horizon < 1) throw InvalidArgument("horizon must be >= 1");
+  for (std::size_t a = 0; a < models.size(); ++a) {
+    const auto& m = models[a];
+    if (m.network.structure().num_inputs() != n ||
+        m.nodes.num_variables() != 2 * n + d.observation_space.num_variables())
+      throw InvalidArgument("transitions['" + actions[a] +
+                            "']: the nodes must be s, s' and o of every action");
+    // Every node known, as the PomdpX reader builds a file's domain (the prior is not part of
+    // the file; a prior dict makes nodes learned when the file is read back).
+    const auto& st = m.network.structure();
+    bn::StructurePrior sp(n, st.num_outputs(), 0.0);
+    for (int j = 0; j < st.num_outputs(); ++j)
+      for (int q : st.parents(j)) sp.require_edge(q, j);
+    d.prior_structure.push_back(domains::required_structure(sp, st));
+    d.proposal.edges.emplace_back(sp.candidates().begin(), sp.candidates().end());
+    d.structure_prior.push_back(std::move(sp));
+    d.learned.emplace_back(static_cast<std::size_t>(st.num_outputs()), false);
+    d.prior_totals.emplace_back(static_cast<std::size_t>(st.num_outputs()), 1e4);
+    d.true_structure.push_back(st);
+    d.true_model.push_back(m.network);
+    d.prior_model.push_back(m.network);
+  }
+  d.prior_counts = domains::prior_counts_from_model(d.prior_model, d.prior_totals);
+  d.start = start.network;
+  const std::int64_t states = d.state_space.size();
+  const auto reward = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(
+      py::module_::import("numpy").attr("asarray")(reward_obj, "float64"));
+  const auto terminal = py::array_t<bool, py::array::c_style | py::array::forcecast>::ensure(
+      py::module_::import("numpy").attr("asarray")(terminal_obj, "bool"));
+  const std::vector<py::ssize_t> want{states, d.num_actions, states};
+  if (!reward || std::vector<py::ssize_t>(reward.shape(), reward.shape() + reward.ndim()) != want)
+    throw InvalidArgument("reward: expected an array of shape (states, actions, states) = (" +
+                          std::to_string(states) + ", " + std::to_string(d.num_actions) + ", " +
+                          std::to_string(states) + ")");
+  if (!terminal ||
+      std::vector<py::ssize_t>(terminal.shape(), terminal.shape() + terminal.ndim()) != want)
+    throw InvalidArgument("terminal: expected an array of shape (states, actions, states)");
+  // The tables are copied: the functions outlive the Python arrays.
+  auto r = std::make_shared<std::vector<double>>(reward.data(), reward.data() + reward.size());
+  auto t = std::make_shared<std::vector<char>>(terminal.data(), terminal.data() + terminal.size());
+  const auto space = d.state_space;
+  const int num_actions = d.num_actions;
+  auto index = [space, states, num_actions](std::span<const int> s, int a,
+                                            std::span<const int> next) {
+    return (space.encode(s) * num_actions + a) * states + space.encode(next);
+  };
+  d.reward = [r, index](std::span<const int> s, int a, std::span<const int> next) {
+    return (*r)[static_cast<std::size_t>(index(s, a, next))];
+  };
+  d.terminal = [t, index](std::span<const int> s, int a, std::span<const int> next) {
+    return (*t)[static_cast<std::size_t>(index(s, a, next))] != 0;
+  };
+  double lo = 0.0, hi = 0.0;
+  if (!r->empty()) {
+    lo = *std::min_element(r->begin(), r->end());
+    hi = *std::max_element(r->begin(), r->end());
+  }
+  d.reward_range = std::max(0.0, hi - lo);
+  return domains::pomdpx_string(d);
 }
 
 }  // namespace
@@ -367,6 +458,17 @@ then carries over between episodes (the first reset without a seed uses seed 0).
           }))
       .def("__repr__", [](const PyDomain& d) { return "<fbrl.domains.Domain '" + d.name + "'>"; });
 
+  m.def("factored_pomdpx", &factored_pomdpx, py::arg("name"), py::arg("actions"), py::arg("models"),
+        py::arg("start"), py::arg("reward"), py::arg("terminal"), py::arg("discount"),
+        py::arg("horizon"), "Internal: use fbrl.domains.FactoredModel.");
+  m.def(
+      "prior_dict",
+      [](const PyDomain& d) {
+        return py::module_::import("json").attr("loads")(
+            experiment::prior_file_json(factored(d)).dump());
+      },
+      py::arg("domain"),
+      "The prior of a factored domain as the content of a JSON prior file (a dict).");
   m.def("make", &make_domain, py::arg("name"), py::arg("params"),
         "Internal: use fbrl.domains.make(name, **params).");
   m.def(

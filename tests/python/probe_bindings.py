@@ -73,6 +73,22 @@ def experiment_folder():
     return _folder[0]
 
 
+def machine_parts():
+    keep, coin = np.eye(2), np.full((2, 2), 0.5)
+    return dict(
+        name="machine", states={"broken": ["no", "yes"], "dust": 2},
+        observations={"alarm": ["off", "on"]}, actions=["check", "repair"],
+        transitions={a: {"broken'": (["broken"], keep), "dust'": (["dust"], coin),
+                         "alarm": (["broken'"], keep * 0.7 + 0.15)}
+                     for a in ("check", "repair")},
+        start={"broken": ([], [0.5, 0.5]), "dust": ([], [0.5, 0.5])}, reward=0.0,
+        terminal=None, discount=0.95)
+
+
+def machine():
+    return fbrl.domains.FactoredModel(**machine_parts())
+
+
 def small_agent(env=None):
     env = env if env is not None else small_env()
     return fbrl.agents.make("fba-pomcp", env, seed=1, particles=4, simulations=8)
@@ -106,6 +122,7 @@ INSTANCES = {
     "Agent": small_agent,
     "Results": results,
     "Discrete": lambda: fbrl.domains.Discrete(3),
+    "FactoredModel": machine,
 }
 
 # ---- parameters: a valid value, and the bad values to try --------------------------------------
@@ -276,6 +293,8 @@ OVERRIDES = {
     "agents.make": {"name": const("fba-pomcp"), "params": const({"particles": 4,
                                                                "simulations": 8})},
     "Network.__init__": {"parents": const({"b": ["a"]})},
+    "FactoredModel.make": {"path": lambda: fresh_folder() + ".pomdpx"},
+    "FactoredModel.write_pomdpx": {"path": lambda: fresh_folder() + ".pomdpx"},
     "experiments.run": {"domain": const("factored-tiger"), "agent": const("fba-pomcp"),
                         "runs": const(1), "episodes": const(1), "out": fresh_folder,
                         "params": const({"particles": 4, "simulations": 8, "horizon": 3})},
@@ -311,6 +330,26 @@ RENAMED = {
                                        const([{"b": ["zz"]}, {"a": ["b"], "b": ["a"]},
                                               {"b": [10**6]}, {"b": ["b"]}])),
     ("Network.__init__", "num_inputs"): P("index", const(0)),
+    **{("FactoredModel.__init__", k): P("plain", lambda k=k: machine_parts()[k])
+       for k in ("name", "states", "observations", "actions", "start")},
+    ("FactoredModel.__init__", "transitions"): P("shape", lambda: machine_parts()["transitions"],
+                                                 lambda: [{"check": {}}, {"check": {"alarm": ([], [1.0])}, "repair": {}},
+                    {a: {"broken'": (["nope"], np.eye(2))} for a in ("check", "repair")},
+                    {a: {"broken'": (["broken"], np.eye(3))} for a in ("check", "repair")}]),
+    ("FactoredModel.__init__", "reward"): P("free", const(0.0),
+                                            const([np.zeros((2, 2)), "x", float("nan")])),
+    ("FactoredModel.__init__", "terminal"): P("free", const(None), const([np.zeros(3), "x"])),
+    ("FactoredModel.make", "prior"): P("plain", const(None)),
+    ("factored_pomdpx", "name"): P("plain", const("machine")),
+    ("factored_pomdpx", "actions"): P("plain", lambda: machine().actions),
+    ("factored_pomdpx", "models"): P("shape", lambda: machine()._models,
+                                     lambda: [[], machine()._models[:1], [asia(), asia()]]),
+    ("factored_pomdpx", "start"): P("shape", lambda: machine()._start,
+                                    lambda: [asia(), small_env().true_model(0)]),
+    ("factored_pomdpx", "reward"): P("shape", lambda: machine()._reward,
+                                     const([np.zeros((2, 2)), np.zeros((4, 2, 3))])),
+    ("factored_pomdpx", "terminal"): P("shape", lambda: machine()._terminal,
+                                       const([np.zeros((2, 2)), np.zeros((4, 2, 3))])),
     ("Rng.below", "n"): P("free", const(3), const([0, -1, 2**64])),
     ("Structure.set_parents", "parents"): P("shape", const([0]), bad_parent_lists),
     ("Results.__init__", "folder"): P("plain", const("x")),
@@ -498,7 +537,8 @@ def expect_refused(exc, value):
     if isinstance(exc, fbrl.InvalidArgumentError):
         return True
     beyond = isinstance(value, int) and not (0 <= value < 2**31)
-    return beyond and isinstance(exc, (TypeError, OverflowError))
+    # A float for an integer parameter: pybind11 refuses it by type.
+    return (beyond or isinstance(value, float)) and isinstance(exc, (TypeError, OverflowError))
 
 
 def make_probes():

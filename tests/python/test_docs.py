@@ -62,6 +62,8 @@ SMALL = {
                                 "--simulations", "30"],
     "tiger_beliefs.py": ["--episodes", "5", "--seeds", "1", "--particles", "20",
                          "--param", "simulations=30"],
+    "own_factored_pomdp.py": ["out", "--runs", "1", "--episodes", "3", "--particles", "20",
+                              "--simulations", "30"],
     "sysadmin_topology.py": None,  # needs a result folder: run on a hand-made one in
                                    # test_experiments.py
 }
