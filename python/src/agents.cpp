@@ -92,6 +92,13 @@ int output_of(const inference::BayesAdaptiveModel& m, int node) {
   return node - n;
 }
 
+/// A node of the agent's 2-slice networks by name ("tiger'", "hear") or node id.
+int node_id(const PyAgent& a, const py::object& node) {
+  if (!a.domain->factored)
+    throw InvalidArgument("node: domain '" + a.domain->name + "' has no factored networks");
+  return node_index(node_space(*a.domain->factored), node, "node");
+}
+
 /// Particle i's CPT of (action, node): (parents, counts array) -- the Dirichlet counts of a
 /// learned node, or the known table's prior counts.
 std::pair<std::vector<int>, py::array_t<double>> particle_counts(PyAgent& a, std::int64_t i,
@@ -178,6 +185,20 @@ does. act, observe and end_episode release the GIL.)")
           },
           "{'reinvigorations', 'belief_failures'} since construction.")
       .def_property_readonly(
+          "node_names",
+          [](const PyAgent& a) {
+            if (!a.domain->factored)
+              throw InvalidArgument("node_names: domain '" + a.domain->name +
+                                    "' has no factored networks");
+            const bn::FactoredSpace nodes = node_space(*a.domain->factored);
+            std::vector<std::string> out;
+            for (const auto& v : nodes.variables()) out.push_back(v.name);
+            return out;
+          },
+          "The names of the node ids every belief method uses (s, then s' named with a trailing "
+          "', then o) -- the variables of domain.true_model(action); counts and expected_cpt "
+          "take a name or an id.")
+      .def_property_readonly(
           "root_statistics",
           [](const PyAgent& a) {
             const planning::SearchResult* r = last_search(*a.agent);
@@ -233,16 +254,17 @@ does. act, observe and end_episode release the GIL.)")
           py::arg("particle"), "Particle i's state features.")
       .def(
           "counts",
-          [](PyAgent& a, std::int64_t i, int action, int node) {
-            return particle_counts(a, i, action, node);
+          [](PyAgent& a, std::int64_t i, int action, const py::object& node) {
+            return particle_counts(a, i, action, node_id(a, node));
           },
           py::arg("particle"), py::arg("action"), py::arg("node"),
-          "(parents, counts) of particle i's CPT of `node` (node id: s' = n.., o = 2n..) under "
+          "(parents, counts) of particle i's CPT of `node` (a name, or a node id: s' = n.., o = "
+          "2n..) under "
           "`action`: its Dirichlet counts, shape (parent cardinalities..., cardinality).")
       .def(
           "expected_cpt",
-          [](PyAgent& a, std::int64_t i, int action, int node) {
-            auto [parents, counts] = particle_counts(a, i, action, node);
+          [](PyAgent& a, std::int64_t i, int action, const py::object& node) {
+            auto [parents, counts] = particle_counts(a, i, action, node_id(a, node));
             const py::ssize_t k = counts.shape(counts.ndim() - 1);
             double* d = counts.mutable_data();
             const py::ssize_t rows = counts.size() / k;

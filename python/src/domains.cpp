@@ -105,6 +105,15 @@ void check_groups(const experiment::Overrides& overrides,
   }
 }
 
+bn::FactoredSpace node_space(const domains::FactoredDomain& f) {
+  std::vector<bn::Variable> vars;
+  for (const auto& v : f.state_space.variables()) vars.push_back(v);
+  for (const auto& v : f.state_space.variables())
+    vars.push_back({v.name + "'", v.cardinality, v.states});
+  for (const auto& v : f.observation_space.variables()) vars.push_back(v);
+  return bn::FactoredSpace(std::move(vars));
+}
+
 namespace {
 
 std::shared_ptr<PyDomain> make_domain(const std::string& name, const py::dict& kwargs) {
@@ -150,17 +159,6 @@ std::vector<std::pair<std::string, std::vector<std::string>>> variables_of(
     out.emplace_back(v.name, std::move(s));
   }
   return out;
-}
-
-/// The node space of a domain's 2-slice networks: s (t), s' (t+1, named with a trailing '),
-/// o (t+1).
-bn::FactoredSpace node_space(const domains::FactoredDomain& f) {
-  std::vector<bn::Variable> vars;
-  for (const auto& v : f.state_space.variables()) vars.push_back(v);
-  for (const auto& v : f.state_space.variables())
-    vars.push_back({v.name + "'", v.cardinality, v.states});
-  for (const auto& v : f.observation_space.variables()) vars.push_back(v);
-  return bn::FactoredSpace(std::move(vars));
 }
 
 py::dict info_of(const PyDomain& d, std::int64_t observation) {

@@ -26,6 +26,10 @@ experiment::Overrides to_overrides(const py::dict& kwargs);
 void check_groups(const experiment::Overrides& overrides,
                   std::initializer_list<std::string_view> groups, const std::string& where);
 
+/// The node space of a domain's 2-slice networks: s (t), s' (t+1, named with a trailing '),
+/// o (t+1) -- the node ids of every network, structure and belief method.
+bn::FactoredSpace node_space(const domains::FactoredDomain& f);
+
 /// A domain of `fbrl run`: its resolved parameters, the environment the runner steps, and (for
 /// the paper's domains) the factored description, or (for a .pomdp file) the flat model.
 struct PyDomain {

@@ -132,3 +132,17 @@ def test_root_statistics_after_act(name):
     assert agents.rollout_policies() == ["uniform"]
     with pytest.raises(fbrl.InvalidArgumentError, match="does not plan"):
         agents.make("random", env, seed=1).root_statistics
+
+
+def test_nodes_by_name_in_the_belief_methods():
+    env = domains.make("factored-tiger", tiger_features=1, horizon=5)
+    agent = agents.make("fba-pomcp", env, seed=3, particles=10, simulations=16)
+    listen = env.action_names.index("listen")
+    names = agent.node_names
+    assert names == env.true_model(listen).variables == ["tiger", "f1", "tiger'", "f1'", "hear"]
+    by_name = agent.counts(0, listen, "hear")
+    by_id = agent.counts(0, listen, names.index("hear"))
+    assert by_name[0] == by_id[0] and np.array_equal(by_name[1], by_id[1])
+    assert agent.expected_cpt(0, listen, "hear")[1].shape[-1] == 2
+    with pytest.raises(fbrl.InvalidArgumentError, match="unknown variable 'nope'"):
+        agent.counts(0, listen, "nope")
