@@ -43,6 +43,7 @@ pybind11_add_module(fbrl_python MODULE
   src/network.cpp
   src/domains.cpp
   src/agents.cpp
+  src/python_model.cpp
   src/experiments.cpp)
 target_link_libraries(fbrl_python PRIVATE fbrl_experiment Python3::NumPy)
 set_target_properties(fbrl_python PROPERTIES

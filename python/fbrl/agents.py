@@ -21,9 +21,9 @@ import operator
 from . import _params
 from ._fbrl import InvalidArgumentError
 from ._fbrl import agents as _core
-from ._fbrl.agents import Agent  # noqa: F401
+from ._fbrl.agents import Agent, PythonModelAgent  # noqa: F401
 
-__all__ = ["Agent", "make", "names", "rollout_policies", "run_episode"]
+__all__ = ["Agent", "PythonModelAgent", "make", "names", "rollout_policies", "run_episode"]
 
 
 def make(name: str, domain, seed: int = 0, **params) -> Agent:

@@ -82,6 +82,7 @@ void register_errors(py::module_& m);
 void register_bn(py::module_& m);
 void register_domains(py::module_& m);
 void register_agents(py::module_& m);
+void register_python_model(py::module_& m);
 void register_experiments(py::module_& m);
 
 }  // namespace fbrl::python

@@ -15,6 +15,7 @@ PYBIND11_MODULE(_fbrl, m) {
   fp::register_domains(domains);
   auto agents = m.def_submodule("agents", "The agents of `fbrl run`, driven step by step.");
   fp::register_agents(agents);
+  fp::register_python_model(agents);
   auto experiments = m.def_submodule("experiments", "The experiment runner of `fbrl run`.");
   fp::register_experiments(experiments);
 }

@@ -73,6 +73,17 @@ def experiment_folder():
     return _folder[0]
 
 
+def py_tiger_step(state, action, rng):
+    if action == 2:
+        return state, state if rng.uniform() < 0.85 else 1 - state, -1.0, False
+    return state, 0, (-100.0 if action == state else 10.0), True
+
+
+def py_tiger():
+    return fbrl.agents.PythonModelAgent(py_tiger_step, lambda rng: int(rng.below(2)), 3,
+                                        particles=5, simulations=10)
+
+
 def machine_parts():
     keep, coin = np.eye(2), np.full((2, 2), 0.5)
     return dict(
@@ -123,6 +134,7 @@ INSTANCES = {
     "Results": results,
     "Discrete": lambda: fbrl.domains.Discrete(3),
     "FactoredModel": machine,
+    "PythonModelAgent": py_tiger,
 }
 
 # ---- parameters: a valid value, and the bad values to try --------------------------------------
@@ -350,6 +362,14 @@ RENAMED = {
                                      const([np.zeros((2, 2)), np.zeros((4, 2, 3))])),
     ("factored_pomdpx", "terminal"): P("shape", lambda: machine()._terminal,
                                        const([np.zeros((2, 2)), np.zeros((4, 2, 3))])),
+    ("PythonModelAgent.__init__", "step"): P("free", const(py_tiger_step),
+                                              const([None, 3, lambda s, a, r: None])),
+    ("PythonModelAgent.__init__", "start"): P("free", const(lambda rng: 0), const([None, 3])),
+    ("PythonModelAgent.__init__", "likelihood"): P("free", const(None), const([3])),
+    ("PythonModelAgent.__init__", "num_actions"): P("size", const(3), const([0, -1, 2**40])),
+    # A Python model's observations are any integers (it declares no observation count).
+    ("PythonModelAgent.observe", "observation"): P("free", const(0), const([-5, 10**6])),
+    ("PythonModelAgent.__init__", "max_depth"): P("size", const(10), const([0, -1, 2**40])),
     ("Rng.below", "n"): P("free", const(3), const([0, -1, 2**64])),
     ("Structure.set_parents", "parents"): P("shape", const([0]), bad_parent_lists),
     ("Results.__init__", "folder"): P("plain", const("x")),

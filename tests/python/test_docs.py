@@ -64,6 +64,7 @@ SMALL = {
                          "--param", "simulations=30"],
     "own_factored_pomdp.py": ["out", "--runs", "1", "--episodes", "3", "--particles", "20",
                               "--simulations", "30"],
+    "python_model_cost.py": ["--simulations", "50", "--repeats", "1", "--depth", "5"],
     "sysadmin_topology.py": None,  # needs a result folder: run on a hand-made one in
                                    # test_experiments.py
 }
