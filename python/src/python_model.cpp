@@ -119,7 +119,8 @@ slower than the C++ models; see docs/python.md).
 
 step(state, action, rng) -> (next_state, observation, reward, done): one step of the model;
   states are any Python objects (copied by reference: return a new object rather than change
-  the old one), observations integers, rng an fbrl.bn.Rng for every draw.
+  the old one), observations integers, rng an fbrl.bn.Rng for every draw (valid during the
+  call only: do not keep it).
 start(rng) -> state: a draw of the start distribution.
 likelihood(next_state, action, observation) -> float, optional: the observation's probability;
   without it the belief keeps the particles whose simulated observation is the real one.
