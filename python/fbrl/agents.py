@@ -16,10 +16,14 @@ A loop that repeats the runner reproduces its returns bit for bit (see :func:`ru
     returns = [fbrl.agents.run_episode(agent, env, reset=(e > 0)) for e in range(10)]
 """
 
-from ._fbrl import agents as _core
-from ._fbrl.agents import Agent  # noqa: F401
+import operator
 
-__all__ = ["Agent", "make", "names", "run_episode"]
+from . import _params
+from ._fbrl import InvalidArgumentError
+from ._fbrl import agents as _core
+from ._fbrl.agents import Agent, PythonModelAgent  # noqa: F401
+
+__all__ = ["Agent", "PythonModelAgent", "make", "names", "rollout_policies", "run_episode"]
 
 
 def make(name: str, domain, seed: int = 0, **params) -> Agent:
@@ -29,12 +33,25 @@ def make(name: str, domain, seed: int = 0, **params) -> Agent:
     flag names); the domain's own parameters come from ``domain``. Raises
     fbrl.InvalidArgumentError with the runner's message on a bad name or parameter.
     """
-    return _core.make(str(name), domain, int(seed), params)
+    try:
+        seed = operator.index(seed)
+    except TypeError:
+        raise InvalidArgumentError(f"seed: expected an integer, got {type(seed).__name__}") \
+            from None
+    return _core.make(str(name), domain, seed, params)
+
+
+_params.attach(make, ("belief", "reinvigoration", "planner"))
 
 
 def names() -> "list[str]":
     """The built-in agent names."""
     return _core.names()
+
+
+def rollout_policies() -> "list[str]":
+    """The planner's rollout policies (the values of the ``rollout`` parameter)."""
+    return _core.rollout_policies()
 
 
 def run_episode(agent: Agent, env, reset: bool = True, seed=None) -> float:

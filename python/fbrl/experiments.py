@@ -14,24 +14,43 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _params
 from ._fbrl import experiments as _core
+from ._fbrl import InvalidArgumentError
 from ._fbrl.experiments import run_seeds  # noqa: F401
+from ._signature import wrap as _wrap
+
+run_seeds = _wrap(run_seeds)
 
 __all__ = ["Results", "load", "plot", "run", "run_seeds"]
 
 
-def run(domain: str, agent: str, runs: int, episodes: int, out, threads: int = 0,
-        resume: bool = False, progress: bool = True, **params) -> dict:
+def run(domain=None, agent=None, runs=None, episodes=None, out=None, threads: int = 0,
+        resume: bool = False, progress: bool = True, shard=None, run_limit: int = 0,
+        quiet: bool = False, max_total_episodes: float = 1e7, **params) -> dict:
     """Runs an experiment exactly as ``fbrl run`` does and writes it to the folder ``out``.
 
-    ``params``: every other flag of ``fbrl run`` in snake_case (``seed``, ``particles``,
-    ``simulations``, ``tiger_features``, ...). ``threads=0`` uses every core; the results do not
-    depend on it. Releases the GIL while the runs play. Returns a summary dict (``out``,
-    ``runs_finished``, ``mean_return``, ``ci95``, ``closing_line``, ...). Raises
-    fbrl.InvalidArgumentError with the runner's message before any run starts on bad input.
+    Every option of ``fbrl run`` is a keyword: ``domain``, ``agent`` (a name or a model file,
+    str or ``pathlib.Path``), ``runs``, ``episodes``, ``out``; ``threads`` (0: every core; the
+    results do not depend on it), ``resume`` (continue ``out``; what is not given is taken from
+    its config.json, as ``fbrl run --resume``), ``shard`` (``"i/N"`` or ``(i, N)``: only the runs
+    with index % N == i - 1; default from SLURM_ARRAY_TASK_ID as the command line),
+    ``run_limit`` (start at most this many runs now; 0: all), ``quiet`` (no progress line; as
+    ``progress=False``), ``max_total_episodes``; and every parameter of the table below.
+    Releases the GIL while the runs play. Returns a summary dict (``out``, ``runs_finished``,
+    ``complete``, ``limited``, ``mean_return``, ``ci95``, ``closing_line``, ...). Raises
+    fbrl.InvalidArgumentError with the runner's message (naming the keyword) before any run
+    starts on bad input, fbrl.FileNotFoundError for a missing model or prior file.
     """
-    return _core.run(str(domain), str(agent), int(runs), int(episodes), os.fspath(out),
-                     int(threads), bool(resume), bool(progress), params)
+    if out is None:
+        raise InvalidArgumentError("missing out (the output folder)")
+    return _core.run("" if domain is None else os.fspath(domain),
+                     "" if agent is None else str(agent), runs, episodes, out, threads,
+                     resume, progress, shard, run_limit, quiet, max_total_episodes, params)
+
+
+_params.attach(run, ("experiment", "domain", "belief", "reinvigoration", "planner"),
+               exclude=("runs", "episodes"))
 
 
 @dataclass
@@ -54,6 +73,21 @@ class Results:
     belief_failures: np.ndarray
     params: dict = field(default_factory=dict)
     problems: list = field(default_factory=list)
+    #: One entry per reinvigoration of the rows' runs (runs/run-<i>.reinvigorations.jsonl), as
+    #: numpy arrays of equal length keyed by the file's scalar fields (``run``, ``episode``,
+    #: ``step``, ``status``, ``chains``, ``graph_acceptance`` (NaN for null), ...).
+    reinvigoration_records: dict = field(default_factory=dict)
+    #: One entry per (reinvigoration, action, learned node, candidate parent): ``record`` (its
+    #: index in reinvigoration_records), ``run``, ``episode``, ``step``, ``action``, ``node``,
+    #: ``parent`` (names) and ``probability`` (the particles' edge posterior).
+    reinvigoration_edges: dict = field(default_factory=dict)
+
+    def reinvigoration_frame(self, edges: bool = False):
+        """reinvigoration_records (or, with ``edges``, reinvigoration_edges) as a pandas
+        DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.reinvigoration_edges if edges else self.reinvigoration_records)
 
     @property
     def label(self) -> str:
@@ -137,11 +171,52 @@ def load(folder) -> Results:
     the folder holds no config.json and fbrl.ParseError when config.json is malformed.
     """
     d = _core.load(os.fspath(folder))
-    return Results(folder=os.fspath(folder), config=d["config"], runs=d["runs"],
+    records, edges = _reinvigorations(os.fspath(folder), [int(r) for r in d["runs"]])
+    return Results(reinvigoration_records=records, reinvigoration_edges=edges,folder=os.fspath(folder), config=d["config"], runs=d["runs"],
                    returns=d["returns"], steps=d["steps"],
                    seconds_per_step=d["seconds_per_step"],
                    reinvigorations=d["reinvigorations"], belief_failures=d["belief_failures"],
                    params=d["config"].get("experiment", {}), problems=list(d["problems"]))
+
+
+def _reinvigorations(folder, runs):
+    """The reinvigoration records of `runs` (their run files) as columns of numpy arrays."""
+    import json
+
+    rows = []
+    for run in runs:
+        path = os.path.join(folder, "runs", f"run-{run:06d}.reinvigorations.jsonl")
+        if not os.path.exists(path):
+            continue
+        with open(path) as f:
+            rows += [json.loads(line) for line in f if line.strip()]
+    scalars = []
+    for r in rows:
+        for k, v in r.items():
+            if k != "nodes" and k not in scalars:
+                scalars.append(k)
+
+    def column(values):
+        if all(isinstance(v, str) for v in values):
+            return np.array(values, dtype=object)
+        if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+            return np.array(values, dtype=np.int64)
+        return np.array([np.nan if v is None else float(v) for v in values])
+
+    records = {k: column([r.get(k) for r in rows]) for k in scalars}
+    edges = {k: [] for k in ("record", "run", "episode", "step", "action", "node", "parent",
+                             "probability")}
+    for i, r in enumerate(rows):
+        for n in r.get("nodes", []):
+            for parent, p in zip(n["candidates"], n["edge_probability"]):
+                for k, v in (("record", i), ("run", r["run"]), ("episode", r["episode"]),
+                             ("step", r["step"]), ("action", n["action"]), ("node", n["node"]),
+                             ("parent", parent), ("probability", p)):
+                    edges[k].append(v)
+    edges = {k: (np.array(v, dtype=object) if k in ("node", "parent") else
+                 np.array(v, dtype=float if k == "probability" else np.int64))
+             for k, v in edges.items()}
+    return records, edges
 
 
 def plot(folders, ax=None, labels=None, window: int = 1, band: bool = True, output=None):

@@ -37,6 +37,26 @@ std::shared_ptr<PyAgent> make_agent(const std::string& name, std::shared_ptr<PyD
   return a;
 }
 
+/// The last search of the agent's planner, or nullptr for an agent without one (the agent
+/// types the runner's registry makes).
+const planning::SearchResult* last_search(const planning::Agent& a) {
+  using Flat = domains::FlatPomdp;
+  if (const auto* p = dynamic_cast<const planning::FactoredBayesAgent*>(&a))
+    return &p->last_search();
+  if (const auto* p = dynamic_cast<const planning::KnownModelAgent*>(&a)) return &p->last_search();
+  if (const auto* p =
+          dynamic_cast<const planning::TabularBayesAgent<planning::FactoredFlatRewardTerminal>*>(
+              &a))
+    return &p->last_search();
+  if (const auto* p = dynamic_cast<const planning::FlatKnownModelAgent<Flat>*>(&a))
+    return &p->last_search();
+  if (const auto* p =
+          dynamic_cast<const planning::TabularBayesAgent<planning::FlatModelRewardTerminal<Flat>>*>(
+              &a))
+    return &p->last_search();
+  return nullptr;
+}
+
 planning::FactoredBayesAgent& factored(PyAgent& a) {
   if (a.factored == nullptr)
     throw InvalidArgument("agent '" + a.name +
@@ -70,6 +90,13 @@ int output_of(const inference::BayesAdaptiveModel& m, int node) {
     throw InvalidArgument("node " + std::to_string(node) + " is not an output node (" +
                           std::to_string(n) + ".." + std::to_string(m.num_nodes() - 1) + ")");
   return node - n;
+}
+
+/// A node of the agent's 2-slice networks by name ("tiger'", "hear") or node id.
+int node_id(const PyAgent& a, const py::object& node) {
+  if (!a.domain->factored)
+    throw InvalidArgument("node: domain '" + a.domain->name + "' has no factored networks");
+  return node_index(node_space(*a.domain->factored), node, "node");
 }
 
 /// Particle i's CPT of (action, node): (parents, counts array) -- the Dirichlet counts of a
@@ -158,6 +185,44 @@ does. act, observe and end_episode release the GIL.)")
           },
           "{'reinvigorations', 'belief_failures'} since construction.")
       .def_property_readonly(
+          "node_names",
+          [](const PyAgent& a) {
+            if (!a.domain->factored)
+              throw InvalidArgument("node_names: domain '" + a.domain->name +
+                                    "' has no factored networks");
+            const bn::FactoredSpace nodes = node_space(*a.domain->factored);
+            std::vector<std::string> out;
+            for (const auto& v : nodes.variables()) out.push_back(v.name);
+            return out;
+          },
+          "The names of the node ids every belief method uses (s, then s' named with a trailing "
+          "', then o) -- the variables of domain.true_model(action); counts and expected_cpt "
+          "take a name or an id.")
+      .def_property_readonly(
+          "root_statistics",
+          [](const PyAgent& a) {
+            const planning::SearchResult* r = last_search(*a.agent);
+            if (r == nullptr)
+              throw InvalidArgument("agent '" + a.name + "' does not plan (no search tree)");
+            if (r->visits.empty())
+              throw InvalidArgument("root_statistics: no search yet (call act() first)");
+            py::dict d;
+            d["action"] = r->action;
+            d["value"] = r->value;
+            d["simulations"] = r->simulations;
+            d["root_visits"] = r->root_visits;
+            d["nodes"] = r->nodes;
+            d["visits"] = py::array_t<std::int64_t>(static_cast<py::ssize_t>(r->visits.size()),
+                                                    r->visits.data());
+            d["values"] =
+                py::array_t<double>(static_cast<py::ssize_t>(r->values.size()), r->values.data());
+            return d;
+          },
+          "What the last act() searched: the chosen action, its value Q(root, action), the "
+          "simulations run, N(root) (visits kept by tree reuse included), the tree's nodes, and "
+          "per action the visits N(root, a) and values Q(root, a) (0 where unvisited) as numpy "
+          "arrays.")
+      .def_property_readonly(
           "has_model_belief", [](const PyAgent& a) { return a.factored != nullptr; },
           "True for the factored Bayes-adaptive agents (fba-pomcp, no-reinvigoration, "
           "knows-structure), whose belief the methods below read.")
@@ -189,16 +254,17 @@ does. act, observe and end_episode release the GIL.)")
           py::arg("particle"), "Particle i's state features.")
       .def(
           "counts",
-          [](PyAgent& a, std::int64_t i, int action, int node) {
-            return particle_counts(a, i, action, node);
+          [](PyAgent& a, std::int64_t i, int action, const py::object& node) {
+            return particle_counts(a, i, action, node_id(a, node));
           },
           py::arg("particle"), py::arg("action"), py::arg("node"),
-          "(parents, counts) of particle i's CPT of `node` (node id: s' = n.., o = 2n..) under "
+          "(parents, counts) of particle i's CPT of `node` (a name, or a node id: s' = n.., o = "
+          "2n..) under "
           "`action`: its Dirichlet counts, shape (parent cardinalities..., cardinality).")
       .def(
           "expected_cpt",
-          [](PyAgent& a, std::int64_t i, int action, int node) {
-            auto [parents, counts] = particle_counts(a, i, action, node);
+          [](PyAgent& a, std::int64_t i, int action, const py::object& node) {
+            auto [parents, counts] = particle_counts(a, i, action, node_id(a, node));
             const py::ssize_t k = counts.shape(counts.ndim() - 1);
             double* d = counts.mutable_data();
             const py::ssize_t rows = counts.size() / k;
@@ -237,6 +303,13 @@ does. act, observe and end_episode release the GIL.)")
 
   m.def("make", &make_agent, py::arg("name"), py::arg("domain"), py::arg("seed"), py::arg("params"),
         "Internal: use fbrl.agents.make(name, domain, seed=..., **params).");
+  m.def(
+      "rollout_policies",
+      [] {
+        const auto* spec = experiment::find_param("rollout");
+        return std::vector<std::string>(spec->choices.begin(), spec->choices.end());
+      },
+      "The rollout policies of the planner (the choices of the `rollout` parameter).");
   m.def(
       "names",
       [] {

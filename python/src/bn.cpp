@@ -30,13 +30,44 @@ bn::Dataset to_dataset(const py::object& data, const NetworkView* schema) {
   return dataset_from_array(int_array(data, "data"), space);
 }
 
-int node_index(const bn::FactoredSpace& space, const py::handle& node) {
-  if (py::isinstance<py::str>(node)) return space.index_of(node.cast<std::string>());
-  const int i = node.cast<int>();
-  if (i < 0 || i >= space.num_variables())
-    throw InvalidArgument("variable " + std::to_string(i) + " outside [0, " +
-                          std::to_string(space.num_variables()) + ")");
-  return i;
+/// Throws InvalidArgument unless `s` is a static structure on the variables of `space` (their
+/// count and cardinalities).
+void check_on_space(const TwoSliceStructure& s, const bn::FactoredSpace& space) {
+  const auto cards = space.cardinalities();
+  const auto have = s.cardinalities();
+  if (s.num_inputs() != 0 || !std::equal(have.begin(), have.end(), cards.begin(), cards.end()))
+    throw InvalidArgument("parents: a structure of " + std::to_string(s.num_inputs()) +
+                          " inputs and " + std::to_string(s.num_outputs()) +
+                          " outputs (or other cardinalities) for " +
+                          std::to_string(space.num_variables()) + " variables of the data");
+}
+
+/// Throws InvalidArgument unless `s` has the node counts `prior` is over.
+void check_shapes(const TwoSliceStructure& s, const bn::StructurePrior& prior) {
+  if (s.num_inputs() != prior.num_inputs() || s.num_outputs() != prior.num_outputs())
+    throw InvalidArgument("structure of " + std::to_string(s.num_inputs()) + " inputs and " +
+                          std::to_string(s.num_outputs()) + " outputs with a prior over " +
+                          std::to_string(prior.num_inputs()) + " inputs and " +
+                          std::to_string(prior.num_outputs()) + " outputs");
+}
+
+/// The largest StructurePrior accepted: (inputs + outputs) x outputs edge probabilities (8 bytes
+/// each) are stored, so the size is checked before they are allocated.
+constexpr std::int64_t kMaxPriorEntries = std::int64_t{1} << 26;
+
+bn::StructurePrior make_structure_prior(std::int64_t num_inputs, std::int64_t num_outputs,
+                                        double edge_probability, bool allow_intra_slice) {
+  if (num_inputs < 0 || num_outputs < 0)
+    throw InvalidArgument("num_inputs and num_outputs must be >= 0, got " +
+                          std::to_string(num_inputs) + " and " + std::to_string(num_outputs));
+  if (num_outputs > 0 && num_inputs > kMaxPriorEntries / num_outputs - num_outputs)
+    throw InvalidArgument("a structure prior over " + std::to_string(num_inputs) + " inputs and " +
+                          std::to_string(num_outputs) +
+                          " outputs would hold (inputs + outputs) x outputs edge probabilities; "
+                          "at most " +
+                          std::to_string(kMaxPriorEntries) + " are supported");
+  return {static_cast<int>(num_inputs), static_cast<int>(num_outputs), edge_probability,
+          allow_intra_slice};
 }
 
 /// The structure `parents` describes on the variables of `space` (a static network: no inputs):
@@ -44,14 +75,21 @@ int node_index(const bn::FactoredSpace& space, const py::handle& node) {
 /// with variables as names or indices.
 TwoSliceStructure to_structure(const py::object& parents, const bn::FactoredSpace& space) {
   const std::vector<int> cards(space.cardinalities().begin(), space.cardinalities().end());
-  if (py::isinstance<TwoSliceStructure>(parents)) return parents.cast<TwoSliceStructure>();
-  if (py::isinstance<NetworkView>(parents))
-    return parents.cast<const NetworkView&>().network.structure();
+  if (py::isinstance<TwoSliceStructure>(parents)) {
+    auto s = parents.cast<TwoSliceStructure>();
+    check_on_space(s, space);
+    return s;
+  }
+  if (py::isinstance<NetworkView>(parents)) {
+    auto s = parents.cast<const NetworkView&>().network.structure();
+    check_on_space(s, space);
+    return s;
+  }
   std::vector<std::vector<int>> lists(cards.size());
   if (py::isinstance<py::dict>(parents)) {
     for (const auto& [child, ps] : parents.cast<py::dict>()) {
-      auto& list = lists[static_cast<std::size_t>(node_index(space, child))];
-      for (const auto& p : ps) list.push_back(node_index(space, p));
+      auto& list = lists[static_cast<std::size_t>(node_index(space, child, "parents (child)"))];
+      for (const auto& p : ps) list.push_back(node_index(space, p, "parents (parent)"));
     }
   } else {
     const auto seq = parents.cast<py::sequence>();
@@ -59,7 +97,8 @@ TwoSliceStructure to_structure(const py::object& parents, const bn::FactoredSpac
       throw InvalidArgument("parents: " + std::to_string(seq.size()) + " parent lists for " +
                             std::to_string(cards.size()) + " variables");
     for (std::size_t c = 0; c < cards.size(); ++c)
-      for (const auto& p : seq[c].cast<py::sequence>()) lists[c].push_back(node_index(space, p));
+      for (const auto& p : seq[c].cast<py::sequence>())
+        lists[c].push_back(node_index(space, p, "parents (parent)"));
   }
   TwoSliceStructure s({}, cards);
   // Each intermediate structure holds a subset of the final edges, so it is acyclic when the
@@ -116,6 +155,9 @@ McmcResult structure_mcmc(const py::object& data, std::int64_t iterations, std::
                           const NetworkView* prior, int max_parents, double reverse_probability,
                           std::int64_t thin) {
   if (iterations < 0 || burn_in < 0) throw InvalidArgument("iterations and burn_in must be >= 0");
+  if (max_parents < -1)
+    throw InvalidArgument("max_parents must be >= 0 (or -1: unbounded), got " +
+                          std::to_string(max_parents));
   const bn::Dataset d = to_dataset(data, prior);
   const int n = d.num_columns();
   McmcResult r;
@@ -123,7 +165,7 @@ McmcResult structure_mcmc(const py::object& data, std::int64_t iterations, std::
   {
     py::gil_scoped_release release;
     bn::BDScore scorer(d, make_prior(score, ess, prior));
-    bn::StructurePrior structure_prior(0, n);
+    bn::StructurePrior structure_prior = make_structure_prior(0, n, 0.5, true);
     if (max_parents >= 0) structure_prior.set_max_in_degree(max_parents);
     TwoSliceStructure start(
         {}, std::vector<int>(d.space.cardinalities().begin(), d.space.cardinalities().end()));
@@ -145,6 +187,133 @@ McmcResult structure_mcmc(const py::object& data, std::int64_t iterations, std::
   r.samples = result.samples;
   for (const auto& v : d.space.variables()) r.variables.push_back(v.name);
   return r;
+}
+
+McmcResult order_mcmc(const py::object& data, std::int64_t iterations, std::int64_t burn_in,
+                      std::uint64_t seed, const std::string& score, double ess,
+                      const NetworkView* prior, int max_parents, std::int64_t thin) {
+  // As `fbrl bn mcmc --sampler order`: max_parents -1 means the sampler's bound 3.
+  if (iterations < 1) throw InvalidArgument("iterations must be >= 1 (order MCMC records samples)");
+  if (burn_in < 0) throw InvalidArgument("burn_in must be >= 0");
+  if (thin < 1) throw InvalidArgument("thin must be >= 1");
+  if (max_parents < -1)
+    throw InvalidArgument("max_parents must be >= 0 (or -1: 3), got " +
+                          std::to_string(max_parents));
+  const bn::Dataset d = to_dataset(data, prior);
+  const int n = d.num_columns();
+  bn::StructurePrior structure_prior = make_structure_prior(0, n, 0.5, true);
+  if (max_parents >= 0) structure_prior.set_max_in_degree(max_parents);
+  McmcResult r;
+  bn::OrderMcmcResult result;
+  {
+    py::gil_scoped_release release;
+    bn::BDScore scorer(d, make_prior(score, ess, prior));
+    bn::OrderMcmcOptions options;
+    options.max_parents = max_parents < 0 ? 3 : max_parents;
+    options.iterations = iterations;
+    options.burn_in = burn_in;
+    options.thin = thin;
+    bn::Rng rng(seed);
+    result = bn::run_order_mcmc(scorer, structure_prior, options, rng);
+    r.best_score = scorer.total(result.best);
+  }
+  r.edge_probability = py::array_t<double>({n, n});
+  std::copy(result.edge_probability.begin(), result.edge_probability.end(),
+            r.edge_probability.mutable_data());
+  r.best = result.best;
+  r.best_log_posterior = result.best_log_posterior;
+  r.acceptance_rate = result.acceptance_rate();
+  r.samples = result.samples;
+  for (const auto& v : d.space.variables()) r.variables.push_back(v.name);
+  return r;
+}
+
+struct LearnResult {
+  TwoSliceStructure structure;
+  double score = 0.0;
+  double objective = 0.0;
+  std::int64_t moves = 0;
+  int climbs = 0;
+  std::vector<std::string> variables;
+  py::dict parents;  ///< {variable: [parent names]}
+};
+
+/// Edges (from, to) given by name or index, as node ids of `space`.
+std::vector<std::pair<int, int>> edge_list(const py::object& edges, const bn::FactoredSpace& space,
+                                           const char* what) {
+  std::vector<std::pair<int, int>> out;
+  if (edges.is_none()) return out;
+  for (const auto& e : edges) {
+    if (!py::isinstance<py::sequence>(e) || py::isinstance<py::str>(e) || py::len(e) != 2)
+      throw InvalidArgument(std::string(what) + ": expected (from, to) pairs");
+    const auto pair = e.cast<py::sequence>();
+    const int f = node_index(space, pair[0], what);
+    const int t = node_index(space, pair[1], what);
+    if (f == t)
+      throw InvalidArgument(std::string(what) + ": edge from '" + space.variable(f).name +
+                            "' to itself");
+    out.emplace_back(f, t);
+  }
+  return out;
+}
+
+/// `fbrl bn learn`: hill climbing (method "hc") or tabu search on data, with the same prior
+/// (max_parents, whitelist, blacklist) and options.
+LearnResult learn(const std::string& method, const py::object& data, const std::string& score,
+                  double ess, const NetworkView* prior, int max_parents, int restarts,
+                  int perturbation, int tabu_length, int patience, const py::object& whitelist,
+                  const py::object& blacklist, const py::object& start, std::uint64_t seed) {
+  if (max_parents < -1)
+    throw InvalidArgument("max_parents must be >= 0 (or -1: unbounded), got " +
+                          std::to_string(max_parents));
+  if (perturbation < 0)
+    throw InvalidArgument("perturbation must be >= 0, got " + std::to_string(perturbation));
+  const bn::Dataset d = to_dataset(data, prior);
+  const int n = d.num_columns();
+  bn::StructurePrior structure_prior = make_structure_prior(0, n, 0.5, true);
+  if (max_parents >= 0) structure_prior.set_max_in_degree(max_parents);
+  for (const auto& [f, t] : edge_list(blacklist, d.space, "blacklist"))
+    structure_prior.forbid_edge(f, t);
+  for (const auto& [f, t] : edge_list(whitelist, d.space, "whitelist")) {
+    if (structure_prior.edge_probability(f, t) == 0.0)
+      throw InvalidArgument("edge " + d.space.variable(f).name + " -> " + d.space.variable(t).name +
+                            " is both whitelisted and blacklisted");
+    structure_prior.require_edge(f, t);
+  }
+  std::optional<TwoSliceStructure> first;
+  if (!start.is_none()) first = to_structure(start, d.space);
+  bn::SearchResult r;
+  {
+    py::gil_scoped_release release;
+    bn::BDScore scorer(d, make_prior(score, ess, prior));
+    if (method == "hc") {
+      bn::HillClimbOptions options;
+      options.start = first;
+      options.restarts = restarts;
+      options.perturbation = perturbation;
+      bn::Rng rng(seed);
+      r = bn::hill_climb(scorer, structure_prior, options, rng);
+    } else {
+      bn::TabuOptions options;
+      options.start = first;
+      options.tabu_length = tabu_length;
+      options.patience = patience;
+      r = bn::tabu_search(scorer, structure_prior, options);
+    }
+  }
+  LearnResult out;
+  out.structure = r.structure;
+  out.score = r.score;
+  out.objective = r.objective;
+  out.moves = r.moves;
+  out.climbs = r.climbs;
+  for (const auto& v : d.space.variables()) out.variables.push_back(v.name);
+  for (int c = 0; c < r.structure.num_outputs(); ++c) {
+    py::list ps;
+    for (int p : r.structure.parents(c)) ps.append(d.space.variable(p).name);
+    out.parents[py::str(d.space.variable(c).name)] = ps;
+  }
+  return out;
 }
 
 std::vector<std::vector<int>> parent_lists(const TwoSliceStructure& s) {
@@ -172,12 +341,21 @@ void register_bn(py::module_& m) {
                       "explicitly. Passed to the proposals below.")
       .def(py::init<std::uint64_t>(), py::arg("seed"), "An engine seeded with `seed`.")
       .def("uniform", &bn::Rng::uniform, "A uniform double in [0, 1).")
-      .def("below", &bn::Rng::below, py::arg("n"), "A uniform integer in [0, n).");
+      .def(
+          "below",
+          [](bn::Rng& r, std::uint64_t n) {
+            if (n == 0) throw InvalidArgument("n must be >= 1");
+            return r.below(n);
+          },
+          py::arg("n"), "A uniform integer in [0, n), n >= 1.");
 
   py::class_<bn::EdgeEdit>(m, "Edit",
                            "One edge edit: kind 'add', 'remove' or 'reverse' of the edge "
                            "parent (a node id) -> child (an OUTPUT index).")
       .def(py::init([](const std::string& kind, int parent, int child) {
+             if (parent < 0 || child < 0)
+               throw InvalidArgument("Edit: parent and child must be >= 0, got " +
+                                     std::to_string(parent) + " and " + std::to_string(child));
              return bn::EdgeEdit{parse_kind(kind), parent, child};
            }),
            py::arg("kind"), py::arg("parent"), py::arg("child"),
@@ -213,11 +391,9 @@ void register_bn(py::module_& m) {
           "Cardinality of every node (inputs first).")
       .def(
           "parents",
-          [](const TwoSliceStructure& s, int output) {
-            if (output < 0 || output >= s.num_outputs())
-              throw InvalidArgument("output " + std::to_string(output) + " outside [0, " +
-                                    std::to_string(s.num_outputs()) + ")");
-            return std::vector<int>(s.parents(output).begin(), s.parents(output).end());
+          [](const TwoSliceStructure& s, std::int64_t output) {
+            const auto p = s.parents(checked_index(output, s.num_outputs(), "output"));
+            return std::vector<int>(p.begin(), p.end());
           },
           py::arg("output"), "The parents (node ids, ascending) of output `output`.")
       .def("parent_lists", &parent_lists, "Every output's parents.")
@@ -232,10 +408,20 @@ void register_bn(py::module_& m) {
           "Every edge as (parent node, child output), by child then parent.")
       .def("set_parents", &TwoSliceStructure::set_parents, py::arg("output"), py::arg("parents"),
            "Replaces the parents of `output` (InvalidArgumentError on a bad id or a cycle).")
-      .def("has_edge", &TwoSliceStructure::has_edge, py::arg("parent"), py::arg("output"),
-           "Is node `parent` a parent of output `output`?")
-      .def("creates_cycle", &TwoSliceStructure::creates_cycle, py::arg("parent"), py::arg("output"),
-           "Would adding parent -> output close a cycle?")
+      .def(
+          "has_edge",
+          [](const TwoSliceStructure& s, std::int64_t parent, std::int64_t output) {
+            return s.has_edge(checked_index(parent, s.num_nodes(), "parent"),
+                              checked_index(output, s.num_outputs(), "output"));
+          },
+          py::arg("parent"), py::arg("output"), "Is node `parent` a parent of output `output`?")
+      .def(
+          "creates_cycle",
+          [](const TwoSliceStructure& s, std::int64_t parent, std::int64_t output) {
+            return s.creates_cycle(checked_index(parent, s.num_nodes(), "parent"),
+                                   checked_index(output, s.num_outputs(), "output"));
+          },
+          py::arg("parent"), py::arg("output"), "Would adding parent -> output close a cycle?")
       .def(
           "can_apply",
           [](const TwoSliceStructure& s, const bn::EdgeEdit& e) { return bn::is_applicable(s, e); },
@@ -244,6 +430,26 @@ void register_bn(py::module_& m) {
            "Applies `edit` in place (InvalidArgumentError, unchanged, when it is not legal).")
       .def(
           "copy", [](const TwoSliceStructure& s) { return s; }, "An independent copy.")
+      .def(py::pickle(
+          [](const TwoSliceStructure& s) {
+            const auto cards = s.cardinalities();
+            const auto inputs = static_cast<std::ptrdiff_t>(s.num_inputs());
+            return py::make_tuple(std::vector<int>(cards.begin(), cards.begin() + inputs),
+                                  std::vector<int>(cards.begin() + inputs, cards.end()),
+                                  parent_lists(s));
+          },
+          [](const py::tuple& t) {
+            if (t.size() != 3) throw InvalidArgument("Structure: a pickle of another version");
+            TwoSliceStructure s(t[0].cast<std::vector<int>>(), t[1].cast<std::vector<int>>());
+            const auto lists = t[2].cast<std::vector<std::vector<int>>>();
+            if (static_cast<int>(lists.size()) != s.num_outputs())
+              throw InvalidArgument("Structure: a pickle of another version");
+            // Parents in topological order would be needed only for intermediate cycles, which
+            // a subset of an acyclic graph's edges cannot have.
+            for (int c = 0; c < s.num_outputs(); ++c)
+              s.set_parents(c, lists[static_cast<std::size_t>(c)]);
+            return s;
+          }))
       .def("__eq__",
            [](const TwoSliceStructure& a, const TwoSliceStructure& b) {
              return a.cardinalities().size() == b.cardinalities().size() &&
@@ -261,20 +467,29 @@ void register_bn(py::module_& m) {
       m, "StructurePrior",
       "A prior over structures: an independent probability per edge (0 forbidden, 1 required, "
       "else a candidate) and an optional in-degree bound.")
-      .def(py::init<int, int, double, bool>(), py::arg("num_inputs"), py::arg("num_outputs"),
+      .def(py::init(&make_structure_prior), py::arg("num_inputs"), py::arg("num_outputs"),
            py::arg("edge_probability") = 0.5, py::arg("allow_intra_slice") = true,
            "Every input -> output edge (and output -> output when allow_intra_slice) gets "
            "`edge_probability`; self-loops are impossible.")
-      .def("edge_probability", &bn::StructurePrior::edge_probability, py::arg("parent"),
-           py::arg("child"), "Prior probability of parent node -> child output.")
+      .def(
+          "edge_probability",
+          [](const bn::StructurePrior& p, std::int64_t parent, std::int64_t child) {
+            return p.edge_probability(checked_index(parent, p.num_nodes(), "parent"),
+                                      checked_index(child, p.num_outputs(), "child"));
+          },
+          py::arg("parent"), py::arg("child"), "Prior probability of parent node -> child output.")
       .def("set_edge_probability", &bn::StructurePrior::set_edge_probability, py::arg("parent"),
            py::arg("child"), py::arg("p"), "Sets it (0: forbidden, 1: required).")
       .def("set_max_in_degree", py::overload_cast<int>(&bn::StructurePrior::set_max_in_degree),
            py::arg("k"), "At most k parents per output.")
       .def("set_max_in_degree", py::overload_cast<int, int>(&bn::StructurePrior::set_max_in_degree),
            py::arg("child"), py::arg("k"), "At most k parents of output `child` only.")
-      .def("max_in_degree", py::overload_cast<int>(&bn::StructurePrior::max_in_degree, py::const_),
-           py::arg("child"), "The bound of output `child` (a very large number when unbounded).")
+      .def(
+          "max_in_degree",
+          [](const bn::StructurePrior& p, std::int64_t child) {
+            return p.max_in_degree(checked_index(child, p.num_outputs(), "child"));
+          },
+          py::arg("child"), "The bound of output `child` (a very large number when unbounded).")
       .def("admits", &bn::StructurePrior::admits, py::arg("structure"),
            "Required edges present, no forbidden edge, in-degree bound respected?")
       .def("log_prior", &bn::StructurePrior::log_prior, py::arg("structure"),
@@ -295,18 +510,40 @@ void register_bn(py::module_& m) {
       .def_readonly("legal", &bn::Proposal::legal, "False when nothing could be proposed.")
       .def_readonly("log_proposal_ratio", &bn::Proposal::log_proposal_ratio,
                     "log q(G | G') - log q(G' | G).");
-  m.def("propose_toggle", &bn::propose_toggle, py::arg("structure"), py::arg("prior"),
-        py::arg("rng"), "Toggles a uniformly drawn candidate edge of `prior`.");
-  m.def("propose_reverse", &bn::propose_reverse, py::arg("structure"), py::arg("prior"),
-        py::arg("rng"), "Reverses a uniformly drawn reversible edge.");
-  m.def("toggle_proposal", &bn::toggle_proposal, py::arg("structure"), py::arg("prior"),
-        py::arg("index"), "The toggle of candidate number `index`.");
+  m.def(
+      "propose_toggle",
+      [](const TwoSliceStructure& s, const bn::StructurePrior& prior, bn::Rng& rng) {
+        check_shapes(s, prior);
+        return bn::propose_toggle(s, prior, rng);
+      },
+      py::arg("structure"), py::arg("prior"), py::arg("rng"),
+      "Toggles a uniformly drawn candidate edge of `prior` (InvalidArgumentError when the "
+      "structure's node counts differ from the prior's).");
+  m.def(
+      "propose_reverse",
+      [](const TwoSliceStructure& s, const bn::StructurePrior& prior, bn::Rng& rng) {
+        check_shapes(s, prior);
+        return bn::propose_reverse(s, prior, rng);
+      },
+      py::arg("structure"), py::arg("prior"), py::arg("rng"),
+      "Reverses a uniformly drawn reversible edge (shapes checked as propose_toggle).");
+  m.def(
+      "toggle_proposal",
+      [](const TwoSliceStructure& s, const bn::StructurePrior& prior, std::int64_t index) {
+        check_shapes(s, prior);
+        return bn::toggle_proposal(
+            s, prior,
+            checked_index(index, static_cast<std::int64_t>(prior.candidates().size()), "index"));
+      },
+      py::arg("structure"), py::arg("prior"), py::arg("index"),
+      "The toggle of candidate number `index` (0 <= index < len(prior.candidates())).");
 
   register_network(m);
 
   m.def(
       "read_bif",
-      [](const std::string& path) {
+      [](const py::object& given) {
+        const std::string path = path_arg(given, "path");
         require_file(path);
         return NetworkView::from(bn::read_bif(path));
       },
@@ -316,7 +553,8 @@ void register_bn(py::module_& m) {
       py::arg("text"), "Parses BIF text into a Network.");
   m.def(
       "write_bif",
-      [](const NetworkView& net, const std::string& path) {
+      [](const NetworkView& net, const py::object& given) {
+        const std::string path = path_arg(given, "path");
         const std::string text = bn::to_bif(net.bayes_net());
         bn::BayesNet check = bn::parse_bif(text);  // fails loudly rather than write a bad file
         (void)check;
@@ -359,6 +597,99 @@ The same computation as `fbrl bn score`. Releases the GIL.)");
       .def_readonly("acceptance_rate", &McmcResult::acceptance_rate, "Accepted / proposed.")
       .def_readonly("samples", &McmcResult::samples, "States recorded.")
       .def_readonly("variables", &McmcResult::variables, "The variables, in matrix order.");
+  m.def("order_mcmc", &order_mcmc, py::arg("data"), py::arg("iterations") = 10000,
+        py::arg("burn_in") = 1000, py::arg("seed") = 1, py::arg("score") = "bdeu",
+        py::arg("ess") = 1.0, py::arg("prior") = nullptr, py::arg("max_parents") = -1,
+        py::arg("thin") = 1,
+        R"(Order MCMC (Friedman and Koller's sampler over node orders) on data: edge posteriors.
+
+The same chain as `fbrl bn mcmc --sampler order` with the same arguments and seed (max_parents
+-1: the sampler's bound of 3 parents). data as for bd_score. Returns an McmcResult.
+Releases the GIL.)");
+
+  py::class_<LearnResult>(m, "LearnResult", "What a structure search found.")
+      .def_readonly("structure", &LearnResult::structure, "The best Structure found.")
+      .def_readonly("score", &LearnResult::score, "Its BD score.")
+      .def_readonly("objective", &LearnResult::objective, "Its BD score + log structure prior.")
+      .def_readonly("moves", &LearnResult::moves, "Moves applied (perturbations included).")
+      .def_readonly("climbs", &LearnResult::climbs, "Hill climbs run (1 for tabu search).")
+      .def_readonly("variables", &LearnResult::variables, "The variables, in column order.")
+      .def_readonly("parents", &LearnResult::parents, "{variable: [parent names]}.")
+      .def("__repr__", [](const LearnResult& r) {
+        return "<fbrl.bn.LearnResult score=" + std::to_string(r.score) + ", " +
+               std::to_string(r.structure.num_edges()) + " edges>";
+      });
+  m.def(
+      "hill_climb",
+      [](const py::object& data, const std::string& score, double ess, const NetworkView* prior,
+         int max_parents, int restarts, int perturbation, const py::object& whitelist,
+         const py::object& blacklist, const py::object& start, std::uint64_t seed) {
+        return learn("hc", data, score, ess, prior, max_parents, restarts, perturbation, 10, 10,
+                     whitelist, blacklist, start, seed);
+      },
+      py::arg("data"), py::arg("score") = "bdeu", py::arg("ess") = 1.0, py::arg("prior") = nullptr,
+      py::arg("max_parents") = -1, py::arg("restarts") = 0, py::arg("perturbation") = 1,
+      py::arg("whitelist") = py::none(), py::arg("blacklist") = py::none(),
+      py::arg("start") = py::none(), py::arg("seed") = 1,
+      R"(Greedy hill climbing with random restarts: `fbrl bn learn --method hc`.
+
+data as for bd_score; whitelist / blacklist: (from, to) edges (names or indices) every result
+must have / may not have; start: a first structure (as bd_score's parents); seed: the restarts'
+perturbations. Returns a LearnResult (structure, score, objective, moves, climbs, parents).)");
+  m.def(
+      "tabu_search",
+      [](const py::object& data, const std::string& score, double ess, const NetworkView* prior,
+         int max_parents, int tabu_length, int patience, const py::object& whitelist,
+         const py::object& blacklist, const py::object& start) {
+        return learn("tabu", data, score, ess, prior, max_parents, 0, 1, tabu_length, patience,
+                     whitelist, blacklist, start, 1);
+      },
+      py::arg("data"), py::arg("score") = "bdeu", py::arg("ess") = 1.0, py::arg("prior") = nullptr,
+      py::arg("max_parents") = -1, py::arg("tabu_length") = 10, py::arg("patience") = 10,
+      py::arg("whitelist") = py::none(), py::arg("blacklist") = py::none(),
+      py::arg("start") = py::none(),
+      R"(Tabu search: `fbrl bn learn --method tabu` (deterministic). Arguments as hill_climb.)");
+  m.def(
+      "compare",
+      [](const py::object& a, const py::object& b) {
+        const auto& sa = a.cast<const TwoSliceStructure&>();
+        const auto& sb = b.cast<const TwoSliceStructure&>();
+        if (sa.num_inputs() != sb.num_inputs() || sa.num_outputs() != sb.num_outputs())
+          throw InvalidArgument("compare: structures of " + std::to_string(sa.num_nodes()) +
+                                " and " + std::to_string(sb.num_nodes()) + " nodes");
+        const bn::StructureDifference d = bn::compare_structures(sa, sb);
+        const int cpdag = bn::cpdag_hamming_distance(sa, sb);
+        py::dict out;
+        out["shd"] = d.shd();
+        out["extra"] = d.extra;
+        out["missing"] = d.missing;
+        out["reversed"] = d.reversed;
+        out["cpdag_shd"] = cpdag;
+        out["markov_equivalent"] = cpdag == 0;
+        out["edges_a"] = sa.num_edges();
+        out["edges_b"] = sb.num_edges();
+        return out;
+      },
+      py::arg("a"), py::arg("b"),
+      "`fbrl bn compare A B` on two Structures (a Network's .structure): shd, extra, missing, "
+      "reversed (of b against a), cpdag_shd, markov_equivalent, edges_a, edges_b.");
+  m.def(
+      "fit_cpts",
+      [](const py::object& data, const py::object& parents, const std::string& score, double ess,
+         const NetworkView* prior, const std::string& name) {
+        const bn::Dataset d = to_dataset(data, prior);
+        const TwoSliceStructure s = to_structure(parents, d.space);
+        bn::BayesNet fitted;
+        fitted.name = name;
+        fitted.space = d.space;
+        fitted.network = bn::fit_network(d, s, make_prior(score, ess, prior));
+        return NetworkView::from(std::move(fitted));
+      },
+      py::arg("data"), py::arg("parents"), py::arg("score") = "bdeu", py::arg("ess") = 1.0,
+      py::arg("prior") = nullptr, py::arg("name") = "learned",
+      "A Network with the structure `parents` and the CPTs fitted to data: the posterior mean "
+      "under the score's prior counts (the BIF `fbrl bn learn --format bif` writes).");
+
   m.def("structure_mcmc", &structure_mcmc, py::arg("data"), py::arg("iterations") = 10000,
         py::arg("burn_in") = 1000, py::arg("seed") = 1, py::arg("score") = "bdeu",
         py::arg("ess") = 1.0, py::arg("prior") = nullptr, py::arg("max_parents") = -1,

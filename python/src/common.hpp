@@ -37,6 +37,22 @@ class MissingFile : public Error {
 /// file is told apart from an unreadable or malformed one).
 void require_file(const std::string& path);
 
+/// `i` when 0 <= i < n; otherwise InvalidArgument "<what> <i> outside [0, n)" (`what` names the
+/// keyword). Bindings take indices as int64 and check them here before any array is read.
+int checked_index(std::int64_t i, std::int64_t n, const char* what);
+
+/// An integer argument (int or numpy integer; bool and float refused), InvalidArgument naming
+/// `what` otherwise or beyond int64.
+std::int64_t integer_arg(const py::handle& value, const char* what);
+
+/// A path argument: str or os.PathLike (pathlib.Path), as text; InvalidArgument naming `what`
+/// otherwise.
+std::string path_arg(const py::handle& value, const char* what);
+
+/// A node given as a name (looked up in `space`) or an index (checked against its size); `what`
+/// names the keyword in the message. Any other type, or an integer beyond int64, is refused.
+int node_index(const bn::FactoredSpace& space, const py::handle& node, const char* what);
+
 /// A C-contiguous int array (any integer dtype is converted; floats are refused).
 using IntArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
 
@@ -59,10 +75,14 @@ py::array_t<double> table_array(std::span<const double> values, std::span<const 
 /// InvalidArgument on a wrong shape or a value out of range, naming the row and column.
 bn::Dataset dataset_from_array(const IntArray& data, const bn::FactoredSpace* space);
 
+/// `message` with the command line's flags ("--discount") as Python keywords ("discount").
+std::string python_names(const std::string& message);
+
 void register_errors(py::module_& m);
 void register_bn(py::module_& m);
 void register_domains(py::module_& m);
 void register_agents(py::module_& m);
+void register_python_model(py::module_& m);
 void register_experiments(py::module_& m);
 
 }  // namespace fbrl::python

@@ -23,6 +23,45 @@ void require_file(const std::string& path) {
     throw MissingFile("cannot open file '" + path + "'");
 }
 
+int checked_index(std::int64_t i, std::int64_t n, const char* what) {
+  if (i < 0 || i >= n)
+    throw InvalidArgument(std::string(what) + " " + std::to_string(i) + " outside [0, " +
+                          std::to_string(n) + ")");
+  return static_cast<int>(i);
+}
+
+std::int64_t integer_arg(const py::handle& value, const char* what) {
+  // Integers and numpy integers (__index__); not bool, not float.
+  PyObject* index = py::isinstance<py::bool_>(value) ? nullptr : PyNumber_Index(value.ptr());
+  if (index == nullptr) {
+    PyErr_Clear();
+    throw InvalidArgument(std::string(what) + ": expected an integer, got " +
+                          py::str(value.get_type().attr("__name__")).cast<std::string>());
+  }
+  const auto number = py::reinterpret_steal<py::object>(index);
+  int overflow = 0;
+  const long long i = PyLong_AsLongLongAndOverflow(number.ptr(), &overflow);
+  if (overflow != 0)
+    throw InvalidArgument(std::string(what) + " " + py::str(number).cast<std::string>() +
+                          " is beyond the range of a 64-bit integer");
+  return i;
+}
+
+std::string path_arg(const py::handle& value, const char* what) {
+  if (py::isinstance<py::str>(value) || py::hasattr(value, "__fspath__")) {
+    const py::object p = py::module_::import("os").attr("fspath")(value);
+    if (py::isinstance<py::str>(p)) return p.cast<std::string>();
+  }
+  throw InvalidArgument(std::string(what) + ": expected a path (str or pathlib.Path), got " +
+                        py::str(value.get_type().attr("__name__")).cast<std::string>());
+}
+
+int node_index(const bn::FactoredSpace& space, const py::handle& node, const char* what) {
+  if (py::isinstance<py::str>(node)) return space.index_of(node.cast<std::string>());
+  const std::int64_t i = integer_arg(node, what);
+  return checked_index(i, space.num_variables(), what);
+}
+
 IntArray int_array(const py::handle& obj, const char* what) {
   const py::array a = py::module_::import("numpy").attr("asarray")(obj);
   const char kind = a.dtype().kind();
@@ -106,7 +145,7 @@ void translate(std::exception_ptr p) {
   } catch (const ParseError& e) {
     PyErr_SetString(g_parse, e.what());
   } catch (const InvalidArgument& e) {
-    PyErr_SetString(g_invalid, e.what());
+    PyErr_SetString(g_invalid, python_names(e.what()).c_str());
   } catch (const NumericalError& e) {
     PyErr_SetString(g_numerical, e.what());
   } catch (const Error& e) {

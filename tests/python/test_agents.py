@@ -103,7 +103,7 @@ def test_bad_agent_arguments():
         agents.make("nosuch", env)
     with pytest.raises(ValueError, match="is not a parameter of an agent"):
         agents.make("fba-pomcp", env, tiger_features=3)
-    with pytest.raises(ValueError, match="--particles"):
+    with pytest.raises(ValueError, match="^particles: must be in"):
         agents.make("fba-pomcp", env, particles=0)
     agent = agents.make("pomcp", env, seed=1, **AGENT)
     with pytest.raises(ValueError, match="action 5 outside"):
@@ -112,3 +112,37 @@ def test_bad_agent_arguments():
         agent.observe(0, 99, 0.0, False)
     with pytest.raises(TypeError):
         agents.make("pomcp", "factored-tiger")
+
+
+@pytest.mark.parametrize("name", ["pomcp", "fba-pomcp", "ba-pomcp", "knows-structure"])
+def test_root_statistics_after_act(name):
+    env = domains.make("factored-tiger", tiger_features=1, horizon=5)
+    env.reset(seed=2)
+    agent = agents.make(name, env, seed=3, particles=20, simulations=64)
+    with pytest.raises(fbrl.InvalidArgumentError, match="no search yet"):
+        agent.root_statistics
+    action = agent.act()
+    r = agent.root_statistics
+    # Every simulation visits the root once and one of its actions once (no tree reuse).
+    assert r["simulations"] == 64 == r["root_visits"] == int(r["visits"].sum())
+    assert r["action"] == action and r["value"] == r["values"][action]
+    visited = r["visits"] > 0
+    assert r["values"][action] == r["values"][visited].max()  # the best visited action
+    assert np.all(r["values"][~visited] == 0.0)
+    assert agents.rollout_policies() == ["uniform"]
+    with pytest.raises(fbrl.InvalidArgumentError, match="does not plan"):
+        agents.make("random", env, seed=1).root_statistics
+
+
+def test_nodes_by_name_in_the_belief_methods():
+    env = domains.make("factored-tiger", tiger_features=1, horizon=5)
+    agent = agents.make("fba-pomcp", env, seed=3, particles=10, simulations=16)
+    listen = env.action_names.index("listen")
+    names = agent.node_names
+    assert names == env.true_model(listen).variables == ["tiger", "f1", "tiger'", "f1'", "hear"]
+    by_name = agent.counts(0, listen, "hear")
+    by_id = agent.counts(0, listen, names.index("hear"))
+    assert by_name[0] == by_id[0] and np.array_equal(by_name[1], by_id[1])
+    assert agent.expected_cpt(0, listen, "hear")[1].shape[-1] == 2
+    with pytest.raises(fbrl.InvalidArgumentError, match="unknown variable 'nope'"):
+        agent.counts(0, listen, "nope")
