@@ -13,6 +13,7 @@ fbrl_add_module(inference
     src/network_hmm.cpp
     src/dbn_hmm.cpp
     src/bayes_adaptive.cpp
+    src/state_sampler.cpp
     src/gibbs_chain.cpp
     src/symmetry.cpp
     src/original_sampler.cpp

@@ -223,6 +223,12 @@ std::vector<ParamSpec> make_specs() {
                "the reinvigoration sampler: exact MH-within-Gibbs chains, or the published "
                "sampler's bookkeeping (original: one chain, a particle per accepted graph move)",
                &P::mcmc_variant, {"exact", "original"}),
+      text_row("mcmc_state_sampler", "reinvigoration",
+               "how a Gibbs iteration redraws the hidden state sequences: flat FFBS over the joint "
+               "state, blocked Gibbs over the state features (no joint state), or auto (flat "
+               "while its kernels stay under 2^22 nonzeros, else blocked); pgas is not available "
+               "yet",
+               &P::mcmc_state_sampler, {"flat", "blocked", "pgas", "auto"}),
       // planner
       row("simulations", "planner", "POMCP simulations per real step", &P::simulations, 1, big),
       row("planning_seconds", "planner", "wall-clock budget per step in seconds (0: none)",

@@ -93,8 +93,9 @@ struct Params {
   std::int64_t mcmc_warm_burn_in = 0;  ///< iterations discarded after extending a kept chain
   bool mcmc_resample_chains = true;    ///< resample kept chains by the new observations' likelihood
   std::int64_t mcmc_episodes = 8;      ///< episodes redrawn per iteration (0: all; else >= 2)
-  std::int64_t mcmc_symmetry_moves = 1;  ///< symmetry moves per iteration (0: off)
-  std::string mcmc_variant = "exact";    ///< exact | original (the published sampler, ablation)
+  std::int64_t mcmc_symmetry_moves = 1;     ///< symmetry moves per iteration (0: off)
+  std::string mcmc_variant = "exact";       ///< exact | original (the published sampler, ablation)
+  std::string mcmc_state_sampler = "flat";  ///< flat | blocked | pgas | auto (step 3's kernel)
 
   // --- planner ----------------------------------------------------------------------------
   std::int64_t simulations = 1000;     ///< POMCP simulations per real step

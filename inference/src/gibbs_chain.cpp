@@ -173,6 +173,13 @@ BayesAdaptiveGibbs::BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const Hi
     for (std::size_t i = 0; i < learned.size(); ++i) learned_slot_[a][learned[i]] = int(i);
   }
   grow_layout();
+  if (options_.variant == McmcVariant::exact) {
+    sampler_ = choose_state_sampler(model, options_.state_sampler);
+    if (sampler_ == StateSamplerKind::blocked) {
+      blocked_.emplace(model.state_cardinalities(), model.spec().start, history,
+                       model.spec().evidence, model_state_blocks(model));
+    }
+  }
   if (options_.symmetry_moves_per_iteration > 0 && options_.variant == McmcVariant::exact) {
     SymmetryFinderOptions finder;
     if (model.spec().evidence) {
@@ -641,8 +648,84 @@ void BayesAdaptiveGibbs::push_models() {
   }
 }
 
+void BayesAdaptiveGibbs::draw_block_parameters(bn::Rng& rng) {
+  if (!blocked_) {
+    draw_parameters_for_block(rng);
+    return;
+  }
+  // The blocked sweeps read any row of the networks: every learned row is drawn (the factored
+  // size of the CPTs, no joint state), and no kernel is built.
+  draw_parameters(rng, options_.parameters == ParameterUpdate::expected_counts);
+}
+
 bool BayesAdaptiveGibbs::sample_block(std::span<const int> block, bn::Rng& rng,
                                       bool keep_on_failure, int extra_draws) {
+  return blocked_ ? sample_block_blocked(block, rng, keep_on_failure, extra_draws)
+                  : sample_block_flat(block, rng, keep_on_failure, extra_draws);
+}
+
+bool BayesAdaptiveGibbs::sample_block_blocked(std::span<const int> block, bn::Rng& rng,
+                                              bool keep_on_failure, int extra_draws) {
+  const History& h = *history_;
+  std::size_t total = 0;
+  for (int e : block) total += static_cast<std::size_t>(h.episode_length(e) + 1);
+  if (extra_seq_.size() < static_cast<std::size_t>(extra_draws)) {
+    extra_seq_.resize(static_cast<std::size_t>(extra_draws));
+  }
+  for (int j = 0; j < extra_draws; ++j) extra_seq_[j].resize(total);
+  const bool sweep = block.size() == static_cast<std::size_t>(h.num_episodes());
+  const auto n = static_cast<std::size_t>(n_);
+  blocked_->set_networks(theta_);
+  std::size_t offset = 0;
+  for (int e : block) {
+    const auto current = states(e);
+    const std::size_t len = current.size();
+    values_.resize(len * n);
+    for (std::size_t t = 0; t < len; ++t) {
+      const auto x = hmm_.decode(current[t]);
+      std::copy(x.begin(), x.end(), values_.begin() + static_cast<std::ptrdiff_t>(t * n));
+    }
+    const auto encode_into = [&](std::span<int> out) {
+      for (std::size_t t = 0; t < len; ++t) {
+        out[t] = hmm_.encode(std::span<const int>(values_).subspan(t * n, n));
+      }
+    };
+    ++episodes_drawn_;
+    if (blocked_->sweep(e, values_, rng)) {
+      const auto seq = std::span<int>(seq_scratch_).first(len);
+      encode_into(seq);
+      set_episode(e, seq);
+      // The complete-data log-likelihood log p(x, o | theta): a sweep has no marginal one.
+      const double ll = blocked_->log_joint(e, values_);
+      log_likelihood_ += ll - episode_ll_[e];
+      episode_ll_[e] = ll;
+      // Further draws: further sweeps from the chain's new sequence (each marginally a draw of
+      // the same conditional once the chain is stationary); the chain keeps the first.
+      for (int j = 0; j < extra_draws; ++j) {
+        const auto out = std::span<int>(extra_seq_[j]).subspan(offset, len);
+        if (blocked_->sweep(e, values_, rng)) {
+          encode_into(out);
+        } else {
+          std::copy(seq.begin(), seq.end(), out.begin());
+        }
+      }
+    } else {
+      if (!keep_on_failure) return false;
+      ++ffbs_failures_;
+      const auto now = states(e);
+      for (int j = 0; j < extra_draws; ++j) {
+        std::copy(now.begin(), now.end(),
+                  extra_seq_[j].begin() + static_cast<std::ptrdiff_t>(offset));
+      }
+    }
+    offset += len;
+  }
+  if (sweep) log_likelihood_ = std::accumulate(episode_ll_.begin(), episode_ll_.end(), 0.0);
+  return true;
+}
+
+bool BayesAdaptiveGibbs::sample_block_flat(std::span<const int> block, bn::Rng& rng,
+                                           bool keep_on_failure, int extra_draws) {
   const History& h = *history_;
   std::size_t total = 0;
   for (int e : block) total += static_cast<std::size_t>(h.episode_length(e) + 1);
@@ -728,7 +811,7 @@ bool BayesAdaptiveGibbs::start_from(std::span<const bn::TwoSliceStructure> graph
     clear_counts();
     set_parameters();
     push_models();
-    if (!sample_block(block_, rng, false)) return false;
+    if (!sample_block_flat(block_, rng, false, 0)) return false;
     // The sequences fit theta, but the chain must start where the collapsed posterior is
     // positive: no datum in a cell of prior count 0 and no mixed data in an all-zero prior row
     // (an expected-CPT fallback reads such a row as uniform).
@@ -803,13 +886,28 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
     uncount_episode(first);
   }
   grow_layout();
-  if (!sample_block(block_, rng, false)) {
+  if (!sample_block_flat(block_, rng, false, 0)) {
     initialized_ = false;
     return false;
   }
   double now = 0.0;
   for (int e : block_) now += episode_ll_[e];
   extension_log_weight_ = now - seen;
+  if (blocked_) {
+    // The chain's log-likelihood is the complete-data one under the blocked sampler.
+    blocked_->set_networks(theta_);
+    for (int e : block_) {
+      const auto current = states(e);
+      values_.resize(current.size() * static_cast<std::size_t>(n_));
+      for (std::size_t t = 0; t < current.size(); ++t) {
+        const auto x = hmm_.decode(current[t]);
+        std::copy(x.begin(), x.end(), values_.begin() + static_cast<std::ptrdiff_t>(t * n_));
+      }
+      const double ll = blocked_->log_joint(e, values_);
+      log_likelihood_ += ll - episode_ll_[e];
+      episode_ll_[e] = ll;
+    }
+  }
   return true;
 }
 
@@ -836,7 +934,7 @@ void BayesAdaptiveGibbs::iterate(bn::Rng& rng) {
   // 2. theta | G, sequences (the rows the block can read), then 3. the block's sequences |
   // theta, G, history.
   choose_block(rng);
-  draw_parameters_for_block(rng);
+  draw_block_parameters(rng);
   sample_block(block_, rng, true);
   ++iterations_;
 }
@@ -855,7 +953,7 @@ void BayesAdaptiveGibbs::iterate_and_draw(bn::Rng& rng, int draws,
   }
   update_graphs(rng);
   choose_block(rng);
-  draw_parameters_for_block(rng);
+  draw_block_parameters(rng);
   sample_block(block_, rng, true, draws - 1);
   out.push_back(make_particle(rng));
   ++iterations_;

@@ -471,6 +471,11 @@ BayesAdaptiveBelief::BayesAdaptiveBelief(std::shared_ptr<const BayesAdaptiveMode
   if (options_.num_particles == 0) {
     throw InvalidArgument("BayesAdaptiveBeliefOptions::num_particles must be >= 1");
   }
+  // A state sampler that cannot serve the model is refused now, not at the first trigger.
+  if (model_ && options_.reinvigorate &&
+      options_.reinvigoration.gibbs.variant == McmcVariant::exact) {
+    (void)choose_state_sampler(*model_, options_.reinvigoration.gibbs.state_sampler);
+  }
 }
 
 void BayesAdaptiveBelief::reset(bn::Rng& rng) {

@@ -13,4 +13,5 @@ fbrl_add_test(fbrl_inference_tests
     symmetry_test.cpp
     mcmc_diagnostics_test.cpp
     exact_parent_posterior_test.cpp
+    state_sampler_test.cpp
   DEPENDS fbrl::inference)

@@ -202,12 +202,17 @@ TEST(DbnHmmSync, AddEmissionsFillsOnlyTheRowsOfNewObservations) {
 // The data counts N kept incrementally equal a count from scratch of the chain's sequences
 // after every iteration (exactly: integer counts in doubles), over many random-scan
 // iterations with graph moves, through extensions of the history.
-TEST(GibbsChain, IncrementalCountsEqualARecountAfterEveryIteration) {
+// With each state sampler.
+class IncrementalCounts : public ::testing::TestWithParam<StateSamplerKind> {};
+
+TEST_P(IncrementalCounts, EqualARecountAfterEveryIteration) {
   const auto model = tiny_model();
   History h(1);
   add_steps(h, 0, 1);
-  BayesAdaptiveGibbs chain(*model, h,
-                           {.graph_moves_per_iteration = 2, .episodes_per_iteration = 2});
+  BayesAdaptiveGibbs chain(
+      *model, h,
+      {.graph_moves_per_iteration = 2, .episodes_per_iteration = 2, .state_sampler = GetParam()});
+  ASSERT_EQ(chain.state_sampler(), GetParam());
   bn::Rng rng(fbrl::testing::seed(61));
   ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
   bn::Rng spare(fbrl::testing::seed(62));
@@ -266,6 +271,9 @@ TEST(GibbsChain, IncrementalCountsEqualARecountAfterEveryIteration) {
   }
   EXPECT_GT(chain.graph_statistics().accepted, 0u);
 }
+
+INSTANTIATE_TEST_SUITE_P(Samplers, IncrementalCounts,
+                         ::testing::Values(StateSamplerKind::flat, StateSamplerKind::blocked));
 
 // Random-scan blocks of 2 and 3 episodes (the last one and 1 or 2 others) against the exact
 // posterior over (graphs, current state); 10 chains x 1500 recorded iterations after 50 of burn-in.
@@ -628,6 +636,83 @@ TEST(Reinvigorator, KeepsItsChainsAndTheirParticlesMatchTheExactPosterior) {
   Reinvigorator cold(options);
   (void)cold.run(*model, h, {}, {}, rng);
   EXPECT_EQ(cold.num_kept_chains(), 0);
+}
+
+// ---- The blocked state sampler inside the chain -------------------------------------------
+//
+// The chain with step 3 by blocked Gibbs sweeps instead of flat FFBS: its states follow the
+// exact posterior over (graphs, current state), as the flat chain's do. The tiny model (four
+// episodes, two binary features, one block each), the clock model without and with the reward
+// as evidence (the evidence links both features into one block of 6 values), and the tiny
+// model's chain grown by extend() (which draws the new part by flat FFBS).
+struct BlockedCase {
+  const char* name;
+  bool clock;
+  bool evidence;
+  bool extended;
+};
+
+class BlockedChain : public ::testing::TestWithParam<BlockedCase> {};
+
+TEST_P(BlockedChain, MatchesTheExactPosterior) {
+  const BlockedCase c = GetParam();
+  const auto model =
+      c.clock ? std::make_shared<const BayesAdaptiveModel>(clock_spec(c.evidence)) : tiny_model();
+  const ExactPosterior& exact =
+      c.clock ? fbrl::testing::cached_exact_posterior(c.evidence ? "clock/evidence" : "clock/plain",
+                                                      *model, clock_history(3))
+              : four_episode_posterior(*model);
+  const int samples = 1500;
+  std::vector<std::unique_ptr<History>> histories;
+  const auto pooled = pooled_against(
+      exact, *model, 10, samples, fbrl::testing::seed(90), [&](bn::Rng& rng, auto&& record) {
+        histories.push_back(std::make_unique<History>(
+            c.clock ? clock_history(3) : (c.extended ? History(1) : make_history(kEpisodes))));
+        History& h = *histories.back();
+        if (c.extended) add_steps(h, 0, 1);
+        BayesAdaptiveGibbs chain(
+            *model, h, {.episodes_per_iteration = 2, .state_sampler = StateSamplerKind::blocked});
+        ASSERT_EQ(chain.state_sampler(), StateSamplerKind::blocked);
+        ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
+        if (c.extended) {
+          for (std::size_t k : {3u, 5u, 6u}) {
+            for (int i = 0; i < 10; ++i) chain.iterate(rng);
+            add_steps(h, k == 3 ? 1 : (k == 5 ? 3 : 5), k);
+            ASSERT_TRUE(chain.extend(rng));
+          }
+        }
+        for (int i = 0; i < 50; ++i) chain.iterate(rng);
+        for (int i = 0; i < samples; ++i) {
+          chain.iterate(rng);
+          record(chain);
+        }
+        EXPECT_EQ(chain.ffbs_failures(), 0);
+      });
+  EXPECT_LT(pooled.tv, pooled.bound) << "design " << pooled.design;
+  RecordProperty("design", std::to_string(pooled.design));
+}
+
+INSTANTIATE_TEST_SUITE_P(Models, BlockedChain,
+                         ::testing::Values(BlockedCase{"tiny", false, false, false},
+                                           BlockedCase{"tiny_extended", false, false, true},
+                                           BlockedCase{"clock", true, false, false},
+                                           BlockedCase{"clock_evidence", true, true, false}),
+                         [](const auto& param_info) { return std::string(param_info.param.name); });
+
+TEST(BlockedChain, AutoIsFlatOnSmallModelsAndRefusesPgasForNow) {
+  const auto model = tiny_model();
+  const History h = make_history(kEpisodes);
+  EXPECT_EQ(
+      BayesAdaptiveGibbs(*model, h, {.state_sampler = StateSamplerKind::automatic}).state_sampler(),
+      StateSamplerKind::flat);
+  EXPECT_THROW(BayesAdaptiveGibbs(*model, h, {.state_sampler = StateSamplerKind::pgas}),
+               InvalidArgument);
+  // The original variant runs flat whatever is asked.
+  EXPECT_EQ(
+      BayesAdaptiveGibbs(
+          *model, h, {.variant = McmcVariant::original, .state_sampler = StateSamplerKind::blocked})
+          .state_sampler(),
+      StateSamplerKind::flat);
 }
 
 }  // namespace

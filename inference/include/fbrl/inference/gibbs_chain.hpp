@@ -79,6 +79,8 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
+#include <optional>
 #include <span>
 #include <unordered_map>
 #include <vector>
@@ -92,6 +94,7 @@
 #include "fbrl/inference/dbn_hmm.hpp"
 #include "fbrl/inference/metropolis_hastings.hpp"
 #include "fbrl/inference/network_hmm.hpp"
+#include "fbrl/inference/state_sampler.hpp"
 #include "fbrl/inference/symmetry.hpp"
 
 namespace fbrl::inference {
@@ -132,6 +135,10 @@ struct GibbsOptions {
   /// none whatever the value.
   int symmetry_moves_per_iteration = 1;
   McmcVariant variant = McmcVariant::exact;
+  /// Step 3's kernel (state_sampler.hpp): flat FFBS over the joint state (default), blocked
+  /// Gibbs over the features, or automatic (choose_state_sampler). The original variant always
+  /// runs flat.
+  StateSamplerKind state_sampler = StateSamplerKind::flat;
 };
 
 /// Throws fbrl::InvalidArgument naming the first bad option.
@@ -229,6 +236,8 @@ class BayesAdaptiveGibbs {
     return transition_rows_drawn_;
   }
   [[nodiscard]] const DbnHmm& hmm() const noexcept { return hmm_; }
+  /// The state sampler step 3 runs (flat or blocked; never automatic).
+  [[nodiscard]] StateSamplerKind state_sampler() const noexcept { return sampler_; }
 
   /// The current state as a particle; rng draws the start state when the last episode is
   /// empty. Networks of actions without learned outputs are shared between the particles a
@@ -272,6 +281,9 @@ class BayesAdaptiveGibbs {
   void draw_parameters(bn::Rng& rng, bool expected);
   // Step 2 for the block only, with the kernels pushed (see the file comment's Cost).
   void draw_parameters_for_block(bn::Rng& rng);
+  // Step 2 for the state sampler: draw_parameters_for_block (flat), or every learned row and
+  // the blocked sampler's networks (blocked).
+  void draw_block_parameters(bn::Rng& rng);
   // The emissions of every used action, then the kernels marked dirty for the block: restricted
   // to the support pass's states (drawing the rows it reads that this generation has not drawn)
   // or, when it gives up, complete and in full. The last part of draw_parameters_for_block, and
@@ -296,6 +308,12 @@ class BayesAdaptiveGibbs {
   // An episode whose FFBS fails keeps its sequence when keep_on_failure; else returns false.
   bool sample_block(std::span<const int> block, bn::Rng& rng, bool keep_on_failure,
                     int extra_draws = 0);
+  // sample_block by flat FFBS (the start and extend() use it whatever the sampler).
+  bool sample_block_flat(std::span<const int> block, bn::Rng& rng, bool keep_on_failure,
+                         int extra_draws);
+  // sample_block by one blocked sweep per episode (and one more per extra draw, from the last).
+  bool sample_block_blocked(std::span<const int> block, bn::Rng& rng, bool keep_on_failure,
+                            int extra_draws);
   void choose_block(bn::Rng& rng);
   void update_graphs(bn::Rng& rng);  // step 1 of an iteration (graph and symmetry moves)
   bool start_from(std::span<const bn::TwoSliceStructure> graphs,
@@ -308,6 +326,11 @@ class BayesAdaptiveGibbs {
   const History* history_;
   GibbsOptions options_;
   DbnHmm hmm_;
+  StateSamplerKind sampler_ = StateSamplerKind::flat;
+  // When sampler_ is blocked. A copy of the chain copies it: its networks are set from theta_
+  // before every use.
+  std::optional<BlockedStateSampler> blocked_;
+  std::vector<int> values_;  // an episode's sequence, feature by feature
   int n_ = 0;
   int m_ = 0;
   int width_ = 0;  // 2n + m: a step's row [s, s', o]
