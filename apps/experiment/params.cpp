@@ -225,10 +225,13 @@ std::vector<ParamSpec> make_specs() {
                &P::mcmc_variant, {"exact", "original"}),
       text_row("mcmc_state_sampler", "reinvigoration",
                "how a Gibbs iteration redraws the hidden state sequences: flat FFBS over the joint "
-               "state, blocked Gibbs over the state features (no joint state), or auto (flat "
-               "while its kernels stay under 2^22 nonzeros, else blocked); pgas is not available "
-               "yet",
+               "state, blocked Gibbs over the state features, pgas (conditional SMC with ancestor "
+               "sampling; neither forms the joint state), or auto (flat while its kernels stay "
+               "under 2^22 nonzeros, else blocked, else pgas)",
                &P::mcmc_state_sampler, {"flat", "blocked", "pgas", "auto"}),
+      row("mcmc_pgas_particles", "reinvigoration",
+          "particles per episode of --mcmc-state-sampler pgas (one is the current sequence)",
+          &P::mcmc_pgas_particles, 2, big),
       // planner
       row("simulations", "planner", "POMCP simulations per real step", &P::simulations, 1, big),
       row("planning_seconds", "planner", "wall-clock budget per step in seconds (0: none)",

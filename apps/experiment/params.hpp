@@ -96,6 +96,7 @@ struct Params {
   std::int64_t mcmc_symmetry_moves = 1;     ///< symmetry moves per iteration (0: off)
   std::string mcmc_variant = "exact";       ///< exact | original (the published sampler, ablation)
   std::string mcmc_state_sampler = "flat";  ///< flat | blocked | pgas | auto (step 3's kernel)
+  std::int64_t mcmc_pgas_particles = 16;    ///< particles per episode of the pgas sampler (>= 2)
 
   // --- planner ----------------------------------------------------------------------------
   std::int64_t simulations = 1000;     ///< POMCP simulations per real step

@@ -42,6 +42,10 @@ void check_options(const GibbsOptions& options) {
         "episode alone would never redraw the others), got " +
         std::to_string(options.episodes_per_iteration));
   }
+  if (options.pgas_particles < 2) {
+    throw InvalidArgument("--mcmc-pgas-particles must be >= 2 (one is the reference), got " +
+                          std::to_string(options.pgas_particles));
+  }
   if (options.symmetry_moves_per_iteration < 0) {
     throw InvalidArgument("GibbsOptions::symmetry_moves_per_iteration must be >= 0, got " +
                           std::to_string(options.symmetry_moves_per_iteration));
@@ -176,8 +180,12 @@ BayesAdaptiveGibbs::BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const Hi
   if (options_.variant == McmcVariant::exact) {
     sampler_ = choose_state_sampler(model, options_.state_sampler);
     if (sampler_ == StateSamplerKind::blocked) {
-      blocked_.emplace(model.state_cardinalities(), model.spec().start, history,
-                       model.spec().evidence, model_state_blocks(model));
+      factored_.emplace<BlockedStateSampler>(model.state_cardinalities(), model.spec().start,
+                                             history, model.spec().evidence,
+                                             model_state_blocks(model));
+    } else if (sampler_ == StateSamplerKind::pgas) {
+      factored_.emplace<PgasStateSampler>(model.state_cardinalities(), model.spec().start, history,
+                                          model.spec().evidence, options_.pgas_particles);
     }
   }
   if (options_.symmetry_moves_per_iteration > 0 && options_.variant == McmcVariant::exact) {
@@ -649,7 +657,7 @@ void BayesAdaptiveGibbs::push_models() {
 }
 
 void BayesAdaptiveGibbs::draw_block_parameters(bn::Rng& rng) {
-  if (!blocked_) {
+  if (sampler_ == StateSamplerKind::flat) {
     draw_parameters_for_block(rng);
     return;
   }
@@ -660,12 +668,13 @@ void BayesAdaptiveGibbs::draw_block_parameters(bn::Rng& rng) {
 
 bool BayesAdaptiveGibbs::sample_block(std::span<const int> block, bn::Rng& rng,
                                       bool keep_on_failure, int extra_draws) {
-  return blocked_ ? sample_block_blocked(block, rng, keep_on_failure, extra_draws)
-                  : sample_block_flat(block, rng, keep_on_failure, extra_draws);
+  return sampler_ == StateSamplerKind::flat
+             ? sample_block_flat(block, rng, keep_on_failure, extra_draws)
+             : sample_block_factored(block, rng, keep_on_failure, extra_draws);
 }
 
-bool BayesAdaptiveGibbs::sample_block_blocked(std::span<const int> block, bn::Rng& rng,
-                                              bool keep_on_failure, int extra_draws) {
+bool BayesAdaptiveGibbs::sample_block_factored(std::span<const int> block, bn::Rng& rng,
+                                               bool keep_on_failure, int extra_draws) {
   const History& h = *history_;
   std::size_t total = 0;
   for (int e : block) total += static_cast<std::size_t>(h.episode_length(e) + 1);
@@ -675,7 +684,7 @@ bool BayesAdaptiveGibbs::sample_block_blocked(std::span<const int> block, bn::Rn
   for (int j = 0; j < extra_draws; ++j) extra_seq_[j].resize(total);
   const bool sweep = block.size() == static_cast<std::size_t>(h.num_episodes());
   const auto n = static_cast<std::size_t>(n_);
-  blocked_->set_networks(theta_);
+  with_factored([&](auto& sampler) { sampler.set_networks(theta_); });
   std::size_t offset = 0;
   for (int e : block) {
     const auto current = states(e);
@@ -691,19 +700,22 @@ bool BayesAdaptiveGibbs::sample_block_blocked(std::span<const int> block, bn::Rn
       }
     };
     ++episodes_drawn_;
-    if (blocked_->sweep(e, values_, rng)) {
+    const auto sweep_once = [&] {
+      return with_factored([&](auto& sampler) { return sampler.sweep(e, values_, rng); });
+    };
+    if (sweep_once()) {
       const auto seq = std::span<int>(seq_scratch_).first(len);
       encode_into(seq);
       set_episode(e, seq);
       // The complete-data log-likelihood log p(x, o | theta): a sweep has no marginal one.
-      const double ll = blocked_->log_joint(e, values_);
+      const double ll = with_factored([&](auto& sampler) { return sampler.log_joint(e, values_); });
       log_likelihood_ += ll - episode_ll_[e];
       episode_ll_[e] = ll;
       // Further draws: further sweeps from the chain's new sequence (each marginally a draw of
       // the same conditional once the chain is stationary); the chain keeps the first.
       for (int j = 0; j < extra_draws; ++j) {
         const auto out = std::span<int>(extra_seq_[j]).subspan(offset, len);
-        if (blocked_->sweep(e, values_, rng)) {
+        if (sweep_once()) {
           encode_into(out);
         } else {
           std::copy(seq.begin(), seq.end(), out.begin());
@@ -893,9 +905,9 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
   double now = 0.0;
   for (int e : block_) now += episode_ll_[e];
   extension_log_weight_ = now - seen;
-  if (blocked_) {
-    // The chain's log-likelihood is the complete-data one under the blocked sampler.
-    blocked_->set_networks(theta_);
+  if (sampler_ != StateSamplerKind::flat) {
+    // The chain's log-likelihood is the complete-data one under a factored sampler.
+    with_factored([&](auto& sampler) { sampler.set_networks(theta_); });
     for (int e : block_) {
       const auto current = states(e);
       values_.resize(current.size() * static_cast<std::size_t>(n_));
@@ -903,7 +915,7 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
         const auto x = hmm_.decode(current[t]);
         std::copy(x.begin(), x.end(), values_.begin() + static_cast<std::ptrdiff_t>(t * n_));
       }
-      const double ll = blocked_->log_joint(e, values_);
+      const double ll = with_factored([&](auto& sampler) { return sampler.log_joint(e, values_); });
       log_likelihood_ += ll - episode_ll_[e];
       episode_ll_[e] = ll;
     }

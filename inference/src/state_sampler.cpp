@@ -63,6 +63,42 @@ int feature_of(int node, int n, bool has_inputs) {
   return node < 2 * n ? node % n : -1;
 }
 
+// log p(x, o [, evidence] | networks) of an episode's sequence, node_ a scratch of 2n + m.
+double sequence_log_joint(const bn::Network& start, std::span<const bn::Network> networks,
+                          const History& h, const TransitionEvidenceFn& evidence, int n,
+                          int episode, std::span<const int> values, std::vector<int>& node) {
+  const auto un = static_cast<std::size_t>(n);
+  const std::int64_t steps = h.episode_length(episode);
+  const std::int64_t g0 = h.episode_begin(episode);
+  double lp = 0.0;
+  std::copy(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(un), node.begin());
+  const auto& st = start.structure();
+  for (int j = 0; j < st.num_outputs(); ++j) {
+    lp += std::log(start.table(j).expected(st.parent_config(j, node), node[j]));
+  }
+  for (std::int64_t t = 1; t <= steps && lp > -std::numeric_limits<double>::infinity(); ++t) {
+    const std::int64_t g = g0 + t - 1;
+    const int a = h.action(g);
+    const bn::Network& net = networks[static_cast<std::size_t>(a)];
+    const auto& ns = net.structure();
+    std::copy(values.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(t - 1) * un),
+              values.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(t + 1) * un),
+              node.begin());
+    const auto o = h.observation(g);
+    std::copy(o.begin(), o.end(), node.begin() + static_cast<std::ptrdiff_t>(2 * un));
+    for (int j = 0; j < net.num_outputs(); ++j) {
+      lp += std::log(net.table(j).expected(ns.parent_config(j, node),
+                                           node[static_cast<std::size_t>(ns.output_node(j))]));
+    }
+    if (evidence) {
+      lp += std::log(evidence(std::span<const int>(node.data(), un), a,
+                              std::span<const int>(node.data() + un, un), h.reward(g),
+                              h.terminal(g)));
+    }
+  }
+  return lp;
+}
+
 }  // namespace
 
 std::vector<std::vector<int>> derive_state_blocks(int num_state_features, const bn::Network& start,
@@ -169,21 +205,19 @@ std::vector<std::vector<int>> model_state_blocks(const BayesAdaptiveModel& model
 
 StateSamplerKind choose_state_sampler(const BayesAdaptiveModel& model, StateSamplerKind requested) {
   const auto cards = model.state_cardinalities();
-  const auto check_blocks = [&] {
+  // The first block above kMaxBlockValues: its features and joint values (0 when none).
+  std::size_t worst_features = 0;
+  std::int64_t worst = 0;
+  const auto blocks_fit = [&] {
     for (const auto& block : model_state_blocks(model)) {
       const std::int64_t k = block_values(cards, block);
       if (k > kMaxBlockValues) {
-        throw InvalidArgument(
-            "--mcmc-state-sampler blocked: a block of " + std::to_string(block.size()) +
-            " linked state features (deterministic rows" +
-            (model.spec().evidence ? std::string(", rewards as evidence") : std::string()) +
-            ") has " +
-            (k == std::numeric_limits<std::int64_t>::max() ? std::string("more than 2^63")
-                                                           : std::to_string(k)) +
-            " joint values, above the bound of " + std::to_string(kMaxBlockValues) +
-            "; pgas is not available yet");
+        worst_features = block.size();
+        worst = k;
+        return false;
       }
     }
+    return true;
   };
   double states = 1.0;
   for (int c : cards) states *= c;
@@ -191,22 +225,32 @@ StateSamplerKind choose_state_sampler(const BayesAdaptiveModel& model, StateSamp
     case StateSamplerKind::flat:
       if (states > 2147483647.0) {
         throw InvalidArgument("--mcmc-state-sampler flat: the model has " + std::to_string(states) +
-                              " joint states, above the flat index's 2^31 - 1; use blocked");
+                              " joint states, above the flat index's 2^31 - 1; use blocked, pgas "
+                              "or auto");
       }
       return requested;
     case StateSamplerKind::blocked:
-      check_blocks();
+      if (!blocks_fit()) {
+        throw InvalidArgument(
+            "--mcmc-state-sampler blocked: a block of " + std::to_string(worst_features) +
+            " linked state features (deterministic rows" +
+            (model.spec().evidence ? std::string(" or rewards as evidence") : std::string()) +
+            ") has " +
+            (worst == std::numeric_limits<std::int64_t>::max() ? std::string("more than 2^63")
+                                                               : std::to_string(worst)) +
+            " joint values, above the bound of " + std::to_string(kMaxBlockValues) +
+            "; use pgas or auto");
+      }
       return requested;
     case StateSamplerKind::pgas:
-      throw InvalidArgument("--mcmc-state-sampler pgas: not available yet; use flat or blocked");
+      return requested;
     case StateSamplerKind::automatic:
       break;
   }
   std::vector<const bn::Network*> ptrs;
   for (int a = 0; a < model.num_actions(); ++a) ptrs.push_back(&model.known_network(a));
   if (flat_kernel_nonzeros(cards, ptrs) <= kFlatKernelBudget) return StateSamplerKind::flat;
-  check_blocks();
-  return StateSamplerKind::blocked;
+  return blocks_fit() ? StateSamplerKind::blocked : StateSamplerKind::pgas;
 }
 
 // ---- BlockedStateSampler ----------------------------------------------------------------
@@ -462,32 +506,152 @@ bool BlockedStateSampler::update_block(int b, int episode, std::span<int> values
 }
 
 double BlockedStateSampler::log_joint(int episode, std::span<const int> values) const {
-  const History& h = *history_;
-  const auto n = static_cast<std::size_t>(n_);
-  const std::int64_t steps = h.episode_length(episode);
-  const std::int64_t g0 = h.episode_begin(episode);
-  double lp = 0.0;
-  std::copy(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(n), node_.begin());
-  const auto& st = start_->structure();
-  for (int j = 0; j < st.num_outputs(); ++j) {
-    lp += std::log(start_->table(j).expected(st.parent_config(j, node_), node_[j]));
+  return sequence_log_joint(*start_, networks_, *history_, evidence_, n_, episode, values, node_);
+}
+
+// ---- PgasStateSampler -------------------------------------------------------------------
+
+PgasStateSampler::PgasStateSampler(std::span<const int> state_cardinalities,
+                                   const bn::Network& start, const History& history,
+                                   TransitionEvidenceFn evidence, int particles)
+    : n_(static_cast<int>(state_cardinalities.size())),
+      m_(history.num_observation_features()),
+      particles_(particles),
+      cards_(state_cardinalities.begin(), state_cardinalities.end()),
+      start_(&start),
+      history_(&history),
+      evidence_(std::move(evidence)) {
+  if (particles < 2) {
+    throw InvalidArgument("--mcmc-pgas-particles must be >= 2 (one is the reference), got " +
+                          std::to_string(particles));
   }
-  for (std::int64_t t = 1; t <= steps && lp > -std::numeric_limits<double>::infinity(); ++t) {
-    const std::int64_t g = g0 + t - 1;
+  node_.resize(static_cast<std::size_t>(2 * n_ + m_));
+  weights_.resize(static_cast<std::size_t>(particles));
+  scratch_.resize(static_cast<std::size_t>(particles));
+}
+
+double PgasStateSampler::log_joint(int episode, std::span<const int> values) const {
+  return sequence_log_joint(*start_, networks_, *history_, evidence_, n_, episode, values, node_);
+}
+
+bool PgasStateSampler::sweep(int episode, std::span<int> values, bn::Rng& rng) {
+  const History& h = *history_;
+  const std::int64_t steps = h.episode_length(episode);
+  const auto n = static_cast<std::size_t>(n_);
+  if (values.size() != static_cast<std::size_t>(steps + 1) * n) {
+    throw InvalidArgument("PgasStateSampler::sweep: " + std::to_string(values.size()) +
+                          " values for an episode of " + std::to_string(steps) + " steps and " +
+                          std::to_string(n_) + " features");
+  }
+  if (networks_.empty() && steps > 0) throw InvalidArgument("PgasStateSampler::sweep: no networks");
+  const auto N = static_cast<std::size_t>(particles_);
+  const std::size_t ref = N - 1;
+  const auto T = static_cast<std::size_t>(steps);
+  if (states_.size() < (T + 1) * N * n) states_.resize((T + 1) * N * n);
+  if (ancestors_.size() < (T + 1) * N) ancestors_.resize((T + 1) * N);
+  const auto state = [&](std::size_t t, std::size_t i) { return states_.data() + (t * N + i) * n; };
+  const std::int64_t g0 = h.episode_begin(episode);
+
+  // t = 0: start draws, the reference's start kept; equal weights (no observation at t = 0).
+  const auto& ss = start_->structure();
+  for (std::size_t i = 0; i < N; ++i) {
+    int* x = state(0, i);
+    if (i == ref) {
+      std::copy(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(n), x);
+    } else {
+      for (int j : ss.topological_order()) {
+        x[j] = start_->table(j).sample(ss.parent_config(j, std::span<const int>(x, n)), rng);
+      }
+    }
+    weights_[i] = 1.0;
+  }
+  evaluations_ += static_cast<std::int64_t>((N - 1) * n);
+  for (std::size_t t = 1; t <= T; ++t) {
+    const std::int64_t g = g0 + static_cast<std::int64_t>(t) - 1;
     const int a = h.action(g);
     const bn::Network& net = networks_[static_cast<std::size_t>(a)];
-    std::copy(values.begin() + static_cast<std::ptrdiff_t>((t - 1) * n_),
-              values.begin() + static_cast<std::ptrdiff_t>((t + 1) * n_), node_.begin());
+    const auto& st = net.structure();
     const auto o = h.observation(g);
     std::copy(o.begin(), o.end(), node_.begin() + static_cast<std::ptrdiff_t>(2 * n));
-    for (int j = 0; j < net.num_outputs(); ++j) lp += std::log(node_probability(net, j));
-    if (evidence_) {
-      lp += std::log(evidence_(std::span<const int>(node_.data(), n), a,
-                               std::span<const int>(node_.data() + n, n), h.reward(g),
-                               h.terminal(g)));
+    double total = 0.0;
+    for (std::size_t i = 0; i < N; ++i) total += weights_[i];
+    if (!(total > 0.0)) return false;
+    int* anc = ancestors_.data() + t * N;
+    // Ancestors of the free particles by multinomial resampling, their next states from the
+    // action's next-state CPTs.
+    for (std::size_t i = 0; i < N; ++i) {
+      if (i == ref) continue;
+      anc[i] = bn::sample_cell(weights_.data(), static_cast<int>(N), total, rng);
+      const int* prev = state(t - 1, static_cast<std::size_t>(anc[i]));
+      int* x = state(t, i);
+      std::copy(prev, prev + n, node_.begin());
+      for (int j : st.topological_order()) {
+        if (j >= n_) continue;
+        node_[n + static_cast<std::size_t>(j)] =
+            net.table(j).sample(st.parent_config(j, node_), rng);
+      }
+      std::copy(node_.begin() + static_cast<std::ptrdiff_t>(n),
+                node_.begin() + static_cast<std::ptrdiff_t>(2 * n), x);
     }
+    evaluations_ += static_cast<std::int64_t>((N - 1) * n);
+    // The reference: x'_t kept, its ancestor drawn by w_{t-1}^i p(x'_t | x_{t-1}^i) ev.
+    {
+      int* x = state(t, ref);
+      std::copy(values.begin() + static_cast<std::ptrdiff_t>(t * n),
+                values.begin() + static_cast<std::ptrdiff_t>((t + 1) * n), x);
+      std::copy(x, x + n, node_.begin() + static_cast<std::ptrdiff_t>(n));
+      double sum = 0.0;
+      for (std::size_t i = 0; i < N; ++i) {
+        double p = weights_[i];
+        if (p > 0.0) {
+          const int* prev = state(t - 1, i);
+          std::copy(prev, prev + n, node_.begin());
+          for (int j = 0; j < n_ && p > 0.0; ++j) {
+            p *= net.table(j).expected(st.parent_config(j, node_),
+                                       node_[n + static_cast<std::size_t>(j)]);
+          }
+          if (evidence_ && p > 0.0) {
+            p *= evidence_(std::span<const int>(node_.data(), n), a,
+                           std::span<const int>(node_.data() + n, n), h.reward(g), h.terminal(g));
+          }
+        }
+        scratch_[i] = p;
+        sum += p;
+      }
+      evaluations_ += static_cast<std::int64_t>(N * n);
+      if (!(sum > 0.0)) return false;
+      anc[ref] = bn::sample_cell(scratch_.data(), static_cast<int>(N), sum, rng);
+    }
+    // Weights: the observation CPTs and the evidence at the new states.
+    for (std::size_t i = 0; i < N; ++i) {
+      const int* prev = state(t - 1, static_cast<std::size_t>(anc[i]));
+      const int* x = state(t, i);
+      std::copy(prev, prev + n, node_.begin());
+      std::copy(x, x + n, node_.begin() + static_cast<std::ptrdiff_t>(n));
+      double w = 1.0;
+      for (int j = n_; j < n_ + m_ && w > 0.0; ++j) {
+        w *= net.table(j).expected(st.parent_config(j, node_),
+                                   node_[static_cast<std::size_t>(st.output_node(j))]);
+      }
+      if (evidence_ && w > 0.0) {
+        w *= evidence_(std::span<const int>(node_.data(), n), a,
+                       std::span<const int>(node_.data() + n, n), h.reward(g), h.terminal(g));
+      }
+      weights_[i] = w;
+    }
+    evaluations_ += static_cast<std::int64_t>(N * static_cast<std::size_t>(m_));
   }
-  return lp;
+  double total = 0.0;
+  for (std::size_t i = 0; i < N; ++i) total += weights_[i];
+  if (!(total > 0.0)) return false;
+  auto k =
+      static_cast<std::size_t>(bn::sample_cell(weights_.data(), static_cast<int>(N), total, rng));
+  for (std::size_t t = T + 1; t-- > 0;) {
+    const int* x = state(t, k);
+    std::copy(x, x + n, values.begin() + static_cast<std::ptrdiff_t>(t * n));
+    if (t > 0) k = static_cast<std::size_t>(ancestors_[t * N + k]);
+  }
+  return true;
 }
 
 }  // namespace fbrl::inference

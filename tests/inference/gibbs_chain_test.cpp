@@ -273,7 +273,8 @@ TEST_P(IncrementalCounts, EqualARecountAfterEveryIteration) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Samplers, IncrementalCounts,
-                         ::testing::Values(StateSamplerKind::flat, StateSamplerKind::blocked));
+                         ::testing::Values(StateSamplerKind::flat, StateSamplerKind::blocked,
+                                           StateSamplerKind::pgas));
 
 // Random-scan blocks of 2 and 3 episodes (the last one and 1 or 2 others) against the exact
 // posterior over (graphs, current state); 10 chains x 1500 recorded iterations after 50 of burn-in.
@@ -650,6 +651,7 @@ struct BlockedCase {
   bool clock;
   bool evidence;
   bool extended;
+  StateSamplerKind sampler = StateSamplerKind::blocked;
 };
 
 class BlockedChain : public ::testing::TestWithParam<BlockedCase> {};
@@ -692,21 +694,25 @@ TEST_P(BlockedChain, MatchesTheExactPosterior) {
   RecordProperty("design", std::to_string(pooled.design));
 }
 
-INSTANTIATE_TEST_SUITE_P(Models, BlockedChain,
-                         ::testing::Values(BlockedCase{"tiny", false, false, false},
-                                           BlockedCase{"tiny_extended", false, false, true},
-                                           BlockedCase{"clock", true, false, false},
-                                           BlockedCase{"clock_evidence", true, true, false}),
-                         [](const auto& param_info) { return std::string(param_info.param.name); });
+INSTANTIATE_TEST_SUITE_P(
+    Models, BlockedChain,
+    ::testing::Values(
+        BlockedCase{"tiny", false, false, false}, BlockedCase{"tiny_extended", false, false, true},
+        BlockedCase{"clock", true, false, false}, BlockedCase{"clock_evidence", true, true, false},
+        BlockedCase{"pgas_tiny", false, false, false, StateSamplerKind::pgas},
+        BlockedCase{"pgas_tiny_extended", false, false, true, StateSamplerKind::pgas},
+        BlockedCase{"pgas_clock_evidence", true, true, false, StateSamplerKind::pgas}),
+    [](const auto& param_info) { return std::string(param_info.param.name); });
 
-TEST(BlockedChain, AutoIsFlatOnSmallModelsAndRefusesPgasForNow) {
+TEST(BlockedChain, AutoIsFlatOnSmallModels) {
   const auto model = tiny_model();
   const History h = make_history(kEpisodes);
   EXPECT_EQ(
       BayesAdaptiveGibbs(*model, h, {.state_sampler = StateSamplerKind::automatic}).state_sampler(),
       StateSamplerKind::flat);
-  EXPECT_THROW(BayesAdaptiveGibbs(*model, h, {.state_sampler = StateSamplerKind::pgas}),
-               InvalidArgument);
+  EXPECT_THROW(
+      BayesAdaptiveGibbs(*model, h, {.state_sampler = StateSamplerKind::pgas, .pgas_particles = 1}),
+      InvalidArgument);
   // The original variant runs flat whatever is asked.
   EXPECT_EQ(
       BayesAdaptiveGibbs(

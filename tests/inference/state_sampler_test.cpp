@@ -109,28 +109,42 @@ Exact enumerate(const Dbn& d, int episode) {
   return out;
 }
 
-// R independent chains from the flat sequence `from`, `sweeps` sweeps each: the frequencies of
-// their final states, step by step.
-std::vector<std::vector<double>> chain_marginals(const Dbn& d, int episode,
-                                                 std::vector<std::vector<int>> blocks,
-                                                 const std::vector<int>& from, int chains,
-                                                 int sweeps, std::uint64_t seed,
-                                                 bool random_order = false) {
+// R independent chains of `sampler` from the flat sequence `from`, `sweeps` sweeps each: the
+// frequencies of their final states, step by step.
+template <class Sampler, class... Options>
+std::vector<std::vector<double>> run_chains(const Dbn& d, Sampler& sampler, int episode,
+                                            const std::vector<int>& from, int chains, int sweeps,
+                                            std::uint64_t seed, Options... options) {
   const int n = static_cast<int>(d.cards.size());
   const int S = num_states(d);
-  BlockedStateSampler sampler(d.cards, d.start, d.history, d.evidence, std::move(blocks));
   sampler.set_networks(d.nets);
   std::vector<std::vector<double>> freq(from.size(), std::vector<double>(S, 0.0));
   std::vector<int> values(from.size() * static_cast<std::size_t>(n));
   for (int c = 0; c < chains; ++c) {
     bn::Rng rng(bn::derive_seed(seed, static_cast<std::uint64_t>(c)));
     for (std::size_t t = 0; t < from.size(); ++t) decode(d, from[t], values.data() + t * n);
-    for (int k = 0; k < sweeps; ++k) EXPECT_TRUE(sampler.sweep(episode, values, rng, random_order));
+    for (int k = 0; k < sweeps; ++k) EXPECT_TRUE(sampler.sweep(episode, values, rng, options...));
     for (std::size_t t = 0; t < from.size(); ++t) {
       freq[t][static_cast<std::size_t>(encode(d, values.data() + t * n))] += 1.0 / chains;
     }
   }
   return freq;
+}
+
+std::vector<std::vector<double>> chain_marginals(const Dbn& d, int episode,
+                                                 std::vector<std::vector<int>> blocks,
+                                                 const std::vector<int>& from, int chains,
+                                                 int sweeps, std::uint64_t seed,
+                                                 bool random_order = false) {
+  BlockedStateSampler sampler(d.cards, d.start, d.history, d.evidence, std::move(blocks));
+  return run_chains(d, sampler, episode, from, chains, sweeps, seed, random_order);
+}
+
+std::vector<std::vector<double>> pgas_marginals(const Dbn& d, int particles,
+                                                const std::vector<int>& from, int chains,
+                                                int sweeps, std::uint64_t seed) {
+  PgasStateSampler sampler(d.cards, d.start, d.history, d.evidence, particles);
+  return run_chains(d, sampler, 0, from, chains, sweeps, seed);
 }
 
 // The largest total variation over the steps, and whether every step is within its 5-sigma
@@ -380,6 +394,39 @@ TEST(BlockedStateSampler, LogJointIsTheEnumeratedProbability) {
   const double p = joint_probability(d, 0, seq);
   ASSERT_GT(p, 0.0);
   EXPECT_NEAR(sampler.log_joint(0, values), std::log(p), 1e-12);
+}
+
+// PGAS with N = 2 (the smallest exact one) and N = 8 on the four models, from the most probable
+// sequence: exact for any N >= 2, including the deterministic link (the prior proposal keeps
+// x2 = x0 xor x1) and the reward evidence, which blocks of one feature cannot serve.
+TEST(PgasStateSampler, MatchesTheExactPosteriorOnEveryModel) {
+  const Dbn models[] = {clock_dbn(), three_feature_dbn(false), three_feature_dbn(true), xor_dbn()};
+  const char* names[] = {"clock", "two parents", "evidence", "xor"};
+  for (std::size_t k = 0; k < 4; ++k) {
+    const Exact exact = enumerate(models[k], 0);
+    for (const int particles : {2, 8}) {
+      // Two particles mix slowly where the evidence is sharp (a free particle rarely matches the
+      // observed reward): 2000 chains of 300 sweeps. Eight: 4000 of 30.
+      const int chains = particles == 2 ? kChains / 2 : kChains;
+      const auto freq =
+          pgas_marginals(models[k], particles, exact.mode, chains,
+                         particles == 2 ? 10 * kSweeps : kSweeps, fbrl::testing::seed(20 + k));
+      const Check c = check(exact, freq, chains);
+      EXPECT_LT(c.worst_excess, 0.0)
+          << names[k] << " N = " << particles << " worst tv " << c.worst_tv;
+    }
+  }
+}
+
+// N < 2 is refused with the option's name.
+TEST(PgasStateSampler, RefusesFewerThanTwoParticles) {
+  const Dbn d = xor_dbn();
+  try {
+    PgasStateSampler s(d.cards, d.start, d.history, {}, 1);
+    ADD_FAILURE() << "accepted one particle";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("--mcmc-pgas-particles"), std::string::npos);
+  }
 }
 
 TEST(FlatKernelNonzeros, CountsTheProductOfTheSupports) {

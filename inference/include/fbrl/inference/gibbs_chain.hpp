@@ -80,9 +80,9 @@
 
 #include <cstdint>
 #include <memory>
-#include <optional>
 #include <span>
 #include <unordered_map>
+#include <variant>
 #include <vector>
 
 #include "fbrl/bn/network.hpp"
@@ -139,6 +139,8 @@ struct GibbsOptions {
   /// Gibbs over the features, or automatic (choose_state_sampler). The original variant always
   /// runs flat.
   StateSamplerKind state_sampler = StateSamplerKind::flat;
+  /// Particles of the pgas sampler per episode (>= 2; one is the current sequence).
+  int pgas_particles = 16;
 };
 
 /// Throws fbrl::InvalidArgument naming the first bad option.
@@ -236,7 +238,7 @@ class BayesAdaptiveGibbs {
     return transition_rows_drawn_;
   }
   [[nodiscard]] const DbnHmm& hmm() const noexcept { return hmm_; }
-  /// The state sampler step 3 runs (flat or blocked; never automatic).
+  /// The state sampler step 3 runs (flat, blocked or pgas; never automatic).
   [[nodiscard]] StateSamplerKind state_sampler() const noexcept { return sampler_; }
 
   /// The current state as a particle; rng draws the start state when the last episode is
@@ -311,10 +313,17 @@ class BayesAdaptiveGibbs {
   // sample_block by flat FFBS (the start and extend() use it whatever the sampler).
   bool sample_block_flat(std::span<const int> block, bn::Rng& rng, bool keep_on_failure,
                          int extra_draws);
-  // sample_block by one blocked sweep per episode (and one more per extra draw, from the last).
-  bool sample_block_blocked(std::span<const int> block, bn::Rng& rng, bool keep_on_failure,
-                            int extra_draws);
+  // sample_block by one sweep of the factored sampler per episode (and one more per extra
+  // draw, from the last).
+  bool sample_block_factored(std::span<const int> block, bn::Rng& rng, bool keep_on_failure,
+                             int extra_draws);
   void choose_block(bn::Rng& rng);
+  // f(the factored sampler) (requires sampler_ to be blocked or pgas).
+  template <class F>
+  decltype(auto) with_factored(F&& f) {
+    if (auto* b = std::get_if<BlockedStateSampler>(&factored_)) return f(*b);
+    return f(std::get<PgasStateSampler>(factored_));
+  }
   void update_graphs(bn::Rng& rng);  // step 1 of an iteration (graph and symmetry moves)
   bool start_from(std::span<const bn::TwoSliceStructure> graphs,
                   const BayesAdaptiveParticle* particle, bn::Rng& rng);
@@ -327,9 +336,9 @@ class BayesAdaptiveGibbs {
   GibbsOptions options_;
   DbnHmm hmm_;
   StateSamplerKind sampler_ = StateSamplerKind::flat;
-  // When sampler_ is blocked. A copy of the chain copies it: its networks are set from theta_
-  // before every use.
-  std::optional<BlockedStateSampler> blocked_;
+  // The factored sampler when sampler_ is blocked or pgas. A copy of the chain copies it: its
+  // networks are set from theta_ before every use.
+  std::variant<std::monostate, BlockedStateSampler, PgasStateSampler> factored_;
   std::vector<int> values_;  // an episode's sequence, feature by feature
   int n_ = 0;
   int m_ = 0;

@@ -37,6 +37,21 @@
 // (one nonzero cell) are merged by union-find. A block of every feature linked that way can
 // move them together. Indicator evidence (a reward observed exactly) is such a link too: the
 // features the reward function reads are merged (derive_state_blocks' `linked`).
+// Conditional SMC with ancestor sampling (PgasStateSampler; particle Gibbs with ancestor
+// sampling, Lindsten, Jordan and Schön, JMLR 2014) over the joint state, with the DBN's prior
+// transition as the proposal. N particles per episode, one of them the current sequence x' (the
+// reference): at t = 0 the others are start draws; at step t each non-reference particle picks an
+// ancestor i with probability proportional to w_{t-1}^i and draws x_t from the action's
+// next-state CPTs given it; the reference keeps x'_t and draws its ancestor with probability
+// proportional to w_{t-1}^i p(x'_t | x_{t-1}^i) ev(x_{t-1}^i, a_t, x'_t); every particle is then
+// weighted by w_t = prod_k P(o_t^k | x_t) ev(x_{t-1}, a_t, x_t). At the end one particle is drawn
+// by w_T and its ancestry traced back. For any N >= 2 this is a Markov kernel that leaves
+// p(x | o, theta) invariant (Lindsten et al., theorem 1; it is a partially collapsed Gibbs sampler
+// on the extended space of all particles). The reference always has positive weight, so a
+// feasible sequence never fails, and determinism is handled (the proposal is the prior). Cost
+// of a sweep: O(T N (n + m) fan-in) CPT reads plus N evidence calls per step; memory N (T + 1)
+// (n + 1) ints. Mixing degrades when the observations are sharp relative to the prior (few
+// particles survive), which more particles cure.
 #pragma once
 
 #include <cstdint>
@@ -57,7 +72,7 @@ enum class StateSamplerKind {
   flat,       ///< FFBS over the joint state (DbnHmm): exact, |S| x successors per action
   blocked,    ///< blocked Gibbs over the features (BlockedStateSampler)
   pgas,       ///< conditional SMC with ancestor sampling over the joint state
-  automatic,  ///< flat while its kernels fit kFlatKernelBudget, else blocked (choose_state_sampler)
+  automatic,  ///< flat while its kernels fit kFlatKernelBudget, else blocked, else pgas
 };
 
 /// "flat", "blocked", "pgas", "auto".
@@ -107,7 +122,7 @@ inline constexpr double kFlatKernelBudget = 4194304.0;
 /// checks its blocks: InvalidArgument naming --mcmc-state-sampler and the block's size when one
 /// is above kMaxBlockValues; flat refuses a model whose flat state index does not fit); automatic
 /// is flat while flat_kernel_nonzeros of the prior networks stays within kFlatKernelBudget, else
-/// blocked. pgas is refused (not available yet).
+/// blocked where every block fits kMaxBlockValues, else pgas.
 [[nodiscard]] StateSamplerKind choose_state_sampler(const BayesAdaptiveModel& model,
                                                     StateSamplerKind requested);
 
@@ -175,6 +190,45 @@ class BlockedStateSampler {
   std::vector<int> order_;
   std::vector<int> stamp_;
   int stamp_value_ = 0;
+  std::int64_t evaluations_ = 0;
+};
+
+/// Conditional SMC with ancestor sampling over the joint state (see the file comment). A
+/// workspace per chain, used as BlockedStateSampler (same pointers kept, same calls).
+class PgasStateSampler {
+ public:
+  /// `particles` >= 2 (fbrl::InvalidArgument naming --mcmc-pgas-particles otherwise).
+  PgasStateSampler(std::span<const int> state_cardinalities, const bn::Network& start,
+                   const History& history, TransitionEvidenceFn evidence, int particles);
+
+  /// The per-action networks (kept by reference; set again after they change).
+  void set_networks(std::span<const bn::Network> networks) noexcept { networks_ = networks; }
+  /// One conditional SMC pass over `episode` with `values` ((T + 1) x n) as the reference; the
+  /// drawn trajectory replaces it. Returns false (values unchanged) only when the reference has
+  /// probability 0.
+  bool sweep(int episode, std::span<int> values, bn::Rng& rng);
+  /// As BlockedStateSampler::log_joint.
+  [[nodiscard]] double log_joint(int episode, std::span<const int> values) const;
+
+  [[nodiscard]] int num_particles() const noexcept { return particles_; }
+  [[nodiscard]] std::int64_t factor_evaluations() const noexcept { return evaluations_; }
+
+ private:
+  int n_ = 0;
+  int m_ = 0;
+  int particles_ = 0;
+  std::vector<int> cards_;
+  const bn::Network* start_ = nullptr;
+  const History* history_ = nullptr;
+  TransitionEvidenceFn evidence_;
+  std::span<const bn::Network> networks_;
+
+  // Scratch (grown, never shrunk).
+  mutable std::vector<int> node_;  // [x_{t-1}, x_t, o_t]
+  std::vector<int> states_;        // (T + 1) x N x n
+  std::vector<int> ancestors_;     // (T + 1) x N
+  std::vector<double> weights_;    // N, the current step's
+  std::vector<double> scratch_;    // N
   std::int64_t evaluations_ = 0;
 };
 
