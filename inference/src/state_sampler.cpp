@@ -535,29 +535,45 @@ double PgasStateSampler::log_joint(int episode, std::span<const int> values) con
 }
 
 bool PgasStateSampler::sweep(int episode, std::span<int> values, bn::Rng& rng) {
+  return pass(episode, 0, values, rng, true) > -std::numeric_limits<double>::infinity();
+}
+
+double PgasStateSampler::extend(int episode, std::int64_t from, std::span<int> values,
+                                bn::Rng& rng) {
+  return pass(episode, from, values, rng, false);
+}
+
+double PgasStateSampler::pass(int episode, std::int64_t from, std::span<int> values, bn::Rng& rng,
+                              bool conditional) {
+  constexpr double kNone = -std::numeric_limits<double>::infinity();
   const History& h = *history_;
   const std::int64_t steps = h.episode_length(episode);
   const auto n = static_cast<std::size_t>(n_);
-  if (values.size() != static_cast<std::size_t>(steps + 1) * n) {
-    throw InvalidArgument("PgasStateSampler::sweep: " + std::to_string(values.size()) +
+  if (values.size() != static_cast<std::size_t>(steps + 1) * n || from < 0 || from > steps) {
+    throw InvalidArgument("PgasStateSampler: " + std::to_string(values.size()) +
                           " values for an episode of " + std::to_string(steps) + " steps and " +
-                          std::to_string(n_) + " features");
+                          std::to_string(n_) + " features (from step " + std::to_string(from) +
+                          ")");
   }
-  if (networks_.empty() && steps > 0) throw InvalidArgument("PgasStateSampler::sweep: no networks");
+  if (networks_.empty() && steps > 0) throw InvalidArgument("PgasStateSampler: no networks set");
   const auto N = static_cast<std::size_t>(particles_);
-  const std::size_t ref = N - 1;
+  const std::size_t ref = conditional ? N - 1 : N;  // N: no reference
   const auto T = static_cast<std::size_t>(steps);
+  const auto t0 = static_cast<std::size_t>(from);
   if (states_.size() < (T + 1) * N * n) states_.resize((T + 1) * N * n);
   if (ancestors_.size() < (T + 1) * N) ancestors_.resize((T + 1) * N);
   const auto state = [&](std::size_t t, std::size_t i) { return states_.data() + (t * N + i) * n; };
   const std::int64_t g0 = h.episode_begin(episode);
+  double log_z = 0.0;
 
-  // t = 0: start draws, the reference's start kept; equal weights (no observation at t = 0).
+  // t = from: start draws (from = 0, the reference's start kept) or the given state; equal
+  // weights (no observation at t = 0).
   const auto& ss = start_->structure();
   for (std::size_t i = 0; i < N; ++i) {
-    int* x = state(0, i);
-    if (i == ref) {
-      std::copy(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(n), x);
+    int* x = state(t0, i);
+    if (i == ref || t0 > 0) {
+      std::copy(values.begin() + static_cast<std::ptrdiff_t>(t0 * n),
+                values.begin() + static_cast<std::ptrdiff_t>((t0 + 1) * n), x);
     } else {
       for (int j : ss.topological_order()) {
         x[j] = start_->table(j).sample(ss.parent_config(j, std::span<const int>(x, n)), rng);
@@ -566,7 +582,7 @@ bool PgasStateSampler::sweep(int episode, std::span<int> values, bn::Rng& rng) {
     weights_[i] = 1.0;
   }
   evaluations_ += static_cast<std::int64_t>((N - 1) * n);
-  for (std::size_t t = 1; t <= T; ++t) {
+  for (std::size_t t = t0 + 1; t <= T; ++t) {
     const std::int64_t g = g0 + static_cast<std::int64_t>(t) - 1;
     const int a = h.action(g);
     const bn::Network& net = networks_[static_cast<std::size_t>(a)];
@@ -575,7 +591,8 @@ bool PgasStateSampler::sweep(int episode, std::span<int> values, bn::Rng& rng) {
     std::copy(o.begin(), o.end(), node_.begin() + static_cast<std::ptrdiff_t>(2 * n));
     double total = 0.0;
     for (std::size_t i = 0; i < N; ++i) total += weights_[i];
-    if (!(total > 0.0)) return false;
+    if (!(total > 0.0)) return kNone;
+    if (t > t0 + 1) log_z += std::log(total / static_cast<double>(N));
     int* anc = ancestors_.data() + t * N;
     // Ancestors of the free particles by multinomial resampling, their next states from the
     // action's next-state CPTs.
@@ -595,7 +612,7 @@ bool PgasStateSampler::sweep(int episode, std::span<int> values, bn::Rng& rng) {
     }
     evaluations_ += static_cast<std::int64_t>((N - 1) * n);
     // The reference: x'_t kept, its ancestor drawn by w_{t-1}^i p(x'_t | x_{t-1}^i) ev.
-    {
+    if (conditional) {
       int* x = state(t, ref);
       std::copy(values.begin() + static_cast<std::ptrdiff_t>(t * n),
                 values.begin() + static_cast<std::ptrdiff_t>((t + 1) * n), x);
@@ -619,7 +636,7 @@ bool PgasStateSampler::sweep(int episode, std::span<int> values, bn::Rng& rng) {
         sum += p;
       }
       evaluations_ += static_cast<std::int64_t>(N * n);
-      if (!(sum > 0.0)) return false;
+      if (!(sum > 0.0)) return kNone;
       anc[ref] = bn::sample_cell(scratch_.data(), static_cast<int>(N), sum, rng);
     }
     // Weights: the observation CPTs and the evidence at the new states.
@@ -643,15 +660,16 @@ bool PgasStateSampler::sweep(int episode, std::span<int> values, bn::Rng& rng) {
   }
   double total = 0.0;
   for (std::size_t i = 0; i < N; ++i) total += weights_[i];
-  if (!(total > 0.0)) return false;
+  if (!(total > 0.0)) return kNone;
+  if (T > t0) log_z += std::log(total / static_cast<double>(N));
   auto k =
       static_cast<std::size_t>(bn::sample_cell(weights_.data(), static_cast<int>(N), total, rng));
-  for (std::size_t t = T + 1; t-- > 0;) {
+  for (std::size_t t = T + 1; t-- > t0;) {
     const int* x = state(t, k);
     std::copy(x, x + n, values.begin() + static_cast<std::ptrdiff_t>(t * n));
-    if (t > 0) k = static_cast<std::size_t>(ancestors_[t * N + k]);
+    if (t > t0) k = static_cast<std::size_t>(ancestors_[t * N + k]);
   }
-  return true;
+  return log_z;
 }
 
 }  // namespace fbrl::inference

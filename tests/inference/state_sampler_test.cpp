@@ -82,6 +82,7 @@ double joint_probability(const Dbn& d, int episode, const std::vector<int>& seq)
 struct Exact {
   std::vector<std::vector<double>> marginals;  // [t][flat state]
   std::vector<int> mode;
+  double z = 0.0;  // p(o [, evidence])
 };
 
 Exact enumerate(const Dbn& d, int episode) {
@@ -106,6 +107,7 @@ Exact enumerate(const Dbn& d, int episode) {
   for (auto& row : out.marginals) {
     for (double& x : row) x /= z;
   }
+  out.z = z;
   return out;
 }
 
@@ -415,6 +417,49 @@ TEST(PgasStateSampler, MatchesTheExactPosteriorOnEveryModel) {
       EXPECT_LT(c.worst_excess, 0.0)
           << names[k] << " N = " << particles << " worst tv " << c.worst_tv;
     }
+  }
+}
+
+// The unconditional pass (extend from step 0 and from step 1 given x_1): its estimate Z-hat is
+// unbiased for p(o) (its mean over M runs within 5 standard errors, estimated from the runs) and
+// its draws weighted by Z-hat follow the exact posterior (the 5-sigma bound with the variance of
+// a self-normalised estimate, sum_i w_i^2 (1[x_i = s] - p_s)^2 / (sum w)^2 per cell).
+TEST(PgasStateSampler, ExtendIsProperlyWeighted) {
+  const Dbn d = three_feature_dbn(true);
+  const Exact exact = enumerate(d, 0);
+  PgasStateSampler sampler(d.cards, d.start, d.history, d.evidence, 4);
+  sampler.set_networks(d.nets);
+  const int runs = 20000;
+  const int S = num_states(d);
+  bn::Rng rng(fbrl::testing::seed(30));
+  std::vector<int> values(12, 0);
+  double sum = 0.0, sum2 = 0.0;
+  std::vector<double> w(runs);
+  std::vector<std::vector<int>> last(runs);
+  for (int r = 0; r < runs; ++r) {
+    // Every particle may die (the reward evidence is sharp): Z-hat = 0 then, still unbiased.
+    const double lz = sampler.extend(0, 0, values, rng);
+    w[r] = std::exp(lz);
+    sum += w[r];
+    sum2 += w[r] * w[r];
+    last[r] = {encode(d, values.data()), encode(d, values.data() + 9)};
+    if (w[r] == 0.0) last[r] = {0, 0};  // unspecified values, weight 0
+  }
+  const double mean = sum / runs;
+  const double se = std::sqrt((sum2 / runs - mean * mean) / runs);
+  EXPECT_LT(std::abs(mean - exact.z), 5.0 * se) << "mean " << mean << " exact " << exact.z;
+  for (const std::size_t t : {std::size_t{0}, std::size_t{3}}) {
+    std::vector<double> freq(S, 0.0), var(S, 0.0);
+    for (int r = 0; r < runs; ++r) freq[last[r][t == 0 ? 0 : 1]] += w[r] / sum;
+    for (int r = 0; r < runs; ++r) {
+      for (int s = 0; s < S; ++s) {
+        const double dev = (last[r][t == 0 ? 0 : 1] == s ? 1.0 : 0.0) - exact.marginals[t][s];
+        var[s] += w[r] * w[r] * dev * dev / (sum * sum);
+      }
+    }
+    EXPECT_LT(fbrl::testing::total_variation(freq, exact.marginals[t]),
+              fbrl::testing::variance_tv_bound(var))
+        << "step " << t;
   }
 }
 

@@ -207,6 +207,15 @@ class PgasStateSampler {
   /// drawn trajectory replaces it. Returns false (values unchanged) only when the reference has
   /// probability 0.
   bool sweep(int episode, std::span<int> values, bn::Rng& rng);
+  /// Plain (unconditional) SMC over the steps after `from` of `episode`: rows 0..from of
+  /// `values` are kept (from = 0: x_0 is drawn from the start network too), the rest is the
+  /// trajectory of a particle drawn by its final weight. Returns log Z-hat, the logarithm of the
+  /// unbiased estimate prod_t (1/N) sum_i w_t^i of p(o_{from+1..T} | x_from, networks) (of
+  /// p(o_{1..T}) for from = 0); -inf, leaving the rows after `from` unspecified, when every
+  /// particle died. The draw with that weight is properly weighted for the posterior of the
+  /// rows after `from` (an SMC estimate times its selected particle has expectation
+  /// p(o) E_posterior[h]): the chain's extend() and start use it.
+  double extend(int episode, std::int64_t from, std::span<int> values, bn::Rng& rng);
   /// As BlockedStateSampler::log_joint.
   [[nodiscard]] double log_joint(int episode, std::span<const int> values) const;
 
@@ -230,6 +239,11 @@ class PgasStateSampler {
   std::vector<double> weights_;    // N, the current step's
   std::vector<double> scratch_;    // N
   std::int64_t evaluations_ = 0;
+
+  // One SMC pass over steps from+1..T; conditional (the reference kept, with ancestor sampling)
+  // or not. Returns log Z-hat (-inf when the weights died).
+  double pass(int episode, std::int64_t from, std::span<int> values, bn::Rng& rng,
+              bool conditional);
 };
 
 }  // namespace fbrl::inference
