@@ -146,13 +146,31 @@ BayesAdaptiveGibbs::BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const Hi
     : model_(&model),
       history_(&history),
       options_(options),
-      hmm_(model.state_cardinalities(), model.observation_cardinalities(), model.num_actions(),
-           model.spec().start, history, model.spec().evidence),
       n_(model.num_state_features()),
       m_(model.num_observation_features()),
       width_(2 * model.num_state_features() + model.num_observation_features()),
       num_actions_(model.num_actions()) {
   check_options(options);
+  // The sampler first: a factored one never builds the joint-state HMM.
+  if (options_.variant == McmcVariant::exact) {
+    sampler_ = choose_state_sampler(model, options_.state_sampler);
+  }
+  if (sampler_ == StateSamplerKind::flat) {
+    hmm_.emplace(model.state_cardinalities(), model.observation_cardinalities(),
+                 model.num_actions(), model.spec().start, history, model.spec().evidence);
+  } else {
+    stride_ = static_cast<std::size_t>(n_);
+    smc_.emplace(model.state_cardinalities(), model.spec().start, history, model.spec().evidence,
+                 options_.pgas_particles);
+    if (sampler_ == StateSamplerKind::blocked) {
+      factored_.emplace<BlockedStateSampler>(model.state_cardinalities(), model.spec().start,
+                                             history, model.spec().evidence,
+                                             model_state_blocks(model));
+    } else {
+      factored_.emplace<PgasStateSampler>(model.state_cardinalities(), model.spec().start, history,
+                                          model.spec().evidence, options_.pgas_particles);
+    }
+  }
   const auto actions = static_cast<std::size_t>(num_actions_);
   rows_.assign(actions, {});
   graphs_.resize(actions);
@@ -165,7 +183,7 @@ BayesAdaptiveGibbs::BayesAdaptiveGibbs(const BayesAdaptiveModel& model, const Hi
   theta_complete_.assign(actions, 1);
   restricted_.assign(actions, 0);
   active_.resize(actions);
-  support_ = NetworkHmmBuilder(model.state_cardinalities());
+  if (hmm_) support_ = NetworkHmmBuilder(model.state_cardinalities());
   fixed_.resize(actions);
   layouts_.resize(actions);
   data_.resize(actions);
@@ -296,15 +314,15 @@ void BayesAdaptiveGibbs::count_episode(int episode) {
   const History& h = *history_;
   const std::int64_t g0 = h.episode_begin(episode);
   const std::int64_t steps = h.episode_length(episode);
-  const int* seq = seq_.data() + seq_begin_[episode];
+  const int* seq = seq_.data() + static_cast<std::size_t>(seq_begin_[episode]) * stride_;
   for (std::int64_t i = 0; i < steps; ++i) {
     const std::int64_t g = g0 + i;
     const std::int64_t slot = row_slot_[g];
     if (slot < 0) continue;
     const int a = h.action(g);
     int* row = rows_[a].data() + slot * width_;
-    const auto s = hmm_.decode(seq[i]);
-    const auto s_next = hmm_.decode(seq[i + 1]);
+    const auto s = values_at(seq, i);
+    const auto s_next = values_at(seq, i + 1);
     const auto o = h.observation(g);
     std::copy(s.begin(), s.end(), row);
     std::copy(s_next.begin(), s_next.end(), row + n_);
@@ -317,7 +335,8 @@ void BayesAdaptiveGibbs::count_episode(int episode) {
 void BayesAdaptiveGibbs::set_episode(int episode, std::span<const int> states) {
   uncount_episode(episode);
   std::copy(states.begin(), states.end(),
-            seq_.begin() + static_cast<std::ptrdiff_t>(seq_begin_[episode]));
+            seq_.begin() + static_cast<std::ptrdiff_t>(
+                               static_cast<std::size_t>(seq_begin_[episode]) * stride_));
   count_episode(episode);
 }
 
@@ -335,8 +354,8 @@ void BayesAdaptiveGibbs::grow_layout() {
   }
   const std::int64_t total =
       episodes == 0 ? 0 : seq_begin_[episodes - 1] + h.episode_length(episodes - 1) + 1;
-  seq_.resize(static_cast<std::size_t>(total), 0);
-  seq_scratch_.resize(static_cast<std::size_t>(longest), 0);
+  seq_.resize(static_cast<std::size_t>(total) * stride_, 0);
+  seq_scratch_.resize(static_cast<std::size_t>(longest) * stride_, 0);
   for (int e = std::max(synced_episodes_ - 1, 0); e + 1 < episodes; ++e) others_.push_back(e);
   row_slot_.resize(static_cast<std::size_t>(h.num_steps()), -1);
   for (std::int64_t g = synced_steps_; g < h.num_steps(); ++g) {
@@ -486,7 +505,7 @@ void BayesAdaptiveGibbs::complete_parameters(int action, bn::Rng& rng) {
 // more than half of the states of the actions it restricts.
 bool BayesAdaptiveGibbs::mark_block_support(bn::Rng& rng) {
   const History& h = *history_;
-  const auto states = static_cast<std::size_t>(hmm_.num_states());
+  const auto states = static_cast<std::size_t>(hmm_->num_states());
   const int used = h.num_actions_used();
   std::int64_t budget = 0;
   for (int a = 0; a < used; ++a) {
@@ -504,7 +523,7 @@ bool BayesAdaptiveGibbs::mark_block_support(bn::Rng& rng) {
   seen_.resize(states, 0);
   succ_.clear();
   succ_prob_.clear();
-  const auto start = hmm_.start_distribution();
+  const auto start = hmm_->start_distribution();
   for (int e : block_) {
     frontier_.clear();
     for (std::size_t s = 0; s < states; ++s) {
@@ -512,7 +531,7 @@ bool BayesAdaptiveGibbs::mark_block_support(bn::Rng& rng) {
     }
     for (std::int64_t g = h.episode_begin(e); g < h.episode_end(e); ++g) {
       const int a = h.action(g);
-      const auto emission = hmm_.step_emission(g);
+      const auto emission = hmm_->step_emission(g);
       const auto possible = [&](std::int32_t s) {
         return emission.empty() || emission[static_cast<std::size_t>(s)] > 0.0;
       };
@@ -536,7 +555,7 @@ bool BayesAdaptiveGibbs::mark_block_support(bn::Rng& rng) {
             if (--budget < 0) return false;
             succ_range_[2 * key] = static_cast<std::int64_t>(succ_.size());
             support_.enumerate_successors(
-                graphs_[a], hmm_.decode(s),
+                graphs_[a], hmm_->decode(s),
                 [&](int output, int config) -> const bn::CountTable& {
                   return transition_table(a, output, config, rng);
                 },
@@ -584,7 +603,7 @@ void BayesAdaptiveGibbs::draw_parameters_for_block(bn::Rng& rng) {
     // A state-independent transition is a distribution over every state, and an action the
     // HMM has no model for yet gets one in full. (An action the history has not used keeps
     // its rows undrawn until a block that uses it reads them.)
-    if (a < used && (!hmm_.has_model(a) || state_independent(a))) complete_parameters(a, rng);
+    if (a < used && (!hmm_->has_model(a) || state_independent(a))) complete_parameters(a, rng);
   }
   set_block_models(rng);
 }
@@ -593,11 +612,11 @@ void BayesAdaptiveGibbs::set_block_models(bn::Rng& rng) {
   const int used = history_->num_actions_used();
   // The emissions first: the support pass reads them.
   for (int a = 0; a < used; ++a) {
-    if (!hmm_.has_transitions(a)) kernel_dirty_[a] = 1;
+    if (!hmm_->has_transitions(a)) kernel_dirty_[a] = 1;
     if (emission_dirty_[a]) {
-      hmm_.set_action_model(a, theta_[a], false, true);
-    } else if (!hmm_.has_model(a)) {
-      hmm_.add_emissions(a, theta_[a]);
+      hmm_->set_action_model(a, theta_[a], false, true);
+    } else if (!hmm_->has_model(a)) {
+      hmm_->add_emissions(a, theta_[a]);
     }
     emission_dirty_[a] = 0;
   }
@@ -607,8 +626,8 @@ void BayesAdaptiveGibbs::set_block_models(bn::Rng& rng) {
     if (restrict && !theta_complete_[a]) {
       // The pass enumerated every flagged state's successors after drawing the rows they
       // read, so its lists are the kernel rows a build from theta would enumerate again.
-      hmm_.set_transition_rows(a, active_[a], [&](int s, auto&& emit) {
-        const std::size_t key = static_cast<std::size_t>(a) * hmm_.num_states() + s;
+      hmm_->set_transition_rows(a, active_[a], [&](int s, auto&& emit) {
+        const std::size_t key = static_cast<std::size_t>(a) * hmm_->num_states() + s;
         for (auto k = succ_range_[2 * key]; k < succ_range_[2 * key + 1]; ++k) {
           emit(succ_[static_cast<std::size_t>(k)], succ_prob_[static_cast<std::size_t>(k)]);
         }
@@ -616,7 +635,7 @@ void BayesAdaptiveGibbs::set_block_models(bn::Rng& rng) {
       restricted_[a] = 1;
     } else {
       complete_parameters(a, rng);
-      hmm_.set_action_model(a, theta_[a], true, false);
+      hmm_->set_action_model(a, theta_[a], true, false);
       restricted_[a] = 0;
     }
     kernel_dirty_[a] = 0;
@@ -647,10 +666,10 @@ void BayesAdaptiveGibbs::push_models() {
     restricted_[a] = 0;
     // Rows of observations the history added since need filling; the others are current
     // unless the observation CPTs changed.
-    const bool kernel = kernel_dirty_[a] != 0 || !hmm_.has_transitions(a);
+    const bool kernel = kernel_dirty_[a] != 0 || !hmm_->has_transitions(a);
     const bool emission = emission_dirty_[a] != 0;
-    if (kernel || emission) hmm_.set_action_model(a, theta_[a], kernel, emission);
-    if (!hmm_.has_model(a)) hmm_.add_emissions(a, theta_[a]);
+    if (kernel || emission) hmm_->set_action_model(a, theta_[a], kernel, emission);
+    if (!hmm_->has_model(a)) hmm_->add_emissions(a, theta_[a]);
     kernel_dirty_[a] = 0;
     emission_dirty_[a] = 0;
   }
@@ -677,36 +696,26 @@ bool BayesAdaptiveGibbs::sample_block_factored(std::span<const int> block, bn::R
                                                bool keep_on_failure, int extra_draws) {
   const History& h = *history_;
   std::size_t total = 0;
-  for (int e : block) total += static_cast<std::size_t>(h.episode_length(e) + 1);
+  for (int e : block) total += static_cast<std::size_t>(h.episode_length(e) + 1) * stride_;
   if (extra_seq_.size() < static_cast<std::size_t>(extra_draws)) {
     extra_seq_.resize(static_cast<std::size_t>(extra_draws));
   }
   for (int j = 0; j < extra_draws; ++j) extra_seq_[j].resize(total);
   const bool sweep = block.size() == static_cast<std::size_t>(h.num_episodes());
-  const auto n = static_cast<std::size_t>(n_);
   with_factored([&](auto& sampler) { sampler.set_networks(theta_); });
   std::size_t offset = 0;
   for (int e : block) {
-    const auto current = states(e);
-    const std::size_t len = current.size();
-    values_.resize(len * n);
-    for (std::size_t t = 0; t < len; ++t) {
-      const auto x = hmm_.decode(current[t]);
-      std::copy(x.begin(), x.end(), values_.begin() + static_cast<std::ptrdiff_t>(t * n));
-    }
-    const auto encode_into = [&](std::span<int> out) {
-      for (std::size_t t = 0; t < len; ++t) {
-        out[t] = hmm_.encode(std::span<const int>(values_).subspan(t * n, n));
-      }
-    };
+    // The sweep runs on a copy (values_), which then replaces the stored sequence and its
+    // counts (set_episode).
+    const auto stored = episode_storage(e);
+    const std::size_t len = stored.size();
+    values_.assign(stored.begin(), stored.end());
     ++episodes_drawn_;
     const auto sweep_once = [&] {
       return with_factored([&](auto& sampler) { return sampler.sweep(e, values_, rng); });
     };
     if (sweep_once()) {
-      const auto seq = std::span<int>(seq_scratch_).first(len);
-      encode_into(seq);
-      set_episode(e, seq);
+      set_episode(e, values_);
       // The complete-data log-likelihood log p(x, o | theta): a sweep has no marginal one.
       const double ll = with_factored([&](auto& sampler) { return sampler.log_joint(e, values_); });
       log_likelihood_ += ll - episode_ll_[e];
@@ -715,18 +724,14 @@ bool BayesAdaptiveGibbs::sample_block_factored(std::span<const int> block, bn::R
       // the same conditional once the chain is stationary); the chain keeps the first.
       for (int j = 0; j < extra_draws; ++j) {
         const auto out = std::span<int>(extra_seq_[j]).subspan(offset, len);
-        if (sweep_once()) {
-          encode_into(out);
-        } else {
-          std::copy(seq.begin(), seq.end(), out.begin());
-        }
+        if (!sweep_once()) values_.assign(stored.begin(), stored.end());
+        std::copy(values_.begin(), values_.end(), out.begin());
       }
     } else {
       if (!keep_on_failure) return false;
       ++ffbs_failures_;
-      const auto now = states(e);
       for (int j = 0; j < extra_draws; ++j) {
-        std::copy(now.begin(), now.end(),
+        std::copy(stored.begin(), stored.end(),
                   extra_seq_[j].begin() + static_cast<std::ptrdiff_t>(offset));
       }
     }
@@ -734,6 +739,28 @@ bool BayesAdaptiveGibbs::sample_block_factored(std::span<const int> block, bn::R
   }
   if (sweep) log_likelihood_ = std::accumulate(episode_ll_.begin(), episode_ll_.end(), 0.0);
   return true;
+}
+
+double BayesAdaptiveGibbs::smc_episode(int episode, std::int64_t from, bn::Rng& rng) {
+  const auto stored = episode_storage(episode);
+  values_.assign(stored.begin(), stored.end());
+  smc_->set_networks(theta_);
+  const double log_z = smc_->extend(episode, from, values_, rng);
+  ++episodes_drawn_;
+  if (!(log_z > -std::numeric_limits<double>::infinity())) return log_z;
+  set_episode(episode, values_);
+  with_factored([&](auto& sampler) { sampler.set_networks(theta_); });
+  const double ll =
+      with_factored([&](auto& sampler) { return sampler.log_joint(episode, values_); });
+  log_likelihood_ += ll - episode_ll_[episode];
+  episode_ll_[episode] = ll;
+  return log_z;
+}
+
+std::span<int> BayesAdaptiveGibbs::episode_storage(int episode) {
+  const std::size_t begin = static_cast<std::size_t>(seq_begin_[episode]) * stride_;
+  const auto len = static_cast<std::size_t>(history_->episode_length(episode) + 1) * stride_;
+  return std::span<int>(seq_).subspan(begin, len);
 }
 
 bool BayesAdaptiveGibbs::sample_block_flat(std::span<const int> block, bn::Rng& rng,
@@ -754,7 +781,7 @@ bool BayesAdaptiveGibbs::sample_block_flat(std::span<const int> block, bn::Rng& 
     for (int j = 0; j < extra_draws; ++j) {
       outputs_[j + 1] = std::span<int>(extra_seq_[j]).subspan(offset, len);
     }
-    const HmmResult r = hmm_.sample_many(e, rng, outputs_);
+    const HmmResult r = hmm_->sample_many(e, rng, outputs_);
     ++episodes_drawn_;
     if (r.ok()) {
       set_episode(e, outputs_[0]);
@@ -807,7 +834,7 @@ bool BayesAdaptiveGibbs::start_from(std::span<const bn::TwoSliceStructure> graph
   }
   initialized_ = false;
   if (behind_history()) {
-    hmm_.sync_history();
+    if (hmm_) hmm_->sync_history();
     grow_layout();
   }
   for (int a = 0; a < num_actions_; ++a) {
@@ -822,8 +849,15 @@ bool BayesAdaptiveGibbs::start_from(std::span<const bn::TwoSliceStructure> graph
     // The parameters come from the prior (or the particle): no sequence is counted yet.
     clear_counts();
     set_parameters();
-    push_models();
-    if (!sample_block_flat(block_, rng, false, 0)) return false;
+    if (hmm_) {
+      push_models();
+      if (!sample_block_flat(block_, rng, false, 0)) return false;
+    } else {
+      // A factored chain starts from plain SMC draws (no joint state).
+      for (int e : block_) {
+        if (!(smc_episode(e, 0, rng) > -std::numeric_limits<double>::infinity())) return false;
+      }
+    }
     // The sequences fit theta, but the chain must start where the collapsed posterior is
     // positive: no datum in a cell of prior count 0 and no mixed data in an all-zero prior row
     // (an expected-CPT fallback reads such a row as uniform).
@@ -876,9 +910,30 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
   const int first = std::max(synced_episodes_ - 1, 0);
   const bool grown = first < synced_episodes_;
   const std::int64_t seen_steps = grown ? synced_steps_ - h.episode_begin(first) : 0;
-  hmm_.sync_history();
   block_.clear();
   for (int e = first; e < h.num_episodes(); ++e) block_.push_back(e);
+  if (!hmm_) {
+    // A factored chain keeps the grown episode's states seen so far and draws the new steps by
+    // plain SMC from its last one (the new episodes from the start), under the current (G,
+    // theta) (every row drawn: nothing is left to draw). Weighted by the product of the SMC
+    // estimates Z-hat of p(new observations | G, theta, the sequences seen), the extended state
+    // is properly weighted for the longer history's posterior (docs/inference.md).
+    uncount_episode(first);  // counted again, grown, by smc_episode
+    grow_layout();
+    double weight = 0.0;
+    for (int e : block_) {
+      const std::int64_t from = e == first && grown ? seen_steps : 0;
+      const double log_z = smc_episode(e, from, rng);
+      if (!(log_z > -std::numeric_limits<double>::infinity())) {
+        initialized_ = false;
+        return false;
+      }
+      weight += log_z;
+    }
+    extension_log_weight_ = weight;
+    return true;
+  }
+  hmm_->sync_history();
   // The block may reach states whose transition rows the last iteration left undrawn: the
   // support pass draws the ones it reads, from the counts of the current sequences (`first`
   // still counted), as step 2 would (theta's full conditional). The kernels of the last block
@@ -893,7 +948,7 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
   set_block_models(rng);
   double seen = 0.0;
   if (grown) {
-    const HmmResult r = hmm_.log_likelihood(first, seen_steps);
+    const HmmResult r = hmm_->log_likelihood(first, seen_steps);
     seen = r.ok() ? r.log_likelihood : 0.0;
     uncount_episode(first);
   }
@@ -905,21 +960,6 @@ bool BayesAdaptiveGibbs::extend(bn::Rng& rng) {
   double now = 0.0;
   for (int e : block_) now += episode_ll_[e];
   extension_log_weight_ = now - seen;
-  if (sampler_ != StateSamplerKind::flat) {
-    // The chain's log-likelihood is the complete-data one under a factored sampler.
-    with_factored([&](auto& sampler) { sampler.set_networks(theta_); });
-    for (int e : block_) {
-      const auto current = states(e);
-      values_.resize(current.size() * static_cast<std::size_t>(n_));
-      for (std::size_t t = 0; t < current.size(); ++t) {
-        const auto x = hmm_.decode(current[t]);
-        std::copy(x.begin(), x.end(), values_.begin() + static_cast<std::ptrdiff_t>(t * n_));
-      }
-      const double ll = with_factored([&](auto& sampler) { return sampler.log_joint(e, values_); });
-      log_likelihood_ += ll - episode_ll_[e];
-      episode_ll_[e] = ll;
-    }
-  }
   return true;
 }
 
@@ -975,14 +1015,14 @@ void BayesAdaptiveGibbs::iterate_and_draw(bn::Rng& rng, int draws,
   saved_seq_.resize(extra_seq_[0].size());
   std::size_t offset = 0;
   for (int e : block_) {
-    const auto s = states(e);
+    const auto s = episode_storage(e);
     std::copy(s.begin(), s.end(), saved_seq_.begin() + static_cast<std::ptrdiff_t>(offset));
     offset += s.size();
   }
   const auto swap_in = [&](const std::vector<int>& sets) {
     std::size_t at = 0;
     for (int e : block_) {
-      const auto len = static_cast<std::size_t>(h.episode_length(e) + 1);
+      const auto len = static_cast<std::size_t>(h.episode_length(e) + 1) * stride_;
       set_episode(e, std::span<const int>(sets).subspan(at, len));
       at += len;
     }
@@ -1042,12 +1082,12 @@ MhOutcome BayesAdaptiveGibbs::symmetry_move(bn::Rng& rng) {
   if (spec.evidence && delta != kLogZero && !std::isnan(delta)) {
     const History& h = *history_;
     for (int e = 0; e < synced_episodes_ && delta != kLogZero; ++e) {
-      const int* seq = seq_.data() + seq_begin_[e];
+      const int* seq = seq_.data() + static_cast<std::size_t>(seq_begin_[e]) * stride_;
       const std::int64_t g0 = h.episode_begin(e);
       const std::int64_t steps = std::min(h.episode_end(e), synced_steps_) - g0;
       for (std::int64_t t = 0; t < steps; ++t) {
-        const auto s = hmm_.decode(seq[t]);
-        const auto s_next = hmm_.decode(seq[t + 1]);
+        const auto s = values_at(seq, t);
+        const auto s_next = values_at(seq, t + 1);
         sym.apply(s, state_scratch_);
         sym.apply(s_next, state_image_);
         const std::int64_t g = g0 + t;
@@ -1092,10 +1132,18 @@ void BayesAdaptiveGibbs::apply_symmetry(const StateSymmetry& sym) {
       }
     }
   }
-  for (int& s : seq_) {
-    const auto values = hmm_.decode(s);
-    sym.apply(values, state_image_);
-    s = hmm_.encode(state_image_);
+  if (hmm_) {
+    for (int& s : seq_) {
+      const auto values = hmm_->decode(s);
+      sym.apply(values, state_image_);
+      s = hmm_->encode(state_image_);
+    }
+    return;
+  }
+  for (std::size_t at = 0; at + stride_ <= seq_.size(); at += stride_) {
+    std::copy(seq_.begin() + static_cast<std::ptrdiff_t>(at),
+              seq_.begin() + static_cast<std::ptrdiff_t>(at + stride_), state_scratch_.begin());
+    sym.apply(state_scratch_, std::span<int>(seq_).subspan(at, stride_));
   }
 }
 
@@ -1147,21 +1195,76 @@ bool BayesAdaptiveGibbs::iterate_original(bn::Rng& rng, std::vector<BayesAdaptiv
   return made;
 }
 
+std::span<const int> BayesAdaptiveGibbs::state_values(int episode) const {
+  if (episode < 0 || episode >= synced_episodes_) {
+    throw InvalidArgument("BayesAdaptiveGibbs::state_values: episode " + std::to_string(episode) +
+                          " out of range");
+  }
+  const std::int64_t end = episode + 1 < synced_episodes_
+                               ? seq_begin_[episode + 1]
+                               : static_cast<std::int64_t>(seq_.size() / stride_);
+  const auto len = static_cast<std::size_t>(end - seq_begin_[episode]);
+  const int* seq = seq_.data() + static_cast<std::size_t>(seq_begin_[episode]) * stride_;
+  if (!hmm_) return {seq, len * stride_};
+  const auto n = static_cast<std::size_t>(n_);
+  flat_scratch_.resize(len * n);
+  for (std::size_t t = 0; t < len; ++t) {
+    const auto x = hmm_->decode(seq[t]);
+    std::copy(x.begin(), x.end(), flat_scratch_.begin() + static_cast<std::ptrdiff_t>(t * n));
+  }
+  return flat_scratch_;
+}
+
 std::span<const int> BayesAdaptiveGibbs::states(int episode) const {
   if (episode < 0 || episode >= synced_episodes_) {
     throw InvalidArgument("BayesAdaptiveGibbs::states: episode " + std::to_string(episode) +
                           " out of range");
   }
-  const std::int64_t end = episode + 1 < synced_episodes_ ? seq_begin_[episode + 1]
-                                                          : static_cast<std::int64_t>(seq_.size());
-  return {seq_.data() + seq_begin_[episode], static_cast<std::size_t>(end - seq_begin_[episode])};
+  const std::int64_t end = episode + 1 < synced_episodes_
+                               ? seq_begin_[episode + 1]
+                               : static_cast<std::int64_t>(seq_.size() / stride_);
+  const auto len = static_cast<std::size_t>(end - seq_begin_[episode]);
+  if (hmm_) return {seq_.data() + seq_begin_[episode], len};
+  // Factored storage: encoded on demand, when the flat index exists.
+  const auto cards = model_->state_cardinalities();
+  double total = 1.0;
+  for (int c : cards) total *= c;
+  if (total > 2147483647.0) {
+    throw InvalidArgument("BayesAdaptiveGibbs::states: " + std::to_string(total) +
+                          " joint states exceed the flat index (2^31 - 1); use state_values");
+  }
+  const int* seq = seq_.data() + static_cast<std::size_t>(seq_begin_[episode]) * stride_;
+  flat_scratch_.resize(len);
+  for (std::size_t t = 0; t < len; ++t) {
+    std::int32_t flat = 0;
+    for (std::size_t i = 0; i < stride_; ++i) flat = flat * cards[i] + seq[t * stride_ + i];
+    flat_scratch_[t] = flat;
+  }
+  return flat_scratch_;
 }
 
 std::int32_t BayesAdaptiveGibbs::current_state() const {
-  if (synced_episodes_ == 0) return -1;
+  if (current_values().empty()) return -1;
   const auto s = states(synced_episodes_ - 1);
-  if (s.size() <= 1) return -1;
   return s.back();
+}
+
+std::span<const int> BayesAdaptiveGibbs::current_values() const {
+  if (synced_episodes_ == 0) return {};
+  const int e = synced_episodes_ - 1;
+  const std::int64_t end = static_cast<std::int64_t>(seq_.size() / stride_);
+  if (end - seq_begin_[e] <= 1) return {};
+  if (hmm_) return hmm_->decode(seq_.back());
+  return std::span<const int>(seq_).subspan(seq_.size() - stride_, stride_);
+}
+
+const DbnHmm& BayesAdaptiveGibbs::hmm() const {
+  if (!hmm_) {
+    throw InvalidArgument(
+        "BayesAdaptiveGibbs::hmm: a chain with a factored state sampler has no "
+        "joint-state HMM");
+  }
+  return *hmm_;
 }
 
 BayesAdaptiveParticle BayesAdaptiveGibbs::make_particle(bn::Rng& rng) {
@@ -1202,11 +1305,10 @@ BayesAdaptiveParticle BayesAdaptiveGibbs::make_particle(bn::Rng& rng) {
     }
   }
   BayesAdaptiveParticle x = model_->make_particle(std::move(models));
-  const std::int32_t s = current_state();
-  if (s < 0) {
+  const auto values = current_values();
+  if (values.empty()) {
     model_->sample_start_state(x.mutable_state(), rng);
   } else {
-    const auto values = hmm_.decode(s);
     std::copy(values.begin(), values.end(), x.mutable_state().begin());
   }
   return x;

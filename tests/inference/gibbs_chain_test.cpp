@@ -519,8 +519,10 @@ INSTANTIATE_TEST_SUITE_P(Clock, RestrictedChain, ::testing::Bool());
 // edge: extend() draws those 2 rows, and only those. An extended state is the old posterior times
 // p(new sequences | G, theta), so weighted by exp(extension_log_weight()) the states follow the
 // exact posterior of the whole history. Without and with the reward as evidence.
-TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior) {
-  const auto model = std::make_shared<const BayesAdaptiveModel>(clock_spec(GetParam()));
+// The weighted-extension check with a given state sampler: flat (the exact likelihood ratio as
+// the weight, and the rows drawn checked) or factored (the product of SMC estimates Z-hat).
+void check_weighted_extension(bool evidence, StateSamplerKind sampler, int chains = 10000) {
+  const auto model = std::make_shared<const BayesAdaptiveModel>(clock_spec(evidence));
   const std::vector<TinyStep> detour{{1, 0}};
   for (const bool take_detour : {false, true}) {
     const std::vector<TinyStep>& last = take_detour ? detour : kClockEpisodes[2];
@@ -528,19 +530,19 @@ TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior
     full.begin_episode();
     for (const auto& st : last) add_clock_step(full, st);
     const auto& exact = fbrl::testing::cached_exact_posterior(
-        std::string(GetParam() ? "clock/evidence" : "clock/plain") +
+        std::string(evidence ? "clock/evidence" : "clock/plain") +
             (take_detour ? "/detour" : "/three"),
         *model, full);
-    const int chains = 10000;
     std::vector<double> weights;
     std::vector<std::size_t> cells;
     double max_log = -std::numeric_limits<double>::infinity();
+    int failures = 0;
     bn::Rng rng(fbrl::testing::seed(take_detour ? 67 : 66));
     for (int c = 0; c < chains; ++c) {
       History h = clock_history(1);
       h.begin_episode();
       add_clock_step(h, kClockEpisodes[1][0]);
-      BayesAdaptiveGibbs chain(*model, h, {.episodes_per_iteration = 2});
+      BayesAdaptiveGibbs chain(*model, h, {.episodes_per_iteration = 2, .state_sampler = sampler});
       ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
       // 20 or 21 iterations: on this history the c edge's BD ratio and prior ratio are 1, so
       // every graph move is accepted and the graphs' parity follows the iteration count.
@@ -550,9 +552,21 @@ TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior
       h.begin_episode();
       for (const auto& st : last) add_clock_step(h, st);
       const std::int64_t rows = chain.transition_rows_drawn();
-      ASSERT_TRUE(chain.extend(rng));
+      if (!chain.extend(rng)) {
+        // Only SMC can fail on a possible history (every particle died: Z-hat = 0, a weight of
+        // 0, which is what the chain then counts for).
+        ASSERT_NE(sampler, StateSamplerKind::flat);
+        ++failures;
+        cells.push_back(0);
+        weights.push_back(-std::numeric_limits<double>::infinity());
+        continue;
+      }
       const bool new_rows = take_detour && chain.graphs()[1].parents(1).size() == 2;
-      ASSERT_EQ(chain.transition_rows_drawn() - rows, new_rows ? 2 : 0);
+      if (sampler == StateSamplerKind::flat) {
+        ASSERT_EQ(chain.transition_rows_drawn() - rows, new_rows ? 2 : 0);
+      } else {
+        ASSERT_EQ(chain.transition_rows_drawn(), rows);  // every row was drawn already
+      }
       const int g = graph_set_index(exact.graph_sets, chain.graphs());
       ASSERT_GE(g, 0);
       ASSERT_GE(chain.current_state(), 0);
@@ -561,6 +575,7 @@ TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior
       weights.push_back(chain.extension_log_weight());
       max_log = std::max(max_log, weights.back());
     }
+    EXPECT_LT(failures, chains / 20);  // about 1% with the reward as evidence and 16 particles
     double total = 0.0;
     for (double& w : weights) total += (w = std::exp(w - max_log));
     std::vector<double> estimate(exact.joint.size(), 0.0);
@@ -582,6 +597,19 @@ TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior
     EXPECT_LT(fbrl::testing::total_variation(estimate, exact.joint), bound)
         << (take_detour ? "detour" : "third episode");
   }
+}
+
+TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior) {
+  check_weighted_extension(GetParam(), StateSamplerKind::flat);
+}
+
+// A factored chain keeps the grown episode's old states and draws the new steps by SMC; weighted
+// by Z-hat the extended states follow the exact posterior too (blocked without and with the
+// reward as evidence, pgas with it). Without the weights the detour case fails as the flat one.
+TEST(FactoredExtension, WeightedBySmcEstimatesMatchesTheExactPosterior) {
+  check_weighted_extension(false, StateSamplerKind::blocked, 4000);
+  check_weighted_extension(true, StateSamplerKind::blocked, 4000);
+  check_weighted_extension(true, StateSamplerKind::pgas, 4000);
 }
 
 // ---- Reinvigorator ----------------------------------------------------------------------

@@ -80,6 +80,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <unordered_map>
 #include <variant>
@@ -193,8 +194,13 @@ class BayesAdaptiveGibbs {
 
   [[nodiscard]] const History& history() const noexcept { return *history_; }
   [[nodiscard]] std::span<const bn::TwoSliceStructure> graphs() const noexcept { return graphs_; }
-  /// Flat state indices s_0..s_T of episode e.
+  /// Flat state indices s_0..s_T of episode e. Under a factored sampler they are encoded on
+  /// demand into a buffer the next call reuses, and InvalidArgument is thrown when the state
+  /// space exceeds the flat index (2^31 - 1 states): use state_values() then.
   [[nodiscard]] std::span<const int> states(int episode) const;
+  /// The feature values of episode e's states, row-major (T + 1) x n (a buffer the next call
+  /// reuses under the flat sampler).
+  [[nodiscard]] std::span<const int> state_values(int episode) const;
   /// Action a's counts prior(G) + N(current sequences and real observations).
   [[nodiscard]] const bn::Network& counts(int action);
   /// Action a's CPTs used by the last FFBS. After iterate(), a learned transition row that no
@@ -204,8 +210,11 @@ class BayesAdaptiveGibbs {
   /// (under the CPTs of that iteration).
   [[nodiscard]] double log_likelihood() const noexcept { return log_likelihood_; }
   /// The flat current state (last state of the last episode), or -1 when the history's last
-  /// episode is empty (or there is none): the state is then a start draw.
+  /// episode is empty (or there is none): the state is then a start draw. Under a factored
+  /// sampler, InvalidArgument when the state space exceeds the flat index.
   [[nodiscard]] std::int32_t current_state() const;
+  /// The current state's feature values (empty when current_state() would be -1).
+  [[nodiscard]] std::span<const int> current_values() const;
   /// Graph-move statistics so far.
   [[nodiscard]] const MhStatistics& graph_statistics() const noexcept { return stats_; }
   /// Symmetry-move statistics so far.
@@ -237,7 +246,8 @@ class BayesAdaptiveGibbs {
   [[nodiscard]] std::int64_t transition_rows_drawn() const noexcept {
     return transition_rows_drawn_;
   }
-  [[nodiscard]] const DbnHmm& hmm() const noexcept { return hmm_; }
+  /// The flat sampler's HMM (InvalidArgument under a factored sampler, which has none).
+  [[nodiscard]] const DbnHmm& hmm() const;
   /// The state sampler step 3 runs (flat, blocked or pgas; never automatic).
   [[nodiscard]] StateSamplerKind state_sampler() const noexcept { return sampler_; }
 
@@ -318,6 +328,16 @@ class BayesAdaptiveGibbs {
   bool sample_block_factored(std::span<const int> block, bn::Rng& rng, bool keep_on_failure,
                              int extra_draws);
   void choose_block(bn::Rng& rng);
+  // Episode e's stored sequence (stride_ values per state).
+  [[nodiscard]] std::span<int> episode_storage(int episode);
+  // The feature values of state t of a stored sequence.
+  [[nodiscard]] std::span<const int> values_at(const int* seq, std::int64_t t) const {
+    if (hmm_) return hmm_->decode(seq[t]);
+    return {seq + static_cast<std::size_t>(t) * stride_, stride_};
+  }
+  // Factored chains: episode e's states from step `from` on drawn by SMC (the rows before kept,
+  // from = 0: all of it) and counted; returns log Z-hat (-inf: no particle survived).
+  double smc_episode(int episode, std::int64_t from, bn::Rng& rng);
   // f(the factored sampler) (requires sampler_ to be blocked or pgas).
   template <class F>
   decltype(auto) with_factored(F&& f) {
@@ -334,8 +354,14 @@ class BayesAdaptiveGibbs {
   const BayesAdaptiveModel* model_;
   const History* history_;
   GibbsOptions options_;
-  DbnHmm hmm_;
+  // The joint-state HMM: the flat sampler's only (a factored sampler never forms the joint
+  // state; its sequences are stored feature by feature, stride_ = n values per state).
+  std::optional<DbnHmm> hmm_;
   StateSamplerKind sampler_ = StateSamplerKind::flat;
+  std::size_t stride_ = 1;
+  // The initial sequences and the extensions of a factored chain (plain SMC).
+  std::optional<PgasStateSampler> smc_;
+  mutable std::vector<int> flat_scratch_;
   // The factored sampler when sampler_ is blocked or pgas. A copy of the chain copies it: its
   // networks are set from theta_ before every use.
   std::variant<std::monostate, BlockedStateSampler, PgasStateSampler> factored_;
