@@ -15,8 +15,7 @@ FactoredDomain make_sysadmin(const SysAdminParams& p) {
   require(n >= 2 && n <= kSysAdminMaxMachines,
           "sysadmin: " + std::to_string(n) + " machines is outside [2, " +
               std::to_string(kSysAdminMaxMachines) +
-              "] (the reinvigoration's hidden-state kernels grow as 4^n: 27 million nonzeros "
-              "per chain at n = 11)");
+              "] (the joint observation's 2^n values need an int64 index)");
   require(p.topology == "ring" || p.topology == "star",
           "sysadmin: unknown topology '" + p.topology + "' (ring or star)");
   auto probability = [](double x) { return x >= 0.0 && x <= 1.0; };

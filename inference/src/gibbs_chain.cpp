@@ -346,7 +346,7 @@ void BayesAdaptiveGibbs::grow_layout() {
   seq_begin_.resize(static_cast<std::size_t>(episodes));
   counted_.resize(static_cast<std::size_t>(episodes), 0);
   episode_ll_.resize(static_cast<std::size_t>(episodes), 0.0);
-  std::int64_t longest = static_cast<std::int64_t>(seq_scratch_.size());
+  std::int64_t longest = static_cast<std::int64_t>(seq_scratch_.size() / stride_);
   // Only the last episode seen so far can have grown; its states are at the end of seq_.
   for (int e = std::max(synced_episodes_ - 1, 0); e < episodes; ++e) {
     seq_begin_[e] = e == 0 ? 0 : seq_begin_[e - 1] + h.episode_length(e - 1) + 1;

@@ -219,6 +219,11 @@ StateSamplerKind choose_state_sampler(const BayesAdaptiveModel& model, StateSamp
     }
     return true;
   };
+  const auto known_networks = [&] {
+    std::vector<const bn::Network*> ptrs;
+    for (int a = 0; a < model.num_actions(); ++a) ptrs.push_back(&model.known_network(a));
+    return ptrs;
+  };
   double states = 1.0;
   for (int c : cards) states *= c;
   switch (requested) {
@@ -227,6 +232,14 @@ StateSamplerKind choose_state_sampler(const BayesAdaptiveModel& model, StateSamp
         throw InvalidArgument("--mcmc-state-sampler flat: the model has " + std::to_string(states) +
                               " joint states, above the flat index's 2^31 - 1; use blocked, pgas "
                               "or auto");
+      }
+      if (const double nnz = flat_kernel_nonzeros(cards, known_networks());
+          nnz > kFlatKernelLimit) {
+        throw InvalidArgument(
+            "--mcmc-state-sampler flat: the joint-state kernels would hold about " +
+            std::to_string(static_cast<long long>(nnz)) + " nonzeros (about " +
+            std::to_string(static_cast<long long>(nnz * 28.0 / 1048576.0)) +
+            " MB per chain), above the limit of 2^23; use blocked, pgas or auto");
       }
       return requested;
     case StateSamplerKind::blocked:
@@ -247,9 +260,10 @@ StateSamplerKind choose_state_sampler(const BayesAdaptiveModel& model, StateSamp
     case StateSamplerKind::automatic:
       break;
   }
-  std::vector<const bn::Network*> ptrs;
-  for (int a = 0; a < model.num_actions(); ++a) ptrs.push_back(&model.known_network(a));
-  if (flat_kernel_nonzeros(cards, ptrs) <= kFlatKernelBudget) return StateSamplerKind::flat;
+  if (states <= 2147483647.0 &&
+      flat_kernel_nonzeros(cards, known_networks()) <= kFlatKernelBudget) {
+    return StateSamplerKind::flat;
+  }
   return blocks_fit() ? StateSamplerKind::blocked : StateSamplerKind::pgas;
 }
 

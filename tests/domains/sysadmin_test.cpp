@@ -78,12 +78,15 @@ TEST(SysAdmin, PriorIsUniformOverBoundedParentSets) {
 }
 
 TEST(SysAdmin, RefusesWhatItCannotHold) {
-  EXPECT_THROW((void)make_sysadmin({.machines = 11}), fbrl::InvalidArgument);
+  // 50 machines are a model (the factored state samplers serve it; the flat one refuses).
+  const FactoredDomain big = make_sysadmin({.machines = 50});
+  EXPECT_EQ(big.state_space.num_variables(), 50);
+  EXPECT_THROW((void)make_sysadmin({.machines = 63}), fbrl::InvalidArgument);
   try {
-    (void)make_sysadmin({.machines = 12});
-    ADD_FAILURE() << "12 machines accepted";
+    (void)make_sysadmin({.machines = 64});
+    ADD_FAILURE() << "64 machines accepted";
   } catch (const fbrl::InvalidArgument& e) {
-    EXPECT_NE(std::string(e.what()).find("12 machines is outside [2, 10]"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("64 machines is outside [2, 62]"), std::string::npos);
   }
   EXPECT_THROW((void)make_sysadmin({.topology = "mesh"}), fbrl::InvalidArgument);
   EXPECT_THROW((void)make_sysadmin({.machines = 1}), fbrl::InvalidArgument);

@@ -43,15 +43,15 @@ struct SysAdminParams {
   int horizon = 30;
 };
 
-/// The largest n make_sysadmin accepts: what the reinvigoration can hold. Its hidden-state
-/// kernels are sparse DBN products: under `nothing` every machine's next status has two possible
-/// values from every state, so that kernel has 4^n nonzeros, and every reboot-i kernel half as
-/// many: 4^n (1 + n / 2) in all, stored per chain (about 28 bytes each with the transpose).
-/// n = 10 is 6.3 million nonzeros (~180 MB per chain, rebuilt at every graph change of the
-/// chain); n = 11 would be 27 million (~760 MB per chain, several GB with the default chains).
-/// (The agents draw their graphs per machine from the bounded structure prior, so the draw
-/// itself has no limit.) The tabular baseline refuses on its own above a few thousand states.
-inline constexpr int kSysAdminMaxMachines = 10;
+/// The largest n make_sysadmin accepts: the joint observation (2^n values) must have a flat
+/// int64 index, which the planner uses. What the reinvigoration can hold depends on its state
+/// sampler: the flat one's hidden-state kernels are sparse DBN products with 4^n (1 + n / 2)
+/// nonzeros per chain (6.3 million at n = 10, about 180 MB), so it refuses above n = 10
+/// (--mcmc-state-sampler flat); blocked and pgas never form the joint state and cost linearly in
+/// n per sweep. (The agents draw their graphs per machine from the bounded structure prior, so
+/// the draw itself has no limit.) The tabular baseline refuses on its own above a few thousand
+/// states.
+inline constexpr int kSysAdminMaxMachines = 62;
 
 /// Throws InvalidArgument naming the bad parameter: n outside [2, kSysAdminMaxMachines], an
 /// unknown topology, probabilities outside [0, 1], max_parents below 2 (own status + one

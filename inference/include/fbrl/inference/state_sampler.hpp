@@ -89,6 +89,11 @@ inline constexpr std::int64_t kMaxBlockValues = 64;
 /// four chains stay under half a GiB. SysAdmin's 4^n (1 + n/2) nonzeros fit up to n = 9.
 inline constexpr double kFlatKernelBudget = 4194304.0;
 
+/// Kernel nonzeros above which the flat sampler refuses a model (2^23, about 235 MB per chain):
+/// SysAdmin's 4^n (1 + n/2) fit up to n = 10, as before; a larger model must use blocked, pgas
+/// or auto.
+inline constexpr double kFlatKernelLimit = 8388608.0;
+
 /// Features linked by deterministic rows, as blocks (each sorted, blocks ordered by their first
 /// feature; every feature in exactly one). `networks` are per-action 2-slice networks (inputs
 /// 0..n-1 = x_{t-1}, outputs = x_t then observations) and `start` the start network (no inputs,
@@ -118,9 +123,10 @@ inline constexpr double kFlatKernelBudget = 4194304.0;
 /// box: which features it reads is not known), which suits small models only.
 [[nodiscard]] std::vector<std::vector<int>> model_state_blocks(const BayesAdaptiveModel& model);
 
-/// The sampler a chain runs for `requested` on `model`: flat and blocked as asked (blocked
+/// The sampler a chain runs for `requested` on `model`: flat, blocked and pgas as asked (blocked
 /// checks its blocks: InvalidArgument naming --mcmc-state-sampler and the block's size when one
-/// is above kMaxBlockValues; flat refuses a model whose flat state index does not fit); automatic
+/// is above kMaxBlockValues; flat refuses a model whose flat state index does not fit or whose
+/// kernels would exceed kFlatKernelLimit nonzeros); automatic
 /// is flat while flat_kernel_nonzeros of the prior networks stays within kFlatKernelBudget, else
 /// blocked where every block fits kMaxBlockValues, else pgas.
 [[nodiscard]] StateSamplerKind choose_state_sampler(const BayesAdaptiveModel& model,
