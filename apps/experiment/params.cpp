@@ -183,6 +183,11 @@ std::vector<ParamSpec> make_specs() {
       row("threshold", "reinvigoration",
           "reinvigorate when the log-likelihood since the last one drops below this (< 0)",
           &P::threshold, -kInf, 0, true, true),
+      text_row("threshold_scale", "reinvigoration",
+               "none: the paper's fixed threshold; observation-features: the threshold times the "
+               "number of observation features (many noisy signals would otherwise trigger at "
+               "every step)",
+               &P::threshold_scale, {"none", "observation-features"}),
       row("mcmc_chains", "reinvigoration", "MH-within-Gibbs chains per reinvigoration",
           &P::mcmc_chains, 1, big),
       row("mcmc_burn_in", "reinvigoration", "iterations discarded at the start of each chain",

@@ -341,6 +341,7 @@ planning::AgentOptions agent_options(const Params& p) {
                                                                 : inference::McmcVariant::exact;
   o.reinvigoration.gibbs.state_sampler = inference::parse_state_sampler(p.mcmc_state_sampler);
   o.reinvigoration.gibbs.pgas_particles = static_cast<int>(p.mcmc_pgas_particles);
+  o.reinvigoration.threshold_per_observation_feature = p.threshold_scale == "observation-features";
   o.counts = planning::parse_fba_counts(p.counts);
   o.record_reinvigorations = true;  // the runner writes them to reinvigorations.jsonl
   return o;

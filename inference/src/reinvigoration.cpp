@@ -512,7 +512,11 @@ BeliefUpdateResult BayesAdaptiveBelief::update(int action, const Percept& percep
   history_.add(action, percept);
   BeliefUpdateResult result;
   result.filter = filter_.update(action, percept, rng);
-  if (options_.reinvigorate && filter_.log_likelihood() < options_.threshold) {
+  const double threshold =
+      options_.reinvigoration.threshold_per_observation_feature
+          ? options_.threshold * std::max(1, model_->num_observation_features())
+          : options_.threshold;
+  if (options_.reinvigorate && filter_.log_likelihood() < threshold) {
     const ReinvigorationResult r = reinvigorate_now(rng);
     result.triggered = true;
     result.reinvigorated = r.status != ReinvigorationStatus::impossible;

@@ -102,6 +102,14 @@ struct ReinvigorationOptions {
   /// every learned node with candidate parents) and fill ReinvigorationResult::diagnostics. Costs
   /// a few numbers per recorded iteration and a pass over the new particles; changes no draw.
   bool diagnostics = true;
+  /// The trigger of BayesAdaptiveBelief (read there; kept here so that it travels with the
+  /// other reinvigoration options): false is the paper's rule, reinvigorate when the
+  /// log-likelihood since the last reinvigoration falls below `threshold`; true multiplies the
+  /// threshold by the number of observation features m. Each noisy signal costs about its
+  /// entropy per step even under the true model (0.33 nats for a signal right with 0.9), so with
+  /// the fixed threshold the trigger fires about every 10 / (0.33 m) steps, at every step from
+  /// m = 30 on; scaled, it fires after about the same number of steps whatever m.
+  bool threshold_per_observation_feature = false;
 };
 
 enum class ReinvigorationStatus {
