@@ -749,5 +749,117 @@ TEST(BlockedChain, AutoIsFlatOnSmallModels) {
       StateSamplerKind::flat);
 }
 
+// n binary features, each x_i' | x_i and o_i | x_i' learned (prior rows (4, 1) and (1, 4)), one
+// action, no candidate edges; every feature starts 1 with probability 3/4.
+BayesAdaptiveSpec wide_spec(int n) {
+  BayesAdaptiveSpec spec;
+  const std::vector<int> cards(n, 2);
+  spec.state_space = bn::FactoredSpace::from_cardinalities(cards, "x");
+  spec.observation_space = bn::FactoredSpace::from_cardinalities(cards, "o");
+  spec.num_actions = 1;
+  spec.start = bn::Network(bn::TwoSliceStructure({}, cards));
+  for (int i = 0; i < n; ++i) spec.start.table(i).set_row(0, std::vector<double>{1.0, 3.0});
+  bn::StructurePrior prior(n, 2 * n, 0.0, false);
+  for (int i = 0; i < n; ++i) {
+    prior.require_edge(i, i);
+    prior.require_edge(n + i, n + i);
+  }
+  spec.structure_prior = {prior};
+  spec.learned = {std::vector<bool>(2 * n, true)};
+  spec.prior_counts = [](int, int, std::span<const int>, bn::CountTable& out) {
+    for (int c = 0; c < out.num_configs(); ++c) {
+      out.set(c, 0, c == 0 ? 4.0 : 1.0);
+      out.set(c, 1, c == 0 ? 1.0 : 4.0);
+    }
+  };
+  return spec;
+}
+
+// A model whose joint state has no flat index: 40 binary features (2^40 states), each x_i' | x_i
+// and o_i | x_i' learned. The factored chains start, iterate, extend and make particles without
+// forming the joint state (their flat states() refuse with the size); the flat sampler refuses
+// the model at construction, naming the option.
+TEST(FactoredChain, RunsWhereTheJointStateHasNoFlatIndex) {
+  constexpr int n = 40;
+  const BayesAdaptiveModel model(wide_spec(n));
+  History h(n);
+  bn::Rng data(fbrl::testing::seed(95));
+  std::vector<int> o(n);
+  const auto add = [&](int steps) {
+    for (int t = 0; t < steps; ++t) {
+      for (int& v : o) v = static_cast<int>(data.below(2));
+      h.add(0, Percept{o, 0.0, false});
+    }
+  };
+  h.begin_episode();
+  add(10);
+  try {
+    BayesAdaptiveGibbs flat(model, h, {.state_sampler = StateSamplerKind::flat});
+    ADD_FAILURE() << "flat accepted 2^40 states";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("--mcmc-state-sampler flat"), std::string::npos);
+  }
+  EXPECT_EQ(
+      BayesAdaptiveGibbs(model, h, {.state_sampler = StateSamplerKind::automatic}).state_sampler(),
+      StateSamplerKind::blocked);
+  for (const auto kind : {StateSamplerKind::blocked, StateSamplerKind::pgas}) {
+    History grown = h;
+    BayesAdaptiveGibbs chain(model, grown, {.state_sampler = kind});
+    bn::Rng rng(fbrl::testing::seed(96));
+    ASSERT_TRUE(
+        chain.initialize(std::vector<bn::TwoSliceStructure>{model.required_structure(0)}, rng));
+    for (int i = 0; i < 5; ++i) chain.iterate(rng);
+    for (int t = 0; t < 5; ++t) {
+      for (int& v : o) v = static_cast<int>(data.below(2));
+      grown.add(0, Percept{o, 0.0, false});
+    }
+    grown.begin_episode();
+    for (int t = 0; t < 3; ++t) grown.add(0, Percept{o, 0.0, false});
+    ASSERT_TRUE(chain.extend(rng));
+    for (int i = 0; i < 5; ++i) chain.iterate(rng);
+    EXPECT_EQ(chain.state_values(0).size(), static_cast<std::size_t>(16 * n));
+    EXPECT_EQ(chain.state_values(1).size(), static_cast<std::size_t>(4 * n));
+    EXPECT_THROW((void)chain.states(0), InvalidArgument);
+    EXPECT_THROW((void)chain.hmm(), InvalidArgument);
+    const auto current = chain.current_values();
+    ASSERT_EQ(current.size(), static_cast<std::size_t>(n));
+    const auto particle = chain.make_particle(rng);
+    EXPECT_TRUE(std::equal(current.begin(), current.end(), particle.state().begin()));
+    // The counts of x_0' | x_0 are the 18 transitions of the two episodes' sequences.
+    const auto& counts = chain.counts(0).table(0);
+    double data_total = 0.0;
+    for (int c = 0; c < 2; ++c) data_total += counts.total(c) - 5.0;
+    EXPECT_EQ(data_total, 18.0);
+  }
+}
+
+// The trigger on 40 noisy signals per step: the paper's fixed threshold (-10) fires at almost
+// every step (each step's log-likelihood is about -40 x 0.5 nats); scaled by the 40 observation
+// features (-400) it does not fire in 10 steps (about -200 by then).
+TEST(Trigger, ScalesWithTheObservationFeaturesWhenAsked) {
+  constexpr int n = 40;
+  const auto model = std::make_shared<const BayesAdaptiveModel>(wide_spec(n));
+  int fired[2] = {0, 0};
+  for (const bool scaled : {false, true}) {
+    BayesAdaptiveBeliefOptions options;
+    options.num_particles = 50;
+    options.reinvigoration.gibbs.state_sampler = StateSamplerKind::blocked;
+    options.reinvigoration.burn_in = 2;
+    options.reinvigoration.threshold_per_observation_feature = scaled;
+    BayesAdaptiveBelief belief(model, options);
+    bn::Rng rng(fbrl::testing::seed(97));
+    bn::Rng data(fbrl::testing::seed(98));
+    belief.reset(rng);
+    belief.begin_episode(rng);
+    std::vector<int> o(n);
+    for (int t = 0; t < 10; ++t) {
+      for (int& v : o) v = data.uniform() < 0.7 ? 1 : 0;
+      if (belief.update(0, Percept{o, 0.0, false}, rng).triggered) ++fired[scaled ? 1 : 0];
+    }
+  }
+  EXPECT_GE(fired[0], 8);
+  EXPECT_EQ(fired[1], 0);
+}
+
 }  // namespace
 }  // namespace fbrl::inference
