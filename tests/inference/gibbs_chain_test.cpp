@@ -701,8 +701,13 @@ TEST_P(BlockedChain, MatchesTheExactPosterior) {
         History& h = *histories.back();
         if (c.extended) add_steps(h, 0, 1);
         BayesAdaptiveGibbs chain(
-            *model, h, {.episodes_per_iteration = 2, .state_sampler = StateSamplerKind::blocked});
-        ASSERT_EQ(chain.state_sampler(), StateSamplerKind::blocked);
+            *model, h,
+            {.episodes_per_iteration = 2, .state_sampler = c.sampler, .pgas_particles = 4});
+        ASSERT_EQ(chain.state_sampler(), c.sampler);
+        // The symmetry moves relabel the factored sequences too (the tiny model has some).
+        if (!c.clock) {
+          ASSERT_FALSE(chain.symmetries().empty());
+        }
         ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
         if (c.extended) {
           for (std::size_t k : {3u, 5u, 6u}) {
@@ -717,6 +722,9 @@ TEST_P(BlockedChain, MatchesTheExactPosterior) {
           record(chain);
         }
         EXPECT_EQ(chain.ffbs_failures(), 0);
+        if (!c.clock) {
+          EXPECT_GT(chain.symmetry_statistics().accepted, 0u);
+        }
       });
   EXPECT_LT(pooled.tv, pooled.bound) << "design " << pooled.design;
   RecordProperty("design", std::to_string(pooled.design));
