@@ -176,14 +176,15 @@ double flat_kernel_nonzeros(std::span<const int> cardinalities,
     if (net == nullptr) continue;
     double successors = 1.0;
     for (int j = 0; j < n; ++j) {
+      // The most values one row allows (an empty row reads as uniform: all of them).
       const bn::CountTable& t = net->table(j);
       int support = 0;
-      for (int v = 0; v < t.cardinality(); ++v) {
-        bool any = false;
-        for (int c = 0; c < t.num_configs() && !any; ++c) {
-          any = !(t.total(c) > 0.0) || t.count(c, v) > 0.0;
+      for (int c = 0; c < t.num_configs(); ++c) {
+        int row = 0;
+        for (int v = 0; v < t.cardinality(); ++v) {
+          row += !(t.total(c) > 0.0) || t.count(c, v) > 0.0 ? 1 : 0;
         }
-        support += any ? 1 : 0;
+        support = std::max(support, row);
       }
       successors *= std::max(support, 1);
     }

@@ -476,9 +476,8 @@ TEST(PgasStateSampler, RefusesFewerThanTwoParticles) {
 
 TEST(FlatKernelNonzeros, CountsTheProductOfTheSupports) {
   const Dbn d = clock_dbn();
-  // 6 states; per action c' takes 2 values over its rows (1 and 2) and f' 2: 24 per action (the
-  // bound does not see that each row of c' has one value).
-  EXPECT_EQ(flat_kernel_nonzeros(d.cards, pointers(d)), 48.0);
+  // 6 states; per action each row of c' allows one value and of f' two: 12 per action.
+  EXPECT_EQ(flat_kernel_nonzeros(d.cards, pointers(d)), 24.0);
 }
 
 }  // namespace

@@ -110,9 +110,9 @@ inline constexpr double kFlatKernelLimit = 8388608.0;
 [[nodiscard]] std::int64_t block_values(std::span<const int> cardinalities,
                                         std::span<const int> block);
 
-/// A rough upper bound on the flat sampler's kernel nonzeros: sum over actions of |S| times the
-/// product over next-state nodes of the values some row of the node gives positive probability
-/// (a learned row reads as full support). +inf when |S| exceeds the flat index (2^31 - 1).
+/// An upper bound on the flat sampler's kernel nonzeros: sum over actions of |S| times the
+/// product over next-state nodes of the most values one row of the node gives positive
+/// probability (a deterministic node counts 1; a learned row with positive prior counts, all). +inf when |S| exceeds the flat index (2^31 - 1).
 [[nodiscard]] double flat_kernel_nonzeros(std::span<const int> cardinalities,
                                           std::span<const bn::Network* const> networks);
 
