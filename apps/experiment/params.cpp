@@ -183,6 +183,11 @@ std::vector<ParamSpec> make_specs() {
       row("threshold", "reinvigoration",
           "reinvigorate when the log-likelihood since the last one drops below this (< 0)",
           &P::threshold, -kInf, 0, true, true),
+      text_row("threshold_scale", "reinvigoration",
+               "none: the paper's fixed threshold; observation-features: the threshold times the "
+               "number of observation features (many noisy signals would otherwise trigger at "
+               "every step)",
+               &P::threshold_scale, {"none", "observation-features"}),
       row("mcmc_chains", "reinvigoration", "MH-within-Gibbs chains per reinvigoration",
           &P::mcmc_chains, 1, big),
       row("mcmc_burn_in", "reinvigoration", "iterations discarded at the start of each chain",
@@ -223,6 +228,15 @@ std::vector<ParamSpec> make_specs() {
                "the reinvigoration sampler: exact MH-within-Gibbs chains, or the published "
                "sampler's bookkeeping (original: one chain, a particle per accepted graph move)",
                &P::mcmc_variant, {"exact", "original"}),
+      text_row("mcmc_state_sampler", "reinvigoration",
+               "how a Gibbs iteration redraws the hidden state sequences: flat FFBS over the joint "
+               "state, blocked Gibbs over the state features, pgas (conditional SMC with ancestor "
+               "sampling; neither forms the joint state), or auto (flat while its kernels stay "
+               "under 2^22 nonzeros, else blocked, else pgas)",
+               &P::mcmc_state_sampler, {"flat", "blocked", "pgas", "auto"}),
+      row("mcmc_pgas_particles", "reinvigoration",
+          "particles per episode of --mcmc-state-sampler pgas (one is the current sequence)",
+          &P::mcmc_pgas_particles, 2, big),
       // planner
       row("simulations", "planner", "POMCP simulations per real step", &P::simulations, 1, big),
       row("planning_seconds", "planner", "wall-clock budget per step in seconds (0: none)",

@@ -471,6 +471,11 @@ BayesAdaptiveBelief::BayesAdaptiveBelief(std::shared_ptr<const BayesAdaptiveMode
   if (options_.num_particles == 0) {
     throw InvalidArgument("BayesAdaptiveBeliefOptions::num_particles must be >= 1");
   }
+  // A state sampler that cannot serve the model is refused now, not at the first trigger.
+  if (model_ && options_.reinvigorate &&
+      options_.reinvigoration.gibbs.variant == McmcVariant::exact) {
+    (void)choose_state_sampler(*model_, options_.reinvigoration.gibbs.state_sampler);
+  }
 }
 
 void BayesAdaptiveBelief::reset(bn::Rng& rng) {
@@ -507,7 +512,11 @@ BeliefUpdateResult BayesAdaptiveBelief::update(int action, const Percept& percep
   history_.add(action, percept);
   BeliefUpdateResult result;
   result.filter = filter_.update(action, percept, rng);
-  if (options_.reinvigorate && filter_.log_likelihood() < options_.threshold) {
+  const double threshold =
+      options_.reinvigoration.threshold_per_observation_feature
+          ? options_.threshold * std::max(1, model_->num_observation_features())
+          : options_.threshold;
+  if (options_.reinvigorate && filter_.log_likelihood() < threshold) {
     const ReinvigorationResult r = reinvigorate_now(rng);
     result.triggered = true;
     result.reinvigorated = r.status != ReinvigorationStatus::impossible;

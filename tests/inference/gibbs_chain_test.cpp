@@ -202,12 +202,17 @@ TEST(DbnHmmSync, AddEmissionsFillsOnlyTheRowsOfNewObservations) {
 // The data counts N kept incrementally equal a count from scratch of the chain's sequences
 // after every iteration (exactly: integer counts in doubles), over many random-scan
 // iterations with graph moves, through extensions of the history.
-TEST(GibbsChain, IncrementalCountsEqualARecountAfterEveryIteration) {
+// With each state sampler.
+class IncrementalCounts : public ::testing::TestWithParam<StateSamplerKind> {};
+
+TEST_P(IncrementalCounts, EqualARecountAfterEveryIteration) {
   const auto model = tiny_model();
   History h(1);
   add_steps(h, 0, 1);
-  BayesAdaptiveGibbs chain(*model, h,
-                           {.graph_moves_per_iteration = 2, .episodes_per_iteration = 2});
+  BayesAdaptiveGibbs chain(
+      *model, h,
+      {.graph_moves_per_iteration = 2, .episodes_per_iteration = 2, .state_sampler = GetParam()});
+  ASSERT_EQ(chain.state_sampler(), GetParam());
   bn::Rng rng(fbrl::testing::seed(61));
   ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
   bn::Rng spare(fbrl::testing::seed(62));
@@ -266,6 +271,10 @@ TEST(GibbsChain, IncrementalCountsEqualARecountAfterEveryIteration) {
   }
   EXPECT_GT(chain.graph_statistics().accepted, 0u);
 }
+
+INSTANTIATE_TEST_SUITE_P(Samplers, IncrementalCounts,
+                         ::testing::Values(StateSamplerKind::flat, StateSamplerKind::blocked,
+                                           StateSamplerKind::pgas));
 
 // Random-scan blocks of 2 and 3 episodes (the last one and 1 or 2 others) against the exact
 // posterior over (graphs, current state); 10 chains x 1500 recorded iterations after 50 of burn-in.
@@ -510,8 +519,10 @@ INSTANTIATE_TEST_SUITE_P(Clock, RestrictedChain, ::testing::Bool());
 // edge: extend() draws those 2 rows, and only those. An extended state is the old posterior times
 // p(new sequences | G, theta), so weighted by exp(extension_log_weight()) the states follow the
 // exact posterior of the whole history. Without and with the reward as evidence.
-TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior) {
-  const auto model = std::make_shared<const BayesAdaptiveModel>(clock_spec(GetParam()));
+// The weighted-extension check with a given state sampler: flat (the exact likelihood ratio as
+// the weight, and the rows drawn checked) or factored (the product of SMC estimates Z-hat).
+void check_weighted_extension(bool evidence, StateSamplerKind sampler, int chains = 10000) {
+  const auto model = std::make_shared<const BayesAdaptiveModel>(clock_spec(evidence));
   const std::vector<TinyStep> detour{{1, 0}};
   for (const bool take_detour : {false, true}) {
     const std::vector<TinyStep>& last = take_detour ? detour : kClockEpisodes[2];
@@ -519,19 +530,19 @@ TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior
     full.begin_episode();
     for (const auto& st : last) add_clock_step(full, st);
     const auto& exact = fbrl::testing::cached_exact_posterior(
-        std::string(GetParam() ? "clock/evidence" : "clock/plain") +
+        std::string(evidence ? "clock/evidence" : "clock/plain") +
             (take_detour ? "/detour" : "/three"),
         *model, full);
-    const int chains = 10000;
     std::vector<double> weights;
     std::vector<std::size_t> cells;
     double max_log = -std::numeric_limits<double>::infinity();
+    int failures = 0;
     bn::Rng rng(fbrl::testing::seed(take_detour ? 67 : 66));
     for (int c = 0; c < chains; ++c) {
       History h = clock_history(1);
       h.begin_episode();
       add_clock_step(h, kClockEpisodes[1][0]);
-      BayesAdaptiveGibbs chain(*model, h, {.episodes_per_iteration = 2});
+      BayesAdaptiveGibbs chain(*model, h, {.episodes_per_iteration = 2, .state_sampler = sampler});
       ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
       // 20 or 21 iterations: on this history the c edge's BD ratio and prior ratio are 1, so
       // every graph move is accepted and the graphs' parity follows the iteration count.
@@ -541,9 +552,21 @@ TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior
       h.begin_episode();
       for (const auto& st : last) add_clock_step(h, st);
       const std::int64_t rows = chain.transition_rows_drawn();
-      ASSERT_TRUE(chain.extend(rng));
+      if (!chain.extend(rng)) {
+        // Only SMC can fail on a possible history (every particle died: Z-hat = 0, a weight of
+        // 0, which is what the chain then counts for).
+        ASSERT_NE(sampler, StateSamplerKind::flat);
+        ++failures;
+        cells.push_back(0);
+        weights.push_back(-std::numeric_limits<double>::infinity());
+        continue;
+      }
       const bool new_rows = take_detour && chain.graphs()[1].parents(1).size() == 2;
-      ASSERT_EQ(chain.transition_rows_drawn() - rows, new_rows ? 2 : 0);
+      if (sampler == StateSamplerKind::flat) {
+        ASSERT_EQ(chain.transition_rows_drawn() - rows, new_rows ? 2 : 0);
+      } else {
+        ASSERT_EQ(chain.transition_rows_drawn(), rows);  // every row was drawn already
+      }
       const int g = graph_set_index(exact.graph_sets, chain.graphs());
       ASSERT_GE(g, 0);
       ASSERT_GE(chain.current_state(), 0);
@@ -552,6 +575,7 @@ TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior
       weights.push_back(chain.extension_log_weight());
       max_log = std::max(max_log, weights.back());
     }
+    EXPECT_LT(failures, chains / 20);  // about 1% with the reward as evidence and 16 particles
     double total = 0.0;
     for (double& w : weights) total += (w = std::exp(w - max_log));
     std::vector<double> estimate(exact.joint.size(), 0.0);
@@ -573,6 +597,19 @@ TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior
     EXPECT_LT(fbrl::testing::total_variation(estimate, exact.joint), bound)
         << (take_detour ? "detour" : "third episode");
   }
+}
+
+TEST_P(RestrictedChain, ExtensionWeightedByItsLikelihoodMatchesTheExactPosterior) {
+  check_weighted_extension(GetParam(), StateSamplerKind::flat);
+}
+
+// A factored chain keeps the grown episode's old states and draws the new steps by SMC; weighted
+// by Z-hat the extended states follow the exact posterior too (blocked without and with the
+// reward as evidence, pgas with it). Without the weights the detour case fails as the flat one.
+TEST(FactoredExtension, WeightedBySmcEstimatesMatchesTheExactPosterior) {
+  check_weighted_extension(false, StateSamplerKind::blocked, 4000);
+  check_weighted_extension(true, StateSamplerKind::blocked, 4000);
+  check_weighted_extension(true, StateSamplerKind::pgas, 4000);
 }
 
 // ---- Reinvigorator ----------------------------------------------------------------------
@@ -628,6 +665,208 @@ TEST(Reinvigorator, KeepsItsChainsAndTheirParticlesMatchTheExactPosterior) {
   Reinvigorator cold(options);
   (void)cold.run(*model, h, {}, {}, rng);
   EXPECT_EQ(cold.num_kept_chains(), 0);
+}
+
+// ---- The blocked state sampler inside the chain -------------------------------------------
+//
+// The chain with step 3 by blocked Gibbs sweeps instead of flat FFBS: its states follow the
+// exact posterior over (graphs, current state), as the flat chain's do. The tiny model (four
+// episodes, two binary features, one block each), the clock model without and with the reward
+// as evidence (the evidence links both features into one block of 6 values), and the tiny
+// model's chain grown by extend() (which draws the new part by flat FFBS).
+struct BlockedCase {
+  const char* name;
+  bool clock;
+  bool evidence;
+  bool extended;
+  StateSamplerKind sampler = StateSamplerKind::blocked;
+};
+
+class BlockedChain : public ::testing::TestWithParam<BlockedCase> {};
+
+TEST_P(BlockedChain, MatchesTheExactPosterior) {
+  const BlockedCase c = GetParam();
+  const auto model =
+      c.clock ? std::make_shared<const BayesAdaptiveModel>(clock_spec(c.evidence)) : tiny_model();
+  const ExactPosterior& exact =
+      c.clock ? fbrl::testing::cached_exact_posterior(c.evidence ? "clock/evidence" : "clock/plain",
+                                                      *model, clock_history(3))
+              : four_episode_posterior(*model);
+  const int samples = 1500;
+  std::vector<std::unique_ptr<History>> histories;
+  const auto pooled = pooled_against(
+      exact, *model, 10, samples, fbrl::testing::seed(90), [&](bn::Rng& rng, auto&& record) {
+        histories.push_back(std::make_unique<History>(
+            c.clock ? clock_history(3) : (c.extended ? History(1) : make_history(kEpisodes))));
+        History& h = *histories.back();
+        if (c.extended) add_steps(h, 0, 1);
+        BayesAdaptiveGibbs chain(
+            *model, h,
+            {.episodes_per_iteration = 2, .state_sampler = c.sampler, .pgas_particles = 4});
+        ASSERT_EQ(chain.state_sampler(), c.sampler);
+        // The symmetry moves relabel the factored sequences too (the tiny model has some).
+        if (!c.clock) {
+          ASSERT_FALSE(chain.symmetries().empty());
+        }
+        ASSERT_TRUE(chain.initialize(required_graphs(*model), rng));
+        if (c.extended) {
+          for (std::size_t k : {3u, 5u, 6u}) {
+            for (int i = 0; i < 10; ++i) chain.iterate(rng);
+            add_steps(h, k == 3 ? 1 : (k == 5 ? 3 : 5), k);
+            ASSERT_TRUE(chain.extend(rng));
+          }
+        }
+        for (int i = 0; i < 50; ++i) chain.iterate(rng);
+        for (int i = 0; i < samples; ++i) {
+          chain.iterate(rng);
+          record(chain);
+        }
+        EXPECT_EQ(chain.ffbs_failures(), 0);
+        if (!c.clock) {
+          EXPECT_GT(chain.symmetry_statistics().accepted, 0u);
+        }
+      });
+  EXPECT_LT(pooled.tv, pooled.bound) << "design " << pooled.design;
+  RecordProperty("design", std::to_string(pooled.design));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Models, BlockedChain,
+    ::testing::Values(
+        BlockedCase{"tiny", false, false, false}, BlockedCase{"tiny_extended", false, false, true},
+        BlockedCase{"clock", true, false, false}, BlockedCase{"clock_evidence", true, true, false},
+        BlockedCase{"pgas_tiny", false, false, false, StateSamplerKind::pgas},
+        BlockedCase{"pgas_tiny_extended", false, false, true, StateSamplerKind::pgas},
+        BlockedCase{"pgas_clock_evidence", true, true, false, StateSamplerKind::pgas}),
+    [](const auto& param_info) { return std::string(param_info.param.name); });
+
+TEST(BlockedChain, AutoIsFlatOnSmallModels) {
+  const auto model = tiny_model();
+  const History h = make_history(kEpisodes);
+  EXPECT_EQ(
+      BayesAdaptiveGibbs(*model, h, {.state_sampler = StateSamplerKind::automatic}).state_sampler(),
+      StateSamplerKind::flat);
+  EXPECT_THROW(
+      BayesAdaptiveGibbs(*model, h, {.state_sampler = StateSamplerKind::pgas, .pgas_particles = 1}),
+      InvalidArgument);
+  // The original variant runs flat whatever is asked.
+  EXPECT_EQ(
+      BayesAdaptiveGibbs(
+          *model, h, {.variant = McmcVariant::original, .state_sampler = StateSamplerKind::blocked})
+          .state_sampler(),
+      StateSamplerKind::flat);
+}
+
+// n binary features, each x_i' | x_i and o_i | x_i' learned (prior rows (4, 1) and (1, 4)), one
+// action, no candidate edges; every feature starts 1 with probability 3/4.
+BayesAdaptiveSpec wide_spec(int n) {
+  BayesAdaptiveSpec spec;
+  const std::vector<int> cards(n, 2);
+  spec.state_space = bn::FactoredSpace::from_cardinalities(cards, "x");
+  spec.observation_space = bn::FactoredSpace::from_cardinalities(cards, "o");
+  spec.num_actions = 1;
+  spec.start = bn::Network(bn::TwoSliceStructure({}, cards));
+  for (int i = 0; i < n; ++i) spec.start.table(i).set_row(0, std::vector<double>{1.0, 3.0});
+  bn::StructurePrior prior(n, 2 * n, 0.0, false);
+  for (int i = 0; i < n; ++i) {
+    prior.require_edge(i, i);
+    prior.require_edge(n + i, n + i);
+  }
+  spec.structure_prior = {prior};
+  spec.learned = {std::vector<bool>(2 * n, true)};
+  spec.prior_counts = [](int, int, std::span<const int>, bn::CountTable& out) {
+    for (int c = 0; c < out.num_configs(); ++c) {
+      out.set(c, 0, c == 0 ? 4.0 : 1.0);
+      out.set(c, 1, c == 0 ? 1.0 : 4.0);
+    }
+  };
+  return spec;
+}
+
+// A model whose joint state has no flat index: 40 binary features (2^40 states), each x_i' | x_i
+// and o_i | x_i' learned. The factored chains start, iterate, extend and make particles without
+// forming the joint state (their flat states() refuse with the size); the flat sampler refuses
+// the model at construction, naming the option.
+TEST(FactoredChain, RunsWhereTheJointStateHasNoFlatIndex) {
+  constexpr int n = 40;
+  const BayesAdaptiveModel model(wide_spec(n));
+  History h(n);
+  bn::Rng data(fbrl::testing::seed(95));
+  std::vector<int> o(n);
+  const auto add = [&](int steps) {
+    for (int t = 0; t < steps; ++t) {
+      for (int& v : o) v = static_cast<int>(data.below(2));
+      h.add(0, Percept{o, 0.0, false});
+    }
+  };
+  h.begin_episode();
+  add(10);
+  try {
+    BayesAdaptiveGibbs flat(model, h, {.state_sampler = StateSamplerKind::flat});
+    ADD_FAILURE() << "flat accepted 2^40 states";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("--mcmc-state-sampler flat"), std::string::npos);
+  }
+  EXPECT_EQ(
+      BayesAdaptiveGibbs(model, h, {.state_sampler = StateSamplerKind::automatic}).state_sampler(),
+      StateSamplerKind::blocked);
+  for (const auto kind : {StateSamplerKind::blocked, StateSamplerKind::pgas}) {
+    History grown = h;
+    BayesAdaptiveGibbs chain(model, grown, {.state_sampler = kind});
+    bn::Rng rng(fbrl::testing::seed(96));
+    ASSERT_TRUE(
+        chain.initialize(std::vector<bn::TwoSliceStructure>{model.required_structure(0)}, rng));
+    for (int i = 0; i < 5; ++i) chain.iterate(rng);
+    for (int t = 0; t < 5; ++t) {
+      for (int& v : o) v = static_cast<int>(data.below(2));
+      grown.add(0, Percept{o, 0.0, false});
+    }
+    grown.begin_episode();
+    for (int t = 0; t < 3; ++t) grown.add(0, Percept{o, 0.0, false});
+    ASSERT_TRUE(chain.extend(rng));
+    for (int i = 0; i < 5; ++i) chain.iterate(rng);
+    EXPECT_EQ(chain.state_values(0).size(), static_cast<std::size_t>(16 * n));
+    EXPECT_EQ(chain.state_values(1).size(), static_cast<std::size_t>(4 * n));
+    EXPECT_THROW((void)chain.states(0), InvalidArgument);
+    EXPECT_THROW((void)chain.hmm(), InvalidArgument);
+    const auto current = chain.current_values();
+    ASSERT_EQ(current.size(), static_cast<std::size_t>(n));
+    const auto particle = chain.make_particle(rng);
+    EXPECT_TRUE(std::equal(current.begin(), current.end(), particle.state().begin()));
+    // The counts of x_0' | x_0 are the 18 transitions of the two episodes' sequences.
+    const auto& counts = chain.counts(0).table(0);
+    double data_total = 0.0;
+    for (int c = 0; c < 2; ++c) data_total += counts.total(c) - 5.0;
+    EXPECT_EQ(data_total, 18.0);
+  }
+}
+
+// The trigger on 40 noisy signals per step: the paper's fixed threshold (-10) fires at almost
+// every step (each step's log-likelihood is about -40 x 0.5 nats); scaled by the 40 observation
+// features (-400) it does not fire in 10 steps (about -200 by then).
+TEST(Trigger, ScalesWithTheObservationFeaturesWhenAsked) {
+  constexpr int n = 40;
+  const auto model = std::make_shared<const BayesAdaptiveModel>(wide_spec(n));
+  int fired[2] = {0, 0};
+  for (const bool scaled : {false, true}) {
+    BayesAdaptiveBeliefOptions options;
+    options.num_particles = 50;
+    options.reinvigoration.gibbs.state_sampler = StateSamplerKind::blocked;
+    options.reinvigoration.burn_in = 2;
+    options.reinvigoration.threshold_per_observation_feature = scaled;
+    BayesAdaptiveBelief belief(model, options);
+    bn::Rng rng(fbrl::testing::seed(97));
+    bn::Rng data(fbrl::testing::seed(98));
+    belief.reset(rng);
+    belief.begin_episode(rng);
+    std::vector<int> o(n);
+    for (int t = 0; t < 10; ++t) {
+      for (int& v : o) v = data.uniform() < 0.7 ? 1 : 0;
+      if (belief.update(0, Percept{o, 0.0, false}, rng).triggered) ++fired[scaled ? 1 : 0];
+    }
+  }
+  EXPECT_GE(fired[0], 8);
+  EXPECT_EQ(fired[1], 0);
 }
 
 }  // namespace

@@ -79,8 +79,11 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
+#include <optional>
 #include <span>
 #include <unordered_map>
+#include <variant>
 #include <vector>
 
 #include "fbrl/bn/network.hpp"
@@ -92,6 +95,7 @@
 #include "fbrl/inference/dbn_hmm.hpp"
 #include "fbrl/inference/metropolis_hastings.hpp"
 #include "fbrl/inference/network_hmm.hpp"
+#include "fbrl/inference/state_sampler.hpp"
 #include "fbrl/inference/symmetry.hpp"
 
 namespace fbrl::inference {
@@ -134,6 +138,12 @@ struct GibbsOptions {
   int symmetry_moves_per_iteration = 1;
   /// The exact sampler, or the published one's bookkeeping (an ablation).
   McmcVariant variant = McmcVariant::exact;
+  /// Step 3's kernel (state_sampler.hpp): flat FFBS over the joint state (default), blocked
+  /// Gibbs over the features, or automatic (choose_state_sampler). The original variant always
+  /// runs flat.
+  StateSamplerKind state_sampler = StateSamplerKind::flat;
+  /// Particles of the pgas sampler per episode (>= 2; one is the current sequence).
+  int pgas_particles = 16;
 };
 
 /// Throws fbrl::InvalidArgument naming the first bad option.
@@ -190,8 +200,13 @@ class BayesAdaptiveGibbs {
   [[nodiscard]] const History& history() const noexcept { return *history_; }
   /// The current graphs, one per action.
   [[nodiscard]] std::span<const bn::TwoSliceStructure> graphs() const noexcept { return graphs_; }
-  /// Flat state indices s_0..s_T of episode e.
+  /// Flat state indices s_0..s_T of episode e. Under a factored sampler they are encoded on
+  /// demand into a buffer the next call reuses, and InvalidArgument is thrown when the state
+  /// space exceeds the flat index (2^31 - 1 states): use state_values() then.
   [[nodiscard]] std::span<const int> states(int episode) const;
+  /// The feature values of episode e's states, row-major (T + 1) x n (a buffer the next call
+  /// reuses under the flat sampler).
+  [[nodiscard]] std::span<const int> state_values(int episode) const;
   /// Action a's counts prior(G) + N(current sequences and real observations).
   [[nodiscard]] const bn::Network& counts(int action);
   /// Action a's CPTs used by the last FFBS. After iterate(), a learned transition row that no
@@ -201,8 +216,11 @@ class BayesAdaptiveGibbs {
   /// (under the CPTs of that iteration).
   [[nodiscard]] double log_likelihood() const noexcept { return log_likelihood_; }
   /// The flat current state (last state of the last episode), or -1 when the history's last
-  /// episode is empty (or there is none): the state is then a start draw.
+  /// episode is empty (or there is none): the state is then a start draw. Under a factored
+  /// sampler, InvalidArgument when the state space exceeds the flat index.
   [[nodiscard]] std::int32_t current_state() const;
+  /// The current state's feature values (empty when current_state() would be -1).
+  [[nodiscard]] std::span<const int> current_values() const;
   /// Graph-move statistics so far.
   [[nodiscard]] const MhStatistics& graph_statistics() const noexcept { return stats_; }
   /// Symmetry-move statistics so far.
@@ -235,8 +253,10 @@ class BayesAdaptiveGibbs {
   [[nodiscard]] std::int64_t transition_rows_drawn() const noexcept {
     return transition_rows_drawn_;
   }
-  /// The HMM of the current CPTs.
-  [[nodiscard]] const DbnHmm& hmm() const noexcept { return hmm_; }
+  /// The flat sampler's HMM (InvalidArgument under a factored sampler, which has none).
+  [[nodiscard]] const DbnHmm& hmm() const;
+  /// The state sampler step 3 runs (flat, blocked or pgas; never automatic).
+  [[nodiscard]] StateSamplerKind state_sampler() const noexcept { return sampler_; }
 
   /// The current state as a particle; rng draws the start state when the last episode is
   /// empty. Networks of actions without learned outputs are shared between the particles a
@@ -280,6 +300,9 @@ class BayesAdaptiveGibbs {
   void draw_parameters(bn::Rng& rng, bool expected);
   // Step 2 for the block only, with the kernels pushed (see the file comment's Cost).
   void draw_parameters_for_block(bn::Rng& rng);
+  // Step 2 for the state sampler: draw_parameters_for_block (flat), or every learned row and
+  // the blocked sampler's networks (blocked).
+  void draw_block_parameters(bn::Rng& rng);
   // The emissions of every used action, then the kernels marked dirty for the block: restricted
   // to the support pass's states (drawing the rows it reads that this generation has not drawn)
   // or, when it gives up, complete and in full. The last part of draw_parameters_for_block, and
@@ -304,7 +327,30 @@ class BayesAdaptiveGibbs {
   // An episode whose FFBS fails keeps its sequence when keep_on_failure; else returns false.
   bool sample_block(std::span<const int> block, bn::Rng& rng, bool keep_on_failure,
                     int extra_draws = 0);
+  // sample_block by flat FFBS (the start and extend() use it whatever the sampler).
+  bool sample_block_flat(std::span<const int> block, bn::Rng& rng, bool keep_on_failure,
+                         int extra_draws);
+  // sample_block by one sweep of the factored sampler per episode (and one more per extra
+  // draw, from the last).
+  bool sample_block_factored(std::span<const int> block, bn::Rng& rng, bool keep_on_failure,
+                             int extra_draws);
   void choose_block(bn::Rng& rng);
+  // Episode e's stored sequence (stride_ values per state).
+  [[nodiscard]] std::span<int> episode_storage(int episode);
+  // The feature values of state t of a stored sequence.
+  [[nodiscard]] std::span<const int> values_at(const int* seq, std::int64_t t) const {
+    if (hmm_) return hmm_->decode(seq[t]);
+    return {seq + static_cast<std::size_t>(t) * stride_, stride_};
+  }
+  // Factored chains: episode e's states from step `from` on drawn by SMC (the rows before kept,
+  // from = 0: all of it) and counted; returns log Z-hat (-inf: no particle survived).
+  double smc_episode(int episode, std::int64_t from, bn::Rng& rng);
+  // f(the factored sampler) (requires sampler_ to be blocked or pgas).
+  template <class F>
+  decltype(auto) with_factored(F&& f) {
+    if (auto* b = std::get_if<BlockedStateSampler>(&factored_)) return f(*b);
+    return f(std::get<PgasStateSampler>(factored_));
+  }
   void update_graphs(bn::Rng& rng);  // step 1 of an iteration (graph and symmetry moves)
   bool start_from(std::span<const bn::TwoSliceStructure> graphs,
                   const BayesAdaptiveParticle* particle, bn::Rng& rng);
@@ -315,7 +361,18 @@ class BayesAdaptiveGibbs {
   const BayesAdaptiveModel* model_;
   const History* history_;
   GibbsOptions options_;
-  DbnHmm hmm_;
+  // The joint-state HMM: the flat sampler's only (a factored sampler never forms the joint
+  // state; its sequences are stored feature by feature, stride_ = n values per state).
+  std::optional<DbnHmm> hmm_;
+  StateSamplerKind sampler_ = StateSamplerKind::flat;
+  std::size_t stride_ = 1;
+  // The initial sequences and the extensions of a factored chain (plain SMC).
+  std::optional<PgasStateSampler> smc_;
+  mutable std::vector<int> flat_scratch_;
+  // The factored sampler when sampler_ is blocked or pgas. A copy of the chain copies it: its
+  // networks are set from theta_ before every use.
+  std::variant<std::monostate, BlockedStateSampler, PgasStateSampler> factored_;
+  std::vector<int> values_;  // an episode's sequence, feature by feature
   int n_ = 0;
   int m_ = 0;
   int width_ = 0;  // 2n + m: a step's row [s, s', o]
