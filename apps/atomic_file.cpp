@@ -1,6 +1,7 @@
 #include "atomic_file.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <array>
@@ -76,16 +77,53 @@ int claim_slot(const fs::path& tmp) {
   return -1;
 }
 
+// Where the content of `path` goes. A symbolic link is followed to the file it names (hop by hop,
+// relative targets against the link's folder) so that the file, not the link, is replaced in its
+// own folder. A link through /proc (/dev/stdout, /dev/fd/N: an open descriptor, not a file name)
+// and anything that exists and is neither a regular file nor a directory (a device, a FIFO, a
+// socket) is written directly, as a stream.
+struct Destination {
+  fs::path file;
+  bool direct = false;
+};
+
+Destination destination_of(const fs::path& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode))
+    return {path, true};
+  fs::path p = path;
+  for (int hop = 0; hop < 40; ++hop) {
+    std::error_code ec;
+    if (!fs::is_symlink(p, ec)) return {p, false};
+    fs::path target = fs::read_symlink(p, ec);
+    if (ec) return {p, false};
+    if (target.is_relative()) target = p.parent_path() / target;
+    target = target.lexically_normal();
+    if (target.string().rfind("/proc/", 0) == 0) return {path, true};
+    p = target;
+  }
+  throw Error("cannot write '" + path.string() + "': too many levels of symbolic links");
+}
+
 }  // namespace
 
 AtomicFile::AtomicFile(fs::path path, bool sync) : path_(std::move(path)), sync_(sync) {
   static std::atomic<std::uint64_t> counter{0};
-  tmp_ = path_.string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-         std::to_string(counter.fetch_add(1));
-  install_handler_once();
   std::error_code ec;
   if (fs::is_directory(path_, ec))
     throw Error("cannot write '" + path_.string() + "': it is a directory");
+  const Destination where = destination_of(path_);
+  if (where.direct) {
+    // A device or a FIFO: opened as it is (never created, truncated or replaced).
+    fd_ = ::open(path_.c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
+    if (fd_ < 0) throw Error("cannot write '" + path_.string() + "': " + errno_text());
+    direct_ = true;
+    return;
+  }
+  target_ = where.file;
+  tmp_ = target_.string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+         std::to_string(counter.fetch_add(1));
+  install_handler_once();
   // The slot first, then the file: a signal between the two would otherwise leave the temporary
   // behind (the handler unlinking a name that does not exist yet is harmless).
   slot_ = claim_slot(tmp_);
@@ -103,8 +141,8 @@ void AtomicFile::discard() noexcept {
   if (fd_ >= 0) {
     ::close(fd_);
     fd_ = -1;
-    ::unlink(tmp_.c_str());
   }
+  if (!direct_ && !tmp_.empty() && !committed_) ::unlink(tmp_.c_str());
   if (slot_ >= 0) {
     g_slots[slot_].used.store(false);
     slot_ = -1;
@@ -134,22 +172,29 @@ void AtomicFile::flush_buffer() {
   buffer_.clear();
 }
 
-void AtomicFile::commit() {
+void AtomicFile::close() {
+  if (closed_) return;
+  if (fd_ < 0) throw Error("'" + path_.string() + "' is already closed");
   flush_buffer();
-  if ((sync_ && ::fsync(fd_) != 0) || ::close(fd_) != 0) {
+  // A device or FIFO has no data to sync (fsync may fail there by design).
+  if ((sync_ && !direct_ && ::fsync(fd_) != 0) || ::close(fd_) != 0) {
     const std::string why = errno_text();
     fd_ = -1;
-    ::unlink(tmp_.c_str());
     discard();
     throw Error("cannot write '" + path_.string() + "': " + why);
   }
   fd_ = -1;
-  if (std::rename(tmp_.c_str(), path_.c_str()) != 0) {
+  closed_ = true;
+}
+
+void AtomicFile::commit() {
+  close();
+  if (!direct_ && std::rename(tmp_.c_str(), target_.c_str()) != 0) {
     const std::string why = errno_text();
-    ::unlink(tmp_.c_str());
     discard();
-    throw Error("cannot rename '" + tmp_.string() + "' to '" + path_.string() + "': " + why);
+    throw Error("cannot rename '" + tmp_.string() + "' to '" + target_.string() + "': " + why);
   }
+  committed_ = true;
   discard();
 }
 

@@ -3,6 +3,12 @@
 // systems). A reader, an interrupted command or a full disk never leaves half a file at the
 // target name: on an error the temporary file is removed, and on SIGINT/SIGTERM (when the
 // program has not installed its own handler) it is removed before the process dies.
+//
+// Targets that are not regular files are never replaced: a symbolic link is followed, and the
+// file it leads to is replaced atomically in that file's folder (the link stays a link); a
+// device (/dev/null, /dev/full), a FIFO, a socket or a link through /proc (/dev/stdout,
+// /dev/fd/N) is opened and written directly, as a stream, with no temporary file (a write error
+// such as /dev/full's is still an error naming the path).
 #pragma once
 
 #include <filesystem>
@@ -23,6 +29,11 @@ class AtomicFile {
   AtomicFile& operator=(const AtomicFile&) = delete;
 
   void write(std::string_view data);
+  /// Writes out what is buffered and closes the temporary file (throws on a write error); the
+  /// target is not touched yet. Lets a command that writes several files finish them all before
+  /// it commits any.
+  void close();
+  /// close(), then the rename onto the target.
   void commit();
   [[nodiscard]] const std::filesystem::path& path() const { return path_; }
 
@@ -31,8 +42,12 @@ class AtomicFile {
   void discard() noexcept;
 
   std::filesystem::path path_;
+  std::filesystem::path target_;  // the file replaced: path_, or the file its symlinks lead to
   std::filesystem::path tmp_;
   bool sync_;
+  bool direct_ = false;  // a device, FIFO or descriptor link: written in place, as a stream
+  bool closed_ = false;
+  bool committed_ = false;
   int fd_ = -1;
   int slot_ = -1;  // entry in the table the signal handler cleans up
   std::string buffer_;
