@@ -3,8 +3,12 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
+#include <climits>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <string>
 
 namespace fbrl::apps {
 
@@ -40,6 +44,36 @@ bn::PriorCounts make_prior(const std::string& kind, double ess, const bn::BayesN
     throw InvalidArgument("--score bde needs a prior network (--prior N.bif, or a BIF structure)");
   }
   return bn::PriorCounts::bde(prior_net->network, ess);
+}
+
+CLI::Validator whole_number(long long lo, long long hi) {
+  const std::string range =
+      "a whole number from " + std::to_string(lo) + " to " + std::to_string(hi);
+  return CLI::Validator(
+      [lo, hi, range](std::string& text) -> std::string {
+        long long v = 0;
+        const char* end = text.data() + text.size();
+        auto [ptr, ec] = std::from_chars(text.data(), end, v);
+        if (ec == std::errc() && ptr == end && v >= lo && v <= hi) return "";
+        return "'" + text + "' is not " + range;
+      },
+      "INT in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+}
+
+CLI::Validator positive_number() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        double v = 0;
+        std::size_t used = 0;
+        try {
+          v = std::stod(text, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used == text.size() && used > 0 && v > 0 && std::isfinite(v)) return "";
+        return "'" + text + "' is not a number > 0";
+      },
+      "NUM > 0");
 }
 
 std::string format(double v) {

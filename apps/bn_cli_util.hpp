@@ -20,6 +20,12 @@ void add_bn_learn_commands(CLI::App& bn);
 [[nodiscard]] bn::PriorCounts make_prior(const std::string& kind, double ess,
                                          const bn::BayesNet* prior_net);
 
+/// A CLI11 check: the value is a whole number from `lo` to `hi` (checked on the text, so a value
+/// too large for the option's type is named with its range instead of "Could not convert").
+[[nodiscard]] CLI::Validator whole_number(long long lo, long long hi);
+/// A CLI11 check: the value is a number > 0.
+[[nodiscard]] CLI::Validator positive_number();
+
 /// A score with six decimals, "-inf" for an impossible structure.
 [[nodiscard]] std::string format(double v);
 

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <new>
 #include <nlohmann/json.hpp>
@@ -278,13 +279,14 @@ void add_bn_commands(CLI::App& app) {
   CLI::App* sample = bn->add_subcommand("sample", "sample a CSV dataset from a BIF network");
   sample->add_option("--network", sample_opts->network, "BIF network")->required();
   sample->add_option("--rows", sample_opts->rows, "number of rows")->required();
-  sample->add_option("--seed", sample_opts->seed, "random seed")->check(CLI::NonNegativeNumber);
+  sample->add_option("--seed", sample_opts->seed, "random seed")
+      ->check(whole_number(0, std::numeric_limits<long long>::max()));
   sample->add_option("--output", sample_opts->output,
                      "CSV file to write, atomically (default: stdout)");
   sample
       ->add_option("--max-values", sample_opts->max_values,
                    "refuse more than this many values (rows x columns; default 1e9)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_number());
   sample->callback([sample_opts] { run_sample(*sample_opts); });
 
   auto mcmc_opts = std::make_shared<McmcOptions>();
@@ -296,10 +298,11 @@ void add_bn_commands(CLI::App& app) {
   mcmc->add_option("--prior", mcmc_opts->prior, "BIF prior network (bde)");
   mcmc->add_option("--iterations", mcmc_opts->iterations, "iterations after burn-in");
   mcmc->add_option("--burn-in", mcmc_opts->burn_in, "iterations discarded first");
-  mcmc->add_option("--seed", mcmc_opts->seed, "random seed")->check(CLI::NonNegativeNumber);
+  mcmc->add_option("--seed", mcmc_opts->seed, "random seed")
+      ->check(whole_number(0, std::numeric_limits<long long>::max()));
   mcmc->add_option("--max-parents", mcmc_opts->max_parents,
                    "maximum parents per node (default: no limit)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(whole_number(0, std::numeric_limits<int>::max()));
   mcmc->add_option("--reverse-probability", mcmc_opts->reverse_probability,
                    "chance of an edge-reversal proposal per iteration")
       ->check(CLI::Range(0.0, 1.0));

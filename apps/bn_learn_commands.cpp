@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -101,13 +102,16 @@ std::vector<std::pair<int, int>> read_edge_list(const std::string& path,
 }
 
 // A structure over `space` from a BIF file (its graph; variables must match) or a parent list.
-TwoSliceStructure read_structure(const std::string& path, const FactoredSpace& space) {
+// `source` names where the variables come from in messages ("the data", or a file).
+TwoSliceStructure read_structure(const std::string& path, const FactoredSpace& space,
+                                 const std::string& source = "the data") {
   const std::string text = bn::read_text_file(path);
   if (!looks_like_bif(path, text)) return parse_parent_list(text, space, path);
   const BayesNet net = parse_bif(text, path);
   if (net.space.num_variables() != space.num_variables()) {
     throw InvalidArgument("'" + path + "' has " + std::to_string(net.space.num_variables()) +
-                          " variables but the data have " + std::to_string(space.num_variables()));
+                          " variables but " + source + " has " +
+                          std::to_string(space.num_variables()));
   }
   // Same names in any order: rebuild the graph in the data's column order.
   std::vector<int> column(space.num_variables());
@@ -115,10 +119,10 @@ TwoSliceStructure read_structure(const std::string& path, const FactoredSpace& s
     const auto& v = net.space.variable(i);
     const int c = space.find(v.name);
     if (c < 0)
-      throw InvalidArgument("'" + path + "': variable '" + v.name + "' is not in the data");
+      throw InvalidArgument("'" + path + "': variable '" + v.name + "' is not in " + source);
     if (space.variable(c).cardinality != v.cardinality) {
       throw InvalidArgument("'" + path + "': variable '" + v.name + "' has " +
-                            std::to_string(v.cardinality) + " states but the data have " +
+                            std::to_string(v.cardinality) + " states but " + source + " has " +
                             std::to_string(space.variable(c).cardinality));
     }
     column[i] = c;
@@ -224,11 +228,13 @@ void run_compare(const CompareOptions& o) {
   // The variables come from whichever file is BIF, else from the data's header.
   FactoredSpace space;
   bool have_space = false;
+  std::string source;
   for (const std::string* path : {&o.a, &o.b}) {
     const std::string text = bn::read_text_file(*path);
     if (looks_like_bif(*path, text)) {
       space = parse_bif(text, *path).space;
       have_space = true;
+      source = "'" + *path + "'";
       break;
     }
   }
@@ -236,12 +242,13 @@ void run_compare(const CompareOptions& o) {
     const Dataset data = read_csv(o.data, have_space ? &space : nullptr);
     space = data.space;
     have_space = true;
+    source = "the data ('" + o.data + "')";
   }
   if (!have_space) {
     throw InvalidArgument("compare: two parent lists need --data D.csv to name the variables");
   }
-  const TwoSliceStructure a = read_structure(o.a, space);
-  const TwoSliceStructure b = read_structure(o.b, space);
+  const TwoSliceStructure a = read_structure(o.a, space, source);
+  const TwoSliceStructure b = read_structure(o.b, space, source);
   const StructureDifference d = compare_structures(a, b);
   const int cpdag_shd = cpdag_hamming_distance(a, b);
   const bool equivalent = cpdag_shd == 0;
@@ -301,15 +308,15 @@ void add_bn_learn_commands(CLI::App& bn) {
   learn->add_option("--ess", lo->ess, "equivalent sample size (bdeu, bde)");
   learn->add_option("--prior", lo->prior, "BIF prior network (bde)");
   learn->add_option("--max-parents", lo->max_parents, "maximum parents per node")
-      ->check(CLI::NonNegativeNumber);
+      ->check(whole_number(0, std::numeric_limits<int>::max()));
   learn->add_option("--restarts", lo->restarts, "hc: restarts from the perturbed best graph")
-      ->check(CLI::NonNegativeNumber);
+      ->check(whole_number(0, std::numeric_limits<int>::max()));
   learn->add_option("--perturbation", lo->perturbation, "hc: random moves before each restart")
-      ->check(CLI::PositiveNumber);
+      ->check(whole_number(1, std::numeric_limits<int>::max()));
   learn->add_option("--tabu-length", lo->tabu_length, "tabu: graphs remembered")
-      ->check(CLI::PositiveNumber);
+      ->check(whole_number(1, std::numeric_limits<int>::max()));
   learn->add_option("--patience", lo->patience, "tabu: moves without a new best before stopping")
-      ->check(CLI::PositiveNumber);
+      ->check(whole_number(1, std::numeric_limits<int>::max()));
   learn->add_option("--whitelist", lo->whitelist, "edges every result must have ('a -> b' lines)");
   learn->add_option("--blacklist", lo->blacklist, "edges no result may have ('a -> b' lines)");
   learn->add_option("--start", lo->start, "starting graph: BIF or parent list");

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "atomic_file.hpp"
 #include "commands.hpp"
 #include "experiment/params.hpp"
 #include "experiment/plot.hpp"
@@ -111,8 +112,9 @@ struct ParamFlags {
     for (const auto& [name, opt] : options)
       if (opt->count() > 0) out[name] = values.at(name);
     // A file is pinned by its absolute path, so that a resume from another folder finds it.
-    if (auto it = out.find("prior_pomdp"); it != out.end() && !it->second.empty())
-      it->second = fs::absolute(it->second).string();
+    for (const char* file : {"prior_pomdp", "prior"})
+      if (auto it = out.find(file); it != out.end() && !it->second.empty())
+        it->second = fs::absolute(it->second).string();
     return out;
   }
 };
@@ -125,6 +127,7 @@ struct ExecutionFlags {
   bool quiet = false;
   double max_total_episodes = ex::kDefaultMaxTotalEpisodes;
   CLI::Option* max_total_option = nullptr;
+  std::string max_memory;
 
   // A resume keeps the limit the experiment was started with, unless the flag is given again.
   void inherit_limit(const nlohmann::ordered_json& stored_execution) {
@@ -150,6 +153,11 @@ struct ExecutionFlags {
                         "refuse an experiment of more than this many episodes (runs x episodes; "
                         "default 1e7, about 2 GB of results)")
             ->group("Execution");
+    sub->add_option("--max-memory", max_memory,
+                    "refuse an experiment whose runs at once (one per thread) would need more "
+                    "memory than this, estimated before anything is allocated (bytes, or 512M, "
+                    "4G, ...; default half of the machine's physical memory)")
+        ->group("Execution");
   }
 
   [[nodiscard]] std::optional<ex::Shard> shard_option() const {
@@ -163,6 +171,7 @@ struct ExecutionFlags {
     if (!(max_total_episodes >= 1)) throw InvalidArgument("--max-total-episodes must be >= 1");
     ex::ExecutionOptions o;
     o.max_total_episodes = max_total_episodes;
+    if (!max_memory.empty()) o.max_memory = ex::parse_memory_size(max_memory);
     o.threads = threads;
     o.run_limit = run_limit;
     o.progress = !quiet;
@@ -189,8 +198,10 @@ void check_same(const fs::path& dir, const char* what, std::string& given,
   if (given.empty() || given == stored) return;
   std::error_code e1;
   std::error_code e2;
-  if (ex::is_model_file(given) && ex::is_model_file(stored) && fs::equivalent(given, stored, e1) &&
-      !e1 && !e2) {
+  const auto is_file = [](const std::string& d) {
+    return ex::is_model_file(d) || ex::is_pomdpx_file(d);
+  };
+  if (is_file(given) && is_file(stored) && fs::equivalent(given, stored, e1) && !e1 && !e2) {
     given = stored;
     return;
   }
@@ -230,7 +241,8 @@ struct RunCommand {
     const fs::path dir(out);
     // A model file is pinned by its absolute path (config.json), so that a resume from another
     // folder finds it.
-    if (ex::is_model_file(domain)) domain = fs::absolute(domain).string();
+    if (ex::is_model_file(domain) || ex::is_pomdpx_file(domain))
+      domain = fs::absolute(domain).string();
     if (resume && !fs::exists(dir / "config.json") && domain.empty())
       throw InvalidArgument("run --resume: no experiment in '" + out +
                             "' (no config.json); start one without --resume");
@@ -280,6 +292,13 @@ struct MergeCommand {
   void execute() {
     std::vector<fs::path> dirs(inputs.begin(), inputs.end());
     const ex::ExperimentOutcome e = ex::merge_experiments(dirs, out);
+    if (e.interrupted) {
+      std::fprintf(stderr,
+                   "fbrl: interrupted: the merge into '%s' is not finished (it has no "
+                   "config.json); run the same merge again to finish it\n",
+                   out.c_str());
+      std::exit(130);
+    }
     std::printf("%s\n", e.closing_line.c_str());
   }
 };
@@ -476,21 +495,6 @@ struct ExportCommand {
   std::string prior_out;
   ParamFlags params;
 
-  // Writes `write(stream)` to `path` through a temporary file renamed at the end, so a failed
-  // export leaves no partial file.
-  template <class Write>
-  static void write_file(const std::string& path, Write&& write) {
-    const fs::path target(path);
-    const fs::path partial = target.string() + ".partial";
-    {
-      std::ofstream file(partial, std::ios::binary | std::ios::trunc);
-      if (!file) throw InvalidArgument("export: cannot write '" + partial.string() + "'");
-      write(file);
-      if (!file.flush()) throw InvalidArgument("export: cannot write '" + partial.string() + "'");
-    }
-    fs::rename(partial, target);
-  }
-
   void add_to(CLI::App& app) {
     auto* sub = app.add_subcommand(
         "export", "Write the true model of a factored domain as a PomdpX file (docs/domains.md)");
@@ -508,16 +512,41 @@ struct ExportCommand {
 
   void execute() {
     if (format != "pomdpx") throw InvalidArgument("export: unknown --format '" + format + "'");
+    if (!out.empty() && !prior_out.empty() &&
+        fs::weakly_canonical(out) == fs::weakly_canonical(prior_out))
+      throw InvalidArgument("export: --out and --prior-out name the same file '" + out + "'");
     const ex::Params p =
         ex::resolve_params(domain, "pomcp", params.collect(), ex::Applicability::kStrict);
     const domains::FactoredDomain d = ex::make_factored_domain(p);
-    if (out.empty()) {
-      domains::write_pomdpx(d, std::cout);
-    } else {
-      write_file(out, [&](std::ostream& s) { domains::write_pomdpx(d, s); });
+    // Every target is opened (a temporary file beside it) before anything is written, and each
+    // one is complete before either is renamed: both files or neither.
+    std::optional<AtomicFile> model_file;
+    std::optional<AtomicFile> prior_file;
+    auto open = [](const std::string& path, std::optional<AtomicFile>& file) {
+      try {
+        file.emplace(path);
+      } catch (const Error& e) {
+        throw InvalidArgument(std::string("export: ") + e.what());
+      }
+    };
+    if (!out.empty()) open(out, model_file);
+    if (!prior_out.empty()) open(prior_out, prior_file);
+    const std::string model_text = domains::pomdpx_string(d);
+    if (model_file) {
+      model_file->write(model_text);
+      model_file->close();
     }
-    if (!prior_out.empty())
-      write_file(prior_out, [&](std::ostream& s) { s << ex::prior_file_json(d).dump(2) << "\n"; });
+    if (prior_file) {
+      prior_file->write(ex::prior_file_json(d).dump(2) + "\n");
+      prior_file->close();
+    }
+    if (model_file) model_file->commit();
+    if (prior_file) prior_file->commit();
+    if (out.empty()) {
+      std::cout << model_text;
+      std::cout.flush();
+      if (!std::cout) throw Error("export: error writing the model to standard output");
+    }
   }
 };
 

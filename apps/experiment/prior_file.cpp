@@ -36,9 +36,47 @@ int node_id(const domains::FactoredDomain& d, const std::string& name) {
   return -1;
 }
 
-}  // namespace
+// " (did you mean 'x''?)" for a node name that is not the domain's: the PomdpX names of a state
+// variable (x_0 / x_1 for x and x', or its vnamePrev / vnameCurr), else the closest name.
+std::string did_you_mean(const domains::FactoredDomain& d, const std::string& name) {
+  std::vector<std::string> names;
+  for (int node = 0; node < d.num_nodes(); ++node) names.push_back(node_name(d, node));
+  auto suggest = [](const std::string& s) { return " (did you mean '" + s + "'?)"; };
+  for (const char* suffix : {"_0", "_1", "0", "1"}) {
+    const std::string sfx(suffix);
+    if (name.size() <= sfx.size() || name.compare(name.size() - sfx.size(), sfx.size(), sfx) != 0)
+      continue;
+    const std::string base = name.substr(0, name.size() - sfx.size());
+    if (d.state_space.find(base) >= 0) return suggest(sfx.back() == '0' ? base : base + "'");
+  }
+  std::size_t best = std::string::npos;
+  std::size_t best_distance = std::max<std::size_t>(2, name.size() / 3) + 1;
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    const std::string& t = names[k];
+    std::vector<std::size_t> row(t.size() + 1);
+    for (std::size_t j = 0; j <= t.size(); ++j) row[j] = j;
+    for (std::size_t i = 1; i <= name.size(); ++i) {
+      std::size_t diagonal = row[0];
+      row[0] = i;
+      for (std::size_t j = 1; j <= t.size(); ++j) {
+        const std::size_t up = row[j];
+        row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (name[i - 1] != t[j - 1])});
+        diagonal = up;
+      }
+    }
+    if (row[t.size()] < best_distance) {
+      best_distance = row[t.size()];
+      best = k;
+    }
+  }
+  return best == std::string::npos ? "" : suggest(names[best]);
+}
 
-domains::PriorSpec read_prior_file(const std::string& path, const domains::FactoredDomain& d) {
+// The prior file's JSON object, with its top-level keys checked.
+json read_prior_json(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InvalidArgument("cannot read the prior file '" + path + "': it is a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InvalidArgument("cannot read the prior file '" + path + "'");
   json doc;
@@ -47,20 +85,42 @@ domains::PriorSpec read_prior_file(const std::string& path, const domains::Facto
   } catch (const json::exception& e) {
     throw InvalidArgument("prior file '" + path + "': not valid JSON: " + e.what());
   }
+  if (!doc.is_object()) throw InvalidArgument("prior file '" + path + "': expected an object");
+  for (const auto& [key, value] : doc.items()) {
+    if (key != "mean_model" && key != "nodes")
+      throw InvalidArgument("prior file '" + path + "': unknown key '" + key + "'");
+  }
+  if (doc.contains("mean_model") && !doc["mean_model"].is_string())
+    throw InvalidArgument("prior file '" + path + "', mean_model: expected a file name");
+  return doc;
+}
+
+std::string mean_model_of(const json& doc, const std::string& path) {
+  if (!doc.contains("mean_model")) return "";
+  std::filesystem::path file = doc["mean_model"].get<std::string>();
+  if (file.is_relative()) file = std::filesystem::path(path).parent_path() / file;
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec))
+    throw InvalidArgument("prior file '" + path + "', mean_model: '" + file.string() +
+                          "' is a directory, not a PomdpX file");
+  return file.string();
+}
+
+}  // namespace
+
+std::string prior_mean_model_file(const std::string& path) {
+  return mean_model_of(read_prior_json(path), path);
+}
+
+domains::PriorSpec read_prior_file(const std::string& path, const domains::FactoredDomain& d) {
+  const json doc = read_prior_json(path);
   auto fail = [&](const std::string& where, const std::string& what) -> void {
     throw InvalidArgument("prior file '" + path + "'" + (where.empty() ? "" : ", " + where) + ": " +
                           what);
   };
-  if (!doc.is_object()) fail("", "expected an object");
-  for (const auto& [key, value] : doc.items()) {
-    if (key != "mean_model" && key != "nodes") fail("", "unknown key '" + key + "'");
-  }
   std::optional<domains::FactoredDomain> mean_model;
-  if (doc.contains("mean_model")) {
-    if (!doc["mean_model"].is_string()) fail("mean_model", "expected a file name");
-    std::filesystem::path file = doc["mean_model"].get<std::string>();
-    if (file.is_relative()) file = std::filesystem::path(path).parent_path() / file;
-    mean_model = domains::read_pomdpx_file(file.string());
+  if (const std::string file = mean_model_of(doc, path); !file.empty()) {
+    mean_model = domains::read_pomdpx_file(file);
     if (!(mean_model->state_space == d.state_space) ||
         !(mean_model->observation_space == d.observation_space) ||
         mean_model->num_actions != d.num_actions)
@@ -90,7 +150,11 @@ domains::PriorSpec read_prior_file(const std::string& path, const domains::Facto
       if (!list.is_array()) fail(where, std::string("'") + key + "' must be a list of node names");
       for (const json& x : list) {
         const int id = x.is_string() ? node_id(d, x.get<std::string>()) : -1;
-        if (id < 0) fail(where, std::string("'") + key + "': unknown node " + x.dump());
+        if (id < 0)
+          fail(where, std::string("'") + key + "': unknown node " + x.dump() +
+                          (x.is_string() ? did_you_mean(d, x.get<std::string>()) : ""));
+        if (std::find(out.begin(), out.end(), id) != out.end())
+          fail(where, std::string("'") + key + "' lists " + x.dump() + " twice");
         out.push_back(id);
       }
       return out;
@@ -104,6 +168,7 @@ domains::PriorSpec read_prior_file(const std::string& path, const domains::Facto
     if (actions.empty()) fail(where, "unknown action '" + action + "'");
     const std::string node = text("node");
     const int self = node_id(d, node);
+    if (self < 0) fail(where, "unknown node \"" + node + "\"" + did_you_mean(d, node));
     if (self < n) fail(where, "'" + node + "' is not a next-state (x') or observation node");
     domains::LearnedNodeSpec s;
     s.output = self - n;
@@ -118,7 +183,8 @@ domains::PriorSpec read_prior_file(const std::string& path, const domains::Facto
       if (c.is_object()) {
         for (const auto& [name, prob] : c.items()) {
           const int id = node_id(d, name);
-          if (id < 0) fail(where, "'candidates': unknown node \"" + name + "\"");
+          if (id < 0)
+            fail(where, "'candidates': unknown node \"" + name + "\"" + did_you_mean(d, name));
           if (!prob.is_number()) fail(where, "'candidates': probabilities must be numbers");
           s.candidates.push_back(id);
           s.edge_probability.push_back(prob.get<double>());
@@ -129,9 +195,14 @@ domains::PriorSpec read_prior_file(const std::string& path, const domains::Facto
       }
     }
     if (e.contains("max_parents")) {
-      if (!e["max_parents"].is_number_integer() || e["max_parents"].get<int>() < 0)
-        fail(where, "'max_parents' must be an integer >= 0");
-      s.max_parents = e["max_parents"].get<int>();
+      const json& m = e["max_parents"];
+      const std::int64_t most = d.num_nodes() - 1;
+      if (!m.is_number_integer() ||
+          (m.is_number_unsigned() && m.get<std::uint64_t>() > static_cast<std::uint64_t>(most)) ||
+          (!m.is_number_unsigned() && (m.get<std::int64_t>() < 0 || m.get<std::int64_t>() > most)))
+        fail(where, "'max_parents' must be a whole number from 0 to " + std::to_string(most) +
+                        " (the domain's other nodes), not " + m.dump());
+      s.max_parents = static_cast<int>(m.get<std::int64_t>());
     }
     if (!e.contains("total") || !e["total"].is_number()) fail(where, "expected a number 'total'");
     s.total = e["total"].get<double>();

@@ -18,6 +18,10 @@ namespace fbrl::apps::experiment {
 [[nodiscard]] domains::PriorSpec read_prior_file(const std::string& path,
                                                  const domains::FactoredDomain& domain);
 
+/// The "mean_model" file a prior file names, resolved against the prior file's folder ("" when it
+/// names none). Throws fbrl::InvalidArgument naming the file when it cannot be read.
+[[nodiscard]] std::string prior_mean_model_file(const std::string& path);
+
 /// The prior file of `domain`'s learned nodes, with their means inline.
 [[nodiscard]] nlohmann::ordered_json prior_file_json(const domains::FactoredDomain& domain);
 

@@ -2,11 +2,14 @@
 // becomes available: see "Wiring" below.
 #include "registry.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <new>
+#include <set>
 
 #include "fbrl/bn/error.hpp"
 #include "fbrl/domains/collision_avoidance.hpp"
@@ -434,7 +437,12 @@ std::unique_ptr<planning::Agent> make_agent(const std::string& agent, const std:
       }
       return planning::make_flat_ba_pomcp_agent(std::move(truth), prior, agent_options(params));
     }
-    throw InvalidArgument("agent '" + agent + "' needs a factored domain, not a .pomdp file");
+    throw InvalidArgument("agent '" + agent +
+                          "' needs a factored domain (a built-in one or a "
+                          ".pomdpx file); '" +
+                          domain +
+                          "' is a flat model in Cassandra's format "
+                          "(agents there: pomcp, ba-pomcp)");
   }
   if (is_factored(domain)) {
     const domains::FactoredDomain model = make_factored_domain(params);
@@ -443,6 +451,150 @@ std::unique_ptr<planning::Agent> make_agent(const std::string& agent, const std:
         [](const domains::FactoredDomain& d) { return domains::make_tabular_prior(d); });
   }
   not_available("agent '" + agent + "'");
+}
+
+}  // namespace fbrl::apps::experiment
+
+namespace fbrl::apps::experiment {
+namespace {
+
+// Bytes of the estimate's parts. A table cell is a double; a particle lives in the belief and in
+// the resampling buffer (two copies) plus its weight; a vector costs its three pointers and the
+// allocator's header beside its elements.
+constexpr double kCell = 8.0;
+constexpr double kVector = 24.0 + 16.0;
+
+void add_part(MemoryEstimate& e, double bytes, const std::string& what) {
+  e.bytes += bytes;
+  if (bytes > e.largest_bytes) {
+    e.largest_bytes = bytes;
+    e.largest = what;
+  }
+}
+
+bool learns_structure(const std::string& agent) {
+  return agent == "fba-pomcp" || agent == "no-reinvigoration" || agent == "knows-structure" ||
+         agent == "knows-structure-is";
+}
+
+// The search tree: at most one new node per simulation and step (kept across steps with
+// --tree-reuse, bounded by --max-nodes), each with one entry per action.
+void add_tree(MemoryEstimate& e, const Params& p, int actions) {
+  double nodes = static_cast<double>(p.simulations) + 1.0;
+  if (p.tree_reuse) nodes *= 2.0;
+  if (p.max_nodes > 0) nodes = std::min(nodes, static_cast<double>(p.max_nodes));
+  add_part(e, nodes * (16.0 + 24.0 * actions), "the search tree (--simulations)");
+}
+
+// `bytes_each` is copied with the particle; `owned_each` (its own counts) is not.
+void add_particles(MemoryEstimate& e, const Params& p, double bytes_each, double owned_each = 0.0,
+                   const std::string& what = "the belief's particles (--particles)") {
+  add_part(e, static_cast<double>(p.particles) * (2.0 * bytes_each + owned_each + 8.0), what);
+}
+
+// The flat model BA-POMCP learns: its dense start distribution over every joint state, and the
+// sparse counts of the prior and of the particles' shared copy (at most the tabulation's entry
+// limit, 12 bytes an entry with its index).
+void add_flat_counts(MemoryEstimate& e, double states, double actions, double observations) {
+  const double entries = std::min(states * actions * (states + observations), 50e6);
+  add_part(e, states * kCell + 2.0 * entries * 12.0,
+           "BA-POMCP's flat model (" +
+               std::to_string(static_cast<long long>(std::min(states, 9e18))) + " joint states)");
+}
+
+double table_cells(const bn::Network& net) {
+  double cells = 0.0;
+  for (int j = 0; j < net.num_outputs(); ++j)
+    cells += static_cast<double>(net.table(j).num_configs()) * net.table(j).cardinality();
+  return cells;
+}
+
+// The largest tables the agent's learned nodes may need: every candidate parent present.
+double learned_cells(const domains::FactoredDomain& d) {
+  double cells = 0.0;
+  for (int a = 0; a < d.num_actions; ++a) {
+    const bn::Network& net = d.prior_model[static_cast<std::size_t>(a)];
+    const bn::TwoSliceStructure& st = net.structure();
+    const auto& prior = d.structure_prior[static_cast<std::size_t>(a)];
+    for (int j = 0; j < st.num_outputs(); ++j) {
+      if (!d.learned[static_cast<std::size_t>(a)][static_cast<std::size_t>(j)]) continue;
+      std::set<int> parents(st.parents(j).begin(), st.parents(j).end());
+      for (const auto& edge : prior.candidates())
+        if (edge.child == j) parents.insert(edge.parent);
+      for (const auto& edge : prior.required())
+        if (edge.child == j) parents.insert(edge.parent);
+      double c = st.cardinality(st.num_inputs() + j);
+      for (int q : parents) c *= st.cardinality(q);
+      cells += c;
+    }
+  }
+  return cells;
+}
+
+void add_factored(MemoryEstimate& e, const Params& p, const domains::FactoredDomain& d) {
+  double cells = 0.0;
+  for (const auto& net : d.true_model) cells += table_cells(net);
+  for (const auto& net : d.prior_model) cells += table_cells(net);
+  // The environment's domain, the agent's, and the one the runner builds to check them.
+  add_part(e, 3.0 * cells * kCell, "the domain's tables");
+  const int n = d.num_state_features();
+  const int m = d.num_observation_features();
+  const double values = kVector + 4.0 * (2 * n + m);  // [s, s', o]
+  if (p.agent == "ba-pomcp") {
+    double states = 1.0;
+    for (int c : d.state_space.cardinalities()) states *= c;
+    double observations = 1.0;
+    for (int c : d.observation_space.cardinalities()) observations *= c;
+    add_flat_counts(e, states, d.num_actions, observations);
+    add_particles(e, p, 48.0);
+  } else if (learns_structure(p.agent)) {
+    // The counts of the learned nodes: a particle shares them until it is updated, then holds
+    // its own copy of the updated action's block (at most every action's, every candidate parent
+    // present), and the pool that clones reuse keeps about as much again.
+    add_particles(e, p, values + kVector + 16.0 * d.num_actions, 2.0 * learned_cells(d) * kCell,
+                  "the belief's particles (--particles) and their learned counts (the domain's "
+                  "size)");
+  } else {
+    add_particles(e, p, values);
+  }
+  add_tree(e, p, d.num_actions);
+}
+
+}  // namespace
+
+double physical_memory() {
+  const long pages = ::sysconf(_SC_PHYS_PAGES);
+  const long page = ::sysconf(_SC_PAGESIZE);
+  return pages > 0 && page > 0 ? static_cast<double>(pages) * static_cast<double>(page) : 0.0;
+}
+
+MemoryEstimate estimate_memory(const Params& p, double limit) {
+  MemoryEstimate e;
+  if (p.domain == "coin") return e;
+  if (p.domain == "gridworld") {
+    // x' and y' given (x, y) have N^3 cells each, per action, in the true and the prior model:
+    // counted before they are built. The goals are at most 2N + 2 cells.
+    const double size = static_cast<double>(p.grid_size);
+    const double goals = 2.0 * size + 2.0;
+    const double cells = 4.0 * 2.0 * (2.0 * size * size * size + 2.0 * size * size + 2 * goals);
+    if (cells * kCell > limit) {
+      add_part(e, cells * kCell, "the domain's tables (--grid-size: N^3 cells per action)");
+      return e;
+    }
+  }
+  if (is_model_file(p.domain)) {
+    const domains::FlatPomdp model = read_model_file(p.domain, &p);
+    const double s = model.num_states();
+    const double a = model.num_actions();
+    const double o = model.num_observations();
+    add_part(e, 3.0 * s * a * (s + o + 1.0) * kCell, "the model's tables");
+    if (p.agent == "ba-pomcp") add_flat_counts(e, s, a, o);
+    add_particles(e, p, 48.0);
+    add_tree(e, p, model.num_actions());
+    return e;
+  }
+  if (is_factored(p.domain)) add_factored(e, p, make_factored_domain(p));
+  return e;
 }
 
 }  // namespace fbrl::apps::experiment

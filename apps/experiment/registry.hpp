@@ -83,6 +83,21 @@ void apply_derived_defaults(Params& params, const std::set<std::string>& explici
 /// fbrl::InvalidArgument when the domain is not factored.
 [[nodiscard]] domains::FactoredDomain make_factored_domain(const Params& params);
 
+/// The memory one run of `params` needs at most, roughly: the world's and the agent's models,
+/// the belief's particles and the search tree (not the results, which --max-total-episodes
+/// bounds). `largest` names the biggest part and the parameter that sets it.
+struct MemoryEstimate {
+  double bytes = 0.0;
+  double largest_bytes = 0.0;
+  std::string largest;
+};
+/// Computed before anything large is allocated: a built-in domain whose own tables alone would
+/// exceed `limit` bytes is not built (the estimate is then its tables only).
+[[nodiscard]] MemoryEstimate estimate_memory(const Params& params, double limit);
+
+/// The physical memory of this machine in bytes (0 when unknown).
+[[nodiscard]] double physical_memory();
+
 /// A fresh agent (the prior of `domain`, nothing learned) configured by `params` (belief,
 /// reinvigoration and planner parameters). Throws fbrl::InvalidArgument for an unknown or
 /// unavailable agent, or an agent that does not support `domain`.

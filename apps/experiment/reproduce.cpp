@@ -1,10 +1,12 @@
 #include "reproduce.hpp"
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 #include "fbrl/bn/error.hpp"
@@ -136,6 +138,23 @@ std::string run_capturing(const std::string& command) {
   return printed;
 }
 
+// Is `program` (a path, or a name looked up on PATH like a shell does) an executable file?
+bool program_found(const std::string& program) {
+  if (program.find('/') != std::string::npos) return ::access(program.c_str(), X_OK) == 0;
+  const char* path = std::getenv("PATH");
+  std::string dirs = path != nullptr ? path : "/usr/bin:/bin";
+  std::size_t start = 0;
+  while (start <= dirs.size()) {
+    const std::size_t end = std::min(dirs.find(':', start), dirs.size());
+    const std::string dir = end > start ? dirs.substr(start, end - start) : ".";
+    const fs::path candidate = fs::path(dir) / program;
+    std::error_code ec;
+    if (fs::is_regular_file(candidate, ec) && ::access(candidate.c_str(), X_OK) == 0) return true;
+    start = end + 1;
+  }
+  return false;
+}
+
 // The job id that `sbatch --parsable` printed: "<id>" or "<id>;<cluster>".
 std::string job_id(const std::string& printed, const std::string& command) {
   std::string id;
@@ -210,6 +229,10 @@ SlurmSubmission submit_to_slurm(const ReproduceOptions& options, const SlurmOpti
   const fs::path out = fs::absolute(options.out).lexically_normal();
   const fs::path fbrl = slurm.fbrl.empty() ? fs::read_symlink("/proc/self/exe")
                                            : fs::absolute(slurm.fbrl).lexically_normal();
+  if (!program_found(slurm.sbatch))
+    throw InvalidArgument("--slurm: cannot run '" + slurm.sbatch +
+                          "' (not found or not executable; is Slurm installed here? --sbatch "
+                          "names the program to submit with)");
   const fs::path dir = out / "slurm";
   check_writable_folder(dir / "logs");
   const std::string name = "fbrl-figure" + options.figure + "-" + options.preset;

@@ -13,6 +13,7 @@
 
 #include "fbrl/bn/error.hpp"
 #include "fbrl_git_revision.hpp"
+#include "prior_file.hpp"
 #include "registry.hpp"
 
 #ifndef FBRL_VERSION_STRING
@@ -370,6 +371,11 @@ nlohmann::ordered_json input_files(const Params& params) {
   if (is_model_file(params.domain)) {
     pin("domain", params.domain);
     pin("prior_pomdp", params.prior_pomdp);
+  }
+  if (is_pomdpx_file(params.domain)) {
+    pin("domain", params.domain);
+    pin("prior", params.prior);
+    if (!params.prior.empty()) pin("mean_model", prior_mean_model_file(params.prior));
   }
   return j;
 }

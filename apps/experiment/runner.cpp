@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <csignal>
 #include <cstdio>
@@ -169,11 +171,33 @@ void warn(const std::string& what) {
   std::fflush(stderr);
 }
 
-bool holds_experiment(const fs::path& dir) {
+// Does `dir` hold a finished run (a run file under runs/)? A folder whose start failed before any
+// run finished (a config.json, empty aggregates) holds no results, and a new start may take it.
+bool holds_finished_run(const fs::path& dir) {
   std::error_code ec;
-  if (fs::exists(dir / "config.json", ec)) return true;
   const fs::path rd = runs_dir(dir);
-  return fs::is_directory(rd, ec) && !fs::is_empty(rd, ec);
+  if (!fs::is_directory(rd, ec)) return false;
+  for (const auto& entry : fs::directory_iterator(rd, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (!is_atomic_temporary(entry.path()) && name.rfind("run-", 0) == 0 && name.size() > 6 &&
+        name.compare(name.size() - 6, 6, ".jsonl") == 0 &&
+        name.find(".reinvigorations.") == std::string::npos)
+      return true;
+  }
+  return false;
+}
+
+// Removes the temporary files a killed process left in `dir` and `dir/runs` (the caller holds the
+// folder's exclusive lock, so no live fbrl process is writing them).
+void remove_stale_temporaries(const fs::path& dir) {
+  std::error_code ec;
+  for (const fs::path& folder : {dir, runs_dir(dir)}) {
+    if (!fs::is_directory(folder, ec)) continue;
+    std::vector<fs::path> stale;
+    for (const auto& entry : fs::directory_iterator(folder, ec))
+      if (is_atomic_temporary(entry.path())) stale.push_back(entry.path());
+    for (const auto& path : stale) fs::remove(path, ec);
+  }
 }
 
 // --- one writer per folder ----------------------------------------------------------------------
@@ -399,6 +423,79 @@ std::optional<RunResult> play_run(const Params& params, std::int64_t run,
   return result;
 }
 
+double parse_memory_size(const std::string& text) {
+  std::string s = text;
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.pop_back();
+  if (!s.empty() && (s.back() == 'b' || s.back() == 'B')) s.pop_back();
+  double scale = 1.0;
+  if (!s.empty()) {
+    switch (std::toupper(static_cast<unsigned char>(s.back()))) {
+      case 'K':
+        scale = 1024.0;
+        break;
+      case 'M':
+        scale = 1024.0 * 1024.0;
+        break;
+      case 'G':
+        scale = 1024.0 * 1024.0 * 1024.0;
+        break;
+      case 'T':
+        scale = 1024.0 * 1024.0 * 1024.0 * 1024.0;
+        break;
+      default:
+        scale = 0.0;
+        break;
+    }
+    if (scale > 0.0)
+      s.pop_back();
+    else
+      scale = 1.0;
+  }
+  double value = 0.0;
+  std::size_t used = 0;
+  try {
+    value = std::stod(s, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (s.empty() || used != s.size() || !(value > 0.0) || !std::isfinite(value * scale))
+    throw InvalidArgument("--max-memory '" + text +
+                          "': expected a size > 0 in bytes, or with K, M, G or T (e.g. 512M, 4G)");
+  return value * scale;
+}
+
+std::string memory_text(double bytes) {
+  const char* units[] = {"bytes", "KB", "MB", "GB", "TB", "PB", "EB"};
+  int u = 0;
+  while (bytes >= 1024.0 && u < 6) {
+    bytes /= 1024.0;
+    ++u;
+  }
+  char buf[64];
+  std::snprintf(buf, sizeof buf, u == 0 ? "%.0f %s" : "%.3g %s", bytes, units[u]);
+  return buf;
+}
+
+// Refuses `params` when the runs that go at once (one per thread) need more than the limit.
+void check_memory(const Params& params, const ExecutionOptions& options, int threads) {
+  const double machine = physical_memory();
+  const double limit =
+      options.max_memory > 0 ? options.max_memory : kDefaultMemoryFraction * machine;
+  if (!(limit > 0)) return;  // the machine's memory is unknown and no limit was given
+  const double at_once = static_cast<double>(std::min<std::int64_t>(threads, params.runs));
+  const MemoryEstimate need = estimate_memory(params, limit / at_once);
+  if (need.bytes * at_once <= limit) return;
+  std::string text = "the experiment needs about " + memory_text(need.bytes * at_once);
+  if (at_once > 1)
+    text += " (" + memory_text(need.bytes) + " per run, " +
+            std::to_string(static_cast<long long>(at_once)) + " runs at once: --threads)";
+  text += ", most of it for " + need.largest + ", over the limit of " + memory_text(limit);
+  text += options.max_memory > 0 ? " (--max-memory)"
+                                 : " (half of this machine's " + memory_text(machine) + ")";
+  text += "; change that parameter, or raise the limit with --max-memory";
+  throw InvalidArgument(text);
+}
+
 std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const ExecutionOptions& options) {
   auto batch = std::make_unique<Batch>();
   batch->options = options;
@@ -414,6 +511,9 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
     const std::string key = fs::weakly_canonical(spec.out).string();
     if (!outs.insert(key).second)
       throw InvalidArgument("two experiments share the output folder '" + spec.out.string() + "'");
+    check_memory(
+        spec.params, options,
+        std::min(options.threads > 0 ? options.threads : default_threads(), default_threads()));
     auto env = make_environment(spec.params.domain, spec.params);
     auto agent = make_agent(spec.params.agent, spec.params.domain, spec.params);
   }
@@ -426,7 +526,8 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
     // One writer per folder: the lock is taken before the folder is looked at.
     check_writable_folder(out);
     job->folder_lock = std::make_unique<FolderLock>(out, /*shared=*/false);
-    if (holds_experiment(out)) {
+    remove_stale_temporaries(out);
+    if (holds_finished_run(out)) {
       if (!options.resume)
         throw InvalidArgument("the output folder '" + out.string() +
                               "' already holds an experiment: pass --resume to continue it, or "
@@ -704,20 +805,41 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
   }
   check_writable_folder(out);
   const FolderLock out_lock(out, /*shared=*/false);
-  // A folder holding this very experiment, whole (an earlier merge), is merged into again: the
-  // result is the same files. Anything else there is refused.
-  if (holds_experiment(out)) {
-    bool same = false;
-    if (fs::exists(out / "config.json")) {
-      const StoredConfig there = read_config(out);
-      same = there.shard == Shard{} &&
-             first_difference(first.json["experiment"], there.json["experiment"],
-                              default_experiment(first.json["experiment"]))
-                 .empty();
+  remove_stale_temporaries(out);
+  // What may be there: nothing, this very experiment whole (an earlier merge: the result is the
+  // same files), or the run files of this experiment without config.json (an interrupted merge).
+  static const std::set<std::string> kMergeFiles = {".fbrl-lock",  "runs",
+                                                    "config.json", "episodes.jsonl",
+                                                    "summary.csv", "reinvigorations.jsonl"};
+  // The inputs may live inside --out (`fbrl reproduce` keeps its shards there).
+  auto holds_an_input = [&](const fs::path& entry) {
+    const fs::path key = fs::weakly_canonical(entry);
+    for (const auto& dir : inputs) {
+      const fs::path input = fs::weakly_canonical(dir);
+      auto [end, rest] = std::mismatch(key.begin(), key.end(), input.begin(), input.end());
+      if (end == key.end()) return true;  // `entry` is the input or a folder above it
     }
+    return false;
+  };
+  for (const auto& entry : fs::directory_iterator(out))
+    if (kMergeFiles.count(entry.path().filename().string()) == 0 && !holds_an_input(entry.path()))
+      throw InvalidArgument("merge: the output folder '" + out.string() + "' holds '" +
+                            entry.path().filename().string() +
+                            "', which no merge writes; merge into an empty folder");
+  if (fs::exists(out / "config.json")) {
+    const StoredConfig there = read_config(out);
+    const bool same = there.shard == Shard{} &&
+                      first_difference(first.json["experiment"], there.json["experiment"],
+                                       default_experiment(first.json["experiment"]))
+                          .empty();
     if (!same)
       throw InvalidArgument("merge: the output folder '" + out.string() +
                             "' already holds another experiment");
+  } else if (holds_finished_run(out)) {
+    const LoadedRuns left = load_runs(out, params);
+    if (!left.problems.empty())
+      throw InvalidArgument("merge: the output folder '" + out.string() +
+                            "' already holds other runs (" + left.problems.front() + ")");
   }
   fs::create_directories(runs_dir(out), ec);
   nlohmann::ordered_json execution;
@@ -726,18 +848,31 @@ ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs, const f
   for (std::int64_t i = 1; i <= count; ++i)  // in shard order: the same files for any input order
     from.push_back(inputs[shard_input[static_cast<std::size_t>(i)]].string());
   execution["merged_from"] = from;
-  for (const auto& [index, run] : runs) write_run_files(out, params, run);
-  write_file_atomically(
-      out / "config.json",
-      make_config(params, Shard{}, execution, first.json.value("inputs", nlohmann::ordered_json()))
-              .dump(2) +
-          "\n",
-      true);
-  write_aggregates(out, params, runs);
   ExperimentOutcome e;
   e.params = params;
   e.out = out;
   e.runs_in_shard = params.runs;
+  {
+    const SignalGuard signals;
+    for (const auto& [index, run] : runs) {
+      if (g_signal.load() != 0) {
+        e.interrupted = true;
+        return e;
+      }
+      write_run_files(out, params, run);
+    }
+    write_aggregates(out, params, runs);
+    if (g_signal.load() != 0) {
+      e.interrupted = true;
+      return e;
+    }
+    write_file_atomically(out / "config.json",
+                          make_config(params, Shard{}, execution,
+                                      first.json.value("inputs", nlohmann::ordered_json()))
+                                  .dump(2) +
+                              "\n",
+                          true);
+  }
   e.runs_finished = static_cast<std::int64_t>(runs.size());
   e.overall = overall_return(runs);
   e.closing_line = closing_line(params, runs, params.runs);

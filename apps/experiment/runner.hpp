@@ -52,7 +52,20 @@ struct ExecutionOptions {
   /// Refuse an experiment of more than this many episodes (runs x episodes) before anything is
   /// allocated or written: every episode is kept in memory and in episodes.jsonl.
   double max_total_episodes = kDefaultMaxTotalEpisodes;
+  /// Refuse an experiment whose runs at once (one per thread) need more than this many bytes
+  /// (estimate_memory), before anything large is allocated; 0: kDefaultMemoryFraction of the
+  /// machine's physical memory.
+  double max_memory = 0.0;
 };
+
+/// The part of the physical memory an experiment may use when --max-memory is not given.
+inline constexpr double kDefaultMemoryFraction = 0.5;
+
+/// Parses a --max-memory value: bytes, or a number with K, M, G or T (powers of 1024; an optional
+/// trailing B, any case), e.g. 512M, 1.5G, 4e9. Throws fbrl::InvalidArgument otherwise.
+[[nodiscard]] double parse_memory_size(const std::string& text);
+/// "1.5 GB" and the like (powers of 1024), for messages.
+[[nodiscard]] std::string memory_text(double bytes);
 
 /// One experiment to run: the resolved parameters, its folder and its shard.
 struct ExperimentSpec {
@@ -74,6 +87,7 @@ struct ExperimentOutcome {
   std::int64_t runs_resumed = 0;   ///< found finished at the start
   Interval overall;                ///< overall_return() of the finished runs
   std::string closing_line;
+  bool interrupted = false;  ///< merge: stopped by SIGINT/SIGTERM before its config.json
   [[nodiscard]] bool complete() const { return runs_finished == runs_in_shard; }
 };
 
@@ -118,8 +132,11 @@ struct RunSeeds {
 /// Joins the shards 1/N .. N/N of one experiment into `out` and writes the same files as an
 /// unsharded run. Refused (fbrl::InvalidArgument naming the shard or folder): a shard missing or
 /// given twice, shards of different splits, a shard with runs missing, inputs that differ in a
-/// parameter or in the git revision that made them, a run in two inputs. `out` may hold the same
-/// experiment whole, e.g. an earlier merge (merging again writes the same files), nothing else.
+/// parameter or in the git revision that made them, a run in two inputs. `out` may be empty, hold
+/// the same experiment whole (an earlier merge: merging again writes the same files), or what an
+/// interrupted merge of it left (its run files, no config.json), nothing else. config.json is
+/// written last: a merged folder that has it is complete. SIGINT/SIGTERM stop the merge between
+/// two files (interrupted set, no config.json); the same merge then finishes it.
 [[nodiscard]] ExperimentOutcome merge_experiments(const std::vector<fs::path>& inputs,
                                                   const fs::path& out);
 

@@ -12,6 +12,21 @@ namespace fbrl::domains {
 
 using detail::require;
 
+namespace {
+
+// A node's name as a prior file writes it: a state feature `x`, its next value `x'`, an
+// observation feature by its name.
+std::string node_label(const FactoredDomain& d, int node) {
+  const int n = d.num_state_features();
+  if (node >= 0 && node < n) return "'" + d.state_space.variable(node).name + "'";
+  if (node >= n && node < 2 * n) return "'" + d.state_space.variable(node - n).name + "''";
+  if (node >= 2 * n && node < d.num_nodes())
+    return "'" + d.observation_space.variable(node - 2 * n).name + "'";
+  return "node " + std::to_string(node);
+}
+
+}  // namespace
+
 void apply_prior_spec(FactoredDomain& d, const PriorSpec& spec) {
   const int n = d.num_state_features();
   const int outputs = n + d.num_observation_features();
@@ -28,7 +43,7 @@ void apply_prior_spec(FactoredDomain& d, const PriorSpec& spec) {
     const auto j = static_cast<std::size_t>(s.output);
     const int self = n + s.output;
     const std::string where =
-        "prior of node " + std::to_string(self) + " under action '" + d.action_names[a] + "'";
+        "prior of node " + node_label(d, self) + " under action '" + d.action_names[a] + "'";
     require(!named[a][j], where + ": the node is named twice");
     named[a][j] = true;
     require(s.candidates.size() == s.edge_probability.size(),
@@ -36,8 +51,8 @@ void apply_prior_spec(FactoredDomain& d, const PriorSpec& spec) {
     require(s.total > 0.0 && std::isfinite(s.total), where + ": the total count must be > 0");
     auto check_ids = [&](const std::vector<int>& ids, const char* what) {
       for (int q : ids) {
-        require(q >= 0 && q < nodes && q != self,
-                where + ": bad " + what + " node " + std::to_string(q));
+        require(q != self, where + ": the node is listed as its own " + what + " parent");
+        require(q >= 0 && q < nodes, where + ": bad " + what + " node " + std::to_string(q));
       }
     };
     check_ids(s.required, "required");
@@ -47,6 +62,15 @@ void apply_prior_spec(FactoredDomain& d, const PriorSpec& spec) {
                 std::adjacent_find(s.mean_parents.begin(), s.mean_parents.end()) ==
                     s.mean_parents.end(),
             where + ": the mean's parents must be sorted and distinct");
+    // Every parent the domain's true graph gives this node must stay possible.
+    for (int q : d.true_structure[a].parents(s.output)) {
+      const bool listed =
+          std::find(s.required.begin(), s.required.end(), q) != s.required.end() ||
+          std::find(s.candidates.begin(), s.candidates.end(), q) != s.candidates.end();
+      require(listed, where + ": the domain's own graph has the parent " + node_label(d, q) +
+                          ", which is neither required nor a candidate (the true structure "
+                          "would have probability 0); list it in 'required' or 'candidates'");
+    }
     if (s.max_parents != -1) {
       require(s.max_parents >= static_cast<int>(s.required.size()),
               where + ": max_parents " + std::to_string(s.max_parents) + " is below the " +

@@ -9,6 +9,8 @@ if(TARGET fbrl_experiment)
       prior_file_test.cpp
       reliability_test.cpp
       reliability_cli_test.cpp
+      atomic_file_test.cpp
+      files_cli_test.cpp
     DEPENDS fbrl_experiment)
   target_compile_definitions(fbrl_experiment_tests PRIVATE FBRL_EXE="$<TARGET_FILE:fbrl>")
   add_dependencies(fbrl_experiment_tests fbrl)

@@ -107,14 +107,15 @@ TEST(PriorFile, BadFilesAreRefusedNamingTheEntry) {
   expect_refused(R"({"nodes": [{"action": "listen", "node": "hear", "total": 5}]})",
                  "no 'mean' and no 'mean_model'");
   expect_refused(
-      R"({"nodes": [{"action": "listen", "node": "hear", "total": 5,
+      R"({"nodes": [{"action": "listen", "node": "hear", "total": 5, "candidates": ["tiger'"],
           "mean": {"parents": ["tiger'"], "rows": [[0.5, 0.5], [0.6, 0.3]]}}]})",
       "row 1 of the mean does not sum to 1");
   // The true parent tiger' is neither required nor a candidate: the truth gets probability 0.
   expect_refused(
       R"({"nodes": [{"action": "listen", "node": "hear", "total": 5,
           "mean": {"rows": [[0.5, 0.5]]}}]})",
-      "gives the true structure probability 0");
+      "prior of node 'hear' under action 'listen': the domain's own graph has the parent "
+      "'tiger'', which is neither required nor a candidate");
   expect_refused(R"({"nodes": [], "extra": 1})", "unknown key 'extra'");
 }
 

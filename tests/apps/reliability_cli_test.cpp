@@ -134,9 +134,11 @@ TEST(ReliabilityCli, TwoProcessesStartedOnOneFolderExactlyOneProceeds) {
       }
     return false;
   }));
+  ASSERT_TRUE(ended == 0 || ended == 1);
   const int other = 1 - ended;
+  const std::string folder[2] = {"p0", "p1"};
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2);
-  const std::string err = slurp(tmp / ("p" + std::to_string(ended)) / "stderr.txt");
+  const std::string err = slurp(tmp / folder[ended] / "stderr.txt");
   EXPECT_NE(err.find("in use by another fbrl process (pid " + std::to_string(pids[other]) + ")"),
             std::string::npos)
       << err;
@@ -146,7 +148,7 @@ TEST(ReliabilityCli, TwoProcessesStartedOnOneFolderExactlyOneProceeds) {
   ASSERT_TRUE(eventually([&] { return fs::exists(out / "runs" / "run-000000.jsonl"); }));
   EXPECT_EQ(waitpid(pids[other], &status, WNOHANG), 0);
   ASSERT_EQ(kill(pids[other], SIGINT), 0);
-  EXPECT_EQ(wait_fbrl(pids[other], tmp / ("p" + std::to_string(other))).status, 130);
+  EXPECT_EQ(wait_fbrl(pids[other], tmp / folder[other]).status, 130);
 }
 
 // --- pinned model files
