@@ -32,16 +32,17 @@ struct Slot {
 };
 std::array<Slot, kSlots> g_slots;
 
-extern "C" void remove_temporaries_and_die(int sig) {
+// Exits with 130 on SIGINT and SIGTERM alike, as an interrupted `fbrl run` does.
+extern "C" void remove_temporaries_and_die(int /*sig*/) {
   for (auto& slot : g_slots)
     if (slot.used.load()) ::unlink(slot.path.data());
-  std::signal(sig, SIG_DFL);
-  std::raise(sig);
+  ::_exit(130);
 }
 
-// Installs the clean-up handler for SIGINT and SIGTERM where the program left the default (a
-// program with its own handler, such as the experiment runner, stops cleanly by itself). A file
-// size limit (ulimit -f) becomes a write error (EFBIG) instead of a silent death, like a full disk.
+// Installs the clean-up handler (exit code 130) for SIGINT and SIGTERM where the program left the
+// default (a program with its own handler, such as the experiment runner, stops cleanly by
+// itself). A file size limit (ulimit -f) becomes a write error (EFBIG) instead of a silent death,
+// like a full disk.
 void install_handler_once() {
   static std::once_flag once;
   std::call_once(once, [] {

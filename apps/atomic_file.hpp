@@ -2,7 +2,8 @@
 // temporary file in the same folder, then renamed onto the target (atomic on POSIX file
 // systems). A reader, an interrupted command or a full disk never leaves half a file at the
 // target name: on an error the temporary file is removed, and on SIGINT/SIGTERM (when the
-// program has not installed its own handler) it is removed before the process dies.
+// program has not installed its own handler) it is removed and the process exits with 130, as an
+// interrupted `fbrl run` does.
 //
 // Targets that are not regular files are never replaced: a symbolic link is followed, and the
 // file it leads to is replaced atomically in that file's folder (the link stays a link); a

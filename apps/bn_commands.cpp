@@ -91,6 +91,11 @@ void run_score(const ScoreOptions& o) {
   const Dataset data = building(file_text("the dataset", o.data), [&] {
     return read_csv(o.data, schema_net != nullptr ? &schema_net->space : nullptr);
   });
+  if (data.num_rows() == 0)
+    std::fprintf(stderr,
+                 "fbrl: warning: '%s' has a header but no rows: every structure scores 0 "
+                 "(the score of no data)\n",
+                 o.data.c_str());
   TwoSliceStructure s;
   if (structure_net) {
     if (!(structure_net->space == data.space)) {

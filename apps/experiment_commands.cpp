@@ -66,8 +66,12 @@ struct ParamFlags {
   std::map<std::string, std::string> values;
   std::vector<std::pair<std::string, CLI::Option*>> options;
 
-  void add_to(CLI::App* sub) {
+  // `domain_only`: the flags that shape a domain (export): its group, the discount and horizon.
+  void add_to(CLI::App* sub, bool domain_only = false) {
     for (const auto& spec : ex::param_specs()) {
+      if (domain_only && spec.group != "domain" && spec.name != "discount" &&
+          spec.name != "horizon")
+        continue;
       std::string help(spec.help);
       if (!spec.choices.empty()) {
         help += " {";
@@ -506,7 +510,7 @@ struct ExportCommand {
     sub->add_option("--out", out, "output file (default: standard output)");
     sub->add_option("--prior-out", prior_out,
                     "also write the domain's prior (its learned nodes) as a prior file (JSON)");
-    params.add_to(sub);
+    params.add_to(sub, /*domain_only=*/true);
     sub->callback([this] { execute(); });
   }
 

@@ -161,6 +161,10 @@ std::vector<ParamSpec> make_specs() {
                &P::prior, {}, {kPomdpxFiles}),
       row("known_count", "domain", "prior count of the CPTs the agent knows", &P::known_count, 0,
           big, true, false, kKnownCountDomains),
+      row("probability_tolerance", "domain",
+          "a .pomdpx domain: how far a row of probabilities may sum from 1; rows off by more "
+          "than 1e-5 but within it are renormalised, with a warning",
+          &P::probability_tolerance, 0, 0.5, true, false, {kPomdpxFiles}),
       row("coin_bias", "domain", "built-in test domain: probability of heads", &P::coin_bias, 0, 1,
           false, false, kCoin),
       row("coin_flips", "domain", "built-in test domain: flips per episode", &P::coin_flips, 1, big,

@@ -69,7 +69,9 @@ struct Params {
   std::string prior_pomdp;               ///< .pomdp domains: the prior's mean model (empty: itself)
   std::string prior;         ///< .pomdpx domains: the prior file (JSON; empty: every node known)
   double known_count = 1e4;  ///< prior count of the parts the agent knows
-  double coin_bias = 0.8;    ///< built-in test domain: P(heads)
+  /// .pomdpx domains: how far a probability row may sum from 1 (beyond 1e-5: renormalised)
+  double probability_tolerance = 1e-5;
+  double coin_bias = 0.8;        ///< built-in test domain: P(heads)
   std::int64_t coin_flips = 10;  ///< built-in test domain: flips per episode
 
   // --- belief ---------------------------------------------------------------------------

@@ -6,8 +6,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <new>
 #include <set>
 
@@ -114,7 +116,33 @@ bool is_model_file(std::string_view domain) {
   return std::filesystem::is_regular_file(std::filesystem::path(domain), ec);
 }
 
-bool is_pomdpx_file(std::string_view domain) { return has_extension(domain, ".pomdpx"); }
+// A .pomdpx name, or an existing file whose content is an XML document with a <pomdpx> root
+// (PomdpX files are often called .xml): read by content, not by name.
+bool is_pomdpx_file(std::string_view domain) {
+  if (has_extension(domain, ".pomdpx")) return true;
+  if (domain.empty() || contains(kDomains, domain)) return false;
+  std::error_code ec;
+  const std::filesystem::path path{std::string(domain)};
+  if (!std::filesystem::is_regular_file(path, ec)) return false;
+  std::ifstream in(path, std::ios::binary);
+  std::string head(4096, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  // Past a byte-order mark, blanks, the XML declaration, comments and a DOCTYPE: the root.
+  std::size_t k = head.rfind("\xEF\xBB\xBF", 0) == 0 ? 3 : 0;
+  for (;;) {
+    while (k < head.size() && std::isspace(static_cast<unsigned char>(head[k]))) ++k;
+    if (head.compare(k, 2, "<?") == 0 || head.compare(k, 2, "<!") == 0) {
+      const std::size_t end = head.find(head.compare(k, 4, "<!--") == 0 ? "-->" : ">", k + 2);
+      if (end == std::string::npos) return false;
+      k = end + 1;
+      continue;
+    }
+    break;
+  }
+  return head.compare(k, 7, "<pomdpx") == 0 &&
+         (k + 7 >= head.size() || !std::isalnum(static_cast<unsigned char>(head[k + 7])));
+}
 
 void check_domain(const std::string& domain) {
   if (is_model_file(domain) || is_pomdpx_file(domain)) {
@@ -154,8 +182,11 @@ void apply_derived_defaults(Params& p, const std::set<std::string>& explicit_nam
   if (is_model_file(p.domain) && unset("discount")) {
     p.discount = read_model_file(p.domain, nullptr).discount();
   }
-  if (is_pomdpx_file(p.domain) && unset("discount"))
-    p.discount = domains::read_pomdpx_file(p.domain).discount;
+  if (is_pomdpx_file(p.domain) && unset("discount")) {
+    domains::PomdpxReadOptions options;
+    options.tolerance = std::max(p.probability_tolerance, options.tolerance);
+    p.discount = domains::read_pomdpx_file(p.domain, options).discount;
+  }
   if (unset("exploration")) p.exploration = reward_range(p);
   if (unset("search_depth")) p.search_depth = p.horizon;
 }
@@ -218,7 +249,21 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
     options.discount_overrides_file = true;
     options.horizon = static_cast<int>(p.horizon);
     options.known_count = p.known_count;
+    options.tolerance = std::max(p.probability_tolerance, options.tolerance);
+    std::int64_t renormalised = 0;
+    options.renormalised = &renormalised;
     domains::FactoredDomain d = domains::read_pomdpx_file(p.domain, options);
+    static std::mutex warned_mutex;
+    static std::set<std::string> warned;
+    if (renormalised > 0) {
+      const std::lock_guard lock(warned_mutex);
+      if (warned.insert(p.domain).second)
+        std::fprintf(stderr,
+                     "fbrl: warning: '%s': %lld rows of probabilities sum to 1 only within "
+                     "--probability-tolerance %g; they were renormalised\n",
+                     p.domain.c_str(), static_cast<long long>(renormalised),
+                     p.probability_tolerance);
+    }
     if (!p.prior.empty()) domains::apply_prior_spec(d, read_prior_file(p.prior, d));
     return d;
   }

@@ -511,6 +511,16 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
     const std::string key = fs::weakly_canonical(spec.out).string();
     if (!outs.insert(key).second)
       throw InvalidArgument("two experiments share the output folder '" + spec.out.string() + "'");
+    const Params& p = spec.params;
+    const bool learns = p.agent != "pomcp" && p.agent != "random" && p.agent != "bayes-coin";
+    if (!p.prior.empty() && !learns)
+      throw InvalidArgument("--prior '" + p.prior + "' has no effect with agent '" + p.agent +
+                            "' (it plans on the true model); drop it, or choose a learning agent");
+    if (is_pomdpx_file(p.domain) && p.prior.empty() && learns)
+      warn("agent '" + p.agent + "' on '" + p.domain +
+           "' without --prior learns nothing: every node of a PomdpX file is known unless a "
+           "prior file names learned nodes (fbrl export --prior-out writes one for a built-in "
+           "domain; docs/domains.md has the format)");
     check_memory(
         spec.params, options,
         std::min(options.threads > 0 ? options.threads : default_threads(), default_threads()));

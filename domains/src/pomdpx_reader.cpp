@@ -6,13 +6,17 @@
 #include <pugixml.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <sstream>
 #include <string_view>
@@ -42,6 +46,19 @@ struct StateVarInfo {
   bn::Variable variable;
   bool fully_observed = false;
 };
+
+// The whole text of an element: every character-data child, joined by a blank (a comment
+// inside <ProbTable>1 0 <!-- c --> 0 1</ProbTable> splits it into two pieces, not one number
+// list cut short).
+std::string text_of(pugi::xml_node node) {
+  std::string out;
+  for (pugi::xml_node c : node.children()) {
+    if (c.type() != pugi::node_pcdata && c.type() != pugi::node_cdata) continue;
+    if (!out.empty()) out += ' ';
+    out += c.value();
+  }
+  return out;
+}
 
 std::vector<std::string_view> split_words(std::string_view text) {
   std::vector<std::string_view> out;
@@ -106,8 +123,11 @@ class Reader {
   }
 
   FactoredDomain read();
+  /// After read(): did the file give its own <Discount>?
+  [[nodiscard]] bool had_discount() const { return had_discount_; }
 
  private:
+  bool had_discount_ = false;
   [[nodiscard]] int line_of(std::ptrdiff_t offset) const {
     if (offset < 0) return 0;
     return 1 + static_cast<int>(std::lower_bound(newlines_.begin(), newlines_.end(), offset) -
@@ -140,7 +160,7 @@ class Reader {
   DenseTable read_table(pugi::xml_node function, bool conditional);
   // Returns the action value the entry's <Instance> fixes, or -1.
   int fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) const;
-  void check_rows(const DenseTable& t) const;
+  void check_rows(DenseTable& t) const;
 
   std::string_view text_;
   std::string source_;
@@ -164,14 +184,16 @@ bn::Variable Reader::read_values(pugi::xml_node var, const std::string& name) co
   bn::Variable v;
   v.name = name;
   if (num) {
-    const auto words = split_words(num.text().get());
+    const std::string num_text = text_of(num);
+    const auto words = split_words(num_text);
     std::int64_t k = 0;
     if (words.size() != 1 || !parse_int(words[0], k) || k < 1 || k > 1'000'000)
-      fail(num, "expected a count in 1..1000000, got " + quote(num.text().get()));
+      fail(num, "expected a count in 1..1000000, got " + quote(num_text));
     v.cardinality = static_cast<int>(k);
     return v;
   }
-  for (std::string_view w : split_words(en.text().get())) v.states.emplace_back(w);
+  const std::string names = text_of(en);
+  for (std::string_view w : split_words(names)) v.states.emplace_back(w);
   if (v.states.empty()) fail(en, "lists no values");
   for (std::size_t i = 0; i < v.states.size(); ++i) {
     for (std::size_t j = 0; j < i; ++j) {
@@ -284,7 +306,8 @@ int Reader::value_of(pugi::xml_node where, Ref r, std::string_view token) const 
 int Reader::fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) const {
   const pugi::xml_node inst = child(entry, "Instance", true);
   const pugi::xml_node table = child(entry, conditional ? "ProbTable" : "ValueTable", true);
-  const auto tokens = split_words(inst.text().get());
+  const std::string inst_text = text_of(inst);
+  const auto tokens = split_words(inst_text);
   const std::size_t np = t.positions.size();
   if (tokens.size() != np)
     fail(inst, "has " + std::to_string(tokens.size()) + " values, expected " + std::to_string(np) +
@@ -301,7 +324,8 @@ int Reader::fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) co
       slots[k].value = value_of(inst, t.positions[k], tokens[k]);
     }
   }
-  const auto words = split_words(table.text().get());
+  const std::string table_text = text_of(table);
+  const auto words = split_words(table_text);
   enum class Fill : std::uint8_t { kNumbers, kIdentity, kUniform } fill = Fill::kNumbers;
   std::vector<double> numbers;
   if (conditional && words.size() == 1 && words[0] == "identity") {
@@ -383,12 +407,13 @@ DenseTable Reader::read_table(pugi::xml_node function, bool conditional) {
   DenseTable t;
   t.element = function;
   const pugi::xml_node var = child(function, "Var", true);
-  const auto var_words = split_words(var.text().get());
-  if (var_words.size() != 1)
-    fail(var, "expected one variable name, got " + quote(var.text().get()));
+  const std::string var_text = text_of(var);
+  const auto var_words = split_words(var_text);
+  if (var_words.size() != 1) fail(var, "expected one variable name, got " + quote(var_text));
   const Ref self = lookup(var, var_words[0]);
   const pugi::xml_node parent = child(function, "Parent", true);
-  const auto parent_words = split_words(parent.text().get());
+  const std::string parent_text = text_of(parent);
+  const auto parent_words = split_words(parent_text);
   if (!(parent_words.size() == 1 && parent_words[0] == "null")) {
     for (std::string_view w : parent_words) {
       const Ref r = lookup(parent, w);
@@ -447,13 +472,18 @@ DenseTable Reader::read_table(pugi::xml_node function, bool conditional) {
   return t;
 }
 
-void Reader::check_rows(const DenseTable& t) const {
+void Reader::check_rows(DenseTable& t) const {
   const auto card = static_cast<std::size_t>(t.cards.back());
   const std::size_t rows = t.cells.size() / card;
   for (std::size_t r = 0; r < rows; ++r) {
     double sum = 0.0;
     for (std::size_t v = 0; v < card; ++v) sum += t.cells[r * card + v];
-    if (std::abs(sum - 1.0) <= options_.tolerance) continue;
+    if (std::abs(sum - 1.0) <= PomdpxReadOptions::kStrictTolerance) continue;
+    if (std::abs(sum - 1.0) <= options_.tolerance && sum > 0.0) {
+      for (std::size_t v = 0; v < card; ++v) t.cells[r * card + v] /= sum;
+      if (options_.renormalised != nullptr) ++*options_.renormalised;
+      continue;
+    }
     std::string where;
     std::size_t rest = r;
     for (std::size_t k = t.positions.size() - 1; k-- > 0;) {
@@ -602,10 +632,12 @@ FactoredDomain Reader::read() {
 
   // Discount.
   const pugi::xml_node disc = child(root, "Discount", false);
+  had_discount_ = static_cast<bool>(disc);
   if (disc) {
-    const auto w = split_words(disc.text().get());
+    const std::string disc_text = text_of(disc);
+    const auto w = split_words(disc_text);
     if (w.size() != 1 || !parse_double(w[0], d.discount) || !(d.discount > 0.0) || d.discount > 1.0)
-      fail(disc, "expected a number in (0, 1], got " + quote(disc.text().get()));
+      fail(disc, "expected a number in (0, 1], got " + quote(disc_text));
   } else if (!options_.discount) {
     fail(root, "has no <Discount>");
   }
@@ -840,7 +872,8 @@ FactoredDomain Reader::read() {
   double max_sum = 0.0;
   double min_sum = 0.0;
   for (const DenseTable& t : reward_tables) {
-    const Ref self = lookup(t.element, split_words(t.element.child("Var").text().get())[0]);
+    const std::string var_name = text_of(t.element.child("Var"));
+    const Ref self = lookup(t.element, split_words(var_name)[0]);
     if (self.kind != Kind::kReward) fail(t.element, quote(name_of(self)) + " is not a RewardVar");
     if (reward_defined[static_cast<std::size_t>(self.index)])
       fail(t.element, quote(name_of(self)) + " is defined twice");
@@ -891,13 +924,69 @@ FactoredDomain read_pomdpx_string(std::string_view text, const std::string& sour
   return Reader(text, source_name, options).read();
 }
 
+namespace {
+std::atomic<std::int64_t> g_files_parsed{0};
+}  // namespace
+
+std::int64_t pomdpx_files_parsed() { return g_files_parsed.load(); }
+
 FactoredDomain read_pomdpx_file(const std::string& path, const PomdpxReadOptions& options) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ParseError(path, 0, "a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ParseError(path, 0, "cannot open the file");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) throw ParseError(path, 0, "read error");
-  FactoredDomain d = read_pomdpx_string(text, path, options);
-  d.name = std::filesystem::path(path).stem().string();
+  // The cache: a key of everything the parse depends on (the content by its FNV-1a hash). The
+  // discount options are applied to a copy afterwards, so that reading the file's discount and
+  // then the domain with that discount parses once.
+  std::uint64_t hash = 14695981039346656037ULL;
+  for (const char c : text) hash = (hash ^ static_cast<unsigned char>(c)) * 1099511628211ULL;
+  std::ostringstream key_text;
+  key_text.precision(17);
+  key_text << path << '\n'
+           << text.size() << ' ' << hash << ' ' << options.horizon << ' ' << options.known_count
+           << ' ' << options.tolerance << ' ' << options.max_entries;
+  const std::string key = key_text.str();
+  struct Cached {
+    std::string key;
+    std::shared_ptr<const FactoredDomain> domain;
+    bool had_discount = false;
+    std::int64_t renormalised = 0;
+  };
+  static std::mutex mutex;
+  static std::deque<Cached> cache;  // the most recent last
+  constexpr std::size_t kCached = 4;
+  std::optional<Cached> found;
+  {
+    const std::lock_guard lock(mutex);
+    for (const Cached& c : cache)
+      if (c.key == key) found = c;
+  }
+  if (!found) {
+    Cached fresh;
+    fresh.key = key;
+    PomdpxReadOptions parse = options;
+    parse.discount = 1.0;  // a placeholder where the file has none (checked below)
+    parse.discount_overrides_file = false;
+    parse.renormalised = &fresh.renormalised;
+    Reader reader(text, path, parse);
+    auto d = std::make_shared<FactoredDomain>(reader.read());
+    d->name = std::filesystem::path(path).stem().string();
+    fresh.domain = std::move(d);
+    fresh.had_discount = reader.had_discount();
+    g_files_parsed.fetch_add(1);
+    const std::lock_guard lock(mutex);
+    cache.push_back(fresh);
+    if (cache.size() > kCached) cache.pop_front();
+    found = std::move(fresh);
+  }
+  // A file without <Discount> and no discount given: the reader's own error.
+  if (!found->had_discount && !options.discount) return read_pomdpx_string(text, path, options);
+  if (options.renormalised != nullptr) *options.renormalised += found->renormalised;
+  FactoredDomain d = *found->domain;
+  if (options.discount && (!found->had_discount || options.discount_overrides_file))
+    d.discount = *options.discount;
   return d;
 }
 

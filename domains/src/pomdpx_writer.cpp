@@ -140,6 +140,7 @@ class Writer {
     };
     while (clash(action_var_)) action_var_ += "_";
     while (clash(reward_var_) || reward_var_ == action_var_) reward_var_ += "_";
+    find_fully_observed();
     named_actions_ = true;
     for (const auto& a : d.action_names) named_actions_ = named_actions_ && is_token(a);
     for (std::size_t a = 0; a < d.action_names.size() && named_actions_; ++a) {
@@ -166,6 +167,41 @@ class Writer {
   void write_node(int output, const std::string& var);
   void write_function(const char* section, const Tabulated& t);
 
+  // An observation feature named like a state variable's current slice (x_1) that copies it
+  // exactly under every action is what the reader makes of fullyObs="true": it is written back as
+  // that attribute, not as an <ObsVar> (whose name would clash with the state variable's).
+  void find_fully_observed() {
+    const int n = d_.num_state_features();
+    const int m = d_.num_observation_features();
+    fully_observed_.assign(static_cast<std::size_t>(n), false);
+    copied_.assign(static_cast<std::size_t>(m), false);
+    for (int k = 0; k < m; ++k) {
+      const bn::Variable& o = d_.observation_space.variable(k);
+      for (int i = 0; i < n; ++i) {
+        if (o.name != curr_[static_cast<std::size_t>(i)] ||
+            o.cardinality != d_.state_space.cardinality(i) ||
+            fully_observed_[static_cast<std::size_t>(i)])
+          continue;
+        bool copy = true;
+        for (const bn::Network& net : d_.true_model) {
+          const auto ps = net.structure().parents(n + k);
+          if (ps.size() != 1 || ps[0] != n + i) {
+            copy = false;
+            break;
+          }
+          const bn::CountTable& t = net.table(n + k);
+          for (int c = 0; c < t.num_configs() && copy; ++c)
+            for (int v = 0; v < t.cardinality() && copy; ++v)
+              copy = t.count(c, v) == (c == v ? 1.0 : 0.0);
+        }
+        if (!copy) continue;
+        fully_observed_[static_cast<std::size_t>(i)] = true;
+        copied_[static_cast<std::size_t>(k)] = true;
+        break;
+      }
+    }
+  }
+
   const FactoredDomain& d_;
   std::ostream& out_;
   std::vector<std::string> prev_;
@@ -173,6 +209,8 @@ class Writer {
   std::string action_var_;
   std::string reward_var_;
   bool named_actions_ = false;
+  std::vector<bool> fully_observed_;  // per state feature: written with fullyObs="true"
+  std::vector<bool> copied_;          // per observation feature: the copy of such a feature
 };
 
 // Writes the rows of `table` (parents `own`, sorted node ids) over the parent set `all` (a sorted
@@ -304,12 +342,13 @@ void Writer::write(const PomdpxWriteOptions& options) {
        << "</Discount>\n<Variable>\n";
   for (int i = 0; i < n; ++i) {
     out_ << "  <StateVar vnamePrev=\"" << xml_escape(prev_[static_cast<std::size_t>(i)])
-         << "\" vnameCurr=\"" << xml_escape(curr_[static_cast<std::size_t>(i)])
-         << "\" fullyObs=\"false\">";
+         << "\" vnameCurr=\"" << xml_escape(curr_[static_cast<std::size_t>(i)]) << "\" fullyObs=\""
+         << (fully_observed_[static_cast<std::size_t>(i)] ? "true" : "false") << "\">";
     write_values(out_, d_.state_space.variable(i));
     out_ << "</StateVar>\n";
   }
   for (int k = 0; k < m; ++k) {
+    if (copied_[static_cast<std::size_t>(k)]) continue;
     out_ << "  <ObsVar vname=\"" << xml_escape(d_.observation_space.variable(k).name) << "\">";
     write_values(out_, d_.observation_space.variable(k));
     out_ << "</ObsVar>\n";
@@ -343,9 +382,11 @@ void Writer::write(const PomdpxWriteOptions& options) {
   out_ << "</InitialStateBelief>\n<StateTransitionFunction>\n";
   for (int i = 0; i < n; ++i) write_node(i, curr_[static_cast<std::size_t>(i)]);
   out_ << "</StateTransitionFunction>\n";
-  if (m > 0) {
+  if (std::find(copied_.begin(), copied_.end(), false) != copied_.end()) {
     out_ << "<ObsFunction>\n";
-    for (int k = 0; k < m; ++k) write_node(n + k, d_.observation_space.variable(k).name);
+    for (int k = 0; k < m; ++k)
+      if (!copied_[static_cast<std::size_t>(k)])
+        write_node(n + k, d_.observation_space.variable(k).name);
     out_ << "</ObsFunction>\n";
   }
   write_function("RewardFunction", tabulate(d_, d_.reward));

@@ -1,9 +1,11 @@
 // Every file in and out of `fbrl`, through the built binary: PomdpX domains, prior files and
 // their mean models pinned on --resume; outputs that are FIFOs, devices or symbolic links; and
 // `export` writing both of its files or neither.
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <fstream>
@@ -134,13 +136,16 @@ TEST(FilesCli, ExportAndBnSampleWriteThroughFifosAndLinks) {
   // A FIFO: the reader gets the whole file, and the FIFO stays a FIFO.
   const fs::path fifo = tmp / "pipe";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
-  std::string received;
-  std::thread reader([&] {
-    std::ifstream in(fifo, std::ios::binary);
-    received.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  });
+  // Our end, open for reading and writing without blocking: the export (a few KiB, within the
+  // pipe's buffer) finds a reader, and a writer that replaced the FIFO leaves nothing to read.
+  const int fd = ::open(fifo.c_str(), O_RDWR | O_NONBLOCK);
+  ASSERT_GE(fd, 0);
   const Result piped = fbrl({"export", "--domain", "tiger", "--out", fifo.string()}, d);
-  reader.join();
+  std::string received;
+  char buf[4096];
+  for (ssize_t n; (n = ::read(fd, buf, sizeof buf)) > 0;)
+    received.append(buf, static_cast<std::size_t>(n));
+  ::close(fd);
   EXPECT_EQ(piped.status, 0) << piped.err;
   EXPECT_NE(received.find("</pomdpx>"), std::string::npos);
   EXPECT_EQ(fs::status(fifo).type(), fs::file_type::fifo);
@@ -451,11 +456,14 @@ TEST(FilesCli, MessagesNameTheFileTheNodeAndTheOption) {
   write(tmp / "flat.pomdp",
         "discount: 0.9\nvalues: reward\nstates: a b\nactions: x\nobservations: o\n"
         "T:x\nidentity\nO:x\nuniform\nR:x : * : * : * 1\n");
-  expect_one_line_error(
-      fbrl({"run", "--domain", (tmp / "flat.pomdp").string(), "--agent", "fba-pomcp", "--runs", "1",
-            "--episodes", "1", "--out", (tmp / "never").string()},
-           d),
-      "'" + (tmp / "flat.pomdp").string() + "' is a flat model", "fba-pomcp on .pomdp");
+  const std::string flat = (tmp / "flat.pomdp").string();
+  std::string flat_message = "'";
+  flat_message += flat;
+  flat_message += "' is a flat model";
+  expect_one_line_error(fbrl({"run", "--domain", flat, "--agent", "fba-pomcp", "--runs", "1",
+                              "--episodes", "1", "--out", (tmp / "never").string()},
+                             d),
+                        flat_message, "fba-pomcp on .pomdp");
   // reproduce --slurm where sbatch cannot run: one line, nothing written.
   expect_one_line_error(
       fbrl({"reproduce", "--slurm", "--figure", "selftest", "--agents", "random", "--episodes", "2",
@@ -484,6 +492,83 @@ TEST(FilesCli, MessagesNameTheFileTheNodeAndTheOption) {
   expect_one_line_error(compare, "but '" + (tmp / "one.bif").string() + "' has 1", "bn compare");
   EXPECT_EQ(compare.err.find("the data"), std::string::npos) << compare.err;
   EXPECT_FALSE(fs::exists(tmp / "never"));
+}
+
+// --- PomdpX files as other tools write them
+// -------------------------------------------------------
+
+TEST(FilesCli, PomdpxFilesByContentWithAToleranceAndLearningWithoutAPriorSaid) {
+  TempDir tmp;
+  const fs::path d = io(tmp, "io");
+  export_tiger(tmp / "tiger.pomdpx", "0.85", d);
+  const std::string text = slurp(tmp / "tiger.pomdpx");
+  int outs = 0;
+  auto run = [&](const fs::path& domain, const std::string& agent, std::vector<std::string> extra) {
+    std::vector<std::string> args = {"run",
+                                     "--domain",
+                                     domain.string(),
+                                     "--agent",
+                                     agent,
+                                     "--runs",
+                                     "1",
+                                     "--episodes",
+                                     "1",
+                                     "--simulations",
+                                     "4",
+                                     "--particles",
+                                     "4",
+                                     "--horizon",
+                                     "2",
+                                     "--quiet",
+                                     "--out",
+                                     (tmp / ("out" + std::to_string(outs++))).string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return fbrl(args, d);
+  };
+  // A PomdpX file named .xml is read as PomdpX (by its content), not as Cassandra's format.
+  write(tmp / "tiger.xml", text);
+  Result r = run(tmp / "tiger.xml", "pomcp", {});
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  // A row off by 1e-4, as SARSOP's files have: refused by default, renormalised (one warning)
+  // under a wider --probability-tolerance.
+  std::string off = text;
+  const std::string row = "0.85 0.15000000000000002 0.15000000000000002 0.85";
+  ASSERT_NE(off.find(row), std::string::npos);
+  off.replace(off.find(row), row.size(), "0.85 0.1499 0.15000000000000002 0.85");
+  write(tmp / "off.pomdpx", off);
+  expect_one_line_error(run(tmp / "off.pomdpx", "pomcp", {}), "sums to 0.9999, not 1", "off row");
+  r = run(tmp / "off.pomdpx", "pomcp", {"--probability-tolerance", "1e-3"});
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(count_lines(r.err), 1u) << r.err;
+  EXPECT_NE(r.err.find("fbrl: warning: '" + (tmp / "off.pomdpx").string() +
+                       "': 1 rows of probabilities sum to 1 only within --probability-tolerance"),
+            std::string::npos)
+      << r.err;
+  // A learning agent without --prior learns nothing: said in one warning; --prior with an agent
+  // that plans on the true model is refused.
+  r = run(tmp / "tiger.pomdpx", "fba-pomcp", {});
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("without --prior learns nothing"), std::string::npos) << r.err;
+  export_tiger(tmp / "t2.pomdpx", "0.85", d, tmp / "prior.json");
+  expect_one_line_error(run(tmp / "t2.pomdpx", "pomcp", {"--prior", (tmp / "prior.json").string()}),
+                        "has no effect with agent 'pomcp'", "pomcp --prior");
+  // export lists the flags that shape a domain only.
+  const Result help = fbrl({"export", "--help"}, d);
+  EXPECT_NE(help.out.find("--tiger-listen-accuracy"), std::string::npos) << help.out;
+  EXPECT_EQ(help.out.find("--particles"), std::string::npos) << help.out;
+  EXPECT_EQ(help.out.find("--simulations"), std::string::npos) << help.out;
+  // A header-only CSV scores 0, with a warning.
+  write(tmp / "h.csv", "a,b\n");
+  write(tmp / "two.bif",
+        "network n {}\nvariable a { type discrete [ 2 ] { x, y }; }\n"
+        "variable b { type discrete [ 2 ] { x, y }; }\nprobability ( a ) { table 0.3, 0.7; }\n"
+        "probability ( b ) { table 0.5, 0.5; }\n");
+  r = fbrl({"bn", "score", "--data", (tmp / "h.csv").string(), "--structure",
+            (tmp / "two.bif").string()},
+           d);
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("has a header but no rows"), std::string::npos) << r.err;
 }
 
 }  // namespace

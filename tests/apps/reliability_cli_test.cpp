@@ -211,7 +211,17 @@ TEST(ReliabilityCli, BnSampleOutputIsAtomicUnderSigintAndAFileSizeLimit) {
   const Reaper reaper{{pid}};
   ASSERT_TRUE(eventually([&] { return fs::exists(csv) || temporaries_in(tmp.path()) > 0; }));
   ASSERT_EQ(kill(pid, SIGINT), 0);
-  EXPECT_EQ(wait_fbrl(pid, tmp / "a").status, 1000 + SIGINT);
+  EXPECT_EQ(wait_fbrl(pid, tmp / "a").status, 130);  // as an interrupted `fbrl run`
+  EXPECT_FALSE(fs::exists(csv));
+  EXPECT_EQ(temporaries_in(tmp.path()), 0u);
+  // SIGTERM alike.
+  const pid_t term = spawn_fbrl({"bn", "sample", "--network", (tmp / "n.bif").string(), "--rows",
+                                 "20000000", "--seed", "3", "--output", csv.string()},
+                                io(tmp, "t"));
+  const Reaper term_reaper{{term}};
+  ASSERT_TRUE(eventually([&] { return temporaries_in(tmp.path()) > 0; }));
+  ASSERT_EQ(kill(term, SIGTERM), 0);
+  EXPECT_EQ(wait_fbrl(term, tmp / "t").status, 130);
   EXPECT_FALSE(fs::exists(csv));
   EXPECT_EQ(temporaries_in(tmp.path()), 0u);
   // A file size limit of 64 KiB (what a full disk does): an error, nothing at the target name.

@@ -241,4 +241,84 @@ TEST(Pomdpx, BuiltInDomainsRoundTripCptByCpt) {
   }
 }
 
+// --- files as other tools write them -------------------------------------------------------------
+
+// A one-variable model whose transition row is `row` (two numbers) and whose observation table is
+// `obs`.
+std::string one_variable(const std::string& row, const std::string& obs = "1 0 0 1") {
+  return R"(<?xml version="1.0"?>
+<pomdpx><Discount>0.9</Discount><Variable>
+  <StateVar vnamePrev="x_0" vnameCurr="x_1"><NumValues>2</NumValues></StateVar>
+  <ObsVar vname="o"><NumValues>2</NumValues></ObsVar>
+  <ActionVar vname="a"><NumValues>1</NumValues></ActionVar><RewardVar vname="r"/></Variable>
+<InitialStateBelief><CondProb><Var>x_0</Var><Parent>null</Parent><Parameter><Entry><Instance>-</Instance><ProbTable>uniform</ProbTable></Entry></Parameter></CondProb></InitialStateBelief>
+<StateTransitionFunction><CondProb><Var>x_1</Var><Parent>x_0</Parent><Parameter>
+  <Entry><Instance>s0 -</Instance><ProbTable>)" +
+         row + R"(</ProbTable></Entry>
+  <Entry><Instance>s1 -</Instance><ProbTable>0 1</ProbTable></Entry></Parameter></CondProb>
+</StateTransitionFunction>
+<ObsFunction><CondProb><Var>o</Var><Parent>x_1</Parent><Parameter><Entry><Instance>- -</Instance><ProbTable>)" +
+         obs + R"(</ProbTable></Entry></Parameter></CondProb></ObsFunction>
+<RewardFunction><Func><Var>r</Var><Parent>null</Parent><Parameter><Entry><Instance></Instance><ValueTable>1</ValueTable></Entry></Parameter></Func></RewardFunction>
+</pomdpx>)";
+}
+
+TEST(Pomdpx, ACommentInsideATableDoesNotCutIt) {
+  // Without the comment's second half the table would have 2 numbers for 4 cells.
+  const FactoredDomain d = read_pomdpx_string(one_variable("0.5 0.5", "1 0 <!-- c --> 0 1"), "c");
+  EXPECT_DOUBLE_EQ(cpt(d, 0, 1, {0, 1, 1}), 1.0);  // o = s1 | x' = s1
+  EXPECT_DOUBLE_EQ(cpt(d, 0, 1, {0, 1, 0}), 0.0);
+}
+
+TEST(Pomdpx, RowsWithinTheToleranceAreRenormalisedAndCounted) {
+  // SARSOP's files have rows like 0.85 0.1499 (off by 1e-4).
+  const std::string text = one_variable("0.85 0.1499");
+  EXPECT_NE(error_of(text).find("sums to 0.9999, not 1"), std::string::npos) << error_of(text);
+  fbrl::domains::PomdpxReadOptions options;
+  options.tolerance = 1e-3;
+  std::int64_t renormalised = 0;
+  options.renormalised = &renormalised;
+  const FactoredDomain d = read_pomdpx_string(text, "t", options);
+  EXPECT_EQ(renormalised, 1);
+  // Exactly 0.85 / 0.9999 and 0.1499 / 0.9999 (double rounding of one division each).
+  EXPECT_DOUBLE_EQ(cpt(d, 0, 0, {0, 0}), 0.85 / 0.9999);
+  EXPECT_DOUBLE_EQ(cpt(d, 0, 0, {0, 1}), 0.1499 / 0.9999);
+  // A row far off stays an error under the wider tolerance.
+  EXPECT_THROW((void)read_pomdpx_string(one_variable("0.85 0.1"), "t", options), ParseError);
+}
+
+TEST(Pomdpx, AFileReadAndWrittenAgainWithFullyObservedVariablesReadsBack) {
+  const FactoredDomain d = read_pomdpx_file(corpus("fully_observed.pomdpx"));
+  const std::string text = pomdpx_string(d);
+  // pos is written back as fullyObs, not as an observation variable named like its current slice.
+  EXPECT_NE(text.find(R"(vnameCurr="pos_1" fullyObs="true")"), std::string::npos) << text;
+  EXPECT_EQ(text.find(R"(<ObsVar vname="pos_1")"), std::string::npos) << text;
+  const FactoredDomain again = read_pomdpx_string(text, "again.pomdpx");
+  ASSERT_EQ(again.num_observation_features(), d.num_observation_features());
+  EXPECT_EQ(again.observation_space.variable(1).name, "pos_1");
+  EXPECT_EQ(pomdpx_string(again), text);  // and once more: the same file
+}
+
+TEST(Pomdpx, AFileIsParsedOncePerContent) {
+  const std::string path = std::string(FBRL_SOURCE_DIR) + "/tests/fuzz/corpus_pomdpx/tiger.pomdpx";
+  const FactoredDomain first = read_pomdpx_file(path);
+  const std::int64_t parsed = fbrl::domains::pomdpx_files_parsed();
+  const FactoredDomain second = read_pomdpx_file(path);
+  EXPECT_EQ(fbrl::domains::pomdpx_files_parsed(), parsed);  // from the cache
+  EXPECT_EQ(pomdpx_string(first), pomdpx_string(second));
+  EXPECT_EQ(second.name, "tiger");
+  // Another discount is applied to the cached parse.
+  fbrl::domains::PomdpxReadOptions discounted;
+  discounted.discount = 0.5;
+  discounted.discount_overrides_file = true;
+  EXPECT_EQ(read_pomdpx_file(path, discounted).discount, 0.5);
+  EXPECT_EQ(read_pomdpx_file(path).discount, first.discount);
+  EXPECT_EQ(fbrl::domains::pomdpx_files_parsed(), parsed);
+  // Other options are another domain: parsed again.
+  fbrl::domains::PomdpxReadOptions options;
+  options.horizon = 7;
+  EXPECT_EQ(read_pomdpx_file(path, options).horizon, 7);
+  EXPECT_EQ(fbrl::domains::pomdpx_files_parsed(), parsed + 1);
+}
+
 }  // namespace

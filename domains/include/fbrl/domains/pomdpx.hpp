@@ -51,7 +51,9 @@
 //
 // Writing: every built-in factored domain (its true model, start distribution, reward and
 // terminal functions, which are tabulated by enumeration over (s, a, s') and stored over the
-// features they depend on).
+// features they depend on). An observation feature that copies a state variable exactly (what
+// the reader makes of fullyObs="true") is written back as fullyObs="true", so a file read and
+// written again reads back.
 #pragma once
 
 #include <cstdint>
@@ -73,8 +75,12 @@ struct PomdpxReadOptions {
   int horizon = 30;
   /// The prior total of every (known) node.
   double known_count = 1e4;
-  /// Tolerance of the row-sum checks.
-  double tolerance = 1e-5;
+  /// Tolerance of the row-sum checks: a row whose sum is off 1 by more is an error. Rows off by
+  /// more than kStrictTolerance (but within `tolerance`) are renormalised to sum to 1, and
+  /// counted in `renormalised` when it is set.
+  double tolerance = kStrictTolerance;
+  static constexpr double kStrictTolerance = 1e-5;
+  std::int64_t* renormalised = nullptr;
   /// Upper bound on the cells of any one table and on their sum over the file.
   std::int64_t max_entries = 20'000'000;
 };
@@ -84,10 +90,16 @@ struct PomdpxReadOptions {
                                                 const std::string& source_name,
                                                 const PomdpxReadOptions& options = {});
 
-/// Reads the PomdpX file at `path` (ParseError(path, 0, ...) when it cannot be opened). The
-/// domain's name is the file's stem.
+/// Reads the PomdpX file at `path` (ParseError(path, 0, ...) when it cannot be opened or is a
+/// folder). The domain's name is the file's stem. A file is parsed once per process: the last
+/// few domains read are kept, by path, content hash and options, and a second read of the same
+/// file and content returns a copy (`renormalised` is reported from the first parse).
 [[nodiscard]] FactoredDomain read_pomdpx_file(const std::string& path,
                                               const PomdpxReadOptions& options = {});
+
+/// How many times read_pomdpx_file has parsed a file in this process (reads answered from its
+/// cache are not counted).
+[[nodiscard]] std::int64_t pomdpx_files_parsed();
 
 struct PomdpxWriteOptions {
   /// Refuse domains with more than this many (s, a, s') triples: the reward and terminal
