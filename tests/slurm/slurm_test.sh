@@ -38,24 +38,49 @@ submit() {
   [[ -n "$merge_job" ]] || fail "no merge job id in: $submitted"
 }
 
-# Waits (at most 240 s) until none of the given jobs is pending or running.
-wait_jobs() {
-  local ids
-  ids=$(IFS=,; echo "$*")
-  for _ in $(seq 480); do
-    [[ -z "$(squeue -h -j "$ids" -o %i 2>/dev/null || true)" ]] && return 0
+# The states of a job (every task of an array), one per line. A query the controller does not
+# answer (still starting, or busy) is asked again, for up to 10 s, before it counts as a failure.
+job_states() {
+  local shown=""
+  for _ in $(seq 20); do
+    shown=$(scontrol -o show job "$1" 2>/dev/null) && break
+    shown=""
     sleep 0.5
   done
-  squeue
-  fail "jobs $ids still in the queue after 240 s"
+  [[ -n "$shown" ]] || return 1
+  grep -o 'JobState=[A-Z_]*' <<<"$shown" | cut -d= -f2
 }
 
-# The states of a job (every task of an array), one per line.
-job_states() { scontrol -o show job "$1" | grep -o 'JobState=[A-Z_]*' | cut -d= -f2; }
+# Waits (at most 240 s) until every task of every given job has ended (a final state). The
+# controller is asked for each job's own states: a query that fails (a controller still starting,
+# or busy) is not an empty queue, and is asked again.
+wait_jobs() {
+  local id states
+  for _ in $(seq 480); do
+    local ended=1
+    for id in "$@"; do
+      [[ -n "$id" ]] || continue
+      if ! states=$(job_states "$id") || [[ -z "$states" ]]; then
+        ended=0
+        break
+      fi
+      if grep -qvE '^(COMPLETED|FAILED|CANCELLED|TIMEOUT|NODE_FAIL|OUT_OF_MEMORY|PREEMPTED|BOOT_FAIL|DEADLINE)$' \
+        <<<"$states"; then
+        ended=0
+        break
+      fi
+    done
+    ((ended)) && return 0
+    sleep 0.5
+  done
+  squeue || true
+  fail "jobs $* have not ended after 240 s"
+}
 
 expect_all_completed() {
   local states
-  states=$(job_states "$1" | sort -u | tr '\n' ' ')
+  states=$(job_states "$1") || fail "the controller does not answer for job $1"
+  states=$(sort -u <<<"$states" | tr '\n' ' ')
   [[ "$states" == "COMPLETED " ]] || fail "job $1 ended in state(s) $states, expected COMPLETED"
 }
 
