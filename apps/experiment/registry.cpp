@@ -173,6 +173,14 @@ void apply_domain_preset(Params& p) {
   if (p.domain == "rocksample") p.horizon = 50;
 }
 
+namespace {
+std::string number_text(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", x);
+  return buf;
+}
+}  // namespace
+
 void apply_derived_defaults(Params& p, const std::set<std::string>& explicit_names) {
   auto unset = [&](const char* name) { return explicit_names.count(name) == 0; };
   if (unset("horizon")) {
@@ -187,7 +195,15 @@ void apply_derived_defaults(Params& p, const std::set<std::string>& explicit_nam
     options.tolerance = std::max(p.probability_tolerance, options.tolerance);
     p.discount = domains::read_pomdpx_file(p.domain, options).discount;
   }
-  if (unset("exploration")) p.exploration = reward_range(p);
+  if (unset("exploration")) {
+    p.exploration = reward_range(p);
+    // The default comes from the domain's rewards: a range no planner can use is the domain's
+    // fault, and is named as such (not as a bad --exploration, which was not given).
+    if (!(p.exploration >= 0.0 && p.exploration <= 1e300))
+      throw InvalidArgument("the rewards of '" + p.domain + "' span " + number_text(p.exploration) +
+                            ", too wide for the default exploration constant (the reward range); "
+                            "give --exploration, or scale the rewards");
+  }
   if (unset("search_depth")) p.search_depth = p.horizon;
 }
 

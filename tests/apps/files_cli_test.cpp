@@ -452,6 +452,18 @@ TEST(FilesCli, MessagesNameTheFileTheNodeAndTheOption) {
                         "prior of node 'hear' under action 'listen': the domain's own graph has "
                         "the parent 'tiger''",
                         "excluded true parent");
+  // Rewards too wide for the default exploration constant: the file is named, not --exploration.
+  std::string wide = slurp(tmp / "tiger.pomdpx");
+  const std::string rewards = "<ValueTable>-100 10 10 -100 -1 -1</ValueTable>";
+  ASSERT_NE(wide.find(rewards), std::string::npos);
+  wide.replace(wide.find(rewards), rewards.size(),
+               "<ValueTable>-100 1e308 10 -100 -1 -1</ValueTable>");
+  write(tmp / "wide.pomdpx", wide);
+  expect_one_line_error(fbrl({"run", "--domain", (tmp / "wide.pomdpx").string(), "--agent", "pomcp",
+                              "--runs", "1", "--episodes", "1", "--out", (tmp / "never").string()},
+                             d),
+                        "the rewards of '" + (tmp / "wide.pomdpx").string() + "' span 1e+308",
+                        "reward 1e308");
   // A factored agent on a flat model names the file.
   write(tmp / "flat.pomdp",
         "discount: 0.9\nvalues: reward\nstates: a b\nactions: x\nobservations: o\n"
