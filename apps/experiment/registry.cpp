@@ -280,7 +280,14 @@ domains::FactoredDomain make_factored_domain(const Params& p) {
                      p.domain.c_str(), static_cast<long long>(renormalised),
                      p.probability_tolerance);
     }
-    if (!p.prior.empty()) domains::apply_prior_spec(d, read_prior_file(p.prior, d));
+    if (!p.prior.empty()) {
+      const domains::PriorSpec spec = read_prior_file(p.prior, d);
+      try {
+        domains::apply_prior_spec(d, spec);
+      } catch (const InvalidArgument& e) {
+        throw InvalidArgument("prior file '" + p.prior + "': " + e.what());
+      }
+    }
     return d;
   }
   if (p.domain == "tiger" || p.domain == "factored-tiger") {

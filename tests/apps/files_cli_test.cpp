@@ -449,8 +449,9 @@ TEST(FilesCli, MessagesNameTheFileTheNodeAndTheOption) {
   j["nodes"][0]["mean"]["parents"] = nlohmann::ordered_json::array();
   j["nodes"][0]["mean"]["rows"] = {{0.5, 0.5}};
   expect_one_line_error(learn_with("excluded.json", j),
-                        "prior of node 'hear' under action 'listen': the domain's own graph has "
-                        "the parent 'tiger''",
+                        "prior file '" + (tmp / "excluded.json").string() +
+                            "': prior of node 'hear' under action 'listen': the domain's own "
+                            "graph has the parent 'tiger''",
                         "excluded true parent");
   // Rewards too wide for the default exploration constant: the file is named, not --exploration.
   std::string wide = slurp(tmp / "tiger.pomdpx");
