@@ -128,6 +128,10 @@ class Reader {
 
  private:
   bool had_discount_ = false;
+  // The state variable fbrl's writer adds for the episode end (fbrl-episode-end="true", the last
+  // <StateVar>), or -1. It duplicates the <TerminalFunction>: its tables are read and then
+  // dropped, every other table taken where it is "running".
+  int end_state_ = -1;
   [[nodiscard]] int line_of(std::ptrdiff_t offset) const {
     if (offset < 0) return 0;
     return 1 + static_cast<int>(std::lower_bound(newlines_.begin(), newlines_.end(), offset) -
@@ -230,6 +234,12 @@ void Reader::read_variables(pugi::xml_node root) {
         name = info.prev.substr(0, info.prev.size() - 2);
       info.variable = read_values(v, name);
       const int index = static_cast<int>(states_.size());
+      if (end_state_ >= 0) fail(v, "a <StateVar> after the fbrl-episode-end variable");
+      if (std::string_view(v.attribute("fbrl-episode-end").value()) == "true") {
+        if (info.variable.cardinality != 2)
+          fail(v, "the fbrl-episode-end variable must have two values (running, ended)");
+        end_state_ = index;
+      }
       declare(v, info.prev, {Kind::kPrev, index});
       declare(v, info.curr, {Kind::kCurr, index});
       states_.push_back(std::move(info));
@@ -401,6 +411,21 @@ int Reader::fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) co
     }
     if (q == 0) return action;
   }
+}
+
+// Keeps the cells of `t` where position k has value `value`, and drops the position.
+void keep_slice(DenseTable& t, std::size_t k, int value) {
+  const std::int64_t stride = t.strides[k];
+  const std::int64_t card = t.cards[k];
+  std::vector<double> kept;
+  kept.reserve(t.cells.size() / static_cast<std::size_t>(card));
+  for (std::size_t i = 0; i < t.cells.size(); ++i)
+    if ((static_cast<std::int64_t>(i) / stride) % card == value) kept.push_back(t.cells[i]);
+  t.cells = std::move(kept);
+  t.positions.erase(t.positions.begin() + static_cast<std::ptrdiff_t>(k));
+  t.cards.erase(t.cards.begin() + static_cast<std::ptrdiff_t>(k));
+  t.strides.assign(t.positions.size(), 1);
+  for (std::size_t j = t.positions.size(); j-- > 1;) t.strides[j - 1] = t.strides[j] * t.cards[j];
 }
 
 DenseTable Reader::read_table(pugi::xml_node function, bool conditional) {
@@ -624,7 +649,7 @@ FactoredDomain Reader::read() {
   const pugi::xml_node root = doc.child("pomdpx");
   if (!root) throw ParseError(source_, 0, "no <pomdpx> root element");
   read_variables(root);
-  const int n = static_cast<int>(states_.size());
+  const int n = static_cast<int>(states_.size()) - (end_state_ >= 0 ? 1 : 0);
 
   FactoredDomain d;
   d.name = root.attribute("id").value();
@@ -646,7 +671,7 @@ FactoredDomain Reader::read() {
 
   // Variables -> spaces.
   std::vector<bn::Variable> svars;
-  for (const auto& s : states_) svars.push_back(s.variable);
+  for (int i = 0; i < n; ++i) svars.push_back(states_[static_cast<std::size_t>(i)].variable);
   std::vector<bn::Variable> ovars = observations_;
   std::vector<int> observed_state;  // per extra observation feature: its state variable
   for (int i = 0; i < n; ++i) {
@@ -701,11 +726,26 @@ FactoredDomain Reader::read() {
     }
     return tables;
   };
-  const std::vector<DenseTable> init_tables = collect(init, "CondProb", true);
-  const std::vector<DenseTable> trans_tables = collect(trans, "CondProb", true);
-  const std::vector<DenseTable> obs_tables = collect(obs, "CondProb", true);
-  const std::vector<DenseTable> reward_tables = collect(rew, "Func", false);
-  const std::vector<DenseTable> terminal_tables = collect(term, "Func", false);
+  std::vector<DenseTable> init_tables = collect(init, "CondProb", true);
+  std::vector<DenseTable> trans_tables = collect(trans, "CondProb", true);
+  std::vector<DenseTable> obs_tables = collect(obs, "CondProb", true);
+  std::vector<DenseTable> reward_tables = collect(rew, "Func", false);
+  std::vector<DenseTable> terminal_tables = collect(term, "Func", false);
+  if (end_state_ >= 0) {
+    if (terminal_tables.empty())
+      fail(root, "has an fbrl-episode-end variable but no <TerminalFunction>");
+    const auto is_end = [&](Ref r) {
+      return (r.kind == Kind::kPrev || r.kind == Kind::kCurr) && r.index == end_state_;
+    };
+    // The end variable's own tables (a <CondProb>'s variable is its last position) go.
+    for (auto* tables : {&init_tables, &trans_tables})
+      std::erase_if(*tables, [&](const DenseTable& t) { return is_end(t.positions.back()); });
+    for (auto* tables :
+         {&init_tables, &trans_tables, &obs_tables, &reward_tables, &terminal_tables})
+      for (DenseTable& t : *tables)
+        for (std::size_t k = t.positions.size(); k-- > 0;)
+          if (is_end(t.positions[k])) keep_slice(t, k, 0);
+  }
 
   // Which table defines which variable; checks of the allowed parents.
   auto state_name = [&](int i) { return states_[static_cast<std::size_t>(i)].curr; };

@@ -120,6 +120,28 @@ Tabulated tabulate(const FactoredDomain& d, Fn&& fn) {
   return t;
 }
 
+// The parents of a tabulated function as PomdpX names, with the cardinality of each and its
+// stride into the tabulation's values.
+struct ScopeLayout {
+  std::vector<std::string> names;
+  std::vector<int> cards;
+  std::vector<std::int64_t> strides;
+  [[nodiscard]] std::int64_t configs() const {
+    std::int64_t c = 1;
+    for (int k : cards) c *= k;
+    return c;
+  }
+  // The index into the values of configuration c (the last position fastest).
+  [[nodiscard]] std::int64_t index(std::int64_t c) const {
+    std::int64_t index = 0;
+    for (std::size_t k = cards.size(); k-- > 0;) {
+      index += (c % cards[k]) * strides[k];
+      c /= cards[k];
+    }
+    return index;
+  }
+};
+
 class Writer {
  public:
   Writer(const FactoredDomain& d, std::ostream& out) : d_(d), out_(out) {
@@ -165,7 +187,9 @@ class Writer {
     return token;
   }
   void write_node(int output, const std::string& var);
-  void write_function(const char* section, const Tabulated& t);
+  [[nodiscard]] ScopeLayout layout(const Tabulated& t) const;
+  void write_function(const char* section, const Tabulated& t, bool absorbing = false);
+  void write_end_transition(const Tabulated& terminal);
 
   // An observation feature named like a state variable's current slice (x_1) that copies it
   // exactly under every action is what the reader makes of fullyObs="true": it is written back as
@@ -211,6 +235,9 @@ class Writer {
   bool named_actions_ = false;
   std::vector<bool> fully_observed_;  // per state feature: written with fullyObs="true"
   std::vector<bool> copied_;          // per observation feature: the copy of such a feature
+  bool end_ = false;                  // the episode end is written as an absorbing state variable
+  std::string end_prev_;
+  std::string end_curr_;
 };
 
 // Writes the rows of `table` (parents `own`, sorted node ids) over the parent set `all` (a sorted
@@ -284,46 +311,77 @@ void Writer::write_node(int output, const std::string& var) {
   out_ << "    </Parameter>\n  </CondProb>\n";
 }
 
-void Writer::write_function(const char* section, const Tabulated& t) {
+ScopeLayout Writer::layout(const Tabulated& t) const {
   const int n = d_.num_state_features();
   const std::int64_t S = d_.state_space.size();
-  out_ << "<" << section << ">\n  <Func>\n    <Var>" << xml_escape(reward_var_)
-       << "</Var>\n    <Parent>";
-  std::string dashes;
-  std::vector<int> cards;
-  std::vector<std::int64_t> strides;  // into t.values
   std::vector<std::int64_t> feature_stride(static_cast<std::size_t>(n), 1);
   for (int i = n - 1; i > 0; --i)
     feature_stride[static_cast<std::size_t>(i - 1)] =
         feature_stride[static_cast<std::size_t>(i)] * d_.state_space.cardinality(i);
-  for (std::size_t k = 0; k < t.scope.size(); ++k) {
-    const int p = t.scope[k];
-    out_ << (k ? " " : "") << (p < 0 ? xml_escape(action_var_) : xml_escape(node_name(p)));
-    dashes += k ? " -" : "-";
+  ScopeLayout l;
+  for (const int p : t.scope) {
+    l.names.push_back(p < 0 ? xml_escape(action_var_) : xml_escape(node_name(p)));
     if (p < 0) {
-      cards.push_back(d_.num_actions);
-      strides.push_back(S * S);
+      l.cards.push_back(d_.num_actions);
+      l.strides.push_back(S * S);
     } else {
       const int i = p % n;
-      cards.push_back(d_.state_space.cardinality(i));
-      strides.push_back(feature_stride[static_cast<std::size_t>(i)] * (p < n ? S : 1));
+      l.cards.push_back(d_.state_space.cardinality(i));
+      l.strides.push_back(feature_stride[static_cast<std::size_t>(i)] * (p < n ? S : 1));
     }
   }
-  if (t.scope.empty()) out_ << "null";
+  return l;
+}
+
+void Writer::write_function(const char* section, const Tabulated& t, bool absorbing) {
+  const ScopeLayout l = layout(t);
+  out_ << "<" << section << ">\n  <Func>\n    <Var>" << xml_escape(reward_var_)
+       << "</Var>\n    <Parent>";
+  std::string dashes;
+  std::string stars;
+  for (std::size_t k = 0; k < l.names.size(); ++k) {
+    out_ << (k ? " " : "") << l.names[k];
+    dashes += k ? " -" : "-";
+    stars += k ? " *" : "*";
+  }
+  // In the absorbing end state (see write()) the function is 0.
+  if (absorbing) out_ << (l.names.empty() ? "" : " ") << xml_escape(end_prev_);
+  if (l.names.empty() && !absorbing) out_ << "null";
   out_ << "</Parent>\n    <Parameter type=\"TBL\">\n      <Entry><Instance>" << dashes
-       << "</Instance>\n        <ValueTable>";
-  std::int64_t configs = 1;
-  for (int c : cards) configs *= c;
-  for (std::int64_t c = 0; c < configs; ++c) {
-    std::int64_t rest = c;
-    std::int64_t index = 0;
-    for (std::size_t k = cards.size(); k-- > 0;) {
-      index += (rest % cards[k]) * strides[k];
-      rest /= cards[k];
-    }
-    out_ << (c ? " " : "") << number(t.values[static_cast<std::size_t>(index)]);
+       << (absorbing ? (l.names.empty() ? "*" : " *") : "") << "</Instance>\n        <ValueTable>";
+  for (std::int64_t c = 0; c < l.configs(); ++c)
+    out_ << (c ? " " : "") << number(t.values[static_cast<std::size_t>(l.index(c))]);
+  out_ << "</ValueTable></Entry>\n";
+  if (absorbing)
+    out_ << "      <Entry><Instance>" << stars << (l.names.empty() ? "" : " ")
+         << "ended</Instance>\n        <ValueTable>0</ValueTable></Entry>\n";
+  out_ << "    </Parameter>\n  </Func>\n</" << section << ">\n";
+}
+
+// The episode end as standard PomdpX: the state variable end_ is "running", then "ended" from the
+// step whose terminal function is 1 on, for ever (absorbing); every step from an ended state is
+// worth 0 (write_function), so any reader's values are those of the episodic domain. The other
+// variables keep their dynamics there, which no longer matter.
+void Writer::write_end_transition(const Tabulated& terminal) {
+  const ScopeLayout l = layout(terminal);
+  out_ << "  <CondProb>\n    <Var>" << xml_escape(end_curr_) << "</Var>\n    <Parent>"
+       << xml_escape(end_prev_);
+  std::string dashes;
+  std::string stars;
+  for (const std::string& name : l.names) {
+    out_ << " " << name;
+    dashes += " -";
+    stars += " *";
   }
-  out_ << "</ValueTable></Entry>\n    </Parameter>\n  </Func>\n</" << section << ">\n";
+  out_ << "</Parent>\n    <Parameter type=\"TBL\">\n      <Entry><Instance>running" << dashes
+       << " -</Instance>\n        <ProbTable>";
+  for (std::int64_t c = 0; c < l.configs(); ++c) {
+    const double ends = terminal.values[static_cast<std::size_t>(l.index(c))];
+    out_ << (c ? " " : "") << number(1.0 - ends) << " " << number(ends);
+  }
+  out_ << "</ProbTable></Entry>\n      <Entry><Instance>ended" << stars
+       << " -</Instance>\n        <ProbTable>0 1</ProbTable></Entry>\n    </Parameter>\n"
+          "  </CondProb>\n";
 }
 
 void Writer::write(const PomdpxWriteOptions& options) {
@@ -336,6 +394,25 @@ void Writer::write(const PomdpxWriteOptions& options) {
         "pomdpx export of '" + d_.name + "': |A| x |S|^2 = " + std::to_string(d_.num_actions) +
         " x " + std::to_string(S) + "^2 is above the limit " +
         std::to_string(options.max_enumeration) + " of the reward and terminal tabulation");
+  const Tabulated terminal =
+      tabulate(d_, [this](std::span<const int> s, int a, std::span<const int> s2) {
+        return d_.terminal(s, a, s2) ? 1.0 : 0.0;
+      });
+  end_ = std::any_of(terminal.values.begin(), terminal.values.end(),
+                     [](double x) { return x != 0.0; });
+  if (end_) {
+    std::string base = "fbrl_end";
+    auto taken = [&](const std::string& name) {
+      for (int i = 0; i < n; ++i)
+        if (prev_[static_cast<std::size_t>(i)] == name ||
+            curr_[static_cast<std::size_t>(i)] == name)
+          return true;
+      return name == action_var_ || name == reward_var_ || d_.observation_space.find(name) >= 0;
+    };
+    while (taken(base + "_0") || taken(base + "_1")) base += "_";
+    end_prev_ = base + "_0";
+    end_curr_ = base + "_1";
+  }
   out_ << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<pomdpx version=\"1.0\" id=\""
        << xml_escape(d_.name) << "\">\n<Description>" << xml_escape(d_.name)
        << ", written by fbrl.</Description>\n<Discount>" << number(d_.discount)
@@ -347,6 +424,11 @@ void Writer::write(const PomdpxWriteOptions& options) {
     write_values(out_, d_.state_space.variable(i));
     out_ << "</StateVar>\n";
   }
+  if (end_)
+    out_ << "  <StateVar vnamePrev=\"" << xml_escape(end_prev_) << "\" vnameCurr=\""
+         << xml_escape(end_curr_)
+         << "\" fullyObs=\"false\" fbrl-episode-end=\"true\"><ValueEnum>running "
+            "ended</ValueEnum></StateVar>\n";
   for (int k = 0; k < m; ++k) {
     if (copied_[static_cast<std::size_t>(k)]) continue;
     out_ << "  <ObsVar vname=\"" << xml_escape(d_.observation_space.variable(k).name) << "\">";
@@ -379,8 +461,14 @@ void Writer::write(const PomdpxWriteOptions& options) {
     write_rows(out_, s0, d_.start.table(i), ps, ps);
     out_ << "</ProbTable></Entry>\n    </Parameter>\n  </CondProb>\n";
   }
+  if (end_)
+    out_ << "  <CondProb>\n    <Var>" << xml_escape(end_prev_)
+         << "</Var>\n    <Parent>null</Parent>\n    <Parameter type=\"TBL\">\n      "
+            "<Entry><Instance>-</Instance><ProbTable>1 0</ProbTable></Entry>\n    "
+            "</Parameter>\n  </CondProb>\n";
   out_ << "</InitialStateBelief>\n<StateTransitionFunction>\n";
   for (int i = 0; i < n; ++i) write_node(i, curr_[static_cast<std::size_t>(i)]);
+  if (end_) write_end_transition(terminal);
   out_ << "</StateTransitionFunction>\n";
   if (std::find(copied_.begin(), copied_.end(), false) != copied_.end()) {
     out_ << "<ObsFunction>\n";
@@ -389,14 +477,11 @@ void Writer::write(const PomdpxWriteOptions& options) {
         write_node(n + k, d_.observation_space.variable(k).name);
     out_ << "</ObsFunction>\n";
   }
-  write_function("RewardFunction", tabulate(d_, d_.reward));
-  const Tabulated terminal =
-      tabulate(d_, [this](std::span<const int> s, int a, std::span<const int> s2) {
-        return d_.terminal(s, a, s2) ? 1.0 : 0.0;
-      });
-  if (std::any_of(terminal.values.begin(), terminal.values.end(),
-                  [](double x) { return x != 0.0; })) {
-    out_ << "<!-- fbrl extension: the steps whose value is 1 end the episode. -->\n";
+  write_function("RewardFunction", tabulate(d_, d_.reward), end_);
+  if (end_) {
+    out_ << "<!-- fbrl extension: the steps whose value is 1 end the episode (other readers see "
+            "the same end as the absorbing, zero-reward state "
+         << xml_escape(end_curr_) << " = ended). -->\n";
     write_function("TerminalFunction", terminal);
   }
   out_ << "</pomdpx>\n";

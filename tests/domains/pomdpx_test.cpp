@@ -321,4 +321,56 @@ TEST(Pomdpx, AFileIsParsedOncePerContent) {
   EXPECT_EQ(fbrl::domains::pomdpx_files_parsed(), parsed + 1);
 }
 
+TEST(Pomdpx, TheEpisodeEndIsAlsoAnAbsorbingZeroRewardStateForOtherReaders) {
+  fbrl::domains::TigerParams params;
+  params.episodic = true;  // opening a door ends the episode
+  const FactoredDomain d = fbrl::domains::make_tiger(params);
+  const std::string text = pomdpx_string(d);
+  // fbrl reads its own file back as it was: the end variable is dropped, the terminal kept.
+  const FactoredDomain back = read_pomdpx_string(text, "t.pomdpx");
+  ASSERT_EQ(back.num_state_features(), d.num_state_features());
+  // What a reader without fbrl's extensions sees: no <TerminalFunction>, no marker attribute.
+  std::string plain = text;
+  const auto from = plain.find("<!-- fbrl extension");
+  ASSERT_NE(from, std::string::npos);
+  plain.erase(from, plain.find("</TerminalFunction>") + 19 - from);
+  const std::string marker = R"( fbrl-episode-end="true")";
+  ASSERT_NE(plain.find(marker), std::string::npos);
+  plain.erase(plain.find(marker), marker.size());
+  const FactoredDomain other = read_pomdpx_string(plain, "plain.pomdpx");
+  const int n = d.num_state_features();
+  ASSERT_EQ(other.num_state_features(), n + 1);  // the end variable, last
+  EXPECT_EQ(other.state_space.variable(n).states, (std::vector<std::string>{"running", "ended"}));
+  // Every (s, a, s') by enumeration: while running, the end variable becomes `ended` exactly
+  // when fbrl's terminal function says so and the reward is fbrl's; once ended, it stays ended
+  // and every step is worth 0 (so every policy's value is the episodic domain's).
+  const std::int64_t S = d.state_space.size();
+  std::vector<int> s(static_cast<std::size_t>(n));
+  std::vector<int> s2(static_cast<std::size_t>(n));
+  for (int a = 0; a < d.num_actions; ++a) {
+    const fbrl::bn::Network& net = other.true_model[static_cast<std::size_t>(a)];
+    for (std::int64_t x = 0; x < S; ++x) {
+      d.state_space.decode(x, s);
+      for (std::int64_t y = 0; y < S; ++y) {
+        d.state_space.decode(y, s2);
+        for (const int end : {0, 1}) {
+          std::vector<int> e(s.begin(), s.end());
+          e.push_back(end);
+          std::vector<int> e2(s2.begin(), s2.end());
+          e2.push_back(1);
+          const double ends_now = d.terminal(s, a, s2) ? 1.0 : 0.0;
+          // P(end' = ended | s, a, s'), from the end variable's CPT.
+          std::vector<int> values = e;
+          values.insert(values.end(), e2.begin(), e2.end());
+          values.resize(static_cast<std::size_t>(other.num_nodes()), 0);
+          const int config = net.structure().parent_config(n, values);
+          EXPECT_DOUBLE_EQ(net.table(n).expected(config, 1), end == 1 ? 1.0 : ends_now);
+          e2.back() = end == 1 ? 1 : static_cast<int>(ends_now);
+          EXPECT_DOUBLE_EQ(other.reward(e, a, e2), end == 1 ? 0.0 : d.reward(s, a, s2));
+        }
+      }
+    }
+  }
+}
+
 }  // namespace

@@ -53,7 +53,11 @@
 // terminal functions, which are tabulated by enumeration over (s, a, s') and stored over the
 // features they depend on). An observation feature that copies a state variable exactly (what
 // the reader makes of fullyObs="true") is written back as fullyObs="true", so a file read and
-// written again reads back.
+// written again reads back. An episodic domain's end is written twice: as fbrl's
+// <TerminalFunction>, and as standard PomdpX for other readers: a last state variable fbrl_end
+// (running, ended; marked fbrl-episode-end="true") that turns ended when the terminal function is
+// 1 and stays so, every step from it worth 0. The reader drops that variable again (taking every
+// table where it is running), so writing and reading gives the same domain.
 #pragma once
 
 #include <cstdint>
