@@ -937,7 +937,49 @@ FactoredDomain Reader::read() {
   };
   if (terminal_tables.size() > 1) fail(term, "has more than one <Func>");
   if (terminal_tables.empty()) {
-    d.terminal = [](std::span<const int>, int, std::span<const int>) { return false; };
+    // No <TerminalFunction>: a value v of a state variable x that absorbs (x' = v wherever x = v,
+    // under every action) and earns nothing (every reward table is 0 wherever x or x' is v) is the
+    // episode's end, as in SARSOP's own files: the episode ends on the step into it. (Ending
+    // there changes no value: every later step would be worth 0.)
+    std::vector<std::pair<int, int>> ends;
+    for (int i = 0; i < n; ++i) {
+      const DenseTable& t = *trans_of[static_cast<std::size_t>(i)];
+      const auto prev = std::find_if(t.positions.begin(), t.positions.end(),
+                                     [&](Ref r) { return r.kind == Kind::kPrev && r.index == i; });
+      if (prev == t.positions.end()) continue;
+      const auto k = static_cast<std::size_t>(prev - t.positions.begin());
+      const int card = t.cards.back();
+      auto digit = [](const DenseTable& u, std::size_t cell, std::size_t position) {
+        return static_cast<int>((static_cast<std::int64_t>(cell) / u.strides[position]) %
+                                u.cards[position]);
+      };
+      for (int v = 0; v < card; ++v) {
+        bool absorbing = true;
+        for (std::size_t c = 0; c < t.cells.size() && absorbing; ++c)
+          if (digit(t, c, k) == v && digit(t, c, t.positions.size() - 1) == v)
+            absorbing = t.cells[c] == 1.0;
+        for (const DenseTable& r : reward_tables) {
+          if (!absorbing) break;
+          // Where the step starts in v: x = v, or (x not in the scope) x' = v, or everywhere.
+          std::optional<std::size_t> at;
+          for (const Kind kind : {Kind::kPrev, Kind::kCurr})
+            for (std::size_t q = 0; q < r.positions.size() && !at; ++q)
+              if (r.positions[q].kind == kind && r.positions[q].index == i) at = q;
+          for (std::size_t c = 0; c < r.cells.size() && absorbing; ++c)
+            if (!at || digit(r, c, *at) == v) absorbing = r.cells[c] == 0.0;
+        }
+        if (absorbing) ends.emplace_back(i, v);
+      }
+    }
+    if (ends.empty()) {
+      d.terminal = [](std::span<const int>, int, std::span<const int>) { return false; };
+    } else {
+      d.terminal = [ends](std::span<const int>, int, std::span<const int> s2) {
+        return std::any_of(ends.begin(), ends.end(), [&](const std::pair<int, int>& e) {
+          return s2[static_cast<std::size_t>(e.first)] == e.second;
+        });
+      };
+    }
   } else {
     const DenseTable& t = terminal_tables.front();
     for (double x : t.cells) {

@@ -341,6 +341,7 @@ TEST(Pomdpx, TheEpisodeEndIsAlsoAnAbsorbingZeroRewardStateForOtherReaders) {
   const int n = d.num_state_features();
   ASSERT_EQ(other.num_state_features(), n + 1);  // the end variable, last
   EXPECT_EQ(other.state_space.variable(n).states, (std::vector<std::string>{"running", "ended"}));
+  // ... and, an absorbing state that earns nothing, the episode's end there too.
   // Every (s, a, s') by enumeration: while running, the end variable becomes `ended` exactly
   // when fbrl's terminal function says so and the reward is fbrl's; once ended, it stays ended
   // and every step is worth 0 (so every policy's value is the episodic domain's).
@@ -367,6 +368,7 @@ TEST(Pomdpx, TheEpisodeEndIsAlsoAnAbsorbingZeroRewardStateForOtherReaders) {
           EXPECT_DOUBLE_EQ(net.table(n).expected(config, 1), end == 1 ? 1.0 : ends_now);
           e2.back() = end == 1 ? 1 : static_cast<int>(ends_now);
           EXPECT_DOUBLE_EQ(other.reward(e, a, e2), end == 1 ? 0.0 : d.reward(s, a, s2));
+          EXPECT_EQ(other.terminal(e, a, e2), e2.back() == 1);
         }
       }
     }

@@ -18,6 +18,7 @@
 //     <ObsFunction>  <CondProb> per observation variable
 //     <RewardFunction>  <Func> per reward variable (the rewards add up)
 //     <TerminalFunction>  optional fbrl extension: <Func> whose value 1 ends the episode
+//                         (without it, a state value that absorbs and earns nothing does)
 //   </pomdpx>
 //
 // A <CondProb> has <Var>, <Parent> (names separated by blanks, or `null`) and
