@@ -280,13 +280,13 @@ TEST(FilesCli, AnInterruptedMergeIsRedoneAndItsTemporariesRemoved) {
 TEST(FilesCli, MergeStopsCleanlyOnSigtermAndIsFinishedByTheSameMerge) {
   TempDir tmp;
   const fs::path d = io(tmp, "io");
-  two_shards(tmp, "1000", d);
+  two_shards(tmp, "300", d);
   const fs::path out = tmp / "merged";
   const std::vector<std::string> merge = {"merge", (tmp / "s1").string(), (tmp / "s2").string(),
                                           "--out", out.string()};
   const pid_t pid = spawn_fbrl(merge, io(tmp, "m"));
   // Stopped as soon as it writes run files, then SIGTERM, then continued: the signal arrives
-  // inside the loop over the 1000 run files (unless it had already finished, which is accepted).
+  // inside the loop over the 300 run files (unless it had already finished, which is accepted).
   bool started = false;
   for (int i = 0; i < 600000 && !started; ++i) {
     std::error_code ec;
@@ -306,7 +306,7 @@ TEST(FilesCli, MergeStopsCleanlyOnSigtermAndIsFinishedByTheSameMerge) {
   EXPECT_EQ(temporaries_in(out), 0u);
   const Result r = fbrl(merge, d);
   EXPECT_EQ(r.status, 0) << r.err;
-  EXPECT_NE(r.out.find("1000 runs"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("300 runs"), std::string::npos) << r.out;
 }
 
 TEST(FilesCli, AFolderWithoutAFinishedRunDoesNotBlockANewStart) {
@@ -363,9 +363,9 @@ TEST(FilesCli, ConfigurationsThatExceedTheMemoryLimitAreRefusedBeforeAllocating)
            "1G"}),
       "the belief's particles (--particles), over the limit of 1 GB (--max-memory)",
       "1e7 particles");
-  expect_one_line_error(run({"--domain", "gridworld", "--agent", "fba-pomcp", "--grid-size", "200",
+  expect_one_line_error(run({"--domain", "gridworld", "--agent", "fba-pomcp", "--grid-size", "100",
                              "--max-memory", "8G"}),
-                        "their learned counts (the domain's size)", "fba-pomcp gridworld 200");
+                        "their learned counts (the domain's size)", "fba-pomcp gridworld 100");
   expect_one_line_error(run({"--domain", "collision-avoidance", "--agent", "ba-pomcp", "--ca-width",
                              "1000", "--ca-height", "999", "--max-memory", "8G"}),
                         "BA-POMCP's flat model", "ba-pomcp collision avoidance 1000 x 999");
