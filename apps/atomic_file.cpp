@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cerrno>
@@ -206,7 +207,18 @@ void write_file_atomically(const fs::path& path, std::string_view content, bool 
 }
 
 bool is_atomic_temporary(const fs::path& path) {
-  return path.filename().string().find(".tmp-") != std::string::npos;
+  // NAME.tmp-<pid>-<counter>, exactly as the constructor makes it: a user's file that merely
+  // contains ".tmp-" is never taken for one (and never removed as one).
+  const std::string name = path.filename().string();
+  const std::size_t at = name.rfind(".tmp-");
+  if (at == std::string::npos || at == 0) return false;
+  const std::string rest = name.substr(at + 5);
+  const std::size_t dash = rest.find('-');
+  auto digits = [](const std::string& s) {
+    return !s.empty() &&
+           std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+  };
+  return dash != std::string::npos && digits(rest.substr(0, dash)) && digits(rest.substr(dash + 1));
 }
 
 }  // namespace fbrl::apps

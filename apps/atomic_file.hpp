@@ -58,7 +58,8 @@ class AtomicFile {
 void write_file_atomically(const std::filesystem::path& path, std::string_view content,
                            bool sync = false);
 
-/// True for a temporary file left by an AtomicFile of a process that was killed (kill -9).
+/// True for a temporary file left by an AtomicFile of a process that was killed (kill -9): a name
+/// NAME.tmp-<pid>-<counter>, nothing else.
 [[nodiscard]] bool is_atomic_temporary(const std::filesystem::path& path);
 
 }  // namespace fbrl::apps

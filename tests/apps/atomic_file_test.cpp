@@ -137,5 +137,15 @@ TEST(AtomicFileTargets, APrivateDeviceNodeIsNotReplaced) {
   EXPECT_EQ(entries_in(tmp.path()), 2u);
 }
 
+TEST(AtomicFileTargets, OnlyItsOwnTemporariesAreTakenForLeftovers) {
+  EXPECT_TRUE(apps::is_atomic_temporary("runs/run-000003.jsonl.tmp-4242-17"));
+  EXPECT_TRUE(apps::is_atomic_temporary("summary.csv.tmp-1-0"));
+  // A user's files that merely look alike are never removed as leftovers.
+  EXPECT_FALSE(apps::is_atomic_temporary("notes.tmp-draft"));
+  EXPECT_FALSE(apps::is_atomic_temporary("plan.tmp-2024"));
+  EXPECT_FALSE(apps::is_atomic_temporary("a.tmp-1-2.bak"));
+  EXPECT_FALSE(apps::is_atomic_temporary(".tmp-1-2"));
+}
+
 }  // namespace
 }  // namespace fbrl::testing
