@@ -1,8 +1,10 @@
 #include "atomic_file.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cerrno>
@@ -31,16 +33,17 @@ struct Slot {
 };
 std::array<Slot, kSlots> g_slots;
 
-extern "C" void remove_temporaries_and_die(int sig) {
+// Exits with 130 on SIGINT and SIGTERM alike, as an interrupted `fbrl run` does.
+extern "C" void remove_temporaries_and_die(int /*sig*/) {
   for (auto& slot : g_slots)
     if (slot.used.load()) ::unlink(slot.path.data());
-  std::signal(sig, SIG_DFL);
-  std::raise(sig);
+  ::_exit(130);
 }
 
-// Installs the clean-up handler for SIGINT and SIGTERM where the program left the default (a
-// program with its own handler, such as the experiment runner, stops cleanly by itself). A file
-// size limit (ulimit -f) becomes a write error (EFBIG) instead of a silent death, like a full disk.
+// Installs the clean-up handler (exit code 130) for SIGINT and SIGTERM where the program left the
+// default (a program with its own handler, such as the experiment runner, stops cleanly by
+// itself). A file size limit (ulimit -f) becomes a write error (EFBIG) instead of a silent death,
+// like a full disk.
 void install_handler_once() {
   static std::once_flag once;
   std::call_once(once, [] {
@@ -76,16 +79,53 @@ int claim_slot(const fs::path& tmp) {
   return -1;
 }
 
+// Where the content of `path` goes. A symbolic link is followed to the file it names (hop by hop,
+// relative targets against the link's folder) so that the file, not the link, is replaced in its
+// own folder. A link through /proc (/dev/stdout, /dev/fd/N: an open descriptor, not a file name)
+// and anything that exists and is neither a regular file nor a directory (a device, a FIFO, a
+// socket) is written directly, as a stream.
+struct Destination {
+  fs::path file;
+  bool direct = false;
+};
+
+Destination destination_of(const fs::path& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode))
+    return {path, true};
+  fs::path p = path;
+  for (int hop = 0; hop < 40; ++hop) {
+    std::error_code ec;
+    if (!fs::is_symlink(p, ec)) return {p, false};
+    fs::path target = fs::read_symlink(p, ec);
+    if (ec) return {p, false};
+    if (target.is_relative()) target = p.parent_path() / target;
+    target = target.lexically_normal();
+    if (target.string().rfind("/proc/", 0) == 0) return {path, true};
+    p = target;
+  }
+  throw Error("cannot write '" + path.string() + "': too many levels of symbolic links");
+}
+
 }  // namespace
 
 AtomicFile::AtomicFile(fs::path path, bool sync) : path_(std::move(path)), sync_(sync) {
   static std::atomic<std::uint64_t> counter{0};
-  tmp_ = path_.string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-         std::to_string(counter.fetch_add(1));
-  install_handler_once();
   std::error_code ec;
   if (fs::is_directory(path_, ec))
     throw Error("cannot write '" + path_.string() + "': it is a directory");
+  const Destination where = destination_of(path_);
+  if (where.direct) {
+    // A device or a FIFO: opened as it is (never created, truncated or replaced).
+    fd_ = ::open(path_.c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
+    if (fd_ < 0) throw Error("cannot write '" + path_.string() + "': " + errno_text());
+    direct_ = true;
+    return;
+  }
+  target_ = where.file;
+  tmp_ = target_.string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+         std::to_string(counter.fetch_add(1));
+  install_handler_once();
   // The slot first, then the file: a signal between the two would otherwise leave the temporary
   // behind (the handler unlinking a name that does not exist yet is harmless).
   slot_ = claim_slot(tmp_);
@@ -103,8 +143,8 @@ void AtomicFile::discard() noexcept {
   if (fd_ >= 0) {
     ::close(fd_);
     fd_ = -1;
-    ::unlink(tmp_.c_str());
   }
+  if (!direct_ && !tmp_.empty() && !committed_) ::unlink(tmp_.c_str());
   if (slot_ >= 0) {
     g_slots[slot_].used.store(false);
     slot_ = -1;
@@ -134,22 +174,29 @@ void AtomicFile::flush_buffer() {
   buffer_.clear();
 }
 
-void AtomicFile::commit() {
+void AtomicFile::close() {
+  if (closed_) return;
+  if (fd_ < 0) throw Error("'" + path_.string() + "' is already closed");
   flush_buffer();
-  if ((sync_ && ::fsync(fd_) != 0) || ::close(fd_) != 0) {
+  // A device or FIFO has no data to sync (fsync may fail there by design).
+  if ((sync_ && !direct_ && ::fsync(fd_) != 0) || ::close(fd_) != 0) {
     const std::string why = errno_text();
     fd_ = -1;
-    ::unlink(tmp_.c_str());
     discard();
     throw Error("cannot write '" + path_.string() + "': " + why);
   }
   fd_ = -1;
-  if (std::rename(tmp_.c_str(), path_.c_str()) != 0) {
+  closed_ = true;
+}
+
+void AtomicFile::commit() {
+  close();
+  if (!direct_ && std::rename(tmp_.c_str(), target_.c_str()) != 0) {
     const std::string why = errno_text();
-    ::unlink(tmp_.c_str());
     discard();
-    throw Error("cannot rename '" + tmp_.string() + "' to '" + path_.string() + "': " + why);
+    throw Error("cannot rename '" + tmp_.string() + "' to '" + target_.string() + "': " + why);
   }
+  committed_ = true;
   discard();
 }
 
@@ -160,7 +207,18 @@ void write_file_atomically(const fs::path& path, std::string_view content, bool 
 }
 
 bool is_atomic_temporary(const fs::path& path) {
-  return path.filename().string().find(".tmp-") != std::string::npos;
+  // NAME.tmp-<pid>-<counter>, exactly as the constructor makes it: a user's file that merely
+  // contains ".tmp-" is never taken for one (and never removed as one).
+  const std::string name = path.filename().string();
+  const std::size_t at = name.rfind(".tmp-");
+  if (at == std::string::npos || at == 0) return false;
+  const std::string rest = name.substr(at + 5);
+  const std::size_t dash = rest.find('-');
+  auto digits = [](const std::string& s) {
+    return !s.empty() &&
+           std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+  };
+  return dash != std::string::npos && digits(rest.substr(0, dash)) && digits(rest.substr(dash + 1));
 }
 
 }  // namespace fbrl::apps

@@ -6,13 +6,17 @@
 #include <pugixml.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <sstream>
 #include <string_view>
@@ -42,6 +46,19 @@ struct StateVarInfo {
   bn::Variable variable;
   bool fully_observed = false;
 };
+
+// The whole text of an element: every character-data child, joined by a blank (a comment
+// inside <ProbTable>1 0 <!-- c --> 0 1</ProbTable> splits it into two pieces, not one number
+// list cut short).
+std::string text_of(pugi::xml_node node) {
+  std::string out;
+  for (pugi::xml_node c : node.children()) {
+    if (c.type() != pugi::node_pcdata && c.type() != pugi::node_cdata) continue;
+    if (!out.empty()) out += ' ';
+    out += c.value();
+  }
+  return out;
+}
 
 std::vector<std::string_view> split_words(std::string_view text) {
   std::vector<std::string_view> out;
@@ -106,8 +123,15 @@ class Reader {
   }
 
   FactoredDomain read();
+  /// After read(): did the file give its own <Discount>?
+  [[nodiscard]] bool had_discount() const { return had_discount_; }
 
  private:
+  bool had_discount_ = false;
+  // The state variable fbrl's writer adds for the episode end (fbrl-episode-end="true", the last
+  // <StateVar>), or -1. It duplicates the <TerminalFunction>: its tables are read and then
+  // dropped, every other table taken where it is "running".
+  int end_state_ = -1;
   [[nodiscard]] int line_of(std::ptrdiff_t offset) const {
     if (offset < 0) return 0;
     return 1 + static_cast<int>(std::lower_bound(newlines_.begin(), newlines_.end(), offset) -
@@ -140,7 +164,7 @@ class Reader {
   DenseTable read_table(pugi::xml_node function, bool conditional);
   // Returns the action value the entry's <Instance> fixes, or -1.
   int fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) const;
-  void check_rows(const DenseTable& t) const;
+  void check_rows(DenseTable& t) const;
 
   std::string_view text_;
   std::string source_;
@@ -164,14 +188,16 @@ bn::Variable Reader::read_values(pugi::xml_node var, const std::string& name) co
   bn::Variable v;
   v.name = name;
   if (num) {
-    const auto words = split_words(num.text().get());
+    const std::string num_text = text_of(num);
+    const auto words = split_words(num_text);
     std::int64_t k = 0;
     if (words.size() != 1 || !parse_int(words[0], k) || k < 1 || k > 1'000'000)
-      fail(num, "expected a count in 1..1000000, got " + quote(num.text().get()));
+      fail(num, "expected a count in 1..1000000, got " + quote(num_text));
     v.cardinality = static_cast<int>(k);
     return v;
   }
-  for (std::string_view w : split_words(en.text().get())) v.states.emplace_back(w);
+  const std::string names = text_of(en);
+  for (std::string_view w : split_words(names)) v.states.emplace_back(w);
   if (v.states.empty()) fail(en, "lists no values");
   for (std::size_t i = 0; i < v.states.size(); ++i) {
     for (std::size_t j = 0; j < i; ++j) {
@@ -208,6 +234,12 @@ void Reader::read_variables(pugi::xml_node root) {
         name = info.prev.substr(0, info.prev.size() - 2);
       info.variable = read_values(v, name);
       const int index = static_cast<int>(states_.size());
+      if (end_state_ >= 0) fail(v, "a <StateVar> after the fbrl-episode-end variable");
+      if (std::string_view(v.attribute("fbrl-episode-end").value()) == "true") {
+        if (info.variable.cardinality != 2)
+          fail(v, "the fbrl-episode-end variable must have two values (running, ended)");
+        end_state_ = index;
+      }
       declare(v, info.prev, {Kind::kPrev, index});
       declare(v, info.curr, {Kind::kCurr, index});
       states_.push_back(std::move(info));
@@ -284,7 +316,8 @@ int Reader::value_of(pugi::xml_node where, Ref r, std::string_view token) const 
 int Reader::fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) const {
   const pugi::xml_node inst = child(entry, "Instance", true);
   const pugi::xml_node table = child(entry, conditional ? "ProbTable" : "ValueTable", true);
-  const auto tokens = split_words(inst.text().get());
+  const std::string inst_text = text_of(inst);
+  const auto tokens = split_words(inst_text);
   const std::size_t np = t.positions.size();
   if (tokens.size() != np)
     fail(inst, "has " + std::to_string(tokens.size()) + " values, expected " + std::to_string(np) +
@@ -301,7 +334,8 @@ int Reader::fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) co
       slots[k].value = value_of(inst, t.positions[k], tokens[k]);
     }
   }
-  const auto words = split_words(table.text().get());
+  const std::string table_text = text_of(table);
+  const auto words = split_words(table_text);
   enum class Fill : std::uint8_t { kNumbers, kIdentity, kUniform } fill = Fill::kNumbers;
   std::vector<double> numbers;
   if (conditional && words.size() == 1 && words[0] == "identity") {
@@ -379,16 +413,32 @@ int Reader::fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) co
   }
 }
 
+// Keeps the cells of `t` where position k has value `value`, and drops the position.
+void keep_slice(DenseTable& t, std::size_t k, int value) {
+  const std::int64_t stride = t.strides[k];
+  const std::int64_t card = t.cards[k];
+  std::vector<double> kept;
+  kept.reserve(t.cells.size() / static_cast<std::size_t>(card));
+  for (std::size_t i = 0; i < t.cells.size(); ++i)
+    if ((static_cast<std::int64_t>(i) / stride) % card == value) kept.push_back(t.cells[i]);
+  t.cells = std::move(kept);
+  t.positions.erase(t.positions.begin() + static_cast<std::ptrdiff_t>(k));
+  t.cards.erase(t.cards.begin() + static_cast<std::ptrdiff_t>(k));
+  t.strides.assign(t.positions.size(), 1);
+  for (std::size_t j = t.positions.size(); j-- > 1;) t.strides[j - 1] = t.strides[j] * t.cards[j];
+}
+
 DenseTable Reader::read_table(pugi::xml_node function, bool conditional) {
   DenseTable t;
   t.element = function;
   const pugi::xml_node var = child(function, "Var", true);
-  const auto var_words = split_words(var.text().get());
-  if (var_words.size() != 1)
-    fail(var, "expected one variable name, got " + quote(var.text().get()));
+  const std::string var_text = text_of(var);
+  const auto var_words = split_words(var_text);
+  if (var_words.size() != 1) fail(var, "expected one variable name, got " + quote(var_text));
   const Ref self = lookup(var, var_words[0]);
   const pugi::xml_node parent = child(function, "Parent", true);
-  const auto parent_words = split_words(parent.text().get());
+  const std::string parent_text = text_of(parent);
+  const auto parent_words = split_words(parent_text);
   if (!(parent_words.size() == 1 && parent_words[0] == "null")) {
     for (std::string_view w : parent_words) {
       const Ref r = lookup(parent, w);
@@ -447,13 +497,18 @@ DenseTable Reader::read_table(pugi::xml_node function, bool conditional) {
   return t;
 }
 
-void Reader::check_rows(const DenseTable& t) const {
+void Reader::check_rows(DenseTable& t) const {
   const auto card = static_cast<std::size_t>(t.cards.back());
   const std::size_t rows = t.cells.size() / card;
   for (std::size_t r = 0; r < rows; ++r) {
     double sum = 0.0;
     for (std::size_t v = 0; v < card; ++v) sum += t.cells[r * card + v];
-    if (std::abs(sum - 1.0) <= options_.tolerance) continue;
+    if (std::abs(sum - 1.0) <= PomdpxReadOptions::kStrictTolerance) continue;
+    if (std::abs(sum - 1.0) <= options_.tolerance && sum > 0.0) {
+      for (std::size_t v = 0; v < card; ++v) t.cells[r * card + v] /= sum;
+      if (options_.renormalised != nullptr) ++*options_.renormalised;
+      continue;
+    }
     std::string where;
     std::size_t rest = r;
     for (std::size_t k = t.positions.size() - 1; k-- > 0;) {
@@ -594,7 +649,7 @@ FactoredDomain Reader::read() {
   const pugi::xml_node root = doc.child("pomdpx");
   if (!root) throw ParseError(source_, 0, "no <pomdpx> root element");
   read_variables(root);
-  const int n = static_cast<int>(states_.size());
+  const int n = static_cast<int>(states_.size()) - (end_state_ >= 0 ? 1 : 0);
 
   FactoredDomain d;
   d.name = root.attribute("id").value();
@@ -602,10 +657,12 @@ FactoredDomain Reader::read() {
 
   // Discount.
   const pugi::xml_node disc = child(root, "Discount", false);
+  had_discount_ = static_cast<bool>(disc);
   if (disc) {
-    const auto w = split_words(disc.text().get());
+    const std::string disc_text = text_of(disc);
+    const auto w = split_words(disc_text);
     if (w.size() != 1 || !parse_double(w[0], d.discount) || !(d.discount > 0.0) || d.discount > 1.0)
-      fail(disc, "expected a number in (0, 1], got " + quote(disc.text().get()));
+      fail(disc, "expected a number in (0, 1], got " + quote(disc_text));
   } else if (!options_.discount) {
     fail(root, "has no <Discount>");
   }
@@ -614,7 +671,7 @@ FactoredDomain Reader::read() {
 
   // Variables -> spaces.
   std::vector<bn::Variable> svars;
-  for (const auto& s : states_) svars.push_back(s.variable);
+  for (int i = 0; i < n; ++i) svars.push_back(states_[static_cast<std::size_t>(i)].variable);
   std::vector<bn::Variable> ovars = observations_;
   std::vector<int> observed_state;  // per extra observation feature: its state variable
   for (int i = 0; i < n; ++i) {
@@ -669,11 +726,26 @@ FactoredDomain Reader::read() {
     }
     return tables;
   };
-  const std::vector<DenseTable> init_tables = collect(init, "CondProb", true);
-  const std::vector<DenseTable> trans_tables = collect(trans, "CondProb", true);
-  const std::vector<DenseTable> obs_tables = collect(obs, "CondProb", true);
-  const std::vector<DenseTable> reward_tables = collect(rew, "Func", false);
-  const std::vector<DenseTable> terminal_tables = collect(term, "Func", false);
+  std::vector<DenseTable> init_tables = collect(init, "CondProb", true);
+  std::vector<DenseTable> trans_tables = collect(trans, "CondProb", true);
+  std::vector<DenseTable> obs_tables = collect(obs, "CondProb", true);
+  std::vector<DenseTable> reward_tables = collect(rew, "Func", false);
+  std::vector<DenseTable> terminal_tables = collect(term, "Func", false);
+  if (end_state_ >= 0) {
+    if (terminal_tables.empty())
+      fail(root, "has an fbrl-episode-end variable but no <TerminalFunction>");
+    const auto is_end = [&](Ref r) {
+      return (r.kind == Kind::kPrev || r.kind == Kind::kCurr) && r.index == end_state_;
+    };
+    // The end variable's own tables (a <CondProb>'s variable is its last position) go.
+    for (auto* tables : {&init_tables, &trans_tables})
+      std::erase_if(*tables, [&](const DenseTable& t) { return is_end(t.positions.back()); });
+    for (auto* tables :
+         {&init_tables, &trans_tables, &obs_tables, &reward_tables, &terminal_tables})
+      for (DenseTable& t : *tables)
+        for (std::size_t k = t.positions.size(); k-- > 0;)
+          if (is_end(t.positions[k])) keep_slice(t, k, 0);
+  }
 
   // Which table defines which variable; checks of the allowed parents.
   auto state_name = [&](int i) { return states_[static_cast<std::size_t>(i)].curr; };
@@ -840,7 +912,8 @@ FactoredDomain Reader::read() {
   double max_sum = 0.0;
   double min_sum = 0.0;
   for (const DenseTable& t : reward_tables) {
-    const Ref self = lookup(t.element, split_words(t.element.child("Var").text().get())[0]);
+    const std::string var_name = text_of(t.element.child("Var"));
+    const Ref self = lookup(t.element, split_words(var_name)[0]);
     if (self.kind != Kind::kReward) fail(t.element, quote(name_of(self)) + " is not a RewardVar");
     if (reward_defined[static_cast<std::size_t>(self.index)])
       fail(t.element, quote(name_of(self)) + " is defined twice");
@@ -864,7 +937,49 @@ FactoredDomain Reader::read() {
   };
   if (terminal_tables.size() > 1) fail(term, "has more than one <Func>");
   if (terminal_tables.empty()) {
-    d.terminal = [](std::span<const int>, int, std::span<const int>) { return false; };
+    // No <TerminalFunction>: a value v of a state variable x that absorbs (x' = v wherever x = v,
+    // under every action) and earns nothing (every reward table is 0 wherever x or x' is v) is the
+    // episode's end, as in SARSOP's own files: the episode ends on the step into it. (Ending
+    // there changes no value: every later step would be worth 0.)
+    std::vector<std::pair<int, int>> ends;
+    for (int i = 0; i < n; ++i) {
+      const DenseTable& t = *trans_of[static_cast<std::size_t>(i)];
+      const auto prev = std::find_if(t.positions.begin(), t.positions.end(),
+                                     [&](Ref r) { return r.kind == Kind::kPrev && r.index == i; });
+      if (prev == t.positions.end()) continue;
+      const auto k = static_cast<std::size_t>(prev - t.positions.begin());
+      const int card = t.cards.back();
+      auto digit = [](const DenseTable& u, std::size_t cell, std::size_t position) {
+        return static_cast<int>((static_cast<std::int64_t>(cell) / u.strides[position]) %
+                                u.cards[position]);
+      };
+      for (int v = 0; v < card; ++v) {
+        bool absorbing = true;
+        for (std::size_t c = 0; c < t.cells.size() && absorbing; ++c)
+          if (digit(t, c, k) == v && digit(t, c, t.positions.size() - 1) == v)
+            absorbing = t.cells[c] == 1.0;
+        for (const DenseTable& r : reward_tables) {
+          if (!absorbing) break;
+          // Where the step starts in v: x = v, or (x not in the scope) x' = v, or everywhere.
+          std::optional<std::size_t> at;
+          for (const Kind kind : {Kind::kPrev, Kind::kCurr})
+            for (std::size_t q = 0; q < r.positions.size() && !at; ++q)
+              if (r.positions[q].kind == kind && r.positions[q].index == i) at = q;
+          for (std::size_t c = 0; c < r.cells.size() && absorbing; ++c)
+            if (!at || digit(r, c, *at) == v) absorbing = r.cells[c] == 0.0;
+        }
+        if (absorbing) ends.emplace_back(i, v);
+      }
+    }
+    if (ends.empty()) {
+      d.terminal = [](std::span<const int>, int, std::span<const int>) { return false; };
+    } else {
+      d.terminal = [ends](std::span<const int>, int, std::span<const int> s2) {
+        return std::any_of(ends.begin(), ends.end(), [&](const std::pair<int, int>& e) {
+          return s2[static_cast<std::size_t>(e.first)] == e.second;
+        });
+      };
+    }
   } else {
     const DenseTable& t = terminal_tables.front();
     for (double x : t.cells) {
@@ -891,13 +1006,69 @@ FactoredDomain read_pomdpx_string(std::string_view text, const std::string& sour
   return Reader(text, source_name, options).read();
 }
 
+namespace {
+std::atomic<std::int64_t> g_files_parsed{0};
+}  // namespace
+
+std::int64_t pomdpx_files_parsed() { return g_files_parsed.load(); }
+
 FactoredDomain read_pomdpx_file(const std::string& path, const PomdpxReadOptions& options) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ParseError(path, 0, "a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ParseError(path, 0, "cannot open the file");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) throw ParseError(path, 0, "read error");
-  FactoredDomain d = read_pomdpx_string(text, path, options);
-  d.name = std::filesystem::path(path).stem().string();
+  // The cache: a key of everything the parse depends on (the content by its FNV-1a hash). The
+  // discount options are applied to a copy afterwards, so that reading the file's discount and
+  // then the domain with that discount parses once.
+  std::uint64_t hash = 14695981039346656037ULL;
+  for (const char c : text) hash = (hash ^ static_cast<unsigned char>(c)) * 1099511628211ULL;
+  std::ostringstream key_text;
+  key_text.precision(17);
+  key_text << path << '\n'
+           << text.size() << ' ' << hash << ' ' << options.horizon << ' ' << options.known_count
+           << ' ' << options.tolerance << ' ' << options.max_entries;
+  const std::string key = key_text.str();
+  struct Cached {
+    std::string key;
+    std::shared_ptr<const FactoredDomain> domain;
+    bool had_discount = false;
+    std::int64_t renormalised = 0;
+  };
+  static std::mutex mutex;
+  static std::deque<Cached> cache;  // the most recent last
+  constexpr std::size_t kCached = 4;
+  std::optional<Cached> found;
+  {
+    const std::lock_guard lock(mutex);
+    for (const Cached& c : cache)
+      if (c.key == key) found = c;
+  }
+  if (!found) {
+    Cached fresh;
+    fresh.key = key;
+    PomdpxReadOptions parse = options;
+    parse.discount = 1.0;  // a placeholder where the file has none (checked below)
+    parse.discount_overrides_file = false;
+    parse.renormalised = &fresh.renormalised;
+    Reader reader(text, path, parse);
+    auto d = std::make_shared<FactoredDomain>(reader.read());
+    d->name = std::filesystem::path(path).stem().string();
+    fresh.domain = std::move(d);
+    fresh.had_discount = reader.had_discount();
+    g_files_parsed.fetch_add(1);
+    const std::lock_guard lock(mutex);
+    cache.push_back(fresh);
+    if (cache.size() > kCached) cache.pop_front();
+    found = std::move(fresh);
+  }
+  // A file without <Discount> and no discount given: the reader's own error.
+  if (!found->had_discount && !options.discount) return read_pomdpx_string(text, path, options);
+  if (options.renormalised != nullptr) *options.renormalised += found->renormalised;
+  FactoredDomain d = *found->domain;
+  if (options.discount && (!found->had_discount || options.discount_overrides_file))
+    d.discount = *options.discount;
   return d;
 }
 
