@@ -86,7 +86,9 @@ struct PomdpxReadOptions {
   /// more than kStrictTolerance (but within `tolerance`) are renormalised to sum to 1, and
   /// counted in `renormalised` when it is set.
   double tolerance = kStrictTolerance;
+  /// The row-sum tolerance below which a row is taken as it is, never renormalised.
   static constexpr double kStrictTolerance = 1e-5;
+  /// When set, receives the number of rows that were renormalised.
   std::int64_t* renormalised = nullptr;
   /// Upper bound on the cells of any one table and on their sum over the file.
   std::int64_t max_entries = 20'000'000;

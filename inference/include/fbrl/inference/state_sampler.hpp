@@ -112,7 +112,8 @@ inline constexpr double kFlatKernelLimit = 8388608.0;
 
 /// An upper bound on the flat sampler's kernel nonzeros: sum over actions of |S| times the
 /// product over next-state nodes of the most values one row of the node gives positive
-/// probability (a deterministic node counts 1; a learned row with positive prior counts, all). +inf when |S| exceeds the flat index (2^31 - 1).
+/// probability (a deterministic node counts 1; a learned row with positive prior counts, all). +inf
+/// when |S| exceeds the flat index (2^31 - 1).
 [[nodiscard]] double flat_kernel_nonzeros(std::span<const int> cardinalities,
                                           std::span<const bn::Network* const> networks);
 
@@ -158,7 +159,9 @@ class BlockedStateSampler {
   /// log p(x, o [, evidence] | networks) of the episode's sequence `values` (-inf when zero).
   [[nodiscard]] double log_joint(int episode, std::span<const int> values) const;
 
+  /// The blocks of state features, each redrawn jointly, in sweep order.
   [[nodiscard]] std::span<const std::vector<int>> blocks() const noexcept { return blocks_; }
+  /// The number of state features n.
   [[nodiscard]] int num_state_features() const noexcept { return n_; }
   /// CPT reads and evidence calls so far (a cost measure independent of the machine).
   [[nodiscard]] std::int64_t factor_evaluations() const noexcept { return evaluations_; }
@@ -225,7 +228,9 @@ class PgasStateSampler {
   /// As BlockedStateSampler::log_joint.
   [[nodiscard]] double log_joint(int episode, std::span<const int> values) const;
 
+  /// The particles N per episode (one of them the current sequence).
   [[nodiscard]] int num_particles() const noexcept { return particles_; }
+  /// CPT reads and evidence calls so far (a cost measure independent of the machine).
   [[nodiscard]] std::int64_t factor_evaluations() const noexcept { return evaluations_; }
 
  private:
