@@ -333,6 +333,30 @@ const char* kind_name(bn::EditKind k) {
   return k == bn::EditKind::kAdd ? "add" : k == bn::EditKind::kRemove ? "remove" : "reverse";
 }
 
+// Python addresses every node of a structure by its node id (inputs 0..I-1, outputs
+// I..I+O-1), as the networks, the belief arrays and the MCMC posteriors do; the C++ methods
+// take a child as an output index. A child must be an output node.
+int output_of(int num_inputs, int num_outputs, std::int64_t node, const char* what) {
+  if (node < num_inputs || node >= static_cast<std::int64_t>(num_inputs) + num_outputs)
+    throw InvalidArgument(std::string(what) + " " + std::to_string(node) +
+                          " is not an output node (the outputs are nodes " +
+                          std::to_string(num_inputs) + ".." +
+                          std::to_string(num_inputs + num_outputs - 1) + ")");
+  return static_cast<int>(node - num_inputs);
+}
+int output_of(const TwoSliceStructure& s, std::int64_t node, const char* what) {
+  return output_of(s.num_inputs(), s.num_outputs(), node, what);
+}
+// An Edit holds node ids in Python; the C++ edit's child is an output index.
+bn::EdgeEdit to_output_child(const TwoSliceStructure& s, bn::EdgeEdit e) {
+  e.child = output_of(s, e.child, "edit child");
+  return e;
+}
+bn::Proposal to_node_child(const TwoSliceStructure& s, bn::Proposal p) {
+  p.edit.child += s.num_inputs();
+  return p;
+}
+
 }  // namespace
 
 void register_bn(py::module_& m) {
@@ -351,7 +375,7 @@ void register_bn(py::module_& m) {
 
   py::class_<bn::EdgeEdit>(m, "Edit",
                            "One edge edit: kind 'add', 'remove' or 'reverse' of the edge "
-                           "parent (a node id) -> child (an OUTPUT index).")
+                           "parent -> child, both node ids (the child an output node).")
       .def(py::init([](const std::string& kind, int parent, int child) {
              if (parent < 0 || child < 0)
                throw InvalidArgument("Edit: parent and child must be >= 0, got " +
@@ -364,7 +388,7 @@ void register_bn(py::module_& m) {
           "kind", [](const bn::EdgeEdit& e) { return kind_name(e.kind); },
           "'add', 'remove' or 'reverse'.")
       .def_readonly("parent", &bn::EdgeEdit::parent, "The parent, a node id.")
-      .def_readonly("child", &bn::EdgeEdit::child, "The child, an output index.")
+      .def_readonly("child", &bn::EdgeEdit::child, "The child, a node id (an output node).")
       .def("__eq__", [](const bn::EdgeEdit& a, const bn::EdgeEdit& b) { return a == b; })
       .def("__repr__", [](const bn::EdgeEdit& e) {
         return "Edit('" + std::string(kind_name(e.kind)) + "', " + std::to_string(e.parent) + ", " +
@@ -374,8 +398,8 @@ void register_bn(py::module_& m) {
   py::class_<TwoSliceStructure>(
       m, "Structure",
       "A 2-slice structure: input nodes 0..I-1 (no parents) and output nodes I..I+O-1 whose "
-      "parents are inputs or earlier outputs (acyclic). A static Bayes net has I = 0. Outputs are "
-      "addressed by output index, parents by node id.")
+      "parents are inputs or other outputs (acyclic). A static Bayes net has I = 0. Every node, "
+      "parent or child, is addressed by its node id.")
       .def(py::init<std::vector<int>, std::vector<int>>(), py::arg("input_cardinalities"),
            py::arg("output_cardinalities"),
            "An edgeless structure on nodes of these cardinalities.")
@@ -391,43 +415,57 @@ void register_bn(py::module_& m) {
           "Cardinality of every node (inputs first).")
       .def(
           "parents",
-          [](const TwoSliceStructure& s, std::int64_t output) {
-            const auto p = s.parents(checked_index(output, s.num_outputs(), "output"));
+          [](const TwoSliceStructure& s, std::int64_t node) {
+            const auto p = s.parents(output_of(s, node, "node"));
             return std::vector<int>(p.begin(), p.end());
           },
-          py::arg("output"), "The parents (node ids, ascending) of output `output`.")
-      .def("parent_lists", &parent_lists, "Every output's parents.")
+          py::arg("node"), "The parents (node ids, ascending) of output node `node`.")
+      .def("parent_lists", &parent_lists,
+           "The parents of every output node in node order (entry k: node I + k).")
       .def(
           "edges",
           [](const TwoSliceStructure& s) {
             std::vector<std::pair<int, int>> out;
             for (int c = 0; c < s.num_outputs(); ++c)
-              for (int p : s.parents(c)) out.emplace_back(p, c);
+              for (int p : s.parents(c)) out.emplace_back(p, s.output_node(c));
             return out;
           },
-          "Every edge as (parent node, child output), by child then parent.")
-      .def("set_parents", &TwoSliceStructure::set_parents, py::arg("output"), py::arg("parents"),
-           "Replaces the parents of `output` (InvalidArgumentError on a bad id or a cycle).")
+          "Every edge as (parent node, child node), by child then parent.")
+      .def(
+          "set_parents",
+          [](TwoSliceStructure& s, std::int64_t node, const std::vector<int>& parents) {
+            s.set_parents(output_of(s, node, "node"), parents);
+          },
+          py::arg("node"), py::arg("parents"),
+          "Replaces the parents of output node `node` (InvalidArgumentError on a bad id or a "
+          "cycle).")
       .def(
           "has_edge",
-          [](const TwoSliceStructure& s, std::int64_t parent, std::int64_t output) {
+          [](const TwoSliceStructure& s, std::int64_t parent, std::int64_t child) {
             return s.has_edge(checked_index(parent, s.num_nodes(), "parent"),
-                              checked_index(output, s.num_outputs(), "output"));
+                              output_of(s, child, "child"));
           },
-          py::arg("parent"), py::arg("output"), "Is node `parent` a parent of output `output`?")
+          py::arg("parent"), py::arg("child"), "Is node `parent` a parent of node `child`?")
       .def(
           "creates_cycle",
-          [](const TwoSliceStructure& s, std::int64_t parent, std::int64_t output) {
+          [](const TwoSliceStructure& s, std::int64_t parent, std::int64_t child) {
             return s.creates_cycle(checked_index(parent, s.num_nodes(), "parent"),
-                                   checked_index(output, s.num_outputs(), "output"));
+                                   output_of(s, child, "child"));
           },
-          py::arg("parent"), py::arg("output"), "Would adding parent -> output close a cycle?")
+          py::arg("parent"), py::arg("child"), "Would adding parent -> child close a cycle?")
       .def(
           "can_apply",
-          [](const TwoSliceStructure& s, const bn::EdgeEdit& e) { return bn::is_applicable(s, e); },
+          [](const TwoSliceStructure& s, const bn::EdgeEdit& e) {
+            return bn::is_applicable(s, to_output_child(s, e));
+          },
           py::arg("edit"), "Is `edit` legal here (edge present/absent as needed, no cycle)?")
-      .def("apply", &bn::apply_edit, py::arg("edit"),
-           "Applies `edit` in place (InvalidArgumentError, unchanged, when it is not legal).")
+      .def(
+          "apply",
+          [](TwoSliceStructure& s, const bn::EdgeEdit& e) {
+            bn::apply_edit(s, to_output_child(s, e));
+          },
+          py::arg("edit"),
+          "Applies `edit` in place (InvalidArgumentError, unchanged, when it is not legal).")
       .def(
           "copy", [](const TwoSliceStructure& s) { return s; }, "An independent copy.")
       .def(py::pickle(
@@ -475,21 +513,32 @@ void register_bn(py::module_& m) {
           "edge_probability",
           [](const bn::StructurePrior& p, std::int64_t parent, std::int64_t child) {
             return p.edge_probability(checked_index(parent, p.num_nodes(), "parent"),
-                                      checked_index(child, p.num_outputs(), "child"));
+                                      output_of(p.num_inputs(), p.num_outputs(), child, "child"));
           },
-          py::arg("parent"), py::arg("child"), "Prior probability of parent node -> child output.")
-      .def("set_edge_probability", &bn::StructurePrior::set_edge_probability, py::arg("parent"),
-           py::arg("child"), py::arg("p"), "Sets it (0: forbidden, 1: required).")
+          py::arg("parent"), py::arg("child"), "Prior probability of parent node -> child node.")
+      .def(
+          "set_edge_probability",
+          [](bn::StructurePrior& p, std::int64_t parent, std::int64_t child, double prob) {
+            p.set_edge_probability(checked_index(parent, p.num_nodes(), "parent"),
+                                   output_of(p.num_inputs(), p.num_outputs(), child, "child"),
+                                   prob);
+          },
+          py::arg("parent"), py::arg("child"), py::arg("p"), "Sets it (0: forbidden, 1: required).")
       .def("set_max_in_degree", py::overload_cast<int>(&bn::StructurePrior::set_max_in_degree),
            py::arg("k"), "At most k parents per output.")
-      .def("set_max_in_degree", py::overload_cast<int, int>(&bn::StructurePrior::set_max_in_degree),
-           py::arg("child"), py::arg("k"), "At most k parents of output `child` only.")
+      .def(
+          "set_max_in_degree",
+          [](bn::StructurePrior& p, std::int64_t child, int k) {
+            p.set_max_in_degree(output_of(p.num_inputs(), p.num_outputs(), child, "child"), k);
+          },
+          py::arg("child"), py::arg("k"), "At most k parents of output node `child` only.")
       .def(
           "max_in_degree",
           [](const bn::StructurePrior& p, std::int64_t child) {
-            return p.max_in_degree(checked_index(child, p.num_outputs(), "child"));
+            return p.max_in_degree(output_of(p.num_inputs(), p.num_outputs(), child, "child"));
           },
-          py::arg("child"), "The bound of output `child` (a very large number when unbounded).")
+          py::arg("child"),
+          "The bound of output node `child` (a very large number when unbounded).")
       .def("admits", &bn::StructurePrior::admits, py::arg("structure"),
            "Required edges present, no forbidden edge, in-degree bound respected?")
       .def("log_prior", &bn::StructurePrior::log_prior, py::arg("structure"),
@@ -498,10 +547,11 @@ void register_bn(py::module_& m) {
           "candidates",
           [](const bn::StructurePrior& p) {
             std::vector<std::pair<int, int>> out;
-            for (const auto& e : p.candidates()) out.emplace_back(e.parent, e.child);
+            for (const auto& e : p.candidates())
+              out.emplace_back(e.parent, p.num_inputs() + e.child);
             return out;
           },
-          "The candidate edges (parent node, child output), by (child, parent).");
+          "The candidate edges (parent node, child node), by (child, parent).");
 
   py::class_<bn::Proposal>(m, "Proposal",
                            "A proposed edit, whether it is legal, and its log proposal ratio "
@@ -514,7 +564,7 @@ void register_bn(py::module_& m) {
       "propose_toggle",
       [](const TwoSliceStructure& s, const bn::StructurePrior& prior, bn::Rng& rng) {
         check_shapes(s, prior);
-        return bn::propose_toggle(s, prior, rng);
+        return to_node_child(s, bn::propose_toggle(s, prior, rng));
       },
       py::arg("structure"), py::arg("prior"), py::arg("rng"),
       "Toggles a uniformly drawn candidate edge of `prior` (InvalidArgumentError when the "
@@ -523,7 +573,7 @@ void register_bn(py::module_& m) {
       "propose_reverse",
       [](const TwoSliceStructure& s, const bn::StructurePrior& prior, bn::Rng& rng) {
         check_shapes(s, prior);
-        return bn::propose_reverse(s, prior, rng);
+        return to_node_child(s, bn::propose_reverse(s, prior, rng));
       },
       py::arg("structure"), py::arg("prior"), py::arg("rng"),
       "Reverses a uniformly drawn reversible edge (shapes checked as propose_toggle).");
@@ -531,9 +581,11 @@ void register_bn(py::module_& m) {
       "toggle_proposal",
       [](const TwoSliceStructure& s, const bn::StructurePrior& prior, std::int64_t index) {
         check_shapes(s, prior);
-        return bn::toggle_proposal(
-            s, prior,
-            checked_index(index, static_cast<std::int64_t>(prior.candidates().size()), "index"));
+        return to_node_child(
+            s, bn::toggle_proposal(
+                   s, prior,
+                   checked_index(index, static_cast<std::int64_t>(prior.candidates().size()),
+                                 "index")));
       },
       py::arg("structure"), py::arg("prior"), py::arg("index"),
       "The toggle of candidate number `index` (0 <= index < len(prior.candidates())).");

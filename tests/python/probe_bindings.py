@@ -120,7 +120,7 @@ def results():
 # The instance each class's methods are probed on, by class name.
 INSTANCES = {
     "Rng": lambda: bn.Rng(1),
-    "Edit": lambda: bn.Edit("add", 0, 1),
+    "Edit": lambda: bn.Edit("add", 0, 2),
     "Structure": lambda: bn.Structure([2, 2], [2, 2]),
     "StructurePrior": lambda: bn.StructurePrior(2, 2),
     "Proposal": lambda: bn.propose_toggle(bn.Structure([2, 2], [2, 2]), bn.StructurePrior(2, 2),
@@ -153,7 +153,7 @@ def mismatched_structures():
 
 
 def bad_parent_lists():
-    return [[10**6], [-5], [3], [2, 3]]  # on Structure([2, 2], [2, 2]), output 1 is node 3
+    return [[10**6], [-5], [3], [2, 3]]  # for node 3 of Structure([2, 2], [2, 2])
 
 
 def mismatched_priors():
@@ -187,7 +187,7 @@ def P(cls, valid, bad=None):
 CLASSES = {
     # indices
     "parent": P("index", const(0)),
-    "child": P("index", const(1)),
+    "child": P("index", const(2)),
     "output": P("index", const(1)),
     "index": P("index", const(0)),
     "action": P("index", const(0)),
@@ -236,9 +236,10 @@ CLASSES = {
                    const([[("asia", "nope")], [(0, 10**6)], [(0, 0)], ["ab"], [(1.5, 2)]])),
     "input_cardinalities": P("free", const([2]), const([[-1], [0], [2**31], [2.5]])),
     "output_cardinalities": P("free", const([2]), const([[-1], [0], [2**31], [2.5]])),
-    "edit": P("free", lambda: bn.Edit("add", 0, 1),
+    "edit": P("free", lambda: bn.Edit("add", 0, 2),
               lambda: [bn.Edit("add", 10**6, 0), bn.Edit("remove", 0, 10**6),
-                       bn.Edit("reverse", 10**6, 1), bn.Edit("add", 0, 2**31 - 1)]),
+                       bn.Edit("reverse", 10**6, 2), bn.Edit("add", 0, 1),
+                       bn.Edit("add", 0, 2**31 - 1)]),
     # plain values
     "rng": P("plain", lambda: bn.Rng(1)),
     "network": P("plain", asia),
@@ -288,11 +289,12 @@ OVERRIDES = {
     "Network.parents": {"node": const(2)},
     "Network.cpt": {"node": const(2)},
     "Network.sample": {"n": const(3)},
-    "Structure.has_edge": {"output": const(1)},
-    "Structure.set_parents": {"parents": const([0])},
-    "Structure.creates_cycle": {"output": const(1)},
+    "Structure.has_edge": {"child": const(3)},
+    "Structure.set_parents": {"node": const(3), "parents": const([0])},
+    "Structure.creates_cycle": {"child": const(3)},
+    "Structure.parents": {"node": const(3)},
     "StructurePrior.__init__": {},
-    "StructurePrior.max_in_degree": {"child": const(1)},
+    "StructurePrior.max_in_degree": {"child": const(3)},
     "bd_score": {"prior": const(None)},
     "structure_mcmc": {"prior": const(None)},
     "fit_cpts": {"prior": asia},

@@ -61,7 +61,7 @@ def test_every_binding_refuses_bad_indices_and_shapes(tmp_path):
 # The calls of the report, each with the refusal it must give.
 @pytest.mark.parametrize("call", [
     "bn.Structure([2, 2], [2, 2]).has_edge(0, 100000)",
-    "bn.Structure([2, 2], [2, 2]).creates_cycle(100000, 1)",
+    "bn.Structure([2, 2], [2, 2]).creates_cycle(100000, 3)",
     "bn.StructurePrior(2, 2).max_in_degree(10**8)",
     "bn.StructurePrior(2, 2).max_in_degree(-5)",
     "bn.StructurePrior(2, 2).edge_probability(10**6, 10**6)",

@@ -129,31 +129,44 @@ def test_bif_round_trip(asia, tmp_path):
 
 
 def test_structure_edits_and_proposals():
-    s = bn.Structure([2, 2], [2, 2, 3])  # 2 inputs, 3 outputs (nodes 2, 3, 4)
-    s.apply(bn.Edit("add", 0, 0))
-    s.apply(bn.Edit("add", 2, 1))  # output 0 -> output 1
-    assert s.parents(1) == [2] and s.num_edges == 2
-    assert s.edges() == [(0, 0), (2, 1)]
-    cyc = bn.Edit("add", 3, 0)  # output 1 -> output 0 closes a cycle
+    # Every node by its node id: 2 inputs (nodes 0, 1), 3 outputs (nodes 2, 3, 4).
+    s = bn.Structure([2, 2], [2, 2, 3])
+    s.apply(bn.Edit("add", 0, 2))
+    s.apply(bn.Edit("add", 2, 3))  # output node 2 -> output node 3
+    assert s.parents(3) == [2] and s.num_edges == 2
+    assert s.edges() == [(0, 2), (2, 3)]
+    assert s.has_edge(2, 3) and not s.has_edge(3, 2)
+    assert s.creates_cycle(3, 2)
+    cyc = bn.Edit("add", 3, 2)  # node 3 -> node 2 closes a cycle
     assert not s.can_apply(cyc)
     with pytest.raises(fbrl.InvalidArgumentError):
         s.apply(cyc)
-    assert s.parents(0) == [0]  # unchanged
+    assert s.parents(2) == [0]  # unchanged
+    for bad in (lambda: s.parents(1), lambda: s.has_edge(0, 5),
+                lambda: s.apply(bn.Edit("add", 0, 1))):
+        with pytest.raises(fbrl.InvalidArgumentError, match="not an output node"):
+            bad()  # an input node is no child
+    s.set_parents(4, [1, 3])
+    assert s.parent_lists() == [[0], [2], [1, 3]]  # entry k: node 2 + k
     prior = bn.StructurePrior(2, 3)
+    prior.set_edge_probability(1, 4, 1.0)
+    assert prior.edge_probability(1, 4) == 1.0 and prior.edge_probability(0, 4) == 0.5
+    assert all(2 <= child <= 4 and parent != child for parent, child in prior.candidates())
     rng = bn.Rng(1)
     for _ in range(20):
         p = bn.propose_toggle(s, prior, rng)
-        assert p.edit.kind in ("add", "remove")
+        assert p.edit.kind in ("add", "remove") and 2 <= p.edit.child <= 4
         if p.legal:
             t = s.copy()
             t.apply(p.edit)
             assert t.num_edges == s.num_edges + (1 if p.edit.kind == "add" else -1)
-    # Per-output in-degree bounds: output 1 may have no parent, output 0 keeps the common bound.
+            assert t.has_edge(p.edit.parent, p.edit.child) == (p.edit.kind == "add")
+    # Per-node in-degree bounds: node 3 may have no parent, node 2 keeps the common bound.
     prior.set_max_in_degree(2)
-    prior.set_max_in_degree(1, 0)
-    assert prior.max_in_degree(0) == 2 and prior.max_in_degree(1) == 0
-    assert not prior.admits(s)  # s gives output 1 a parent
-    with pytest.raises(fbrl.InvalidArgumentError, match="output 5"):
+    prior.set_max_in_degree(3, 0)
+    assert prior.max_in_degree(2) == 2 and prior.max_in_degree(3) == 0
+    assert not prior.admits(s)  # s gives node 3 a parent
+    with pytest.raises(fbrl.InvalidArgumentError, match="child 5 is not an output node"):
         prior.set_max_in_degree(5, 1)
 
 
