@@ -67,10 +67,9 @@ def test_belief_access():
     assert np.all((edges >= 0) & (edges <= 1 + 1e-12))
     # the weighted fraction of particles with each edge, computed here from their graphs
     w = agent.weights()
-    obs_output = n  # output index of the observation node
     manual = np.zeros(2 * n + m)
-    for i in range(agent.num_particles):
-        for p in agent.particle_graphs(i)[listen].parents(obs_output):
+    for i in range(agent.num_particles):  # Structure.parents takes the same node id
+        for p in agent.particle_graphs(i)[listen].parents(2 * n):
             manual[p] += w[i]
     np.testing.assert_allclose(edges[:, 2 * n], manual, rtol=0, atol=1e-12)
     parents, cpt = agent.expected_cpt(0, listen, 2 * n)
@@ -146,3 +145,54 @@ def test_nodes_by_name_in_the_belief_methods():
     assert agent.expected_cpt(0, listen, "hear")[1].shape[-1] == 2
     with pytest.raises(fbrl.InvalidArgumentError, match="unknown variable 'nope'"):
         agent.counts(0, listen, "nope")
+
+
+# SysAdmin with 12 machines: the flat state sampler's kernel has 4^12 (1 + 12/2) > 2^22 nonzeros,
+# so it is refused; the blocked and pgas samplers reach it from Python through the parameter
+# table, and the Python loop gives `fbrl run`'s returns with the same flags.
+SYSADMIN = {"sa_machines": 12, "horizon": 4}
+SYSADMIN_AGENT = dict(particles=20, simulations=20, threshold=-0.01, threshold_scale="none",
+                      mcmc_chains=1, mcmc_burn_in=2, mcmc_draws=20)
+
+
+def sysadmin_flags(sampler, **extra):
+    flags = ["--sa-machines", 12, "--horizon", 4, "--particles", 20, "--simulations", 20,
+             "--threshold", -0.01, "--threshold-scale", "none", "--mcmc-chains", 1,
+             "--mcmc-burn-in", 2, "--mcmc-draws", 20, "--mcmc-state-sampler", sampler]
+    for k, v in extra.items():
+        flags += ["--" + k.replace("_", "-"), v]
+    return flags
+
+
+@pytest.mark.parametrize("sampler,extra", [("blocked", {}), ("pgas", {"mcmc_pgas_particles": 3})])
+def test_state_samplers_beyond_flat_equal_fbrl_run(sampler, extra, cli, tmp_path):
+    out = tmp_path / sampler
+    cli("run", "--domain", "sysadmin", "--agent", "fba-pomcp", "--runs", 1, "--episodes", 2,
+        "--seed", 11, *sysadmin_flags(sampler, **extra), "--threads", 1, "--quiet", "--out", out)
+    res = experiments.load(out)
+    assert res.reinvigorations.sum() > 0     # the sampler ran, not only the particle filter
+    params = dict(SYSADMIN_AGENT, mcmc_state_sampler=sampler, **extra)
+    got = python_loop("fba-pomcp", 1, 2, domain="sysadmin", seed=11, domain_params=SYSADMIN,
+                      agent_params=params)
+    assert got.tolist() == res.returns.tolist()
+
+
+def test_flat_sampler_refused_beyond_its_limit():
+    env = domains.make("sysadmin", **SYSADMIN)
+    with pytest.raises(fbrl.Error, match="flat"):
+        agents.make("fba-pomcp", env, seed=1, mcmc_state_sampler="flat", **SYSADMIN_AGENT)
+    with pytest.raises(fbrl.InvalidArgumentError, match="mcmc_state_sampler"):
+        agents.make("fba-pomcp", env, seed=1, mcmc_state_sampler="gibbs")
+
+
+def test_sysadmin_with_50_machines():
+    env = domains.make("sysadmin", sa_machines=50, horizon=3)
+    assert len(env.state_variables) == 50
+    env.reset(seed=2)
+    agent = agents.make("fba-pomcp", env, seed=2, particles=10, simulations=10,
+                        mcmc_state_sampler="auto", threshold_scale="observation-features")
+    action = agent.act()
+    assert 0 <= action < env.action_space.n
+    obs, reward, terminated, truncated, info = env.step(action)
+    assert len(info["observation_features"]) == len(env.observation_variables)
+    agent.observe(action, obs, reward, terminated)
