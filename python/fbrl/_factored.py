@@ -40,6 +40,9 @@ class FactoredModel:
     ``terminal(s, a, s')`` (``s``, ``s'`` as tuples of state values, ``a`` the action index) are
     evaluated once per triple when the model is built (refused beyond ``MAX_TRIPLES``); arrays
     of shape (states, actions, states) over the flat state indices are taken as they are.
+    ``reward`` may also be a list of terms ``(variables, table)``, summed: ``variables`` names
+    state variables now (``x``) or next (``x'``) and ``"action"``, ``table`` is an array over
+    their values in that order (the action axis has one entry per action).
 
     ``write_pomdpx(path)`` exports it; ``make(path, prior=None, **params)`` writes it to
     ``path`` (and ``prior``, the content of a JSON prior file as a dict, next to it as
@@ -75,7 +78,8 @@ class FactoredModel:
         start_parents = {k: list(v[0]) for k, v in start.items()}
         self._start = bn.Network(self.states, cpts=start_cpts, parents=start_parents,
                                  name=f"{self.name} / start")
-        self._reward = self._tabulate("reward", reward, float)
+        self._reward = (self._reward_terms(reward) if isinstance(reward, list)
+                        else self._tabulate("reward", reward, float))
         self._terminal = self._tabulate("terminal", terminal if terminal is not None else False,
                                         bool)
 
@@ -98,6 +102,50 @@ class FactoredModel:
                 for j, t in enumerate(flat):
                     out[i, a, j] = f(s, a, t)
         return out
+
+    def _reward_terms(self, terms):
+        """The sum of reward tables over named variables, as the (s, a, s') table."""
+        sizes = [s if isinstance(s, int) else len(s) for _, s in self.states]
+        n, num_actions = len(sizes), len(self.actions)
+        num_states = int(np.prod(sizes))
+        if num_states * num_states * num_actions > MAX_TRIPLES:
+            raise InvalidArgumentError(
+                f"reward: {num_states * num_states * num_actions} (s, a, s') triples "
+                f"(at most {MAX_TRIPLES})")
+        # Axes of the table being summed: s_0..s_{n-1}, the action, s'_0..s'_{n-1}.
+        dims = sizes + [num_actions] + sizes
+        axis = {v: i for i, (v, _) in enumerate(self.states)}
+        axis.update({v + "'": n + 1 + i for i, (v, _) in enumerate(self.states)})
+        if "action" in axis:
+            raise InvalidArgumentError("reward: a state variable named 'action' makes the "
+                                       "terms ambiguous; give a function or an array")
+        axis["action"] = n
+        out = np.zeros(dims)
+        for k, term in enumerate(terms):
+            where = f"reward term {k}"
+            if not (isinstance(term, tuple) and len(term) == 2) or isinstance(term[0], str):
+                raise InvalidArgumentError(f"{where}: expected ([variables], table)")
+            names = [str(v) for v in term[0]]
+            for v in names:
+                if v not in axis:
+                    raise InvalidArgumentError(
+                        f"{where}: unknown variable '{v}' (a state variable x, x' or 'action')")
+            if len(set(names)) != len(names):
+                raise InvalidArgumentError(f"{where}: a variable twice in {names}")
+            table = np.asarray(term[1], dtype=float)
+            shape = tuple(dims[axis[v]] for v in names)
+            if table.shape != shape:
+                raise InvalidArgumentError(
+                    f"{where} over {names}: table of shape {table.shape}, expected {shape}")
+            if not np.all(np.isfinite(table)):
+                raise InvalidArgumentError(f"{where} over {names}: a value that is not finite")
+            axes = [axis[v] for v in names]
+            order = np.argsort(axes)
+            view = [1] * len(dims)
+            for ax in axes:
+                view[ax] = dims[ax]
+            out += np.transpose(table, order).reshape(view)
+        return out.reshape(num_states, num_actions, num_states)
 
     def pomdpx(self) -> str:
         """The model as PomdpX text."""

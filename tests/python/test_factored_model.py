@@ -11,8 +11,9 @@ from fbrl import domains, experiments
 LISTEN, OPEN_LEFT, OPEN_RIGHT = 2, 0, 1
 
 
-def tiger_copy(builtin):
-    """Factored Tiger from the built-in's CPTs (as arrays) and a Python reward function."""
+def tiger_copy(builtin, reward=None):
+    """Factored Tiger from the built-in's CPTs (as arrays) and a Python reward function (or
+    the `reward` given)."""
     n = len(builtin.state_variables)
     transitions = {}
     for a, action in enumerate(builtin.action_names):
@@ -24,6 +25,8 @@ def tiger_copy(builtin):
     start_cpts = {v: ([start.variables[p] for p in start.parents(v)], np.array(start.cpt(v)))
                   for v in start.variables}
 
+    given = reward
+
     def reward(s, a, s2):  # s[0]: the tiger (0 left, 1 right) before the action
         if a == LISTEN:
             return -1.0
@@ -32,7 +35,7 @@ def tiger_copy(builtin):
     return domains.FactoredModel(
         "factored-tiger", states=dict(builtin.state_variables),
         observations=dict(builtin.observation_variables), actions=builtin.action_names,
-        transitions=transitions, start=start_cpts, reward=reward,
+        transitions=transitions, start=start_cpts, reward=reward if given is None else given,
         terminal=lambda s, a, s2: a != LISTEN, discount=builtin.discount)
 
 
@@ -55,6 +58,30 @@ def test_python_factored_tiger_is_the_builtin(tmp_path, cli):
         ra = experiments.load(tmp_path / f"b-{agent}").returns
         rb = experiments.load(tmp_path / f"p-{agent}").returns
         assert ra.tolist() == rb.tolist(), agent
+
+
+def test_reward_tables_over_named_variables_equal_the_function():
+    builtin = domains.make("factored-tiger", tiger_features=2)
+    tiger, last = builtin.state_variables[0][0], builtin.state_variables[-1][0]
+    by_function = tiger_copy(builtin)
+    # The same reward as one table over (action, tiger): the file's bits are the function's.
+    table = np.array([[-100.0, 10.0], [10.0, -100.0], [-1.0, -1.0]])  # [action, tiger]
+    by_table = tiger_copy(builtin, reward=[(["action", tiger], table)])
+    assert by_table.pomdpx() == by_function.pomdpx()
+    # Terms are summed, over the state now, next and the action, in any axis order.
+    bonus = np.array([[0.0, 0.5, 0.25], [2.0, 0.0, 0.125]])  # [last', action]
+    summed = tiger_copy(builtin, reward=[(["action", tiger], table), ([last + "'", "action"], bonus),
+                                         ([], 0.75)])
+    plus = tiger_copy(builtin, reward=lambda s, a, s2: (
+        -1.0 if a == LISTEN else (-100.0 if s[0] == a else 10.0)) + bonus[s2[-1], a] + 0.75)
+    assert summed.pomdpx() == plus.pomdpx()
+    assert summed.pomdpx() != by_function.pomdpx()
+    bad = [([(["action", "action"], np.zeros((3, 3)))], "twice"),
+           ([(["action", tiger], table.T)], r"shape \(2, 3\), expected \(3, 2\)"),
+           ([([tiger], [np.nan, 0.0])], "not finite"), ([(tiger, [0.0, 1.0])], "expected")]
+    for terms, message in bad + [([(["nope"], [1.0, 2.0])], "unknown variable 'nope'")]:
+        with pytest.raises(fbrl.InvalidArgumentError, match=message):
+            tiger_copy(builtin, reward=terms)
 
 
 def test_bad_pieces_are_refused_by_name(tmp_path):
