@@ -1,6 +1,7 @@
 """inspect.signature for the compiled functions: pybind11 writes each function's signature as
-the first line of its docstring ("name(a: int, b: str = 'x') -> R"); `wrap` turns that line into
-a real signature on a thin Python wrapper (which calls the compiled function unchanged)."""
+the first line of its docstring ("name(a: int, b: str = 'x') -> R"); the extension adds the
+text-signature line inspect reads where the defaults are literals (module.cpp), and `wrap`
+falls back to a thin Python wrapper carrying that line's signature only where it could not."""
 
 import ast
 import functools
@@ -52,7 +53,14 @@ def signature_of(fn):
 
 
 def wrap(fn):
-    """`fn` with an inspectable signature (unchanged when its docstring has none)."""
+    """`fn` with an inspectable signature: `fn` itself when inspect reads one already (the
+    extension writes it into the docstring where the defaults allow), else a thin wrapper
+    carrying the signature of its docstring's first line (unchanged when that has none)."""
+    try:
+        inspect.signature(fn)
+        return fn
+    except (ValueError, TypeError):
+        pass
     sig = signature_of(fn)
     if sig is None:
         return fn

@@ -83,31 +83,36 @@ std::optional<std::string> text_signature(const std::string& doc) {
   return out + ")\n--\n\n";
 }
 
-// Gives every method of the package's classes a signature inspect.signature reads, once, when
-// the module is created: the docstring gains the text-signature line (help() and __doc__
-// still show pybind11's typed line). Calls are untouched, so nothing costs more per call.
+// Prefixes a compiled function's docstring with its text-signature line, when it has one.
+void add_text_signature(PyObject* function) {
+  if (!PyCFunction_Check(function)) return;
+  PyMethodDef* def = reinterpret_cast<PyCFunctionObject*>(function)->m_ml;
+  if (def->ml_doc == nullptr) return;
+  const std::string doc = def->ml_doc;
+  const auto signature = text_signature(doc);
+  if (!signature) return;
+  // pybind11 owns ml_doc as a strdup'ed string and frees it with std::free (it edits it the
+  // same way when it adds an overload).
+  const std::string text = *signature + doc;
+  char* copy = static_cast<char*>(std::malloc(text.size() + 1));
+  if (copy == nullptr) throw std::bad_alloc();
+  std::memcpy(copy, text.c_str(), text.size() + 1);
+  std::free(const_cast<char*>(def->ml_doc));
+  def->ml_doc = copy;
+}
+
+// Gives every function of `module` and every method of its classes a signature
+// inspect.signature reads, once, when the module is created: the docstring gains the
+// text-signature line (help() and __doc__ still show pybind11's typed line). Calls are
+// untouched, so nothing costs more per call.
 void add_text_signatures(const py::module_& module) {
   for (const auto& item : module.attr("__dict__").cast<py::dict>()) {
     const py::handle value = item.second;
+    if (PyCFunction_Check(value.ptr())) add_text_signature(value.ptr());
     if (!PyType_Check(value.ptr())) continue;
     for (const auto& member : value.attr("__dict__").cast<py::dict>()) {
-      PyObject* method = member.second.ptr();
-      if (!PyInstanceMethod_Check(method)) continue;
-      PyObject* function = PyInstanceMethod_GET_FUNCTION(method);
-      if (!PyCFunction_Check(function)) continue;
-      PyMethodDef* def = reinterpret_cast<PyCFunctionObject*>(function)->m_ml;
-      if (def->ml_doc == nullptr) continue;
-      const std::string doc = def->ml_doc;
-      const auto signature = text_signature(doc);
-      if (!signature) continue;
-      // pybind11 owns ml_doc as a strdup'ed string and frees it with std::free (it edits it
-      // the same way when it adds an overload).
-      const std::string text = *signature + doc;
-      char* copy = static_cast<char*>(std::malloc(text.size() + 1));
-      if (copy == nullptr) throw std::bad_alloc();
-      std::memcpy(copy, text.c_str(), text.size() + 1);
-      std::free(const_cast<char*>(def->ml_doc));
-      def->ml_doc = copy;
+      if (PyInstanceMethod_Check(member.second.ptr()))
+        add_text_signature(PyInstanceMethod_GET_FUNCTION(member.second.ptr()));
     }
   }
 }

@@ -59,3 +59,15 @@ def test_per_call_methods_stay_compiled(cls, name):
     member = vars(cls)[name]
     assert type(member).__name__ == "instancemethod"
     assert inspect.isbuiltin(member.__func__)
+
+
+def test_module_functions_are_the_compiled_ones_with_signatures():
+    # The extension's own signature lines make Python wrappers unnecessary: fbrl.bn's functions
+    # and run_seeds are the compiled functions themselves.
+    import fbrl.experiments as experiments
+    for name in ("bd_score", "hill_climb", "order_mcmc", "structure_mcmc", "read_bif"):
+        assert getattr(bn, name) is getattr(_fbrl.bn, name)
+    assert experiments.run_seeds is _fbrl.experiments.run_seeds
+    assert list(inspect.signature(bn.bd_score).parameters) == [
+        "data", "parents", "score", "ess", "prior"]
+    assert inspect.signature(experiments.run_seeds).parameters["run"].default is inspect._empty
