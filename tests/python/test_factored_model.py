@@ -70,8 +70,8 @@ def test_reward_tables_over_named_variables_equal_the_function():
     assert by_table.pomdpx() == by_function.pomdpx()
     # Terms are summed, over the state now, next and the action, in any axis order.
     bonus = np.array([[0.0, 0.5, 0.25], [2.0, 0.0, 0.125]])  # [last', action]
-    summed = tiger_copy(builtin, reward=[(["action", tiger], table), ([last + "'", "action"], bonus),
-                                         ([], 0.75)])
+    summed = tiger_copy(builtin, reward=[(["action", tiger], table),
+                                         ([last + "'", "action"], bonus), ([], 0.75)])
     plus = tiger_copy(builtin, reward=lambda s, a, s2: (
         -1.0 if a == LISTEN else (-100.0 if s[0] == a else 10.0)) + bonus[s2[-1], a] + 0.75)
     assert summed.pomdpx() == plus.pomdpx()
