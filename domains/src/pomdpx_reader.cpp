@@ -104,6 +104,8 @@ struct Slot {
 
 // A dense table over positions (the last fastest), built from <Entry> elements.
 struct DenseTable {
+  std::vector<Ref> declared;  // the <Parent> list (and the variable): what an <Instance> gives
+  std::vector<int> kept;      // per declared position: its index in `positions`, or -1 (left out)
   std::vector<Ref> positions;
   std::vector<int> cards;
   std::vector<std::int64_t> strides;
@@ -123,6 +125,8 @@ class Reader {
   }
 
   FactoredDomain read();
+  /// The PomdpX name of every node of the domain read() makes (pomdpx_node_names).
+  std::vector<std::string> node_names();
   /// After read(): did the file give its own <Discount>?
   [[nodiscard]] bool had_discount() const { return had_discount_; }
 
@@ -317,11 +321,16 @@ int Reader::fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) co
   const pugi::xml_node inst = child(entry, "Instance", true);
   const pugi::xml_node table = child(entry, conditional ? "ProbTable" : "ValueTable", true);
   const std::string inst_text = text_of(inst);
-  const auto tokens = split_words(inst_text);
+  const auto all_tokens = split_words(inst_text);
+  if (all_tokens.size() != t.declared.size())
+    fail(inst, "has " + std::to_string(all_tokens.size()) + " values, expected " +
+                   std::to_string(t.declared.size()) + " (one per " +
+                   (conditional ? "parent and one for the variable)" : "parent)"));
+  // The positions left out are '*' in every entry (read_table): their tokens are skipped.
+  std::vector<std::string_view> tokens;
+  for (std::size_t j = 0; j < all_tokens.size(); ++j)
+    if (t.kept[j] >= 0) tokens.push_back(all_tokens[j]);
   const std::size_t np = t.positions.size();
-  if (tokens.size() != np)
-    fail(inst, "has " + std::to_string(tokens.size()) + " values, expected " + std::to_string(np) +
-                   " (one per " + (conditional ? "parent and one for the variable)" : "parent)"));
   std::vector<Slot> slots(np);
   std::int64_t dash_count = 1;
   for (std::size_t k = 0; k < np; ++k) {
@@ -415,6 +424,13 @@ int Reader::fill_entry(DenseTable& t, pugi::xml_node entry, bool conditional) co
 
 // Keeps the cells of `t` where position k has value `value`, and drops the position.
 void keep_slice(DenseTable& t, std::size_t k, int value) {
+  for (int& j : t.kept) {
+    if (j == static_cast<int>(k)) {
+      j = -1;
+    } else if (j > static_cast<int>(k)) {
+      --j;
+    }
+  }
   const std::int64_t stride = t.strides[k];
   const std::int64_t card = t.cards[k];
   std::vector<double> kept;
@@ -426,6 +442,21 @@ void keep_slice(DenseTable& t, std::size_t k, int value) {
   t.cards.erase(t.cards.begin() + static_cast<std::ptrdiff_t>(k));
   t.strides.assign(t.positions.size(), 1);
   for (std::size_t j = t.positions.size(); j-- > 1;) t.strides[j - 1] = t.strides[j] * t.cards[j];
+}
+
+// Does a cell of `t` change with the value of position k (the others fixed)?
+bool depends_on(const DenseTable& t, std::size_t k) {
+  const std::int64_t stride = t.strides[k];
+  const std::int64_t card = t.cards[k];
+  const std::int64_t block = stride * card;
+  const auto n = static_cast<std::int64_t>(t.cells.size());
+  for (std::int64_t b = 0; b < n; b += block)
+    for (std::int64_t x = 1; x < card; ++x)
+      for (std::int64_t i = 0; i < stride; ++i)
+        if (t.cells[static_cast<std::size_t>(b + x * stride + i)] !=
+            t.cells[static_cast<std::size_t>(b + i)])
+          return true;
+  return false;
 }
 
 DenseTable Reader::read_table(pugi::xml_node function, bool conditional) {
@@ -454,6 +485,38 @@ DenseTable Reader::read_table(pugi::xml_node function, bool conditional) {
     }
   }
   if (conditional) t.positions.push_back(self);
+  t.declared = t.positions;
+  // A parent that is '*' in every <Entry> (and that no fbrl-parents names) cannot change a cell:
+  // it is left out before the table is allocated (SARSOP's files list parents so).
+  const pugi::xml_node param = child(function, "Parameter", true);
+  {
+    std::vector<bool> wild(t.declared.size(), true);
+    if (conditional) wild.back() = false;
+    bool any = false;
+    for (pugi::xml_node c : param.children("Entry")) {
+      any = true;
+      const std::string inst_text = text_of(c.child("Instance"));
+      const auto tokens = split_words(inst_text);
+      if (tokens.size() != wild.size()) {
+        wild.assign(wild.size(), false);  // fill_entry names the error
+        break;
+      }
+      for (std::size_t j = 0; j < tokens.size(); ++j)
+        if (tokens[j] != "*") wild[j] = false;
+      for (std::string_view w : split_words(c.attribute("fbrl-parents").value())) {
+        const auto it = names_.find(std::string(w));
+        for (std::size_t j = 0; it != names_.end() && j < wild.size(); ++j)
+          if (t.declared[j].kind == it->second.kind && t.declared[j].index == it->second.index)
+            wild[j] = false;
+      }
+    }
+    t.positions.clear();
+    for (std::size_t j = 0; j < wild.size(); ++j) {
+      const bool leave_out = any && wild[j];
+      t.kept.push_back(leave_out ? -1 : static_cast<int>(t.positions.size()));
+      if (!leave_out) t.positions.push_back(t.declared[j]);
+    }
+  }
   std::int64_t size = 1;
   for (const Ref& r : t.positions) {
     t.cards.push_back(card_of(r));
@@ -468,7 +531,6 @@ DenseTable Reader::read_table(pugi::xml_node function, bool conditional) {
   t.strides.assign(t.positions.size(), 1);
   for (std::size_t k = t.positions.size(); k-- > 1;) t.strides[k - 1] = t.strides[k] * t.cards[k];
   t.cells.assign(static_cast<std::size_t>(size), 0.0);
-  const pugi::xml_node param = child(function, "Parameter", true);
   const std::string type = param.attribute("type").value();
   if (type == "DD") fail(param, "type=\"DD\" (decision diagrams) is not supported; use TBL");
   if (!type.empty() && type != "TBL") fail(param, "unknown type " + quote(type));
@@ -484,7 +546,7 @@ DenseTable Reader::read_table(pugi::xml_node function, bool conditional) {
     for (std::string_view w : split_words(own.value())) {
       const Ref r = lookup(c, w);
       const bool declared = r.kind != Kind::kAction &&
-                            std::any_of(t.positions.begin(), t.positions.end() - 1, [&](Ref q) {
+                            std::any_of(t.declared.begin(), t.declared.end() - 1, [&](Ref q) {
                               return q.kind == r.kind && q.index == r.index;
                             });
       if (!declared) fail(c, quote(w) + " in fbrl-parents is not a declared parent");
@@ -494,6 +556,16 @@ DenseTable Reader::read_table(pugi::xml_node function, bool conditional) {
     t.action_parents[static_cast<std::size_t>(action)] = std::move(refs);
   }
   if (conditional) check_rows(t);
+  // A parent on which no cell depends (every value gives the same cells, given the others) is
+  // dropped, unless an fbrl-parents names it: the table kept is the smaller one.
+  for (std::size_t k = t.positions.size() - (conditional ? 1 : 0); k-- > 0;) {
+    const Ref r = t.positions[k];
+    const bool named = std::any_of(t.action_parents.begin(), t.action_parents.end(), [&](auto& p) {
+      return p && std::any_of(p->begin(), p->end(),
+                              [&](Ref q) { return q.kind == r.kind && q.index == r.index; });
+    });
+    if (!named && !depends_on(t, k)) keep_slice(t, k, 0);
+  }
   return t;
 }
 
@@ -534,9 +606,10 @@ struct NodeTable {
 };
 
 // The table of `t` (conditional: last position the variable) under `action`, its positions
-// mapped to node ids by `node_of` (the action position dropped). When `keep` is given, only the
-// parents it lists are kept; `dropped_but_used` is then set to the first parent dropped although
-// the rows depend on it (-1 when there is none).
+// mapped to node ids by `node_of` (the action position dropped), without the parents its rows
+// ignore under that action. When `keep` is given, exactly the parents it lists are kept;
+// `dropped_but_used` is then set to the first parent dropped although the rows depend on it (-1
+// when there is none).
 template <class NodeOf>
 NodeTable node_table(const DenseTable& t, int action, NodeOf&& node_of,
                      const std::vector<int>* keep, int& dropped_but_used) {
@@ -575,10 +648,10 @@ NodeTable node_table(const DenseTable& t, int action, NodeOf&& node_of,
       out.cells[static_cast<std::size_t>(c * out.card + x)] =
           t.cells[static_cast<std::size_t>(base + x)];
   }
-  if (keep == nullptr) return out;
-  // Drop, one at a time, each parent `keep` does not list (the rows must not depend on it).
+  // Drop, one at a time, each parent the rows ignore under this action; with `keep`, each parent
+  // it does not list (the rows must not depend on it) and no other.
   for (std::size_t q = out.parents.size(); q-- > 0;) {
-    if (std::find(keep->begin(), keep->end(), out.parents[q]) != keep->end()) continue;
+    if (keep && std::find(keep->begin(), keep->end(), out.parents[q]) != keep->end()) continue;
     std::int64_t inner = out.card;  // cells per value of parent q
     for (std::size_t r = q + 1; r < out.cards.size(); ++r) inner *= out.cards[r];
     const std::int64_t block = inner * out.cards[q];
@@ -595,6 +668,7 @@ NodeTable node_table(const DenseTable& t, int action, NodeOf&& node_of,
         }
       }
     }
+    if (depends && keep == nullptr) continue;
     if (depends) {
       dropped_but_used = out.parents[q];
       return out;
@@ -760,10 +834,10 @@ FactoredDomain Reader::read() {
       if (index < 0) fail(t.element, quote(name_of(self)) + " is not " + what + " variable");
       if (of[static_cast<std::size_t>(index)] != nullptr)
         fail(t.element, quote(name_of(self)) + " is defined twice");
-      for (std::size_t k = 0; k + 1 < t.positions.size(); ++k) {
-        const std::string why = accepts_parent(t.positions[k]);
+      for (std::size_t k = 0; k + 1 < t.declared.size(); ++k) {
+        const std::string why = accepts_parent(t.declared[k]);
         if (!why.empty())
-          fail(t.element, quote(name_of(t.positions[k])) + " cannot be a parent of " +
+          fail(t.element, quote(name_of(t.declared[k])) + " cannot be a parent of " +
                               quote(name_of(self)) + ": " + why);
       }
       of[static_cast<std::size_t>(index)] = &t;
@@ -999,7 +1073,31 @@ FactoredDomain Reader::read() {
   return d;
 }
 
+std::vector<std::string> Reader::node_names() {
+  pugi::xml_document doc;
+  const pugi::xml_parse_result parsed =
+      doc.load_buffer(text_.data(), text_.size(), pugi::parse_default, pugi::encoding_utf8);
+  if (!parsed) throw ParseError(source_, line_of(parsed.offset), parsed.description());
+  const pugi::xml_node root = doc.child("pomdpx");
+  if (!root) throw ParseError(source_, 0, "no <pomdpx> root element");
+  read_variables(root);
+  // The node order of read(): s (vnamePrev), s' (vnameCurr), the <ObsVar>s, then the
+  // observations of the fullyObs variables (named by their vnameCurr); fbrl_end is not a node.
+  const std::size_t n = states_.size() - (end_state_ >= 0 ? 1 : 0);
+  std::vector<std::string> names;
+  for (std::size_t i = 0; i < n; ++i) names.push_back(states_[i].prev);
+  for (std::size_t i = 0; i < n; ++i) names.push_back(states_[i].curr);
+  for (const bn::Variable& o : observations_) names.push_back(o.name);
+  for (std::size_t i = 0; i < n; ++i)
+    if (states_[i].fully_observed) names.push_back(states_[i].curr);
+  return names;
+}
+
 }  // namespace
+
+std::vector<std::string> pomdpx_node_names(std::string_view text, const std::string& source_name) {
+  return Reader(text, source_name, {}).node_names();
+}
 
 FactoredDomain read_pomdpx_string(std::string_view text, const std::string& source_name,
                                   const PomdpxReadOptions& options) {

@@ -50,10 +50,12 @@ TEST(Pomdpx, TigerFileMatchesItsDefinition) {
       EXPECT_DOUBLE_EQ(cpt(d, 1, 1, {0, t, t2}), 0.5);
     }
   }
-  // Without fbrl-parents every action has the declared parents.
+  // Without fbrl-parents an action has the declared parents its rows depend on: listening keeps
+  // the tiger and hears it; a door resets it and hears nothing about it.
   EXPECT_EQ(d.true_structure[0].parents(0).size(), 1U);
-  EXPECT_EQ(d.true_structure[1].parents(0).size(), 1U);
-  EXPECT_EQ(d.true_structure[1].parents(1).size(), 1U);
+  EXPECT_EQ(d.true_structure[0].parents(1).size(), 1U);
+  EXPECT_TRUE(d.true_structure[1].parents(0).empty());
+  EXPECT_TRUE(d.true_structure[1].parents(1).empty());
   const std::vector<int> left{0};
   const std::vector<int> right{1};
   EXPECT_DOUBLE_EQ(d.reward(left, 0, left), -1.0);
@@ -78,9 +80,10 @@ TEST(Pomdpx, FullyObservedVariablesAndSummedRewards) {
   EXPECT_DOUBLE_EQ(cpt(d, 0, 1, {0, 0, 0, 0, 0, 0}), 0.9);  // rock stays good at s0 w.p. 0.9
   EXPECT_DOUBLE_EQ(cpt(d, 0, 1, {0, 1, 0, 1, 0, 0}), 1.0);  // bad stays bad
   EXPECT_DOUBLE_EQ(cpt(d, 0, 2, {0, 0, 0, 1, 1, 0}), 0.7);  // o = ob | rock' = bad
-  // The start: pos = s1, rock uniform given pos.
+  // The start: pos = s1, rock uniform; the file lists pos as rock's parent, with '*' only, so the
+  // family leaves it out.
   EXPECT_DOUBLE_EQ(d.start.table(0).expected(0, 1), 1.0);
-  EXPECT_EQ(d.start.structure().parents(1).size(), 1U);
+  EXPECT_TRUE(d.start.structure().parents(1).empty());
   // r1 + r2: -1 for a1, +10 when pos' = 2 and rock = good.
   const std::vector<int> s{1, 0};
   const std::vector<int> s2{2, 0};
@@ -373,6 +376,95 @@ TEST(Pomdpx, TheEpisodeEndIsAlsoAnAbsorbingZeroRewardStateForOtherReaders) {
       }
     }
   }
+}
+
+// A model whose x_1 table lists the parents a, x_0, y_0 and z_0, while its rows depend on a and x_0
+// only (and on x_0 under action a0 only). `wildcards`: the entries give y_0 and z_0 as '*' (as
+// SARSOP's files do); otherwise one entry lists every row of the full table.
+std::string ignored_parents(bool wildcards) {
+  const std::string x_entries =
+      wildcards ? R"(<Entry><Instance>a0 s0 * * -</Instance><ProbTable>0.8 0.2</ProbTable></Entry>
+    <Entry><Instance>a0 s1 * * -</Instance><ProbTable>0.3 0.7</ProbTable></Entry>
+    <Entry><Instance>a1 * * * -</Instance><ProbTable>uniform</ProbTable></Entry>)"
+                : [] {
+                    // a, x, y, z (3 values), x': the last fastest.
+                    std::string rows;
+                    for (int a = 0; a < 2; ++a)
+                      for (int x = 0; x < 2; ++x)
+                        for (int yz = 0; yz < 6; ++yz)
+                          rows += a == 1 ? "0.5 0.5 " : x == 0 ? "0.8 0.2 " : "0.3 0.7 ";
+                    return "<Entry><Instance>- - - - -</Instance><ProbTable>" + rows +
+                           "</ProbTable></Entry>";
+                  }();
+  auto uniform = [](const std::string& var) {
+    return "<CondProb><Var>" + var +
+           "</Var><Parent>null</Parent><Parameter><Entry><Instance>-</Instance><ProbTable>uniform"
+           "</ProbTable></Entry></Parameter></CondProb>\n";
+  };
+  return R"(<pomdpx><Discount>0.9</Discount><Variable>
+  <StateVar vnamePrev="x_0" vnameCurr="x_1"><NumValues>2</NumValues></StateVar>
+  <StateVar vnamePrev="y_0" vnameCurr="y_1"><NumValues>2</NumValues></StateVar>
+  <StateVar vnamePrev="z_0" vnameCurr="z_1"><NumValues>3</NumValues></StateVar>
+  <ObsVar vname="o"><NumValues>2</NumValues></ObsVar>
+  <ActionVar vname="a"><NumValues>2</NumValues></ActionVar><RewardVar vname="r"/></Variable>
+<InitialStateBelief>)" +
+         uniform("x_0") + uniform("y_0") + uniform("z_0") + R"(</InitialStateBelief>
+<StateTransitionFunction>
+  <CondProb><Var>x_1</Var><Parent>a x_0 y_0 z_0</Parent><Parameter>
+    )" + x_entries +
+         R"(
+  </Parameter></CondProb>
+  <CondProb><Var>y_1</Var><Parent>a y_0 x_0</Parent><Parameter><Entry><Instance>* - * -</Instance><ProbTable>identity</ProbTable></Entry></Parameter></CondProb>
+)" + uniform("z_1") +
+         R"(</StateTransitionFunction>
+<ObsFunction><CondProb><Var>o</Var><Parent>x_1</Parent><Parameter><Entry><Instance>- -</Instance><ProbTable>identity</ProbTable></Entry></Parameter></CondProb></ObsFunction>
+<RewardFunction><Func><Var>r</Var><Parent>a x_0 y_0</Parent><Parameter><Entry><Instance>a0 s1 *</Instance><ValueTable>5</ValueTable></Entry></Parameter></Func></RewardFunction>
+</pomdpx>)";
+}
+
+TEST(Pomdpx, ParentsTheRowsIgnoreAreLeftOutOfTheFamily) {
+  // P(x' = 1 | a, x), the table the file gives over (a, x, y, z).
+  auto p_x1 = [](int a, int x) { return a == 1 ? 0.5 : x == 0 ? 0.2 : 0.7; };
+  for (const bool wildcards : {true, false}) {
+    SCOPED_TRACE(wildcards ? "wildcards" : "full table");
+    const FactoredDomain d = read_pomdpx_string(ignored_parents(wildcards), "m.pomdpx");
+    ASSERT_EQ(d.num_state_features(), 3);
+    // Nodes: 0 x, 1 y, 2 z, 3 x', 4 y', 5 z', 6 o. The parent that matters (x) is kept where it
+    // matters (action a0); y and z are nowhere; y' keeps y.
+    auto parents = [&](int a, int output) {
+      const auto p = d.true_structure[static_cast<std::size_t>(a)].parents(output);
+      return std::vector<int>(p.begin(), p.end());
+    };
+    EXPECT_EQ(parents(0, 0), (std::vector<int>{0}));
+    EXPECT_TRUE(d.true_structure[1].parents(0).empty());
+    for (int a = 0; a < 2; ++a) {
+      EXPECT_EQ(parents(a, 1), (std::vector<int>{1}));
+      EXPECT_EQ(d.true_model[static_cast<std::size_t>(a)].table(0).num_configs(), a == 0 ? 2 : 1);
+    }
+    // The probabilities of every assignment are the full table's.
+    for (int a = 0; a < 2; ++a)
+      for (int x = 0; x < 2; ++x)
+        for (int y = 0; y < 2; ++y)
+          for (int z = 0; z < 3; ++z)
+            for (int x2 = 0; x2 < 2; ++x2) {
+              const double p = x2 == 1 ? p_x1(a, x) : 1.0 - p_x1(a, x);
+              EXPECT_DOUBLE_EQ(cpt(d, a, 0, {x, y, z, x2, 0, 0, 0}), p);
+              EXPECT_DOUBLE_EQ(cpt(d, a, 1, {x, y, z, x2, y, 0, 0}), 1.0);
+            }
+    // The reward ignores y: 5 for (a0, x = 1), 0 elsewhere.
+    for (int a = 0; a < 2; ++a)
+      for (int x = 0; x < 2; ++x)
+        for (int y = 0; y < 2; ++y) {
+          const std::vector<int> s{x, y, 0};
+          EXPECT_DOUBLE_EQ(d.reward(s, a, s), a == 0 && x == 1 ? 5.0 : 0.0);
+        }
+  }
+  // With wildcards the full table of x_1 (48 cells) is never allocated: under a limit of 40 cells
+  // the file is read (30 cells in all once y and z are left out), the full-table form is not.
+  fbrl::domains::PomdpxReadOptions small;
+  small.max_entries = 40;
+  EXPECT_NO_THROW((void)read_pomdpx_string(ignored_parents(true), "m.pomdpx", small));
+  EXPECT_THROW((void)read_pomdpx_string(ignored_parents(false), "m.pomdpx", small), ParseError);
 }
 
 }  // namespace

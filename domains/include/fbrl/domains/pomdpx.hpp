@@ -66,6 +66,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "fbrl/domains/factored_domain.hpp"
 
@@ -105,6 +106,13 @@ struct PomdpxReadOptions {
 /// file and content returns a copy (`renormalised` is reported from the first parse).
 [[nodiscard]] FactoredDomain read_pomdpx_file(const std::string& path,
                                               const PomdpxReadOptions& options = {});
+
+/// The PomdpX name of every node of the domain read_pomdpx_string makes of `text`, by node id: a
+/// state variable's vnamePrev (its value now), then its vnameCurr (its next value), then each
+/// <ObsVar>'s vname, then the observation of each fullyObs variable (its vnameCurr). Reads only
+/// the <Variable> section.
+[[nodiscard]] std::vector<std::string> pomdpx_node_names(std::string_view text,
+                                                         const std::string& source_name);
 
 /// How many times read_pomdpx_file has parsed a file in this process (reads answered from its
 /// cache are not counted).
