@@ -221,4 +221,6 @@ bool is_atomic_temporary(const fs::path& path) {
   return dash != std::string::npos && digits(rest.substr(0, dash)) && digits(rest.substr(dash + 1));
 }
 
+void exit_130_on_interrupt() { install_handler_once(); }
+
 }  // namespace fbrl::apps

@@ -58,6 +58,10 @@ class AtomicFile {
 void write_file_atomically(const std::filesystem::path& path, std::string_view content,
                            bool sync = false);
 
+/// Makes SIGINT and SIGTERM exit with 130 (removing the temporary files being written), where
+/// the program left the default: for a command that writes to stdout and has no AtomicFile.
+void exit_130_on_interrupt();
+
 /// True for a temporary file left by an AtomicFile of a process that was killed (kill -9): a name
 /// NAME.tmp-<pid>-<counter>, nothing else.
 [[nodiscard]] bool is_atomic_temporary(const std::filesystem::path& path);

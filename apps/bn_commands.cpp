@@ -145,7 +145,10 @@ void run_sample(const SampleOptions& o) {
   // Rows are drawn and written in blocks (memory does not grow with --rows), to a temporary file
   // renamed onto --output at the end: an error or an interrupt leaves nothing at that name.
   std::optional<AtomicFile> file;
-  if (!o.output.empty()) file.emplace(o.output);
+  if (!o.output.empty())
+    file.emplace(o.output);
+  else
+    exit_130_on_interrupt();  // to stdout: the same exit code as with --output
   Rng rng(o.seed);
   Dataset block(net.space);
   std::vector<int> values(static_cast<std::size_t>(columns));

@@ -224,6 +224,15 @@ TEST(ReliabilityCli, BnSampleOutputIsAtomicUnderSigintAndAFileSizeLimit) {
   EXPECT_EQ(wait_fbrl(term, tmp / "t").status, 130);
   EXPECT_FALSE(fs::exists(csv));
   EXPECT_EQ(temporaries_in(tmp.path()), 0u);
+  // To stdout (no --output): SIGTERM exits with 130 too, not by the signal (143 in a shell).
+  const fs::path piped = io(tmp, "s");
+  const pid_t to_stdout = spawn_fbrl(
+      {"bn", "sample", "--network", (tmp / "n.bif").string(), "--rows", "20000000", "--seed", "3"},
+      piped);
+  const Reaper stdout_reaper{{to_stdout}};
+  ASSERT_TRUE(eventually([&] { return fs::file_size(piped / "stdout.txt") > 0; }));
+  ASSERT_EQ(kill(to_stdout, SIGTERM), 0);
+  EXPECT_EQ(wait_fbrl(to_stdout, piped).status, 130);
   // A file size limit of 64 KiB (what a full disk does): an error, nothing at the target name.
   const Result r = wait_fbrl(
       spawn_process({"/bin/sh", "-c",
