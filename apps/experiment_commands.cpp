@@ -10,9 +10,11 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -572,6 +574,84 @@ struct ExportCommand {
   }
 };
 
+// `fbrl nodes --domain D`: per node of a factored domain, the name a prior file uses, the PomdpX
+// name (the file's own for a .pomdpx domain, what `fbrl export` writes otherwise), its kind, its
+// values and its parents under each action.
+struct NodesCommand {
+  std::string domain;
+  ParamFlags params;
+
+  void add_to(CLI::App& app) {
+    auto* sub = app.add_subcommand(
+        "nodes",
+        "List a factored domain's nodes: prior-file name, PomdpX name, kind, values, parents");
+    sub->add_option("--domain", domain,
+                    "domain: tiger, factored-tiger, collision-avoidance, gridworld, sysadmin, "
+                    "rocksample, or a .pomdpx file")
+        ->required();
+    params.add_to(sub, /*domain_only=*/true);
+    sub->callback([this] { execute(); });
+  }
+
+  void execute() const {
+    const ex::Params p =
+        ex::resolve_params(domain, "pomcp", params.collect(), ex::Applicability::kStrict);
+    const domains::FactoredDomain d = ex::make_factored_domain(p);
+    const int n = d.num_state_features();
+    std::vector<std::string> pomdpx;
+    if (ex::is_pomdpx_file(p.domain)) {
+      std::ifstream in(p.domain, std::ios::binary);
+      const std::string text((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
+      if (in.bad()) throw InvalidArgument("nodes: cannot read '" + p.domain + "'");
+      pomdpx = domains::pomdpx_node_names(text, p.domain);
+    } else {
+      // The names `fbrl export` writes: x_0 and x_1 for a state feature x, an observation's own.
+      for (const char* slice : {"_0", "_1"})
+        for (int i = 0; i < n; ++i) pomdpx.push_back(d.state_space.variable(i).name + slice);
+      for (int k = 0; k < d.num_observation_features(); ++k)
+        pomdpx.push_back(d.observation_space.variable(k).name);
+    }
+    if (static_cast<int>(pomdpx.size()) != d.num_nodes())
+      throw Error("nodes: the PomdpX names do not match the domain's nodes");
+    std::ostringstream out;
+    for (int node = 0; node < d.num_nodes(); ++node) {
+      const bool state = node < 2 * n;
+      const bn::Variable& v =
+          state ? d.state_space.variable(node % n) : d.observation_space.variable(node - 2 * n);
+      out << ex::prior_node_name(d, node)
+          << "\n  pomdpx: " << pomdpx[static_cast<std::size_t>(node)] << "\n  kind: "
+          << (node < n ? "state now"
+              : state  ? "state next"
+                       : "observation")
+          << "\n  values:";
+      for (int x = 0; x < v.cardinality; ++x) out << ' ' << v.state_name(x);
+      out << '\n';
+      if (node < n) continue;  // a value now has no parents in the step's network
+      // Parents under each action, actions with the same parents on one line.
+      std::vector<bool> done(static_cast<std::size_t>(d.num_actions), false);
+      for (int a = 0; a < d.num_actions; ++a) {
+        if (done[static_cast<std::size_t>(a)]) continue;
+        const auto parents = d.true_structure[static_cast<std::size_t>(a)].parents(node - n);
+        out << "  parents under ";
+        for (int b = a; b < d.num_actions; ++b) {
+          const auto other = d.true_structure[static_cast<std::size_t>(b)].parents(node - n);
+          if (!std::equal(parents.begin(), parents.end(), other.begin(), other.end())) continue;
+          out << (b == a ? "" : ", ") << d.action_names[static_cast<std::size_t>(b)];
+          done[static_cast<std::size_t>(b)] = true;
+        }
+        out << ':';
+        if (parents.empty()) out << " (none)";
+        for (int q : parents) out << ' ' << ex::prior_node_name(d, q);
+        out << '\n';
+      }
+    }
+    std::cout << out.str();
+    std::cout.flush();
+    if (!std::cout) throw Error("nodes: error writing to standard output");
+  }
+};
+
 void add_experiment_commands(CLI::App& app) {
   // The commands live as long as the application (main() parses once, then exits).
   static RunCommand run;
@@ -579,11 +659,13 @@ void add_experiment_commands(CLI::App& app) {
   static PlotCommand plot;
   static ReproduceCommand reproduce;
   static ExportCommand export_command;
+  static NodesCommand nodes;
   run.add_to(app);
   merge.add_to(app);
   plot.add_to(app);
   reproduce.add_to(app);
   export_command.add_to(app);
+  nodes.add_to(app);
 }
 
 }  // namespace fbrl::apps

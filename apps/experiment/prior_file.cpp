@@ -11,16 +11,19 @@
 
 namespace fbrl::apps::experiment {
 
-namespace {
-
-using json = nlohmann::ordered_json;
-
-// Node names: a state feature `x` at time t is "x", at t+1 "x'"; an observation feature its name.
-std::string node_name(const domains::FactoredDomain& d, int node) {
+std::string prior_node_name(const domains::FactoredDomain& d, int node) {
   const int n = d.num_state_features();
   if (node < n) return d.state_space.variable(node).name;
   if (node < 2 * n) return d.state_space.variable(node - n).name + "'";
   return d.observation_space.variable(node - 2 * n).name;
+}
+
+namespace {
+
+using json = nlohmann::ordered_json;
+
+std::string node_name(const domains::FactoredDomain& d, int node) {
+  return prior_node_name(d, node);
 }
 
 int node_id(const domains::FactoredDomain& d, const std::string& name) {

@@ -22,6 +22,10 @@ namespace fbrl::apps::experiment {
 /// names none). Throws fbrl::InvalidArgument naming the file when it cannot be read.
 [[nodiscard]] std::string prior_mean_model_file(const std::string& path);
 
+/// The name a prior file gives node `node` of `domain`: a state feature `x` is "x" (its value
+/// now) and "x'" (its next value); an observation feature its name.
+[[nodiscard]] std::string prior_node_name(const domains::FactoredDomain& domain, int node);
+
 /// The prior file of `domain`'s learned nodes, with their means inline.
 [[nodiscard]] nlohmann::ordered_json prior_file_json(const domains::FactoredDomain& domain);
 

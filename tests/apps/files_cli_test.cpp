@@ -585,4 +585,66 @@ TEST(FilesCli, PomdpxFilesByContentWithAToleranceAndLearningWithoutAPriorSaid) {
 }
 
 }  // namespace
+// --- fbrl nodes
+// -----------------------------------------------------------------------------------
+
+TEST(FilesCli, NodesListsThePriorAndPomdpxNameOfEveryNode) {
+  TempDir tmp;
+  const fs::path d = io(tmp, "io");
+  // A file with a fully observed variable, a pair of names outside the x_0 / x_1 convention, and
+  // a parent the rows ignore (rock_next's pos_0).
+  auto uniform = [](const std::string& var) {
+    return "<CondProb><Var>" + var +
+           "</Var><Parent>null</Parent><Parameter><Entry><Instance>-</Instance><ProbTable>uniform"
+           "</ProbTable></Entry></Parameter></CondProb>";
+  };
+  write(tmp / "m.pomdpx", R"(<pomdpx><Discount>0.9</Discount><Variable>
+  <StateVar vnamePrev="pos_0" vnameCurr="pos_1" fullyObs="true"><NumValues>2</NumValues></StateVar>
+  <StateVar vnamePrev="rock" vnameCurr="rock_next"><ValueEnum>good bad</ValueEnum></StateVar>
+  <ObsVar vname="o"><ValueEnum>og ob</ValueEnum></ObsVar>
+  <ActionVar vname="act"><ValueEnum>stay check</ValueEnum></ActionVar><RewardVar vname="r"/></Variable>
+<InitialStateBelief>)" + uniform("pos_0") +
+                              uniform("rock") + R"(</InitialStateBelief>
+<StateTransitionFunction>
+  <CondProb><Var>pos_1</Var><Parent>pos_0</Parent><Parameter><Entry><Instance>- -</Instance><ProbTable>identity</ProbTable></Entry></Parameter></CondProb>
+  <CondProb><Var>rock_next</Var><Parent>rock pos_0</Parent><Parameter><Entry><Instance>- * -</Instance><ProbTable>identity</ProbTable></Entry></Parameter></CondProb>
+</StateTransitionFunction>
+<ObsFunction><CondProb><Var>o</Var><Parent>act rock_next</Parent><Parameter>
+  <Entry><Instance>stay * -</Instance><ProbTable>0.5 0.5</ProbTable></Entry>
+  <Entry><Instance>check - -</Instance><ProbTable>0.9 0.1 0.2 0.8</ProbTable></Entry>
+</Parameter></CondProb></ObsFunction>
+<RewardFunction><Func><Var>r</Var><Parent>null</Parent><Parameter><Entry><Instance></Instance><ValueTable>1</ValueTable></Entry></Parameter></Func></RewardFunction>
+</pomdpx>)");
+  Result r = fbrl({"nodes", "--domain", (tmp / "m.pomdpx").string()}, d);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.out,
+            "pos\n  pomdpx: pos_0\n  kind: state now\n  values: 0 1\n"
+            "rock_next\n  pomdpx: rock\n  kind: state now\n  values: good bad\n"
+            "pos'\n  pomdpx: pos_1\n  kind: state next\n  values: 0 1\n"
+            "  parents under stay, check: pos\n"
+            "rock_next'\n  pomdpx: rock_next\n  kind: state next\n  values: good bad\n"
+            "  parents under stay, check: rock_next\n"
+            "o\n  pomdpx: o\n  kind: observation\n  values: og ob\n"
+            "  parents under stay: (none)\n  parents under check: rock_next'\n"
+            "pos_1\n  pomdpx: pos_1\n  kind: observation\n  values: 0 1\n"
+            "  parents under stay, check: pos'\n");
+  // A built-in domain, and its export read back (with fbrl's episode-end variable, which is not
+  // a node): the same nodes, names and parents.
+  r = fbrl({"nodes", "--domain", "tiger"}, d);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("tiger'\n  pomdpx: tiger_1\n  kind: state next\n  values: left right\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("hear\n  pomdpx: hear\n  kind: observation\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("  parents under listen: tiger'\n"), std::string::npos) << r.out;
+  export_tiger(tmp / "tiger.pomdpx", "0.85", d);
+  const Result back = fbrl({"nodes", "--domain", (tmp / "tiger.pomdpx").string()}, d);
+  ASSERT_EQ(back.status, 0) << back.err;
+  EXPECT_EQ(back.out, r.out);
+  // Built-in domains too large to export are listed (RockSample 7 x 8).
+  r = fbrl({"nodes", "--domain", "rocksample"}, d);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("  pomdpx: "), std::string::npos);
+}
+
 }  // namespace fbrl::testing
