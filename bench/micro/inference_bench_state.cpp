@@ -57,6 +57,21 @@ std::vector<const fbrl::bn::Network*> pointers(const std::vector<fbrl::bn::Netwo
   return out;
 }
 
+// Sweeps episode 0 of `ep` once per iteration (the chain moves on from the true states) and
+// records the counter `evaluations` per sweep. `Sampler` is BlockedStateSampler or
+// PgasStateSampler, set up on `ep`.
+template <class Sampler>
+void time_sweeps(benchmark::State& bench, Sampler& sampler, Episode& ep, std::uint64_t seed) {
+  fbrl::bn::Rng rng(seed);
+  std::int64_t sweeps = 0;
+  for (auto _ : bench) {
+    benchmark::DoNotOptimize(sampler.sweep(0, ep.values, rng));
+    ++sweeps;
+  }
+  bench.counters["evaluations"] =
+      static_cast<double>(sampler.factor_evaluations()) / static_cast<double>(sweeps);
+}
+
 void BM_StateSamplerFlat(benchmark::State& bench) {
   const int n = static_cast<int>(bench.range(0));
   if (n > 10) {
@@ -85,14 +100,7 @@ void BM_StateSamplerBlocked(benchmark::State& bench) {
   fi::BlockedStateSampler sampler(cards, d.start, ep.history, {},
                                   fi::derive_state_blocks(n, d.start, pointers(d.true_model)));
   sampler.set_networks(d.true_model);
-  fbrl::bn::Rng rng(2);
-  std::int64_t sweeps = 0;
-  for (auto _ : bench) {
-    benchmark::DoNotOptimize(sampler.sweep(0, ep.values, rng));
-    ++sweeps;
-  }
-  bench.counters["evaluations"] =
-      static_cast<double>(sampler.factor_evaluations()) / static_cast<double>(sweeps);
+  time_sweeps(bench, sampler, ep, 2);
   bench.counters["blocks"] = static_cast<double>(sampler.blocks().size());
 }
 
@@ -102,14 +110,7 @@ void BM_StateSamplerPgas(benchmark::State& bench) {
   const auto& d = ep.domain;
   fi::PgasStateSampler sampler(d.state_space.cardinalities(), d.start, ep.history, {}, 16);
   sampler.set_networks(d.true_model);
-  fbrl::bn::Rng rng(3);
-  std::int64_t sweeps = 0;
-  for (auto _ : bench) {
-    benchmark::DoNotOptimize(sampler.sweep(0, ep.values, rng));
-    ++sweeps;
-  }
-  bench.counters["evaluations"] =
-      static_cast<double>(sampler.factor_evaluations()) / static_cast<double>(sweeps);
+  time_sweeps(bench, sampler, ep, 3);
 }
 
 }  // namespace
