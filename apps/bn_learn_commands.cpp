@@ -284,16 +284,7 @@ StructureMcmcResult run_order_sampler(BDScore& score, const StructurePrior& prio
   o.iterations = options.iterations;
   o.burn_in = options.burn_in;
   o.thin = options.thin;
-  const OrderMcmcResult r = run_order_mcmc(score, prior, o, rng);
-  StructureMcmcResult out;
-  out.edge_probability = r.edge_probability;
-  out.num_outputs = r.num_outputs;
-  out.best = r.best;
-  out.best_log_posterior = r.best_log_posterior;
-  out.proposed = r.proposed;
-  out.accepted = r.accepted;
-  out.samples = r.samples;
-  return out;
+  return as_structure_mcmc_result(run_order_mcmc(score, prior, o, rng));
 }
 
 void add_bn_learn_commands(CLI::App& bn) {

@@ -463,4 +463,16 @@ OrderMcmcResult run_order_mcmc(const OrderScores& scores, const OrderMcmcOptions
   return result;
 }
 
+StructureMcmcResult as_structure_mcmc_result(const OrderMcmcResult& r) {
+  StructureMcmcResult out;
+  out.edge_probability = r.edge_probability;
+  out.num_outputs = r.num_outputs;
+  out.best = r.best;
+  out.best_log_posterior = r.best_log_posterior;
+  out.proposed = r.proposed;
+  out.accepted = r.accepted;
+  out.samples = r.samples;
+  return out;
+}
+
 }  // namespace fbrl::bn

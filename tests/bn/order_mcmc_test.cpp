@@ -220,6 +220,32 @@ TEST(OrderMcmc, SampledDagsFollowThePosteriorGivenTheOrder) {
   for (std::size_t i = 0; i < exact.size(); ++i) EXPECT_NEAR(freq[i], exact[i], 0.04) << i;
 }
 
+TEST(OrderMcmc, AsStructureResultKeepsEveryReportedField) {
+  Rng rng(fbrl::testing::seed(185));
+  const Network truth = random_network({}, {2, 2, 2}, 0.6, 2, 0.5, rng);
+  const Dataset data = sample_rows(truth, 30, rng);
+  BDScore score(data, PriorCounts::k2());
+  StructurePrior prior(0, 3);
+  OrderMcmcOptions o;
+  o.max_parents = 2;
+  o.iterations = 200;
+  const OrderMcmcResult r = run_order_mcmc(score, prior, o, rng);
+  ASSERT_GT(r.proposed, 0);
+  const StructureMcmcResult s = as_structure_mcmc_result(r);
+  EXPECT_EQ(s.edge_probability, r.edge_probability);
+  EXPECT_EQ(s.num_outputs, r.num_outputs);
+  ASSERT_EQ(s.best.num_outputs(), r.best.num_outputs());
+  for (int c = 0; c < r.best.num_outputs(); ++c)
+    EXPECT_TRUE(std::ranges::equal(s.best.parents(c), r.best.parents(c))) << c;
+  EXPECT_EQ(s.best_log_posterior, r.best_log_posterior);
+  EXPECT_EQ(s.proposed, r.proposed);
+  EXPECT_EQ(s.accepted, r.accepted);
+  EXPECT_EQ(s.samples, r.samples);
+  EXPECT_EQ(s.acceptance_rate(), r.acceptance_rate());
+  for (int p = 0; p < 3; ++p)
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(s.edge(p, c), r.edge(p, c));
+}
+
 TEST(OrderMcmc, BadOptionsAreTypedErrors) {
   Rng rng(fbrl::testing::seed(184));
   const Network truth = random_network({}, {2, 2, 2}, 0.6, 2, 0.5, rng);

@@ -36,6 +36,7 @@
 #include "fbrl/bn/random.hpp"
 #include "fbrl/bn/score.hpp"
 #include "fbrl/bn/structure.hpp"
+#include "fbrl/bn/structure_mcmc.hpp"
 #include "fbrl/bn/structure_prior.hpp"
 
 namespace fbrl::bn {
@@ -198,5 +199,10 @@ class OrderSampler {
 /// The same with precomputed tables (so several chains can share them).
 [[nodiscard]] OrderMcmcResult run_order_mcmc(const OrderScores& scores,
                                              const OrderMcmcOptions& options, Rng& rng);
+
+/// An order MCMC result in the edge sampler's result type (edge posteriors, the best DAG and its
+/// log posterior, proposals, acceptances, samples), so one report serves both samplers. The
+/// order sampler has no final DAG: `last` is left empty.
+[[nodiscard]] StructureMcmcResult as_structure_mcmc_result(const OrderMcmcResult& r);
 
 }  // namespace fbrl::bn
