@@ -150,6 +150,32 @@ struct McmcResult {
   std::vector<std::string> variables;
 };
 
+/// The Python view of an MCMC run (order MCMC's through bn::as_structure_mcmc_result), with
+/// `best_score` the score of result.best.
+McmcResult to_mcmc_result(const bn::StructureMcmcResult& result, double best_score,
+                          const bn::Dataset& d) {
+  const int n = d.num_columns();
+  McmcResult r;
+  r.edge_probability = py::array_t<double>({n, n});
+  std::copy(result.edge_probability.begin(), result.edge_probability.end(),
+            r.edge_probability.mutable_data());
+  r.best = result.best;
+  r.best_score = best_score;
+  r.best_log_posterior = result.best_log_posterior;
+  r.acceptance_rate = result.acceptance_rate();
+  r.samples = result.samples;
+  for (const auto& v : d.space.variables()) r.variables.push_back(v.name);
+  return r;
+}
+
+/// The structure prior of the learners: uniform over edges of n nodes, at most `max_parents`
+/// parents per node (-1: no bound here).
+bn::StructurePrior bounded_structure_prior(int n, int max_parents) {
+  bn::StructurePrior prior = make_structure_prior(0, n, 0.5, true);
+  if (max_parents >= 0) prior.set_max_in_degree(max_parents);
+  return prior;
+}
+
 McmcResult structure_mcmc(const py::object& data, std::int64_t iterations, std::int64_t burn_in,
                           std::uint64_t seed, const std::string& score, double ess,
                           const NetworkView* prior, int max_parents, double reverse_probability,
@@ -160,13 +186,12 @@ McmcResult structure_mcmc(const py::object& data, std::int64_t iterations, std::
                           std::to_string(max_parents));
   const bn::Dataset d = to_dataset(data, prior);
   const int n = d.num_columns();
-  McmcResult r;
   bn::StructureMcmcResult result;
+  double best_score = 0.0;
   {
     py::gil_scoped_release release;
     bn::BDScore scorer(d, make_prior(score, ess, prior));
-    bn::StructurePrior structure_prior = make_structure_prior(0, n, 0.5, true);
-    if (max_parents >= 0) structure_prior.set_max_in_degree(max_parents);
+    const bn::StructurePrior structure_prior = bounded_structure_prior(n, max_parents);
     TwoSliceStructure start(
         {}, std::vector<int>(d.space.cardinalities().begin(), d.space.cardinalities().end()));
     bn::StructureMcmcOptions options;
@@ -176,17 +201,9 @@ McmcResult structure_mcmc(const py::object& data, std::int64_t iterations, std::
     options.reverse_probability = reverse_probability;
     bn::Rng rng(seed);
     result = bn::run_structure_mcmc(scorer, structure_prior, start, options, rng);
-    r.best_score = scorer.total(result.best);
+    best_score = scorer.total(result.best);
   }
-  r.edge_probability = py::array_t<double>({n, n});
-  std::copy(result.edge_probability.begin(), result.edge_probability.end(),
-            r.edge_probability.mutable_data());
-  r.best = result.best;
-  r.best_log_posterior = result.best_log_posterior;
-  r.acceptance_rate = result.acceptance_rate();
-  r.samples = result.samples;
-  for (const auto& v : d.space.variables()) r.variables.push_back(v.name);
-  return r;
+  return to_mcmc_result(result, best_score, d);
 }
 
 McmcResult order_mcmc(const py::object& data, std::int64_t iterations, std::int64_t burn_in,
@@ -200,11 +217,9 @@ McmcResult order_mcmc(const py::object& data, std::int64_t iterations, std::int6
     throw InvalidArgument("max_parents must be >= 0 (or -1: 3), got " +
                           std::to_string(max_parents));
   const bn::Dataset d = to_dataset(data, prior);
-  const int n = d.num_columns();
-  bn::StructurePrior structure_prior = make_structure_prior(0, n, 0.5, true);
-  if (max_parents >= 0) structure_prior.set_max_in_degree(max_parents);
-  McmcResult r;
-  bn::OrderMcmcResult result;
+  const bn::StructurePrior structure_prior = bounded_structure_prior(d.num_columns(), max_parents);
+  bn::StructureMcmcResult result;
+  double best_score = 0.0;
   {
     py::gil_scoped_release release;
     bn::BDScore scorer(d, make_prior(score, ess, prior));
@@ -214,18 +229,11 @@ McmcResult order_mcmc(const py::object& data, std::int64_t iterations, std::int6
     options.burn_in = burn_in;
     options.thin = thin;
     bn::Rng rng(seed);
-    result = bn::run_order_mcmc(scorer, structure_prior, options, rng);
-    r.best_score = scorer.total(result.best);
+    result =
+        bn::as_structure_mcmc_result(bn::run_order_mcmc(scorer, structure_prior, options, rng));
+    best_score = scorer.total(result.best);
   }
-  r.edge_probability = py::array_t<double>({n, n});
-  std::copy(result.edge_probability.begin(), result.edge_probability.end(),
-            r.edge_probability.mutable_data());
-  r.best = result.best;
-  r.best_log_posterior = result.best_log_posterior;
-  r.acceptance_rate = result.acceptance_rate();
-  r.samples = result.samples;
-  for (const auto& v : d.space.variables()) r.variables.push_back(v.name);
-  return r;
+  return to_mcmc_result(result, best_score, d);
 }
 
 struct LearnResult {
@@ -269,9 +277,7 @@ LearnResult learn(const std::string& method, const py::object& data, const std::
   if (perturbation < 0)
     throw InvalidArgument("perturbation must be >= 0, got " + std::to_string(perturbation));
   const bn::Dataset d = to_dataset(data, prior);
-  const int n = d.num_columns();
-  bn::StructurePrior structure_prior = make_structure_prior(0, n, 0.5, true);
-  if (max_parents >= 0) structure_prior.set_max_in_degree(max_parents);
+  bn::StructurePrior structure_prior = bounded_structure_prior(d.num_columns(), max_parents);
   for (const auto& [f, t] : edge_list(blacklist, d.space, "blacklist"))
     structure_prior.forbid_edge(f, t);
   for (const auto& [f, t] : edge_list(whitelist, d.space, "whitelist")) {
