@@ -69,4 +69,29 @@ inline Result fbrl(const std::vector<std::string>& args, const std::filesystem::
   return wait_fbrl(spawn_fbrl(args, dir, cwd), dir);
 }
 
+/// A refusal as the CLI reports one: exit 2, one line on stderr starting "fbrl: error: " and
+/// holding `needle`; `what` names the case in failure messages.
+inline void expect_one_line_error(const Result& r, const std::string& needle,
+                                  const std::string& what) {
+  EXPECT_EQ(r.status, 2) << what << "\n" << r.err;
+  EXPECT_EQ(count_lines(r.err), 1u) << what << "\n" << r.err;
+  EXPECT_EQ(r.err.rfind("fbrl: error: ", 0), 0u) << what << "\n" << r.err;
+  EXPECT_NE(r.err.find(needle), std::string::npos)
+      << what << ": expected '" << needle << "' in " << r.err;
+}
+
+/// The arguments of a tiny `fbrl run` (1 run of 1 episode, 4 simulations and particles, horizon
+/// 2, quiet) of `agent` on `domain`, writing to `out`, then `extra`.
+inline std::vector<std::string> tiny_run_args(const std::filesystem::path& domain,
+                                              const std::string& agent,
+                                              const std::filesystem::path& out,
+                                              const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args = {
+      "run",        "--domain", domain.string(), "--agent",   agent,         "--runs", "1",
+      "--episodes", "1",        "--simulations", "4",         "--particles", "4",      "--horizon",
+      "2",          "--quiet",  "--out",         out.string()};
+  args.insert(args.end(), extra.begin(), extra.end());
+  return args;
+}
+
 }  // namespace fbrl::testing

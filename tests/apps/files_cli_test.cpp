@@ -33,14 +33,6 @@ fs::path io(const TempDir& tmp, const std::string& name) {
   return tmp / name;
 }
 
-void expect_one_line_error(const Result& r, const std::string& needle, const std::string& what) {
-  EXPECT_EQ(r.status, 2) << what << "\n" << r.err;
-  EXPECT_EQ(count_lines(r.err), 1u) << what << "\n" << r.err;
-  EXPECT_EQ(r.err.rfind("fbrl: error: ", 0), 0u) << what << "\n" << r.err;
-  EXPECT_NE(r.err.find(needle), std::string::npos)
-      << what << ": expected '" << needle << "' in " << r.err;
-}
-
 std::size_t entries_in(const fs::path& dir) {
   std::size_t n = 0;
   for ([[maybe_unused]] const auto& e : fs::recursive_directory_iterator(dir)) ++n;
@@ -388,26 +380,8 @@ TEST(FilesCli, MessagesNameTheFileTheNodeAndTheOption) {
   export_tiger(tmp / "tiger.pomdpx", "0.85", d, tmp / "prior.json");
   const auto prior = nlohmann::ordered_json::parse(slurp(tmp / "prior.json"));
   auto learn = [&](const fs::path& prior_path) {
-    return fbrl({"run",
-                 "--domain",
-                 (tmp / "tiger.pomdpx").string(),
-                 "--agent",
-                 "fba-pomcp",
-                 "--prior",
-                 prior_path.string(),
-                 "--runs",
-                 "1",
-                 "--episodes",
-                 "1",
-                 "--simulations",
-                 "4",
-                 "--particles",
-                 "4",
-                 "--horizon",
-                 "2",
-                 "--quiet",
-                 "--out",
-                 (tmp / "never").string()},
+    return fbrl(tiny_run_args(tmp / "tiger.pomdpx", "fba-pomcp", tmp / "never",
+                              {"--prior", prior_path.string()}),
                 d);
   };
   auto learn_with = [&](const std::string& name, const nlohmann::ordered_json& json) {
@@ -517,26 +491,7 @@ TEST(FilesCli, PomdpxFilesByContentWithAToleranceAndLearningWithoutAPriorSaid) {
   const std::string text = slurp(tmp / "tiger.pomdpx");
   int outs = 0;
   auto run = [&](const fs::path& domain, const std::string& agent, std::vector<std::string> extra) {
-    std::vector<std::string> args = {"run",
-                                     "--domain",
-                                     domain.string(),
-                                     "--agent",
-                                     agent,
-                                     "--runs",
-                                     "1",
-                                     "--episodes",
-                                     "1",
-                                     "--simulations",
-                                     "4",
-                                     "--particles",
-                                     "4",
-                                     "--horizon",
-                                     "2",
-                                     "--quiet",
-                                     "--out",
-                                     (tmp / ("out" + std::to_string(outs++))).string()};
-    args.insert(args.end(), extra.begin(), extra.end());
-    return fbrl(args, d);
+    return fbrl(tiny_run_args(domain, agent, tmp / ("out" + std::to_string(outs++)), extra), d);
   };
   // A PomdpX file named .xml is read as PomdpX (by its content), not as Cassandra's format.
   write(tmp / "tiger.xml", text);

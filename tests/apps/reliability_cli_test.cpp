@@ -85,14 +85,6 @@ std::size_t temporaries_in(const fs::path& dir) {
   return n;
 }
 
-void expect_one_line_error(const Result& r, const std::string& needle, const std::string& what) {
-  EXPECT_EQ(r.status, 2) << what << "\n" << r.err;
-  EXPECT_EQ(count_lines(r.err), 1u) << what << "\n" << r.err;
-  EXPECT_EQ(r.err.rfind("fbrl: error: ", 0), 0u) << what << "\n" << r.err;
-  EXPECT_NE(r.err.find(needle), std::string::npos)
-      << what << ": expected '" << needle << "' in " << r.err;
-}
-
 // --- one writer per folder --------------------------------------------------------------------
 
 TEST(ReliabilityCli, ResumeWhileRunningIsRefusedAndKillNineLeavesNoLock) {
