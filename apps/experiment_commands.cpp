@@ -134,11 +134,9 @@ struct ExecutionFlags {
   std::string max_memory;
 
   // A resume keeps the limit the experiment was started with, unless the flag is given again.
-  void inherit_limit(const nlohmann::ordered_json& stored_execution) {
-    if (max_total_option->count() > 0 || !stored_execution.is_object()) return;
-    const auto it = stored_execution.find("max_total_episodes");
-    if (it != stored_execution.end() && it->is_number())
-      max_total_episodes = std::max(max_total_episodes, it->get<double>());
+  void inherit_limit(const ex::StoredConfig& stored) {
+    if (max_total_option->count() > 0) return;
+    max_total_episodes = ex::inherited_episode_limit(max_total_episodes, stored);
   }
 
   void add_to(CLI::App* sub) {
@@ -259,13 +257,8 @@ struct RunCommand {
       const ex::StoredConfig stored = ex::read_config(dir);
       check_same(dir, "domain", domain, stored.params.domain);
       check_same(dir, "agent", agent, stored.params.agent);
-      if (domain.empty()) domain = stored.params.domain;
-      if (agent.empty()) agent = stored.params.agent;
-      ex::Overrides merged = ex::overrides_from_json(stored.json["experiment"]);
-      for (const auto& [k, v] : overrides) merged[k] = v;
-      overrides = std::move(merged);
-      if (!shard) shard = stored.shard;
-      execution.inherit_limit(stored.json.value("execution", nlohmann::ordered_json()));
+      ex::inherit_stored_experiment(stored, domain, agent, overrides, shard);
+      execution.inherit_limit(stored);
     }
     if (domain.empty()) throw InvalidArgument("run: missing --domain");
     if (agent.empty()) throw InvalidArgument("run: missing --agent");

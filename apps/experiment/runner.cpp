@@ -719,6 +719,24 @@ BatchOutcome execute(Batch& batch) {
   return outcome;
 }
 
+void inherit_stored_experiment(const StoredConfig& stored, std::string& domain, std::string& agent,
+                               Overrides& overrides, std::optional<Shard>& shard) {
+  if (domain.empty()) domain = stored.params.domain;
+  if (agent.empty()) agent = stored.params.agent;
+  Overrides merged = overrides_from_json(stored.json["experiment"]);
+  for (const auto& [k, v] : overrides) merged[k] = v;
+  overrides = std::move(merged);
+  if (!shard) shard = stored.shard;
+}
+
+double inherited_episode_limit(double limit, const StoredConfig& stored) {
+  const auto execution = stored.json.value("execution", nlohmann::ordered_json());
+  if (!execution.is_object()) return limit;
+  const auto it = execution.find("max_total_episodes");
+  if (it != execution.end() && it->is_number()) return std::max(limit, it->get<double>());
+  return limit;
+}
+
 BatchOutcome run_experiments(std::vector<ExperimentSpec> specs, const ExecutionOptions& options) {
   auto batch = prepare(std::move(specs), options);
   return execute(*batch);

@@ -113,6 +113,16 @@ BatchOutcome execute(Batch& batch);
 /// prepare() then execute().
 BatchOutcome run_experiments(std::vector<ExperimentSpec> specs, const ExecutionOptions& options);
 
+/// What a resumed experiment takes from its stored configuration (`fbrl run --resume` and the
+/// Python runner): the stored domain and agent where `domain` or `agent` is empty, the stored
+/// parameters with the given `overrides` on top, the stored shard where `shard` is unset.
+void inherit_stored_experiment(const StoredConfig& stored, std::string& domain, std::string& agent,
+                               Overrides& overrides, std::optional<Shard>& shard);
+
+/// `limit` raised to the max_total_episodes of a stored configuration's execution record, when
+/// it holds one (a resume keeps the budget the experiment was started with).
+[[nodiscard]] double inherited_episode_limit(double limit, const StoredConfig& stored);
+
 /// The seeds of the two engines of run `run` of an experiment with root seed `seed`: the
 /// environment's and the agent's. Each engine is seeded once, at the start of the run, and used
 /// for every episode of the run (the environment's resets and steps, the agent's act, observe and

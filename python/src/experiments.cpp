@@ -52,16 +52,9 @@ py::dict run(std::string domain, std::string agent, const py::object& runs,
   double limit = max_total_episodes;
   if (resume && std::filesystem::exists(dir / "config.json")) {
     const experiment::StoredConfig stored = experiment::read_config(dir);
-    if (domain.empty()) domain = stored.params.domain;
-    if (agent.empty()) agent = stored.params.agent;
-    experiment::Overrides merged = experiment::overrides_from_json(stored.json["experiment"]);
-    for (const auto& [k, v] : overrides) merged[k] = v;
-    overrides = std::move(merged);
-    if (!shard) shard = stored.shard;
-    const auto exec = stored.json.value("execution", nlohmann::ordered_json());
-    if (exec.is_object() && max_total_episodes == experiment::kDefaultMaxTotalEpisodes)
-      if (const auto it = exec.find("max_total_episodes"); it != exec.end() && it->is_number())
-        limit = std::max(limit, it->get<double>());
+    experiment::inherit_stored_experiment(stored, domain, agent, overrides, shard);
+    if (max_total_episodes == experiment::kDefaultMaxTotalEpisodes)
+      limit = experiment::inherited_episode_limit(limit, stored);
   } else if (resume && domain.empty()) {
     throw InvalidArgument("resume: no experiment in '" + out +
                           "' (no config.json); start one without resume=True");
