@@ -113,35 +113,15 @@ void BM_StateSamplerPgas(benchmark::State& bench) {
   time_sweeps(bench, sampler, ep, 3);
 }
 
+// The machine counts n every sampler is run at (flat skips n > 10).
+void machine_counts(benchmark::internal::Benchmark* b) {
+  b->ArgName("n");
+  for (int n : {4, 8, 10, 16, 32, 50}) b->Arg(n);
+  b->Unit(benchmark::kMicrosecond);
+}
+
 }  // namespace
 
-BENCHMARK(BM_StateSamplerFlat)
-    ->Name("BM_StateSampler/flat")
-    ->ArgName("n")
-    ->Arg(4)
-    ->Arg(8)
-    ->Arg(10)
-    ->Arg(16)
-    ->Arg(32)
-    ->Arg(50)
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_StateSamplerBlocked)
-    ->Name("BM_StateSampler/blocked")
-    ->ArgName("n")
-    ->Arg(4)
-    ->Arg(8)
-    ->Arg(10)
-    ->Arg(16)
-    ->Arg(32)
-    ->Arg(50)
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_StateSamplerPgas)
-    ->Name("BM_StateSampler/pgas")
-    ->ArgName("n")
-    ->Arg(4)
-    ->Arg(8)
-    ->Arg(10)
-    ->Arg(16)
-    ->Arg(32)
-    ->Arg(50)
-    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_StateSamplerFlat)->Name("BM_StateSampler/flat")->Apply(machine_counts);
+BENCHMARK(BM_StateSamplerBlocked)->Name("BM_StateSampler/blocked")->Apply(machine_counts);
+BENCHMARK(BM_StateSamplerPgas)->Name("BM_StateSampler/pgas")->Apply(machine_counts);
