@@ -219,9 +219,11 @@ class FolderLock {
       if (errno == EINTR) continue;
       const int why = errno;
       // The holder writes its pid right after taking the lock: a process refused in between
-      // finds the file empty (or, on a first run, not yet written) and waits for it briefly.
+      // finds the file empty (or, on a first run, not yet written) and waits for it, up to
+      // 5 s (a loaded machine can deschedule the holder between its flock and its write for
+      // longer than a few milliseconds; the wait ends as soon as the pid is there).
       std::string holder;
-      for (int attempt = 0; attempt < 200 && holder.empty(); ++attempt) {
+      for (int attempt = 0; attempt < 5000 && holder.empty(); ++attempt) {
         if (attempt > 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
         char buf[32] = {};
         const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
