@@ -9,9 +9,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <new>
 #include <set>
+#include <vector>
 
 #include "fbrl/bn/error.hpp"
 #include "fbrl/domains/collision_avoidance.hpp"
@@ -580,7 +582,8 @@ double table_cells(const bn::Network& net) {
   return cells;
 }
 
-// The largest tables the agent's learned nodes may need: every candidate parent present.
+// The largest tables the agent's learned nodes may need: the required parents and, within the
+// node's in-degree bound, the candidates (or prior parents) of the largest cardinalities.
 double learned_cells(const domains::FactoredDomain& d) {
   double cells = 0.0;
   for (int a = 0; a < d.num_actions; ++a) {
@@ -589,13 +592,21 @@ double learned_cells(const domains::FactoredDomain& d) {
     const auto& prior = d.structure_prior[static_cast<std::size_t>(a)];
     for (int j = 0; j < st.num_outputs(); ++j) {
       if (!d.learned[static_cast<std::size_t>(a)][static_cast<std::size_t>(j)]) continue;
-      std::set<int> parents(st.parents(j).begin(), st.parents(j).end());
-      for (const auto& edge : prior.candidates())
-        if (edge.child == j) parents.insert(edge.parent);
+      std::set<int> required;
       for (const auto& edge : prior.required())
-        if (edge.child == j) parents.insert(edge.parent);
+        if (edge.child == j) required.insert(edge.parent);
+      std::set<int> optional(st.parents(j).begin(), st.parents(j).end());
+      for (const auto& edge : prior.candidates())
+        if (edge.child == j) optional.insert(edge.parent);
+      std::vector<double> sizes;
+      for (int q : optional)
+        if (required.count(q) == 0) sizes.push_back(st.cardinality(q));
+      std::sort(sizes.begin(), sizes.end(), std::greater<>());
+      const std::size_t bound = static_cast<std::size_t>(prior.max_in_degree(j));
+      const std::size_t room = bound > required.size() ? bound - required.size() : 0;
       double c = st.cardinality(st.num_inputs() + j);
-      for (int q : parents) c *= st.cardinality(q);
+      for (int q : required) c *= st.cardinality(q);
+      for (std::size_t k = 0; k < std::min(room, sizes.size()); ++k) c *= sizes[k];
       cells += c;
     }
   }

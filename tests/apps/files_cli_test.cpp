@@ -369,6 +369,13 @@ TEST(FilesCli, ConfigurationsThatExceedTheMemoryLimitAreRefusedBeforeAllocating)
   const Result small = run(
       {"--domain", "gridworld", "--agent", "pomcp", "--particles", "100", "--max-memory", "1G"});
   EXPECT_EQ(small.status, 0) << small.err;
+  // A learned node's table is bounded by its in-degree, not by every candidate parent at once:
+  // 16 machines of SysAdmin would need 2^17 cells per node and action with all 16 candidates.
+  fs::remove_all(out);
+  const Result sysadmin =
+      run({"--domain", "sysadmin", "--sa-machines", "16", "--agent", "fba-pomcp", "--particles",
+           "10", "--horizon", "5", "--mcmc-state-sampler", "auto", "--max-memory", "1G"});
+  EXPECT_EQ(sysadmin.status, 0) << sysadmin.err;
 }
 
 // --- messages that name the right thing
