@@ -158,6 +158,7 @@ class Reader {
     return found;
   }
 
+  pugi::xml_node parse_variables(pugi::xml_document& doc);
   void read_variables(pugi::xml_node root);
   bn::Variable read_values(pugi::xml_node var, const std::string& name) const;
   [[nodiscard]] Ref lookup(pugi::xml_node where, std::string_view name) const;
@@ -715,14 +716,20 @@ struct ScopedFunction {
   }
 };
 
-FactoredDomain Reader::read() {
-  pugi::xml_document doc;
+// Parses the text into `doc`, reads its variables and returns the <pomdpx> root.
+pugi::xml_node Reader::parse_variables(pugi::xml_document& doc) {
   const pugi::xml_parse_result parsed =
       doc.load_buffer(text_.data(), text_.size(), pugi::parse_default, pugi::encoding_utf8);
   if (!parsed) throw ParseError(source_, line_of(parsed.offset), parsed.description());
   const pugi::xml_node root = doc.child("pomdpx");
   if (!root) throw ParseError(source_, 0, "no <pomdpx> root element");
   read_variables(root);
+  return root;
+}
+
+FactoredDomain Reader::read() {
+  pugi::xml_document doc;
+  const pugi::xml_node root = parse_variables(doc);
   const int n = static_cast<int>(states_.size()) - (end_state_ >= 0 ? 1 : 0);
 
   FactoredDomain d;
@@ -1075,12 +1082,7 @@ FactoredDomain Reader::read() {
 
 std::vector<std::string> Reader::node_names() {
   pugi::xml_document doc;
-  const pugi::xml_parse_result parsed =
-      doc.load_buffer(text_.data(), text_.size(), pugi::parse_default, pugi::encoding_utf8);
-  if (!parsed) throw ParseError(source_, line_of(parsed.offset), parsed.description());
-  const pugi::xml_node root = doc.child("pomdpx");
-  if (!root) throw ParseError(source_, 0, "no <pomdpx> root element");
-  read_variables(root);
+  parse_variables(doc);
   // The node order of read(): s (vnamePrev), s' (vnameCurr), the <ObsVar>s, then the
   // observations of the fullyObs variables (named by their vnameCurr); fbrl_end is not a node.
   const std::size_t n = states_.size() - (end_state_ >= 0 ? 1 : 0);
