@@ -187,11 +187,16 @@ std::vector<ParamSpec> make_specs() {
       row("threshold", "reinvigoration",
           "reinvigorate when the log-likelihood since the last one drops below this (< 0)",
           &P::threshold, -kInf, 0, true, true),
-      text_row("threshold_scale", "reinvigoration",
-               "none: the paper's fixed threshold; observation-features: the threshold times the "
-               "number of observation features (many noisy signals would otherwise trigger at "
-               "every step)",
-               &P::threshold_scale, {"none", "observation-features"}),
+      text_row("trigger", "reinvigoration",
+               "when to reinvigorate: log-likelihood (the paper's: log L since the last one below "
+               "--threshold), log-likelihood-per-feature (the threshold times the number of "
+               "observation features), lineages (fewer than --lineage-fraction of the particles "
+               "descend from distinct particles of the last one)",
+               &P::trigger, {"log-likelihood", "log-likelihood-per-feature", "lineages"}),
+      row("lineage_fraction", "reinvigoration",
+          "--trigger lineages: reinvigorate when fewer than this fraction of the particles "
+          "descend from distinct particles of the last reinvigoration",
+          &P::lineage_fraction, 0, 1, true, false),
       row("mcmc_chains", "reinvigoration", "MH-within-Gibbs chains per reinvigoration",
           &P::mcmc_chains, 1, big),
       row("mcmc_burn_in", "reinvigoration", "iterations discarded at the start of each chain",

@@ -95,9 +95,11 @@ struct Params {
   std::int64_t mcmc_warm_burn_in = 0;  ///< iterations discarded after extending a kept chain
   bool mcmc_resample_chains = true;    ///< resample kept chains by the new observations' likelihood
   std::int64_t mcmc_episodes = 8;      ///< episodes redrawn per iteration (0: all; else >= 2)
-  std::int64_t mcmc_symmetry_moves = 1;     ///< symmetry moves per iteration (0: off)
-  std::string mcmc_variant = "exact";       ///< exact | original (the published sampler, ablation)
-  std::string threshold_scale = "none";     ///< none | observation-features (the trigger)
+  std::int64_t mcmc_symmetry_moves = 1;  ///< symmetry moves per iteration (0: off)
+  std::string mcmc_variant = "exact";    ///< exact | original (the published sampler, ablation)
+  std::string trigger =
+      "log-likelihood";           ///< log-likelihood | log-likelihood-per-feature | lineages
+  double lineage_fraction = 0.1;  ///< lineages: fire below this fraction of particles
   std::string mcmc_state_sampler = "flat";  ///< flat | blocked | pgas | auto (step 3's kernel)
   std::int64_t mcmc_pgas_particles = 16;    ///< particles per episode of the pgas sampler (>= 2)
 

@@ -414,7 +414,11 @@ planning::AgentOptions agent_options(const Params& p) {
                                                                 : inference::McmcVariant::exact;
   o.reinvigoration.gibbs.state_sampler = inference::parse_state_sampler(p.mcmc_state_sampler);
   o.reinvigoration.gibbs.pgas_particles = static_cast<int>(p.mcmc_pgas_particles);
-  o.reinvigoration.threshold_per_observation_feature = p.threshold_scale == "observation-features";
+  o.reinvigoration.trigger = p.trigger == "lineages" ? inference::ReinvigorationTrigger::lineages
+                             : p.trigger == "log-likelihood-per-feature"
+                                 ? inference::ReinvigorationTrigger::log_likelihood_per_feature
+                                 : inference::ReinvigorationTrigger::log_likelihood;
+  o.reinvigoration.lineage_fraction = p.lineage_fraction;
   o.counts = planning::parse_fba_counts(p.counts);
   o.record_reinvigorations = true;  // the runner writes them to reinvigorations.jsonl
   return o;

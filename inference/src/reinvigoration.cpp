@@ -29,6 +29,10 @@ void check_reinvigoration_options(const ReinvigorationOptions& options) {
         "ReinvigorationOptions: need chains >= 1, burn_in >= 0, thinning >= 1, "
         "draws_per_iteration >= 1, warm_burn_in >= 0");
   }
+  if (!(options.lineage_fraction > 0.0 && options.lineage_fraction <= 1.0)) {
+    throw InvalidArgument("ReinvigorationOptions::lineage_fraction must be in (0, 1], got " +
+                          std::to_string(options.lineage_fraction));
+  }
   check_options(options.gibbs);
 }
 
@@ -502,9 +506,26 @@ ReinvigorationResult BayesAdaptiveBelief::reinvigorate_now(bn::Rng& rng) {
     ++reinvigorations_;
   } else {
     filter_.reset_log_likelihood();
+    filter_.reset_lineages();
   }
   last_reinvigoration_ = r;
   return r;
+}
+
+bool BayesAdaptiveBelief::trigger_fired(const UpdateResult& update) const {
+  const ReinvigorationOptions& o = options_.reinvigoration;
+  switch (o.trigger) {
+    case ReinvigorationTrigger::log_likelihood:
+      return filter_.log_likelihood() < options_.threshold;
+    case ReinvigorationTrigger::log_likelihood_per_feature:
+      return filter_.log_likelihood() <
+             options_.threshold * std::max(1, model_->num_observation_features());
+    case ReinvigorationTrigger::lineages: {
+      const double bound = std::max(1.0, o.lineage_fraction * static_cast<double>(filter_.size()));
+      return !update.ok() || static_cast<double>(filter_.distinct_lineages()) < bound;
+    }
+  }
+  return false;
 }
 
 BeliefUpdateResult BayesAdaptiveBelief::update(int action, const Percept& percept, bn::Rng& rng) {
@@ -512,11 +533,7 @@ BeliefUpdateResult BayesAdaptiveBelief::update(int action, const Percept& percep
   history_.add(action, percept);
   BeliefUpdateResult result;
   result.filter = filter_.update(action, percept, rng);
-  const double threshold =
-      options_.reinvigoration.threshold_per_observation_feature
-          ? options_.threshold * std::max(1, model_->num_observation_features())
-          : options_.threshold;
-  if (options_.reinvigorate && filter_.log_likelihood() < threshold) {
+  if (options_.reinvigorate && trigger_fired(result.filter)) {
     const ReinvigorationResult r = reinvigorate_now(rng);
     result.triggered = true;
     result.reinvigorated = r.status != ReinvigorationStatus::impossible;

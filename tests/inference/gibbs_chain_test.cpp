@@ -853,7 +853,8 @@ TEST(Trigger, ScalesWithTheObservationFeaturesWhenAsked) {
     options.num_particles = 50;
     options.reinvigoration.gibbs.state_sampler = StateSamplerKind::blocked;
     options.reinvigoration.burn_in = 2;
-    options.reinvigoration.threshold_per_observation_feature = scaled;
+    options.reinvigoration.trigger = scaled ? ReinvigorationTrigger::log_likelihood_per_feature
+                                            : ReinvigorationTrigger::log_likelihood;
     BayesAdaptiveBelief belief(model, options);
     bn::Rng rng(fbrl::testing::seed(97));
     bn::Rng data(fbrl::testing::seed(98));
@@ -867,6 +868,54 @@ TEST(Trigger, ScalesWithTheObservationFeaturesWhenAsked) {
   }
   EXPECT_GE(fired[0], 8);
   EXPECT_EQ(fired[1], 0);
+}
+
+// The lineage trigger fires at the first update that leaves fewer than lineage_fraction * N
+// distinct ancestors: a belief that never reinvigorates, on the same engine, shows when that is
+// (the two make the same draws until the first reinvigoration).
+TEST(Trigger, LineagesFireAtTheFirstStepWithTooFewDistinctAncestors) {
+  constexpr int n = 6;
+  const auto model = std::make_shared<const BayesAdaptiveModel>(wide_spec(n));
+  BayesAdaptiveBeliefOptions options;
+  options.num_particles = 40;
+  options.reinvigoration.gibbs.state_sampler = StateSamplerKind::blocked;
+  options.reinvigoration.burn_in = 2;
+  options.reinvigoration.trigger = ReinvigorationTrigger::lineages;
+  options.reinvigoration.lineage_fraction = 0.25;
+  std::vector<int> o(n);
+  auto observe = [&](bn::Rng& data) {
+    for (int& v : o) v = data.uniform() < 0.7 ? 1 : 0;
+    return Percept{o, 0.0, false};
+  };
+  // Without reinvigoration: the first step with fewer than 10 distinct ancestors.
+  int expected = -1;
+  {
+    BayesAdaptiveBeliefOptions off = options;
+    off.reinvigorate = false;
+    BayesAdaptiveBelief belief(model, off);
+    bn::Rng rng(fbrl::testing::seed(99));
+    bn::Rng data(fbrl::testing::seed(100));
+    belief.reset(rng);
+    belief.begin_episode(rng);
+    for (int t = 0; t < 60 && expected < 0; ++t) {
+      (void)belief.update(0, observe(data), rng);
+      if (belief.filter().distinct_lineages() < 10) expected = t;
+    }
+  }
+  ASSERT_GE(expected, 1);  // so that the belief below has updates before its trigger
+  BayesAdaptiveBelief belief(model, options);
+  bn::Rng rng(fbrl::testing::seed(99));
+  bn::Rng data(fbrl::testing::seed(100));
+  belief.reset(rng);
+  belief.begin_episode(rng);
+  int first = -1;
+  for (int t = 0; t <= expected; ++t) {
+    if (belief.update(0, observe(data), rng).triggered && first < 0) first = t;
+  }
+  EXPECT_EQ(first, expected);
+  EXPECT_EQ(belief.filter().distinct_lineages(), 40u);  // the new particles are 40 new roots
+  options.reinvigoration.lineage_fraction = 0.0;
+  EXPECT_THROW(BayesAdaptiveBelief(model, options), InvalidArgument);
 }
 
 }  // namespace

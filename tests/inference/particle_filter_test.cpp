@@ -351,6 +351,46 @@ TEST(ParticleFilter, ResamplingReusesParticleStorage) {
   }
 }
 
+// distinct_lineages() against particles that carry their own root: after every update it is the
+// number of distinct roots among them, under each scheme and when resampling only sometimes.
+TEST(ParticleFilter, DistinctLineagesCountTheSurvivingRootsOfTheLastAssignment) {
+  struct Rooted {
+    int root = 0;
+    int state = 0;
+  };
+  auto step = [](Rooted& p, const int&, const int&, fbrl::bn::Rng& rng) {
+    p.state = static_cast<int>(rng.below(4));
+    return p.state == 0 ? 1.0 : 0.2;
+  };
+  for (const auto when : {fi::ResampleWhen::every_step, fi::ResampleWhen::ess_below}) {
+    for (const auto scheme :
+         {fi::ResamplingScheme::multinomial, fi::ResamplingScheme::systematic}) {
+      fi::ParticleFilter<Rooted, decltype(step)> pf(step, {.scheme = scheme, .when = when});
+      fbrl::bn::Rng rng(fbrl::testing::seed(27));
+      std::vector<Rooted> start(64);
+      for (int i = 0; i < 64; ++i) start[static_cast<std::size_t>(i)].root = i;
+      pf.assign(start);
+      EXPECT_EQ(pf.distinct_lineages(), 64u);
+      std::size_t last = 64;
+      for (int t = 0; t < 30; ++t) {
+        (void)pf.update(0, 0, rng);
+        std::vector<bool> seen(64, false);
+        std::size_t distinct = 0;
+        for (const auto& p : pf.particles()) {
+          if (!seen[static_cast<std::size_t>(p.root)]) ++distinct;
+          seen[static_cast<std::size_t>(p.root)] = true;
+        }
+        ASSERT_EQ(pf.distinct_lineages(), distinct) << "step " << t;
+        ASSERT_LE(distinct, last);
+        last = distinct;
+      }
+      EXPECT_LT(last, 64u);  // resampling 30 times lost some
+      pf.reset_lineages();
+      EXPECT_EQ(pf.distinct_lineages(), 64u);
+    }
+  }
+}
+
 TEST(ParticleFilter, BadFactorsAndArgumentsThrow) {
   auto negative = [](int& x, const int&, const int&, fbrl::bn::Rng&) {
     return x == 3 ? -1.0 : 1.0;

@@ -151,13 +151,13 @@ def test_nodes_by_name_in_the_belief_methods():
 # so it is refused; the blocked and pgas samplers reach it from Python through the parameter
 # table, and the Python loop gives `fbrl run`'s returns with the same flags.
 SYSADMIN = {"sa_machines": 12, "horizon": 4}
-SYSADMIN_AGENT = dict(particles=20, simulations=20, threshold=-0.01, threshold_scale="none",
+SYSADMIN_AGENT = dict(particles=20, simulations=20, threshold=-0.01, trigger="log-likelihood",
                       mcmc_chains=1, mcmc_burn_in=2, mcmc_draws=20)
 
 
 def sysadmin_flags(sampler, **extra):
     flags = ["--sa-machines", 12, "--horizon", 4, "--particles", 20, "--simulations", 20,
-             "--threshold", -0.01, "--threshold-scale", "none", "--mcmc-chains", 1,
+             "--threshold", -0.01, "--trigger", "log-likelihood", "--mcmc-chains", 1,
              "--mcmc-burn-in", 2, "--mcmc-draws", 20, "--mcmc-state-sampler", sampler]
     for k, v in extra.items():
         flags += ["--" + k.replace("_", "-"), v]
@@ -190,7 +190,7 @@ def test_sysadmin_with_50_machines():
     assert len(env.state_variables) == 50
     env.reset(seed=2)
     agent = agents.make("fba-pomcp", env, seed=2, particles=10, simulations=10,
-                        mcmc_state_sampler="auto", threshold_scale="observation-features")
+                        mcmc_state_sampler="auto", trigger="log-likelihood-per-feature")
     action = agent.act()
     assert 0 <= action < env.action_space.n
     obs, reward, terminated, truncated, info = env.step(action)

@@ -46,6 +46,7 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <numeric>
 #include <span>
 #include <string>
 #include <type_traits>
@@ -427,6 +428,8 @@ class ParticleFilter {
       // (Uniform weights under systematic/stratified resampling would copy nothing: skip.)
       fbrl::inference::resample(options_.scheme, weights_, ancestors_, rng, cumulative_);
       copies = resample_in_place(std::span<Particle>(particles_), ancestors_, counts_, free_);
+      resample_in_place(std::span<std::uint32_t>(lineage_), ancestors_, counts_, free_);
+      count_lineages();
     }
     copies_ = true;
     set_uniform_weights();
@@ -440,6 +443,21 @@ class ParticleFilter {
   [[nodiscard]] double log_likelihood() const noexcept { return log_likelihood_; }
   /// Starts accumulating the log-likelihood from 0 again.
   void reset_log_likelihood() noexcept { log_likelihood_ = 0.0; }
+
+  // ---- Lineages since the last assignment (a degeneracy trigger) -------------------------
+
+  /// How many of the particles of the last assignment (or reset_lineages()) still have a
+  /// descendant among the current particles: N right after it, falling as resampling copies some
+  /// particles over others. Resampling never creates a lineage, so once the particles descend
+  /// from a few, everything the propagator does not change (in a Bayes-adaptive belief: the
+  /// graphs and most of the counts) is down to those few. Copies made through
+  /// mutable_particles() are not tracked.
+  [[nodiscard]] std::size_t distinct_lineages() const noexcept { return distinct_lineages_; }
+  /// Makes every current particle the root of its own lineage again.
+  void reset_lineages() {
+    std::iota(lineage_.begin(), lineage_.end(), std::uint32_t{0});
+    distinct_lineages_ = lineage_.size();
+  }
 
   // ---- Options and propagator ------------------------------------------------------------
 
@@ -476,9 +494,24 @@ class ParticleFilter {
     ancestors_.resize(n);
     counts_.resize(n);
     free_.resize(n);
+    lineage_.resize(n);
+    reset_lineages();
     uniform_ = true;
     copies_ = true;
     log_likelihood_ = 0.0;
+  }
+
+  // Counts the distinct values of lineage_ (counts_ is free after resampling: its marks).
+  void count_lineages() {
+    std::fill(counts_.begin(), counts_.end(), 0U);
+    std::size_t distinct = 0;
+    for (const std::uint32_t root : lineage_) {
+      if (counts_[root] == 0U) {
+        counts_[root] = 1U;
+        ++distinct;
+      }
+    }
+    distinct_lineages_ = distinct;
   }
 
   void rebuild_cumulative() {
@@ -526,6 +559,8 @@ class ParticleFilter {
   std::vector<std::uint32_t> ancestors_;
   std::vector<std::uint32_t> counts_;
   std::vector<std::uint32_t> free_;
+  std::vector<std::uint32_t> lineage_;  // root (index at the last assignment) of each particle
+  std::size_t distinct_lineages_ = 0;
   std::size_t last_positive_ = 0;
   bool uniform_ = true;
   bool copies_ = true;  // resampled or set from outside since the last update

@@ -66,6 +66,23 @@ enum class ChainStart {
   prior_required,  ///< the structure priors' required edges only
 };
 
+/// When BayesAdaptiveBelief reinvigorates (ReinvigorationOptions::trigger).
+enum class ReinvigorationTrigger {
+  /// The paper's rule: when the log-likelihood of the observations since the last
+  /// reinvigoration falls below the belief's threshold.
+  log_likelihood,
+  /// The same with the threshold times the number of observation features m. Each noisy signal
+  /// costs about its entropy per step even under the true model (0.33 nats for a signal right
+  /// with 0.9), so the fixed threshold fires about every 10 / (0.33 m) steps, at every step from
+  /// m = 30 on; scaled, it fires after about the same number of steps whatever m.
+  log_likelihood_per_feature,
+  /// When resampling has left fewer than lineage_fraction * N distinct ancestors among the
+  /// particles of the last reinvigoration (ParticleFilter::distinct_lineages): the belief over
+  /// graphs and counts has collapsed onto a few particles, which importance sampling cannot undo.
+  /// It measures the degeneracy itself, not the surprise of the observations.
+  lineages,
+};
+
 /// Options of reinvigorate(). Defaults: one chain per 25 particles is a reasonable trade-off;
 /// the figures in docs/inference.md were measured with the defaults.
 struct ReinvigorationOptions {
@@ -105,13 +122,11 @@ struct ReinvigorationOptions {
   /// a few numbers per recorded iteration and a pass over the new particles; changes no draw.
   bool diagnostics = true;
   /// The trigger of BayesAdaptiveBelief (read there; kept here so that it travels with the
-  /// other reinvigoration options): false is the paper's rule, reinvigorate when the
-  /// log-likelihood since the last reinvigoration falls below `threshold`; true multiplies the
-  /// threshold by the number of observation features m. Each noisy signal costs about its
-  /// entropy per step even under the true model (0.33 nats for a signal right with 0.9), so with
-  /// the fixed threshold the trigger fires about every 10 / (0.33 m) steps, at every step from
-  /// m = 30 on; scaled, it fires after about the same number of steps whatever m.
-  bool threshold_per_observation_feature = false;
+  /// other reinvigoration options). See ReinvigorationTrigger.
+  ReinvigorationTrigger trigger = ReinvigorationTrigger::log_likelihood;
+  /// ReinvigorationTrigger::lineages: reinvigorate when fewer than this fraction of the particles
+  /// (at least 1) descend from distinct particles of the last reinvigoration. In (0, 1].
+  double lineage_fraction = 0.1;
 };
 
 enum class ReinvigorationStatus {
@@ -249,10 +264,10 @@ struct BayesAdaptiveBeliefOptions {
   PriorGraphs prior_graphs = PriorGraphs::sample;
   /// The filter's resampling options.
   ParticleFilterOptions filter{};
-  /// Reinvigorate when the log-likelihood accumulated since the last reinvigoration (or reset)
-  /// falls below `threshold` (an all-zero-weights update makes it -inf).
+  /// Reinvigorate when the trigger (reinvigoration.trigger) fires; an all-zero-weights update
+  /// fires every trigger.
   bool reinvigorate = true;
-  /// The log-likelihood below which the belief is reinvigorated (< 0).
+  /// The log-likelihood below which the belief is reinvigorated (< 0; the likelihood triggers).
   double threshold = -10.0;
   /// The reinvigoration's options.
   ReinvigorationOptions reinvigoration{};
@@ -286,11 +301,12 @@ struct BeliefUpdateResult {
 ///       }
 ///     }
 ///
-/// When an update leaves the accumulated log-likelihood below the threshold, the particles are
-/// replaced by its Reinvigorator's run (chains kept from the previous reinvigoration when
-/// options.reinvigoration.persistent, else started from the current particles); if that finds
-/// nothing, the particles stay and the accumulated log-likelihood is reset (so it is not retried
-/// every step). Not thread-safe.
+/// When an update fires the trigger (options.reinvigoration.trigger: by default the accumulated
+/// log-likelihood below the threshold), the particles are replaced by its Reinvigorator's run
+/// (chains kept from the previous reinvigoration when options.reinvigoration.persistent, else
+/// started from the current particles); if that finds nothing, the particles stay and the
+/// trigger is reset (the accumulated log-likelihood and the lineages, so it is not retried every
+/// step). Not thread-safe.
 class BayesAdaptiveBelief {
  public:
   /// A belief of `model` (not null): call reset() before the first update.
@@ -331,6 +347,8 @@ class BayesAdaptiveBelief {
   }
 
  private:
+  [[nodiscard]] bool trigger_fired(const UpdateResult& update) const;
+
   std::shared_ptr<const BayesAdaptiveModel> model_;
   BayesAdaptiveBeliefOptions options_;
   BayesAdaptiveFilter filter_;
