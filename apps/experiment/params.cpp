@@ -462,6 +462,12 @@ nlohmann::ordered_json to_json(const Params& params) {
   return j;
 }
 
+namespace {
+// The trigger's parameter before `trigger` replaced it ("none" | "observation-features"); still
+// read, so that experiments written then resume and plot.
+constexpr std::string_view kLegacyThresholdScale = "threshold_scale";
+}  // namespace
+
 Params params_from_json(const nlohmann::ordered_json& json) {
   if (!json.is_object()) throw InvalidArgument("experiment parameters: expected a JSON object");
   Params p;
@@ -477,6 +483,13 @@ Params params_from_json(const nlohmann::ordered_json& json) {
     if (key == "domain" || key == "agent") {
       if (!value.is_string()) wrong("a string");
       (key == "domain" ? p.domain : p.agent) = value.get<std::string>();
+      continue;
+    }
+    if (key == kLegacyThresholdScale) {  // configs written before --trigger
+      if (!value.is_string() || (value != "none" && value != "observation-features")) {
+        wrong("\"none\" or \"observation-features\"");
+      }
+      p.trigger = value == "none" ? "log-likelihood" : "log-likelihood-per-feature";
       continue;
     }
     const ParamSpec* s = find_param(key);
@@ -508,7 +521,9 @@ Overrides overrides_from_json(const nlohmann::ordered_json& json) {
   Overrides o;
   for (const auto& [key, value] : json.items()) {
     if (key == "domain" || key == "agent") continue;
-    o[snake(key)] = value_text(p, *find_param(key));
+    const std::string_view name =
+        key == kLegacyThresholdScale ? std::string_view("trigger") : std::string_view(key);
+    o[snake(name)] = value_text(p, *find_param(name));
   }
   return o;
 }

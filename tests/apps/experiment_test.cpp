@@ -129,6 +129,19 @@ TEST(ExperimentParams, JsonRoundTripIsExact) {
   EXPECT_EQ(parsed, j);
 }
 
+// Configs written before --trigger replaced --threshold-scale still read, as the same trigger.
+TEST(ExperimentParams, TheTriggersOldNameStillReads) {
+  auto j = to_json(resolve_params("sysadmin", "fba-pomcp", {}));
+  j.erase("trigger");
+  j["threshold_scale"] = "observation-features";
+  EXPECT_EQ(params_from_json(j).trigger, "log-likelihood-per-feature");
+  EXPECT_EQ(overrides_from_json(j).at("trigger"), "log-likelihood-per-feature");
+  j["threshold_scale"] = "none";
+  EXPECT_EQ(params_from_json(j).trigger, "log-likelihood");
+  j["threshold_scale"] = "sometimes";
+  expect_invalid([&] { (void)params_from_json(j); }, "threshold_scale");
+}
+
 // --- registry ---------------------------------------------------------------------------------
 
 TEST(ExperimentRegistry, TestModelsAndUnavailableNames) {
