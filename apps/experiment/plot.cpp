@@ -406,7 +406,8 @@ DiagnosticsOutcome plot_diagnostics(const PlotOptions& options) {
                             " (merge shards with `fbrl merge` first)");
     std::map<std::pair<int, std::string>, std::size_t> index;  // (action, node) -> panel
     for (const auto& [run, result] : loaded.runs) {
-      const std::string& text = result.reinvigorations;
+      if (result.reinvigorations_file.empty()) continue;
+      const std::string text = read_text_file(result.reinvigorations_file);
       std::size_t pos = 0;
       int line_no = 0;
       while (pos < text.size()) {

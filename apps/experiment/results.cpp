@@ -83,12 +83,34 @@ fs::path run_reinvigorations_file(const fs::path& dir, std::int64_t run) {
   return runs_dir(dir) / name;
 }
 
+namespace {
+
+// Appends the file at `from` to `out`, a megabyte at a time.
+void append_file(AtomicFile& out, const fs::path& from) {
+  std::ifstream in(from, std::ios::binary);
+  if (!in) throw Error("cannot read '" + from.string() + "'");
+  std::string chunk(std::size_t{1} << 20, '\0');
+  while (in) {
+    in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    out.write(std::string_view(chunk.data(), static_cast<std::size_t>(in.gcount())));
+  }
+  if (in.bad()) throw Error("cannot read '" + from.string() + "'");
+}
+
+}  // namespace
+
 void write_run_files(const fs::path& dir, const Params& params, const RunResult& run) {
   const fs::path records = run_reinvigorations_file(dir, run.run);
+  std::error_code ec;
   if (!run.reinvigorations.empty()) {
     write_file_atomically(records, run.reinvigorations, true);
+  } else if (!run.reinvigorations_file.empty()) {
+    if (!fs::equivalent(run.reinvigorations_file, records, ec)) {
+      AtomicFile out(records, true);
+      append_file(out, run.reinvigorations_file);
+      out.commit();
+    }
   } else {
-    std::error_code ec;
     fs::remove(records, ec);  // none: no file (a run replays its records exactly anyway)
   }
   write_file_atomically(run_file(dir, run.run), run_to_jsonl(params, run), true);
@@ -266,7 +288,7 @@ LoadedRuns load_runs(const fs::path& dir, const Params& params) {
           run_from_jsonl(read_text_file(entry.path()), params, index, entry.path().string());
       // A folder written before reinvigorations were recorded has none.
       const fs::path diagnostics = run_reinvigorations_file(dir, index);
-      if (fs::exists(diagnostics, ec)) r.reinvigorations = read_text_file(diagnostics);
+      if (fs::exists(diagnostics, ec)) r.reinvigorations_file = diagnostics;
       out.runs[index] = std::move(r);
     } catch (const Error& e) {
       out.problems.push_back(e.what());
@@ -308,10 +330,14 @@ std::string summary_csv(const Params& params, const RunMap& runs) {
 
 void write_aggregates(const fs::path& dir, const Params& params, const RunMap& runs) {
   write_file_atomically(dir / "episodes.jsonl", episodes_jsonl(params, runs));
-  std::string reinvigorations;
-  for (const auto& [index, run] : runs) reinvigorations += run.reinvigorations;
-  if (!reinvigorations.empty()) {
-    write_file_atomically(dir / "reinvigorations.jsonl", reinvigorations);
+  bool any = false;
+  for (const auto& [index, run] : runs) any = any || !run.reinvigorations_file.empty();
+  if (any) {
+    AtomicFile out(dir / "reinvigorations.jsonl");
+    for (const auto& [index, run] : runs) {
+      if (!run.reinvigorations_file.empty()) append_file(out, run.reinvigorations_file);
+    }
+    out.commit();
   } else {
     std::error_code ec;
     fs::remove(dir / "reinvigorations.jsonl", ec);  // agents that never reinvigorate: no file

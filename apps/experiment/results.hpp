@@ -49,8 +49,13 @@ struct EpisodeResult {
 struct RunResult {
   std::int64_t run = 0;
   std::vector<EpisodeResult> episodes;
-  /// Its reinvigoration lines (reinvigoration_line), newline-terminated; empty when none.
+  /// Its reinvigoration lines (reinvigoration_line), newline-terminated, while the run is being
+  /// written; empty when none.
   std::string reinvigorations;
+  /// Where its reinvigoration lines are on disk once written or read back (empty when none). A
+  /// stored run keeps the file, not the text: on SysAdmin the records of 30 runs are hundreds of
+  /// megabytes, and the aggregates copy them from the files.
+  fs::path reinvigorations_file;
 };
 
 using RunMap = std::map<std::int64_t, RunResult>;
@@ -78,8 +83,9 @@ struct Shard {
 [[nodiscard]] fs::path run_file(const fs::path& dir, std::int64_t run);
 /// runs/run-<i>.reinvigorations.jsonl.
 [[nodiscard]] fs::path run_reinvigorations_file(const fs::path& dir, std::int64_t run);
-/// Writes a run's reinvigoration file (none when it has no records), then its run file (both
-/// atomically and durably), so a run file on disk always has its reinvigorations next to it.
+/// Writes a run's reinvigoration file (its text, or a copy of its reinvigorations_file; none when
+/// it has neither), then its run file (both atomically and durably), so a run file on disk always
+/// has its reinvigorations next to it.
 void write_run_files(const fs::path& dir, const Params& params, const RunResult& run);
 
 /// One JSON line (with its newline) describing a reinvigoration at real step `step` of episode

@@ -294,7 +294,9 @@ struct Job {
     write_run_files(spec.out, p, result);
     const fs::path path = run_file(spec.out, result.run);
     RunResult stored = run_from_jsonl(run_to_jsonl(p, result), p, result.run, path.string());
-    stored.reinvigorations = result.reinvigorations;
+    if (!result.reinvigorations.empty()) {
+      stored.reinvigorations_file = run_reinvigorations_file(spec.out, result.run);
+    }
     std::lock_guard lock(mutex);
     runs[result.run] = std::move(stored);
     // Regenerate the aggregates after each run, unless that costs more than ~5% of the time; always
