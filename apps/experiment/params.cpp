@@ -187,12 +187,14 @@ std::vector<ParamSpec> make_specs() {
       row("threshold", "reinvigoration",
           "reinvigorate when the log-likelihood since the last one drops below this (< 0)",
           &P::threshold, -kInf, 0, true, true),
-      text_row("trigger", "reinvigoration",
-               "when to reinvigorate: log-likelihood (the paper's: log L since the last one below "
-               "--threshold), log-likelihood-per-feature (the threshold times the number of "
-               "observation features), lineages (fewer than --lineage-fraction of the particles "
-               "descend from distinct particles of the last one)",
-               &P::trigger, {"log-likelihood", "log-likelihood-per-feature", "lineages"}),
+      text_row(
+          "trigger", "reinvigoration",
+          "when to reinvigorate: log-likelihood (the paper's, and the Figure 1 presets': log L "
+          "since the last one below --threshold), log-likelihood-per-feature (the threshold "
+          "times the number of observation features: as often with 50 noisy signals as with "
+          "one), lineages (fewer than --lineage-fraction of the particles "
+          "descend from distinct particles of the last one)",
+          &P::trigger, {"log-likelihood", "log-likelihood-per-feature", "lineages"}),
       row("lineage_fraction", "reinvigoration",
           "--trigger lineages: reinvigorate when fewer than this fraction of the particles "
           "descend from distinct particles of the last reinvigoration",

@@ -97,9 +97,9 @@ struct Params {
   std::int64_t mcmc_episodes = 8;      ///< episodes redrawn per iteration (0: all; else >= 2)
   std::int64_t mcmc_symmetry_moves = 1;  ///< symmetry moves per iteration (0: off)
   std::string mcmc_variant = "exact";    ///< exact | original (the published sampler, ablation)
-  std::string trigger =
-      "log-likelihood";           ///< log-likelihood | log-likelihood-per-feature | lineages
-  double lineage_fraction = 0.1;  ///< lineages: fire below this fraction of particles
+  /// log-likelihood (the paper's; the Figure 1 presets) | log-likelihood-per-feature | lineages
+  std::string trigger = "log-likelihood-per-feature";
+  double lineage_fraction = 0.1;            ///< lineages: fire below this fraction of particles
   std::string mcmc_state_sampler = "flat";  ///< flat | blocked | pgas | auto (step 3's kernel)
   std::int64_t mcmc_pgas_particles = 16;    ///< particles per episode of the pgas sampler (>= 2)
 
