@@ -100,7 +100,7 @@ struct Params {
   /// log-likelihood (the paper's; the Figure 1 presets) | log-likelihood-per-feature | lineages
   std::string trigger = "log-likelihood-per-feature";
   double lineage_fraction = 0.1;            ///< lineages: fire below this fraction of particles
-  std::string mcmc_state_sampler = "flat";  ///< flat | blocked | pgas | auto (step 3's kernel)
+  std::string mcmc_state_sampler = "auto";  ///< flat | blocked | pgas | auto (step 3's kernel)
   std::int64_t mcmc_pgas_particles = 16;    ///< particles per episode of the pgas sampler (>= 2)
 
   // --- planner ----------------------------------------------------------------------------
