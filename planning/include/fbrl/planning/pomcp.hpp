@@ -61,6 +61,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -218,6 +219,9 @@ class Pomcp {
   static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
   static constexpr std::size_t kMaxNodes = std::numeric_limits<std::uint32_t>::max() - 1;
   static constexpr bool kExactKeys = kExactObservationKeys<Model>;
+  // States the rollout copies into a local (see rollout()).
+  static constexpr bool kLocalState =
+      std::is_trivially_copyable_v<State> && sizeof(State) <= 4 * sizeof(std::uint64_t);
 
   struct Node {
     std::uint64_t key;           // observation key of the edge into this node
@@ -400,19 +404,36 @@ class Pomcp {
     return best_pick < 0 ? 0 : best_pick;
   }
 
+  // The rollout runs on local copies of the engine (and of a small, trivially copyable state),
+  // written back at the end: the compiler can then keep them in registers instead of storing
+  // them after every step. The same draws in the same order, so the same result bit for bit.
   double rollout(int depth, int max_depth, bn::Rng& rng) {
+    bn::Rng local = rng;
+    double total = 0.0;
+    if constexpr (kLocalState) {
+      State s = state_;
+      total = rollout_from(s, depth, max_depth, local);
+      state_ = s;
+    } else {
+      total = rollout_from(state_, depth, max_depth, local);
+    }
+    rng = local;
+    return total;
+  }
+
+  double rollout_from(State& s, int depth, int max_depth, bn::Rng& rng) {
     double total = 0.0;
     double weight = 1.0;
     for (int d = depth; d < max_depth; ++d) {
-      const int a = static_cast<int>(rollout_(*model_, state_, rng));
+      const int a = static_cast<int>(rollout_(*model_, s, rng));
       double reward = 0.0;
       bool terminal = false;
       if constexpr (HasRolloutStep<Model>) {
-        const auto r = model_->rollout_step(state_, action_at(*model_, a), rng);
+        const auto r = model_->rollout_step(s, action_at(*model_, a), rng);
         reward = static_cast<double>(r.reward);
         terminal = static_cast<bool>(r.terminal);
       } else {
-        const auto r = model_->step(state_, action_at(*model_, a), rng);
+        const auto r = model_->step(s, action_at(*model_, a), rng);
         reward = static_cast<double>(r.reward);
         terminal = static_cast<bool>(r.terminal);
       }

@@ -10,6 +10,9 @@
 //            variant: the step is terminal.
 #pragma once
 
+#include <array>
+#include <bit>
+#include <cstddef>
 #include <cstdint>
 
 #include "fbrl/bn/random.hpp"
@@ -68,11 +71,21 @@ class Tiger {
   }
 
   /// The same transition as step() without the observation (used by rollouts).
+  /// Branch-free: a rollout's actions are random, so a branch on the action would be
+  /// mispredicted about one step in three. A door's draw is made on a copy of the engine that
+  /// is kept only for a door, so the engine advances exactly as with a branch (same draws).
   RolloutStepResult rollout_step(int& s, int a, bn::Rng& rng) const noexcept {
-    if (a == kListen) return {-1.0, false};
-    const double r = reward(s, a);
-    if (continuing_) s = static_cast<int>(rng.below(2));
-    return {r, !continuing_};
+    // R(s, a) by lookup: [a][s].
+    static constexpr double kReward[3][2] = {{-100.0, 10.0}, {10.0, -100.0}, {-1.0, -1.0}};
+    const bool door = a != kListen;
+    const double r = kReward[a][s];
+    if (continuing_) {
+      bn::Rng next = rng;
+      const int drawn = static_cast<int>(next.below(2));
+      keep_if(rng, next, door);
+      s ^= (s ^ drawn) & -static_cast<int>(door);  // s = door ? drawn : s
+    }
+    return {r, door && !continuing_};
   }
 
   // The explicit model (for exact solvers and for building Bayes-adaptive priors).
@@ -97,6 +110,16 @@ class Tiger {
   }
 
  private:
+  // engine = take ? next : engine, without a branch.
+  static void keep_if(bn::Rng& engine, const bn::Rng& next, bool take) noexcept {
+    using Words = std::array<std::uint64_t, sizeof(bn::Rng) / sizeof(std::uint64_t)>;
+    auto kept = std::bit_cast<Words>(engine);
+    const auto drawn = std::bit_cast<Words>(next);
+    const std::uint64_t mask = std::uint64_t{0} - static_cast<std::uint64_t>(take);
+    for (std::size_t i = 0; i < kept.size(); ++i) kept[i] = (drawn[i] & mask) | (kept[i] & ~mask);
+    engine = std::bit_cast<bn::Rng>(kept);
+  }
+
   double discount_;
   double accuracy_;
   bool continuing_;
