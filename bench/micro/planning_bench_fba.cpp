@@ -22,6 +22,8 @@
 //                       -10), 3 POMCP on the true model, 4 BA-POMCP. Counter: ms per step.
 //   FbaPomcpGridworld/<mode>   FBA-POMCP's search on Gridworld 5x5 (|S| = 150): 1000
 //                       simulations, depth 30, c = 1, from 100 prior particles; mode as above.
+//   FbaPomcpCollisionAvoidance/<mode>   the same on Collision Avoidance 7x7 (|S| = 343): 1000
+//                       simulations, depth 6 (the horizon), c = 1000 (the reward range).
 //   GibbsIterationCollisionAvoidance/<episodes>, GibbsIterationGridworld/<episodes>
 //                       one reinvigoration Gibbs iteration on Collision Avoidance, Gridworld
 //                       (below).
@@ -119,8 +121,9 @@ BENCHMARK(FbaPomcpFactoredTiger)
     ->Args({1, 0, 100000})
     ->Unit(benchmark::kMillisecond);
 
-void FbaPomcpGridworld(benchmark::State& state) {
-  const auto d = domains::make_gridworld();
+// FBA-POMCP's search on `d` from 100 prior particles, counts mode state.range(0).
+void fba_search(benchmark::State& state, const domains::FactoredDomain& d,
+                const planning::PomcpOptions& opts) {
   const auto bam = std::make_shared<const inference::BayesAdaptiveModel>(
       planning::bayes_adaptive_spec(d, planning::StructureKnowledge::structure_prior));
   const planning::FbaModel model(bam, d.reward, d.terminal, d.discount,
@@ -129,9 +132,21 @@ void FbaPomcpGridworld(benchmark::State& state) {
   fbrl::bn::Rng rng(7);
   filter.assign(bam->sample_prior_particles(100, inference::PriorGraphs::sample, rng));
   planning::FbaRootSampler sampler(filter);
-  run_searches(state, model, sampler, {.exploration = 1.0, .max_depth = 30, .simulations = 1000});
+  run_searches(state, model, sampler, opts);
+}
+
+void FbaPomcpGridworld(benchmark::State& state) {
+  fba_search(state, domains::make_gridworld(),
+             {.exploration = 1.0, .max_depth = 30, .simulations = 1000});
 }
 BENCHMARK(FbaPomcpGridworld)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+
+void FbaPomcpCollisionAvoidance(benchmark::State& state) {
+  const auto d = domains::make_collision_avoidance();
+  fba_search(state, d,
+             {.exploration = d.reward_range, .max_depth = d.horizon, .simulations = 1000});
+}
+BENCHMARK(FbaPomcpCollisionAvoidance)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 
 void AgentStep(benchmark::State& state) {
   const auto d = factored_tiger(false);
