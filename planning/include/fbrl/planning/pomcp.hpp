@@ -55,6 +55,7 @@
 // one planner per thread (each with its own Rng).
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
@@ -371,11 +372,22 @@ class Pomcp {
     }
   };
 
+  // sqrt(ln n), from a table for small n (the same std::sqrt(std::log(n)), computed once).
+  static double sqrt_log(std::uint32_t n) noexcept {
+    static constexpr std::uint32_t kTable = 1024;
+    static const std::array<double, kTable> table = [] {
+      std::array<double, kTable> t{};
+      for (std::uint32_t i = 1; i < kTable; ++i) t[i] = std::sqrt(std::log(static_cast<double>(i)));
+      return t;
+    }();
+    return n < kTable ? table[n] : std::sqrt(std::log(static_cast<double>(n)));
+  }
+
   // UCB1 at `node` for the current simulated state (unvisited legal actions first).
   int select_action(std::uint32_t node, bn::Rng& rng) const {
     const Entry* e = &tree_.entries[static_cast<std::size_t>(node) * num_actions_];
     const std::uint32_t n = tree_.nodes[node].visits;
-    const double c_log = n > 1 ? exploration_ * std::sqrt(std::log(static_cast<double>(n))) : 0.0;
+    const double c_log = n > 1 ? exploration_ * sqrt_log(n) : 0.0;
     std::uint64_t unvisited = 0;
     int unvisited_pick = -1;
     double best = -std::numeric_limits<double>::infinity();
