@@ -372,22 +372,37 @@ class Pomcp {
     }
   };
 
-  // sqrt(ln n), from a table for small n (the same std::sqrt(std::log(n)), computed once).
-  static double sqrt_log(std::uint32_t n) noexcept {
-    static constexpr std::uint32_t kTable = 1024;
-    static const std::array<double, kTable> table = [] {
-      std::array<double, kTable> t{};
-      for (std::uint32_t i = 1; i < kTable; ++i) t[i] = std::sqrt(std::log(static_cast<double>(i)));
+  // sqrt(n) and sqrt(ln n) from tables for small n: the same std::sqrt and std::log, computed
+  // once, so the same bits; larger n are computed each time.
+  struct RootTables {
+    static constexpr std::uint32_t kSize = 1024;
+    std::array<double, kSize> sqrt{};
+    std::array<double, kSize> sqrt_log{};
+  };
+  static const RootTables& root_tables() noexcept {
+    static const RootTables tables = [] {
+      RootTables t;
+      for (std::uint32_t i = 1; i < RootTables::kSize; ++i) {
+        t.sqrt[i] = std::sqrt(static_cast<double>(i));
+        t.sqrt_log[i] = std::sqrt(std::log(static_cast<double>(i)));
+      }
       return t;
     }();
-    return n < kTable ? table[n] : std::sqrt(std::log(static_cast<double>(n)));
+    return tables;
+  }
+  static double sqrt_of(std::uint32_t n, const RootTables& t) noexcept {
+    return n < RootTables::kSize ? t.sqrt[n] : std::sqrt(static_cast<double>(n));
+  }
+  static double sqrt_log(std::uint32_t n, const RootTables& t) noexcept {
+    return n < RootTables::kSize ? t.sqrt_log[n] : std::sqrt(std::log(static_cast<double>(n)));
   }
 
   // UCB1 at `node` for the current simulated state (unvisited legal actions first).
   int select_action(std::uint32_t node, bn::Rng& rng) const {
     const Entry* e = &tree_.entries[static_cast<std::size_t>(node) * num_actions_];
     const std::uint32_t n = tree_.nodes[node].visits;
-    const double c_log = n > 1 ? exploration_ * sqrt_log(n) : 0.0;
+    const RootTables& roots = root_tables();
+    const double c_log = n > 1 ? exploration_ * sqrt_log(n, roots) : 0.0;
     std::uint64_t unvisited = 0;
     int unvisited_pick = -1;
     double best = -std::numeric_limits<double>::infinity();
@@ -403,7 +418,7 @@ class Pomcp {
         continue;
       }
       if (unvisited > 0) continue;
-      const double score = e[a].value + c_log / std::sqrt(static_cast<double>(v));
+      const double score = e[a].value + c_log / sqrt_of(v, roots);
       if (score > best) {
         best = score;
         best_pick = a;
