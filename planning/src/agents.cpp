@@ -1,7 +1,7 @@
 #include "fbrl/planning/agents.hpp"
 
-#include <array>
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace fbrl::planning {
@@ -112,37 +112,24 @@ void FactoredBayesAgent::end_episode(bn::Rng& rng) {
 
 // ---- FactoredFlatRewardTerminal -----------------------------------------------------------
 
-FactoredFlatRewardTerminal::FactoredFlatRewardTerminal(bn::FactoredSpace space,
+FactoredFlatRewardTerminal::FactoredFlatRewardTerminal(const bn::FactoredSpace& space,
                                                        inference::RewardFn reward,
                                                        inference::TerminalFn terminal)
-    : space_(std::move(space)), reward_(std::move(reward)), terminal_(std::move(terminal)) {
-  if (space_.num_variables() > kMaxFeatures) {
-    throw InvalidArgument("FactoredFlatRewardTerminal: " + std::to_string(space_.num_variables()) +
-                          " state features; at most " + std::to_string(kMaxFeatures));
-  }
+    : n_(static_cast<std::size_t>(space.num_variables())),
+      reward_(std::move(reward)),
+      terminal_(std::move(terminal)) {
   if (!reward_ || !terminal_) {
     throw InvalidArgument("FactoredFlatRewardTerminal: reward and terminal must be set");
   }
-}
-
-double FactoredFlatRewardTerminal::reward(int s, int a, int s_next) const {
-  std::array<int, 2 * kMaxFeatures> buffer;
-  const auto n = static_cast<std::size_t>(space_.num_variables());
-  const std::span<int> cur(buffer.data(), n);
-  const std::span<int> next(buffer.data() + n, n);
-  space_.decode(s, cur);
-  space_.decode(s_next, next);
-  return reward_(cur, a, next);
-}
-
-bool FactoredFlatRewardTerminal::terminal(int s, int a, int s_next) const {
-  std::array<int, 2 * kMaxFeatures> buffer;
-  const auto n = static_cast<std::size_t>(space_.num_variables());
-  const std::span<int> cur(buffer.data(), n);
-  const std::span<int> next(buffer.data() + n, n);
-  space_.decode(s, cur);
-  space_.decode(s_next, next);
-  return terminal_(cur, a, next);
+  const std::int64_t states = space.size();
+  if (states > std::numeric_limits<int>::max()) {
+    throw InvalidArgument("FactoredFlatRewardTerminal: " + std::to_string(states) +
+                          " states do not fit flat int indices");
+  }
+  features_.resize(static_cast<std::size_t>(states) * n_);
+  for (std::int64_t s = 0; s < states; ++s) {
+    space.decode(s, std::span<int>(features_.data() + static_cast<std::size_t>(s) * n_, n_));
+  }
 }
 
 // ---- KnownModelAgent ----------------------------------------------------------------------

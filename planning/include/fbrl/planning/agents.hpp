@@ -248,22 +248,31 @@ class BaFilterSampler {
   Filter* filter_;
 };
 
-/// The known reward and terminal functions of a factored model on FLAT state indices (decoded
-/// into a stack buffer: no allocation, thread-safe). KnownRewardTerminal for BA-POMCP.
+/// The known reward and terminal functions of a factored model on FLAT state indices.
+/// KnownRewardTerminal for BA-POMCP. The features of every flat state are decoded once, at
+/// construction (|S| x n ints, far less than the |S| x |A| x |S| counts of the tabular model it
+/// serves), so a step reads two rows instead of decoding two states (n integer divisions each)
+/// per call. Immutable, thread-safe.
 class FactoredFlatRewardTerminal {
  public:
-  /// The most state features a space may have.
-  static constexpr int kMaxFeatures = 64;
-  /// InvalidArgument when the space has more than kMaxFeatures features or a function is null.
-  FactoredFlatRewardTerminal(bn::FactoredSpace space, inference::RewardFn reward,
+  /// InvalidArgument when a function is null or the space has more than INT_MAX states.
+  FactoredFlatRewardTerminal(const bn::FactoredSpace& space, inference::RewardFn reward,
                              inference::TerminalFn terminal);
   /// r(s, a, s') on flat state indices.
-  [[nodiscard]] double reward(int s, int a, int s_next) const;
+  [[nodiscard]] double reward(int s, int a, int s_next) const {
+    return reward_(features(s), a, features(s_next));
+  }
   /// Whether (s, a, s') ends the episode, on flat state indices.
-  [[nodiscard]] bool terminal(int s, int a, int s_next) const;
+  [[nodiscard]] bool terminal(int s, int a, int s_next) const {
+    return terminal_(features(s), a, features(s_next));
+  }
 
  private:
-  bn::FactoredSpace space_;
+  [[nodiscard]] std::span<const int> features(int s) const noexcept {
+    return {features_.data() + static_cast<std::size_t>(s) * n_, n_};
+  }
+  std::size_t n_ = 0;
+  std::vector<int> features_;  // [flat state][feature]
   inference::RewardFn reward_;
   inference::TerminalFn terminal_;
 };
