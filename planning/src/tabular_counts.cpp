@@ -27,6 +27,7 @@ CountRow* new_row(int length, double fill) {
   row->length = length;
   std::fill_n(row->data(), length, fill);
   row->total = fill * length;
+  row->first = 0;
   return row;
 }
 
@@ -37,6 +38,7 @@ CountRow* clone_row(const CountRow& from) {
   row->refs.store(1, std::memory_order_relaxed);
   row->length = from.length;
   row->total = from.total;
+  row->first = from.first;
   std::copy_n(from.data(), from.length, row->data());
   return row;
 }
@@ -165,6 +167,7 @@ void CowRows::add(std::int64_t r, int column, double amount) {
   }
   row->data()[column] += amount;
   row->total += amount;
+  if (column < row->first && row->data()[column] != 0.0) row->first = column;
 }
 
 void CowRows::set_row(std::int64_t r, std::span<const double> counts) {
@@ -185,6 +188,9 @@ void CowRows::set_row(std::int64_t r, std::span<const double> counts) {
   CountRow* row = unique_row(r);
   std::copy(counts.begin(), counts.end(), row->data());
   row->total = total;
+  const auto nonzero =
+      std::find_if(counts.begin(), counts.end(), [](double c) { return c != 0.0; });
+  row->first = nonzero == counts.end() ? 0 : static_cast<std::int32_t>(nonzero - counts.begin());
 }
 
 CountMemory CowRows::memory(std::span<const CowRows* const> tables) {

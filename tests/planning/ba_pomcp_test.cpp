@@ -98,6 +98,44 @@ TEST(SampleFromCounts, FollowsCountsAndSkipsZeroCells) {
   EXPECT_NEAR(ones, 0.5 * n, 5.0 * std::sqrt(n * 0.25));
 }
 
+// CowRows::sample starts its scan at the row's first possibly non-zero column; it must draw what
+// bn::sample_cell draws on the whole row, with the engine left in the same state: rows of 40
+// cells (the early-exit scan) and of 6 (the branch-free one) whose non-zero cells start at
+// every column, rows of zeros, rows made by set_row, by add (also below the first non-zero
+// column) and by a copy-on-write clone.
+TEST(CowRows, SampleDrawsWhatSampleCellDrawsOnTheWholeRow) {
+  for (const int length : {40, 6}) {
+    CowRows rows(2 * length + 2, length);
+    std::vector<double> counts(static_cast<std::size_t>(length));
+    for (int first = 0; first < length; ++first) {
+      std::fill(counts.begin(), counts.end(), 0.0);
+      for (int k = first; k < length; k += 3) counts[static_cast<std::size_t>(k)] = 0.5 + k % 4;
+      rows.set_row(first, counts);
+    }
+    // Row `length`: zeros. Row length + 1: a count at the last column only (set_row), then one
+    // added below it, at column 1.
+    std::fill(counts.begin(), counts.end(), 0.0);
+    counts.back() = 2.0;
+    rows.set_row(length + 1, counts);
+    rows.add(length + 1, 1, 0.25);
+    const CowRows copy = rows;
+    CowRows written = rows;
+    written.add(0, length - 1, 1.0);  // clones row 0 of `written`
+    const CowRows* const tables[] = {&rows, &copy, &written};
+    for (const CowRows* table : tables) {
+      for (std::int64_t r = 0; r < length + 2; ++r) {
+        bn::Rng a(fbrl::testing::seed(static_cast<std::uint64_t>(17 + r)));
+        bn::Rng b = a;
+        for (int i = 0; i < 500; ++i) {
+          const int expected = bn::sample_cell(table->row_data(r), length, table->total(r), a);
+          ASSERT_EQ(table->sample(r, b), expected) << "length " << length << " row " << r;
+        }
+        EXPECT_TRUE(a == b);
+      }
+    }
+  }
+}
+
 TEST(BaPomdp, StepIncrementsInPlaceAndEndSimulationRestoresExactly) {
   const Tiger tiger(0.95, true);
   // Fractional counts: x + 1 - 1 != x for these, so only restoring saved values is exact.

@@ -206,8 +206,7 @@ class BaEvidencePropagator {
     TabularCounts& c = p.counts;
     const int s = p.state;
     const std::int64_t row = c.transition_row(s, action);
-    const int s_next = bn::sample_cell(c.transitions().row_data(row), model_->num_states(),
-                                       c.transitions().total(row), rng);
+    const int s_next = c.transitions().sample(row, rng);
     double w = c.observation_probability(action, s_next, percept.observation);
     if (w > 0.0 && use_evidence_) {
       const bool match =

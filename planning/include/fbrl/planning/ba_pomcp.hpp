@@ -141,13 +141,13 @@ class BaPomdp {
     const std::int64_t tr = c.transition_row(s, a);
     double* trow = transitions.mutable_row_for_simulation(tr);
     double& ttotal = transitions.mutable_total_for_simulation(tr);
-    const int s_next = bn::sample_cell(trow, num_states_, ttotal, rng);
+    const int s_next = draw(transitions, tr, trow, num_states_, ttotal, rng);
 
     const CowRows& observations = c.observations();
     const std::int64_t orow_index = c.observation_row(a, s_next);
     double* orow = observations.mutable_row_for_simulation(orow_index);
     double& ototal = observations.mutable_total_for_simulation(orow_index);
-    const int o = bn::sample_cell(orow, num_observations_, ototal, rng);
+    const int o = draw(observations, orow_index, orow, num_observations_, ototal, rng);
 
     if (options_.update_counts_in_simulation) {
       st.undo.push_back(Undo{&trow[s_next], trow[s_next]});
@@ -172,7 +172,7 @@ class BaPomdp {
     const std::int64_t tr = c.transition_row(s, a);
     double* trow = transitions.mutable_row_for_simulation(tr);
     double& ttotal = transitions.mutable_total_for_simulation(tr);
-    const int s_next = bn::sample_cell(trow, num_states_, ttotal, rng);
+    const int s_next = draw(transitions, tr, trow, num_states_, ttotal, rng);
     if (options_.update_counts_in_simulation) {
       st.undo.push_back(Undo{&trow[s_next], trow[s_next]});
       st.undo.push_back(Undo{&ttotal, ttotal});
@@ -195,8 +195,7 @@ class BaPomdp {
   double propagate(BaParticle& p, int action, int observation, bn::Rng& rng) const {
     TabularCounts& c = p.counts;
     const std::int64_t tr = c.transition_row(p.state, action);
-    const int s_next =
-        bn::sample_cell(c.transitions().row_data(tr), num_states_, c.transitions().total(tr), rng);
+    const int s_next = c.transitions().sample(tr, rng);
     const double weight = c.observation_probability(action, s_next, observation);
     c.add_transition(p.state, action, s_next);
     c.add_observation(action, s_next, observation);
@@ -221,6 +220,14 @@ class BaPomdp {
   }
 
  private:
+  // A draw from row r (`row`, `length` cells, `total`): short rows are scanned whole as before;
+  // long ones through CowRows::sample, which skips their leading zeros (the same cell). The
+  // model's lengths are constants, so this branch is always predicted.
+  static int draw(const CowRows& rows, std::int64_t r, const double* row, int length, double total,
+                  bn::Rng& rng) noexcept {
+    return length > 16 ? rows.sample(r, rng) : bn::sample_cell(row, length, total, rng);
+  }
+
   int num_states_;
   int num_actions_;
   int num_observations_;

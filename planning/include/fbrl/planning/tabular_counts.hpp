@@ -14,6 +14,11 @@
 // writes. A real belief update therefore costs two row copies per particle, and unchanged rows
 // stay shared by every particle that descends from the same ancestor.
 //
+// Each row keeps a lower bound of its first non-zero column (`add` and `set_row` maintain it; the
+// in-place simulation increments only touch drawn cells, which are at or after it, or rows of
+// zeros, whose bound is 0), and draws (`sample`) start their scan there: a tabular transition
+// row over |S| next states typically has a few non-zero cells.
+//
 // Rows are reference counted with atomics and the uniqueness test uses acquire ordering, so
 // different particles may be updated on different threads at the same time (one particle per
 // thread at a time).
@@ -44,10 +49,13 @@ namespace fbrl::planning {
 namespace detail {
 
 /// A row of counts with its cached total; the counts follow the header in the same allocation.
+/// Every count before column `first` is zero (a lower bound of the first non-zero column, 0 for
+/// a row of zeros): draws start their scan there.
 struct CountRow {
   std::atomic<std::int32_t> refs;
   std::int32_t length;
   double total;
+  std::int32_t first;
   [[nodiscard]] double* data() noexcept { return reinterpret_cast<double*>(this + 1); }
   [[nodiscard]] const double* data() const noexcept {
     return reinterpret_cast<const double*>(this + 1);
@@ -118,6 +126,24 @@ class CowRows {
   }
   /// The total of row r.
   [[nodiscard]] double total(std::int64_t r) const noexcept { return row_ptr(r)->total; }
+  /// A column of row r drawn in proportion to its counts (uniformly when the total is not
+  /// positive): bn::sample_cell(row_data(r), row_length(), total(r), rng) bit for bit, with the
+  /// scan started at the row's first possibly non-zero column (the zeros before it add nothing
+  /// to the partial sums). No allocation.
+  [[nodiscard]] int sample(std::int64_t r, bn::Rng& rng) const noexcept {
+    const detail::CountRow* p = row_ptr(r);
+    const double* data = p->data();
+    // Short rows are scanned whole (without a branch on where the hit is, see bn::pick_cell):
+    // skipping their leading zeros would cost a branch on the row.
+    constexpr int kShort = 16;
+    const int first = p->first;
+    if (p->length <= kShort || first == 0 || !(p->total > 0.0)) {
+      return bn::sample_cell(data, p->length, p->total, rng);
+    }
+    const int v = bn::pick_cell(data + first, p->length - first, rng.uniform() * p->total);
+    // pick_cell's fallback when no cell is positive is its first cell; the whole row's is 0.
+    return v == 0 && !(data[first] > 0.0) ? 0 : v + first;
+  }
 
   /// Adds `amount` to count (r, column) and to the row total, cloning shared parts first.
   void add(std::int64_t r, int column, double amount = 1.0);
