@@ -62,7 +62,7 @@ TEST(CowRows, CopiesShareAndWritesCloneOnlyThePath) {
   EXPECT_EQ(before.bytes, after.bytes);
   EXPECT_EQ(after.rows, 201u);  // 200 shared + 1 clone
   EXPECT_EQ(after.tables, 2u);
-  EXPECT_EQ(after.pages, 4u + 1u);  // ceil(200 / 64) = 4 pages, one cloned
+  EXPECT_EQ(after.pages, 7u + 1u);  // ceil(200 / 32) = 7 pages, one cloned
   // Releasing the original leaves b intact.
   a = CowRows();
   EXPECT_DOUBLE_EQ(b.count(130, 3), 2.5);

@@ -6,11 +6,11 @@
 // copies of a few ancestors, and one real step changes only two rows per particle. So the tables
 // are stored as a persistent array (the BA-POMCP paper's "linking states" idea):
 //
-//   CowRows -> Top (one per distinct table) -> Pages of 64 row pointers -> Rows of counts
+//   CowRows -> Top (one per distinct table) -> Pages of 32 row pointers -> Rows of counts
 //
 // Copying a CowRows shares everything (one reference count). Writing a row through the public
 // API (add, set_row) first makes the path to it unique: it clones the Top if another CowRows
-// shares it (64-pointer pages, not the rows), the Page if shared, and the Row if shared; then it
+// shares it (page pointers, not the rows), the Page if shared, and the Row if shared; then it
 // writes. A real belief update therefore costs two row copies per particle, and unchanged rows
 // stay shared by every particle that descends from the same ancestor.
 //
@@ -63,7 +63,10 @@ struct CountRow {
 };
 static_assert(sizeof(CountRow) % alignof(double) == 0);
 
-inline constexpr int kRowPageBits = 6;
+// 32 rows per page: copying a shared page retains each of its rows (an atomic increment on
+// the row's own cache line), copying a shared top retains each page; 32 balances the two for
+// the reference domains' tables (hundreds to a few thousand rows).
+inline constexpr int kRowPageBits = 5;
 inline constexpr std::int64_t kRowPageSize = std::int64_t{1} << kRowPageBits;
 
 struct RowPage {
