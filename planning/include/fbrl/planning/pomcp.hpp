@@ -55,12 +55,14 @@
 // one planner per thread (each with its own Rng).
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -218,6 +220,9 @@ class Pomcp {
   static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
   static constexpr std::size_t kMaxNodes = std::numeric_limits<std::uint32_t>::max() - 1;
   static constexpr bool kExactKeys = kExactObservationKeys<Model>;
+  // States the rollout copies into a local (see rollout()).
+  static constexpr bool kLocalState =
+      std::is_trivially_copyable_v<State> && sizeof(State) <= 4 * sizeof(std::uint64_t);
 
   struct Node {
     std::uint64_t key;           // observation key of the edge into this node
@@ -367,11 +372,37 @@ class Pomcp {
     }
   };
 
+  // sqrt(n) and sqrt(ln n) from tables for small n: the same std::sqrt and std::log, computed
+  // once, so the same bits; larger n are computed each time.
+  struct RootTables {
+    static constexpr std::uint32_t kSize = 1024;
+    std::array<double, kSize> sqrt{};
+    std::array<double, kSize> sqrt_log{};
+  };
+  static const RootTables& root_tables() noexcept {
+    static const RootTables tables = [] {
+      RootTables t;
+      for (std::uint32_t i = 1; i < RootTables::kSize; ++i) {
+        t.sqrt[i] = std::sqrt(static_cast<double>(i));
+        t.sqrt_log[i] = std::sqrt(std::log(static_cast<double>(i)));
+      }
+      return t;
+    }();
+    return tables;
+  }
+  static double sqrt_of(std::uint32_t n, const RootTables& t) noexcept {
+    return n < RootTables::kSize ? t.sqrt[n] : std::sqrt(static_cast<double>(n));
+  }
+  static double sqrt_log(std::uint32_t n, const RootTables& t) noexcept {
+    return n < RootTables::kSize ? t.sqrt_log[n] : std::sqrt(std::log(static_cast<double>(n)));
+  }
+
   // UCB1 at `node` for the current simulated state (unvisited legal actions first).
   int select_action(std::uint32_t node, bn::Rng& rng) const {
     const Entry* e = &tree_.entries[static_cast<std::size_t>(node) * num_actions_];
     const std::uint32_t n = tree_.nodes[node].visits;
-    const double c_log = n > 1 ? exploration_ * std::sqrt(std::log(static_cast<double>(n))) : 0.0;
+    const RootTables& roots = root_tables();
+    const double c_log = n > 1 ? exploration_ * sqrt_log(n, roots) : 0.0;
     std::uint64_t unvisited = 0;
     int unvisited_pick = -1;
     double best = -std::numeric_limits<double>::infinity();
@@ -387,7 +418,7 @@ class Pomcp {
         continue;
       }
       if (unvisited > 0) continue;
-      const double score = e[a].value + c_log / std::sqrt(static_cast<double>(v));
+      const double score = e[a].value + c_log / sqrt_of(v, roots);
       if (score > best) {
         best = score;
         best_pick = a;
@@ -400,19 +431,36 @@ class Pomcp {
     return best_pick < 0 ? 0 : best_pick;
   }
 
+  // The rollout runs on local copies of the engine (and of a small, trivially copyable state),
+  // written back at the end: the compiler can then keep them in registers instead of storing
+  // them after every step. The same draws in the same order, so the same result bit for bit.
   double rollout(int depth, int max_depth, bn::Rng& rng) {
+    bn::Rng local = rng;
+    double total = 0.0;
+    if constexpr (kLocalState) {
+      State s = state_;
+      total = rollout_from(s, depth, max_depth, local);
+      state_ = s;
+    } else {
+      total = rollout_from(state_, depth, max_depth, local);
+    }
+    rng = local;
+    return total;
+  }
+
+  double rollout_from(State& s, int depth, int max_depth, bn::Rng& rng) {
     double total = 0.0;
     double weight = 1.0;
     for (int d = depth; d < max_depth; ++d) {
-      const int a = static_cast<int>(rollout_(*model_, state_, rng));
+      const int a = static_cast<int>(rollout_(*model_, s, rng));
       double reward = 0.0;
       bool terminal = false;
       if constexpr (HasRolloutStep<Model>) {
-        const auto r = model_->rollout_step(state_, action_at(*model_, a), rng);
+        const auto r = model_->rollout_step(s, action_at(*model_, a), rng);
         reward = static_cast<double>(r.reward);
         terminal = static_cast<bool>(r.terminal);
       } else {
-        const auto r = model_->step(state_, action_at(*model_, a), rng);
+        const auto r = model_->step(s, action_at(*model_, a), rng);
         reward = static_cast<double>(r.reward);
         terminal = static_cast<bool>(r.terminal);
       }
