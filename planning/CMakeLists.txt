@@ -4,4 +4,5 @@ fbrl_add_module(planning
     src/factored_model.cpp
     src/fba_pomcp.cpp
     src/agents.cpp
+    src/rollout.cpp
   DEPENDS fbrl::inference fbrl::bn)

@@ -104,9 +104,10 @@ struct Params {
   // --- planner ----------------------------------------------------------------------------
   std::int64_t simulations = 1000;     ///< POMCP simulations per real step
   double planning_seconds = 0.0;       ///< wall-clock budget per step, 0 = simulations only
+  double planning_cpu_seconds = 0.0;   ///< thread CPU-time budget per step, 0 = none
   double exploration = 1.0;            ///< UCB constant c (default: the domain's reward range)
   std::int64_t search_depth = 30;      ///< depth limit of a simulation (default: horizon)
-  std::string rollout = "uniform";     ///< rollout policy
+  std::string rollout = "uniform";     ///< rollout policy: uniform | preferred
   bool tree_reuse = false;             ///< keep the subtree after the real (a, o)
   std::int64_t max_nodes = 0;          ///< cap on search-tree nodes (0: none)
   std::string counts = "incremental";  ///< incremental | frozen | root-sample

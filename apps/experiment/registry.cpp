@@ -377,6 +377,7 @@ planning::AgentOptions agent_options(const Params& p) {
   o.planner.max_depth = static_cast<int>(p.search_depth);
   o.planner.simulations = p.simulations;
   o.planner.time_limit_seconds = p.planning_seconds;
+  o.planner.cpu_time_limit_seconds = p.planning_cpu_seconds;
   o.planner.reuse_tree = p.tree_reuse;
   o.planner.max_nodes = static_cast<std::size_t>(p.max_nodes);
   o.horizon = static_cast<int>(p.horizon);
@@ -488,6 +489,11 @@ std::unique_ptr<planning::Agent> make_agent(const std::string& agent, const std:
   if (domain == "coin")
     throw InvalidArgument("agent '" + agent + "' does not support the test domain 'coin'");
   if (is_model_file(domain)) {
+    if (params.rollout != "uniform") {
+      throw InvalidArgument("rollout '" + params.rollout + "': the domain '" + domain +
+                            "' (a flat model file) has no preferred actions (use rollout "
+                            "'uniform')");
+    }
     if (agent == "pomcp")
       return planning::make_flat_known_model_agent(
           std::make_shared<const domains::FlatPomdp>(read_model_file(domain, &params)),
@@ -519,8 +525,11 @@ std::unique_ptr<planning::Agent> make_agent(const std::string& agent, const std:
   }
   if (is_factored(domain)) {
     const domains::FactoredDomain model = make_factored_domain(params);
+    planning::AgentOptions options = agent_options(params);
+    options.rollout =
+        planning::DomainRollout::of(planning::parse_rollout_kind(params.rollout), model);
     return planning::make_agent_by_name(
-        agent, model, agent_options(params),
+        agent, model, options,
         [](const domains::FactoredDomain& d) { return domains::make_tabular_prior(d); });
   }
   not_available("agent '" + agent + "'");

@@ -171,6 +171,17 @@ FactoredDomain make_gridworld(const GridworldParams& p) {
     return at_goal(s) ? goal_reward : 0.0;
   };
   d.terminal = [=](std::span<const int> s, int, std::span<const int>) { return at_goal(s); };
+  // Rollout knowledge: the moves that bring the agent closer to its goal (none on the goal,
+  // where any action ends the episode).
+  d.preferred_actions = [goals](std::span<const int> s, std::span<int> actions) {
+    const Cell& g = goals[static_cast<std::size_t>(s[2])];
+    int count = 0;
+    if (g.y > s[1]) actions[static_cast<std::size_t>(count++)] = gridworld::kUp;
+    if (g.x > s[0]) actions[static_cast<std::size_t>(count++)] = gridworld::kRight;
+    if (g.y < s[1]) actions[static_cast<std::size_t>(count++)] = gridworld::kDown;
+    if (g.x < s[0]) actions[static_cast<std::size_t>(count++)] = gridworld::kLeft;
+    return count;
+  };
   d.prior_counts = prior_counts_from_model(d.prior_model, d.prior_totals);
   validate(d);
   return d;

@@ -215,6 +215,35 @@ FactoredDomain make_rocksample(const RockSampleParams& p) {
   d.terminal = [n, fx](std::span<const int> s, int a, std::span<const int>) {
     return a == kEast && s[fx] == n - 1;
   };
+  // Rollout knowledge on the simulated (hence known) state, after Silver and Veness: sample a
+  // good rock the robot stands on; else move towards the good rocks left; else exit east.
+  d.preferred_actions = [rock_at, rocks](std::span<const int> s, std::span<int> actions) {
+    const int x = s[0];
+    const int y = s[1];
+    const int here = rock_at(x, y);
+    if (here >= 0 && s[static_cast<std::size_t>(2 + here)] == 1) {
+      actions[0] = kSample;
+      return 1;
+    }
+    bool north = false;
+    bool south = false;
+    bool east = false;
+    bool west = false;
+    for (std::size_t i = 0; i < rocks.size(); ++i) {
+      if (s[2 + i] != 1) continue;
+      north = north || rocks[i].second > y;
+      south = south || rocks[i].second < y;
+      east = east || rocks[i].first > x;
+      west = west || rocks[i].first < x;
+    }
+    int count = 0;
+    if (north) actions[static_cast<std::size_t>(count++)] = kNorth;
+    if (south) actions[static_cast<std::size_t>(count++)] = kSouth;
+    if (east) actions[static_cast<std::size_t>(count++)] = kEast;
+    if (west) actions[static_cast<std::size_t>(count++)] = kWest;
+    if (count == 0) actions[static_cast<std::size_t>(count++)] = kEast;  // no good rock left: exit
+    return count;
+  };
   d.prior_counts = prior_counts_from_model(d.prior_model, d.prior_totals);
   validate(d);
   return d;

@@ -56,7 +56,7 @@ FactoredBayesAgent::FactoredBayesAgent(std::shared_ptr<const inference::BayesAda
       model_(model, std::move(reward), std::move(terminal), discount,
              FbaOptions{.counts = options.counts}),
       belief_(model, belief_options(options, prior_graphs, reinvigorate)),
-      planner_(model_, options.planner) {
+      planner_(model_, options.planner, options.rollout) {
   num_observations_ = model->spec().observation_space.size();
   observation_.assign(static_cast<std::size_t>(model->num_observation_features()), 0);
 }
@@ -156,7 +156,7 @@ KnownModelAgent::KnownModelAgent(FactoredModelSpec spec, const AgentOptions& opt
                                                     model_.spec().reward, model_.spec().terminal)
                                               : inference::TransitionEvidenceFn{}),
           options.filter),
-      planner_(model_, options.planner) {
+      planner_(model_, options.planner, options.rollout) {
   observation_.assign(static_cast<std::size_t>(model_.num_observation_features()), 0);
 }
 

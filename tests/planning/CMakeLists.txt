@@ -10,4 +10,5 @@ fbrl_add_test(fbrl_planning_tests
     agents_test.cpp
     large_domains_test.cpp
     domain_symmetries_test.cpp
+    rollout_test.cpp
   DEPENDS fbrl::planning fbrl::domains)

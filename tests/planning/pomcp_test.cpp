@@ -378,14 +378,52 @@ TEST(PomcpArena, BudgetsNodeCapAndRolloutPolicy) {
   options.time_limit_seconds = 0.01;
   Pomcp timed(tiger, options);
   EXPECT_GT(timed.search(belief, rng).simulations, 0);
-  // A deadline already past: no simulation, a random action, no NaN.
+  // A deadline already past: exactly one simulation (the budget is checked after the first),
+  // a searched action, no NaN.
   options.time_limit_seconds = 1e-12;
   Pomcp expired(tiger, options);
-  const auto none = expired.search(belief, rng);
-  EXPECT_EQ(none.simulations, 0);
-  EXPECT_GE(none.action, 0);
-  EXPECT_LT(none.action, 3);
-  EXPECT_EQ(none.value, 0.0);
+  const auto one = expired.search(belief, rng);
+  EXPECT_EQ(one.simulations, 1);
+  EXPECT_EQ(one.root_visits, 1);
+  EXPECT_GE(one.action, 0);
+  EXPECT_LT(one.action, 3);
+  EXPECT_TRUE(std::isfinite(one.value));
+}
+
+// The CPU-time budget (thread CPU time; no assertion on speed): a spent budget stops after the
+// first simulation; a budget of 20 ms stops at a check (1 + a multiple of 32 simulations) once
+// the thread has used at least that much CPU; a simulation budget with a large CPU budget is
+// exact.
+TEST(PomcpArena, CpuTimeBudgetStopsTheSearch) {
+  const Tiger tiger;
+  TigerBelief belief(0.5);
+  bn::Rng rng(fbrl::testing::seed(41));
+  PomcpOptions options;
+  options.exploration = 110.0;
+  options.max_depth = 10;
+  options.simulations = 0;
+  options.cpu_time_limit_seconds = 1e-12;
+  Pomcp spent(tiger, options);
+  EXPECT_EQ(spent.search(belief, rng).simulations, 1);
+
+  options.cpu_time_limit_seconds = 0.02;
+  Pomcp timed(tiger, options);
+  const double before = thread_cpu_seconds();
+  const auto r = timed.search(belief, rng);
+  const double used = thread_cpu_seconds() - before;
+  EXPECT_GE(used, 0.02);
+  EXPECT_EQ(r.simulations % 32, 1);
+
+  options.simulations = 777;
+  options.cpu_time_limit_seconds = 1e6;
+  Pomcp counted(tiger, options);
+  EXPECT_EQ(counted.search(belief, rng).simulations, 777);
+
+  options.simulations = 0;
+  options.cpu_time_limit_seconds = 0.0;
+  EXPECT_THROW(Pomcp(tiger, options), InvalidArgument);  // no budget at all
+  options.cpu_time_limit_seconds = std::nan("");
+  EXPECT_THROW(Pomcp(tiger, options), InvalidArgument);
 }
 
 TEST(PomcpArena, RejectsBadOptions) {

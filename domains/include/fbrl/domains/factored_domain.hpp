@@ -45,6 +45,12 @@ using RewardFunction =
 using TerminalFunction =
     std::function<bool(std::span<const int> state, int action, std::span<const int> next_state)>;
 
+/// A domain's rollout knowledge (POMCP's "preferred actions"): writes the indices of the actions
+/// worth trying in the state whose features are `state` into `out` (room for every action) and
+/// returns how many it wrote; 0 means no preference (a rollout then picks uniformly). Called at
+/// every rollout step, so it must not allocate.
+using PreferredActionsFunction = std::function<int(std::span<const int> state, std::span<int> out)>;
+
 /// Prior Dirichlet counts for any parent set: bn's indexed prior-count callback with the action
 /// as the index. `fn(action, output, parents, out)` fills `out` (already sized: one row per
 /// configuration of `parents` in bn's mixed radix, first parent most significant; one column per
@@ -106,6 +112,9 @@ struct FactoredDomain {
   RewardFunction reward;
   /// The known end of an episode.
   TerminalFunction terminal;
+  /// Optional: the preferred actions of a state for the `preferred` rollout policy (empty: the
+  /// domain has none, and that policy is refused).
+  PreferredActionsFunction preferred_actions;
   /// The structure of each true_model network.
   std::vector<bn::TwoSliceStructure> true_structure;
 

@@ -77,6 +77,7 @@
 #include "fbrl/planning/fba_pomcp.hpp"
 #include "fbrl/planning/model.hpp"
 #include "fbrl/planning/pomcp.hpp"
+#include "fbrl/planning/rollout.hpp"
 #include "fbrl/planning/tabular_counts.hpp"
 
 namespace fbrl::planning {
@@ -88,6 +89,9 @@ struct AgentOptions {
   /// The search: UCB constant (the paper: the domain's reward range), depth limit, simulations
   /// per real step (1000), optional time limit, tree reuse, node cap. See pomcp.hpp.
   PomcpOptions planner{};
+  /// The planner's rollout policy: uniform (default) or a domain's preferred actions
+  /// (`DomainRollout::of(RolloutKind::preferred, domain)`; see rollout.hpp).
+  DomainRollout rollout{};
   /// Maximum steps of an episode (0 = none). With a horizon the search depth at step t of an
   /// episode is min(planner.max_depth, horizon - t), at least 1.
   int horizon = 0;
@@ -166,7 +170,7 @@ class FactoredBayesAgent final : public Agent {
   AgentOptions options_;
   FbaModel model_;
   inference::BayesAdaptiveBelief belief_;
-  Pomcp<FbaModel> planner_;
+  Pomcp<FbaModel, DomainRollout> planner_;
   std::int64_t num_observations_ = 1;
   std::vector<int> observation_;
   SearchResult last_;
@@ -287,7 +291,7 @@ class TabularBayesAgent final : public Agent {
                BaOptions{.update_counts_in_simulation = options.counts == FbaCounts::incremental}),
         prior_(std::move(prior)),
         belief_(BaEvidencePropagator<Known>(model_, options.condition_on_reward), options.filter),
-        planner_(model_, options.planner) {
+        planner_(model_, options.planner, options.rollout) {
     if (start.size() != static_cast<std::size_t>(model_.num_states())) {
       throw InvalidArgument("TabularBayesAgent: a start distribution of " +
                             std::to_string(start.size()) + " values for " +
@@ -384,7 +388,7 @@ class TabularBayesAgent final : public Agent {
   BaPomdp<Known> model_;
   TabularCounts prior_;
   Filter belief_;
-  Pomcp<BaPomdp<Known>> planner_;
+  Pomcp<BaPomdp<Known>, DomainRollout> planner_;
   std::vector<double> start_cumulative_;
   SearchResult last_;
   AgentStats stats_;
@@ -461,7 +465,7 @@ class KnownModelAgent final : public Agent {
   AgentOptions options_;
   FactoredModel model_;
   FactoredStateFilter belief_;
-  Pomcp<FactoredModel> planner_;
+  Pomcp<FactoredModel, DomainRollout> planner_;
   std::vector<int> observation_;
   SearchResult last_;
   AgentStats stats_;
@@ -544,7 +548,7 @@ class FlatKnownModelAgent final : public Agent {
         model_(std::move(flat)),
         belief_(FlatStatePropagator<Flat>(model_.flat(), options.condition_on_reward),
                 options.filter),
-        planner_(model_, options.planner) {}
+        planner_(model_, options.planner, options.rollout) {}
   FlatKnownModelAgent(const FlatKnownModelAgent&) = delete;
   FlatKnownModelAgent& operator=(const FlatKnownModelAgent&) = delete;
 
@@ -605,7 +609,7 @@ class FlatKnownModelAgent final : public Agent {
   AgentOptions options_;
   FlatModel<Flat> model_;
   Filter belief_;
-  Pomcp<FlatModel<Flat>> planner_;
+  Pomcp<FlatModel<Flat>, DomainRollout> planner_;
   SearchResult last_;
   AgentStats stats_;
   int step_ = 0;

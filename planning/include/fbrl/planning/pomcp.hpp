@@ -11,8 +11,8 @@
 //        N(h,a)),
 //      steps the model, and follows the child of (a, o) for the observation o it produced,
 //   3. when that child does not exist yet, adds it (one node per simulation) and estimates its
-//      value by a ROLLOUT: the rollout policy (uniform random by default) plays until the depth
-//      limit or a terminal step,
+//      value by a ROLLOUT: the rollout policy (uniform random by default; rollout.hpp) plays
+//      until the depth limit or a terminal step,
 //   4. backs the discounted return up the visited path: N(h) += 1, N(h,a) += 1 and
 //      Q(h,a) += (G - Q(h,a)) / N(h,a) (the running mean of the returns that followed (h, a)),
 //   5. calls `model.end_simulation(s)` when the model has that hook (Bayes-adaptive models undo
@@ -30,8 +30,13 @@
 //                 overrides it for one call (for example with the steps left in an episode).
 //   simulations   the budget in simulations; <= 0 means "no count limit" (then a time limit is
 //                 required).
-//   time_limit_seconds  a budget in wall-clock time (> 0 enables it; checked every 32
-//                 simulations). With both budgets, the search stops at whichever is reached first.
+//   time_limit_seconds  a budget in wall-clock time (> 0 enables it).
+//   cpu_time_limit_seconds  a budget in the CPU time of the searching thread (> 0 enables it;
+//                 CLOCK_THREAD_CPUTIME_ID, so time the thread waits for a core does not count:
+//                 the fair budget when several searches share the cores).
+//                 Both time budgets are checked after the first simulation and then after every
+//                 32nd, so a search runs at least one simulation and overshoots a time budget by
+//                 at most 31 simulations. With several budgets, the first reached stops it.
 //   reuse_tree    `advance(action, observation)` keeps the subtree below the real (a, o), so the
 //                 next search starts from its statistics; without it `advance` clears the tree.
 //   max_nodes     a cap on the tree size (0 = none). When reached the search goes on without
@@ -49,8 +54,8 @@
 //
 // # Failure modes
 //
-// A search with zero simulations (time limit too short) returns a uniformly random action and
-// `simulations == 0`. Options outside their domain throw fbrl::InvalidArgument. The model and the
+// Every search runs at least one simulation (a time budget already spent stops it after the
+// first). Options outside their domain throw fbrl::InvalidArgument. The model and the
 // belief are borrowed: the model must outlive the planner. One planner is not thread-safe; run
 // one planner per thread (each with its own Rng).
 #pragma once
@@ -59,6 +64,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <ctime>
 #include <limits>
 #include <string>
 #include <utility>
@@ -67,17 +73,27 @@
 #include "fbrl/bn/error.hpp"
 #include "fbrl/bn/random.hpp"
 #include "fbrl/planning/model.hpp"
+#include "fbrl/planning/rollout.hpp"
 
 namespace fbrl::planning {
 
+/// The CPU time the calling thread has used, in seconds (CLOCK_THREAD_CPUTIME_ID): the clock of
+/// PomcpOptions::cpu_time_limit_seconds.
+[[nodiscard]] inline double thread_cpu_seconds() noexcept {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 /// The knobs of a POMCP search; see pomcp.hpp's header comment for what each one changes.
 struct PomcpOptions {
-  double exploration = 1.0;         ///< UCB1 constant c (>= 0)
-  int max_depth = 100;              ///< simulated steps from the root (>= 1)
-  std::int64_t simulations = 1000;  ///< simulation budget; <= 0: none (needs a time limit)
-  double time_limit_seconds = 0.0;  ///< wall-clock budget; <= 0: none
-  bool reuse_tree = false;          ///< keep the subtree after the real (action, observation)
-  std::size_t max_nodes = 0;        ///< cap on history nodes; 0: none
+  double exploration = 1.0;             ///< UCB1 constant c (>= 0)
+  int max_depth = 100;                  ///< simulated steps from the root (>= 1)
+  std::int64_t simulations = 1000;      ///< simulation budget; <= 0: none (needs a time limit)
+  double time_limit_seconds = 0.0;      ///< wall-clock budget; <= 0: none
+  double cpu_time_limit_seconds = 0.0;  ///< budget in the thread's CPU time; <= 0: none
+  bool reuse_tree = false;              ///< keep the subtree after the real (action, observation)
+  std::size_t max_nodes = 0;            ///< cap on history nodes; 0: none
 };
 
 /// What a search found: the action and the root statistics.
@@ -125,9 +141,14 @@ class Pomcp {
       throw InvalidArgument("PomcpOptions.max_depth must be >= 1, got " +
                             std::to_string(options.max_depth));
     }
-    if (options.simulations <= 0 && !(options.time_limit_seconds > 0.0)) {
+    if (options.simulations <= 0 && !(options.time_limit_seconds > 0.0) &&
+        !(options.cpu_time_limit_seconds > 0.0)) {
       throw InvalidArgument(
-          "PomcpOptions: no budget (simulations <= 0 and time_limit_seconds <= 0)");
+          "PomcpOptions: no budget (simulations <= 0, time_limit_seconds <= 0 and "
+          "cpu_time_limit_seconds <= 0)");
+    }
+    if (std::isnan(options.time_limit_seconds) || std::isnan(options.cpu_time_limit_seconds)) {
+      throw InvalidArgument("PomcpOptions: a time limit is NaN");
     }
     options_ = options;
   }
@@ -171,16 +192,25 @@ class Pomcp {
 
     const std::int64_t budget = options_.simulations;
     const bool timed = options_.time_limit_seconds > 0.0;
-    const auto start = std::chrono::steady_clock::now();
-    const auto deadline = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                      std::chrono::duration<double>(options_.time_limit_seconds));
+    const bool cpu_timed = options_.cpu_time_limit_seconds > 0.0;
+    const auto deadline = timed
+                              ? std::chrono::steady_clock::now() +
+                                    std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                        std::chrono::duration<double>(options_.time_limit_seconds))
+                              : std::chrono::steady_clock::time_point{};
+    const double cpu_deadline =
+        cpu_timed ? thread_cpu_seconds() + options_.cpu_time_limit_seconds : 0.0;
     std::int64_t done = 0;
     while (budget <= 0 || done < budget) {
-      if (timed && (done & 31) == 0 && std::chrono::steady_clock::now() >= deadline) break;
       belief.sample(state_, rng);
       simulate(max_depth, rng);
       if constexpr (HasEndSimulation<Model>) model_->end_simulation(state_);
       ++done;
+      // The time budgets: checked after the first simulation, then after every 32nd.
+      if ((done & 31) == 1) {
+        if (timed && std::chrono::steady_clock::now() >= deadline) break;
+        if (cpu_timed && thread_cpu_seconds() >= cpu_deadline) break;
+      }
     }
     return result(done, rng);
   }
@@ -401,26 +431,7 @@ class Pomcp {
   }
 
   double rollout(int depth, int max_depth, bn::Rng& rng) {
-    double total = 0.0;
-    double weight = 1.0;
-    for (int d = depth; d < max_depth; ++d) {
-      const int a = static_cast<int>(rollout_(*model_, state_, rng));
-      double reward = 0.0;
-      bool terminal = false;
-      if constexpr (HasRolloutStep<Model>) {
-        const auto r = model_->rollout_step(state_, action_at(*model_, a), rng);
-        reward = static_cast<double>(r.reward);
-        terminal = static_cast<bool>(r.terminal);
-      } else {
-        const auto r = model_->step(state_, action_at(*model_, a), rng);
-        reward = static_cast<double>(r.reward);
-        terminal = static_cast<bool>(r.terminal);
-      }
-      total += weight * reward;
-      if (terminal) break;
-      weight *= discount_;
-    }
-    return total;
+    return rollout_return(*model_, rollout_, state_, max_depth - depth, discount_, rng);
   }
 
   void simulate(int max_depth, bn::Rng& rng) {
