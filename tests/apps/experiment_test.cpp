@@ -358,6 +358,70 @@ TEST(ExperimentRunner, ResultsDoNotDependOnThreads) {
   EXPECT_EQ(count_lines(slurp(tmp / "t1" / "episodes.jsonl")), 24u);
 }
 
+// The rollout policies through the runner: every planning agent accepts `preferred` on the
+// domains that have preferred actions (FBA-POMCP's, BA-POMCP's and POMCP's simulated states), a
+// domain without them refuses it naming itself and the option, and the results of a preferred
+// rollout and of a CPU-time budget do not depend on the threads.
+TEST(ExperimentRegistry, RolloutPolicies) {
+  for (const char* domain : {"gridworld", "rocksample"}) {
+    for (const char* agent : {"pomcp", "fba-pomcp", "knows-structure", "ba-pomcp"}) {
+      if (std::string(domain) == "rocksample" && std::string(agent) == "ba-pomcp") continue;
+      const Params q = resolve_params(domain, agent,
+                                      {{"episodes", "1"},
+                                       {"horizon", "4"},
+                                       {"particles", "8"},
+                                       {"simulations", "8"},
+                                       {"rollout", "preferred"},
+                                       {"seed", "7"}});
+      const auto run = play_run(q, 0);
+      ASSERT_TRUE(run.has_value()) << domain << " " << agent;
+      EXPECT_GE(run->episodes[0].steps, 1) << domain << " " << agent;
+    }
+  }
+  for (const char* domain : {"tiger", "factored-tiger", "collision-avoidance", "sysadmin"}) {
+    const Params q = resolve_params(domain, "pomcp", {{"rollout", "preferred"}});
+    try {
+      (void)make_agent("pomcp", domain, q);
+      ADD_FAILURE() << domain << " accepted the preferred rollout";
+    } catch (const InvalidArgument& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("rollout 'preferred'"), std::string::npos) << what;
+      EXPECT_NE(what.find("'" + make_factored_domain(q).name + "'"), std::string::npos) << what;
+      EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+    }
+  }
+  expect_invalid(
+      [] {
+        (void)resolve_params("rocksample", "pomcp", {{"rollout", "greedy"}});
+      },
+      "--rollout");
+  expect_invalid(
+      [] {
+        (void)resolve_params("rocksample", "pomcp", {{"planning_cpu_seconds", "-1"}});
+      },
+      "--planning-cpu-seconds");
+}
+
+TEST(ExperimentRunner, PreferredRolloutResultsDoNotDependOnThreads) {
+  TempDir tmp;
+  const Params p = resolve_params("rocksample", "pomcp",
+                                  {{"runs", "4"},
+                                   {"episodes", "1"},
+                                   {"horizon", "8"},
+                                   {"particles", "50"},
+                                   {"simulations", "64"},
+                                   {"planning_cpu_seconds", "1000"},
+                                   {"rollout", "preferred"},
+                                   {"seed", "11"}});
+  (void)run_experiments({spec_of(p, tmp / "t1")}, quiet(1));
+  (void)run_experiments({spec_of(p, tmp / "t2")}, quiet(2));
+  EXPECT_EQ(without_timing(slurp(tmp / "t1" / "episodes.jsonl")),
+            without_timing(slurp(tmp / "t2" / "episodes.jsonl")));
+  EXPECT_EQ(slurp(tmp / "t1" / "summary.csv"), slurp(tmp / "t2" / "summary.csv"));
+  EXPECT_NE(slurp(tmp / "t1" / "config.json").find("\"rollout\": \"preferred\""),
+            std::string::npos);
+}
+
 TEST(ExperimentRunner, TwoShardsMergedEqualOneRun) {
   TempDir tmp;
   const Params p = coin(5, 3);

@@ -139,6 +139,33 @@ TEST(RolloutPolicies, GridworldPreferredActionsMoveTowardsTheGoal) {
   });
 }
 
+// A model whose State is a flat state index (as BaPomdp's and FlatModel's are): the policy
+// decodes it with the domain's state space and prefers what the domain prefers there.
+struct FlatIndexModel {
+  struct State {
+    int state = 0;
+  };
+  int actions = 0;
+  [[nodiscard]] int num_actions() const noexcept { return actions; }
+};
+
+TEST(RolloutPolicies, FlatStatesAreDecodedWithTheDomainsSpace) {
+  const FactoredDomain d = domains::make_gridworld();
+  DomainRollout policy = DomainRollout::of(RolloutKind::preferred, d);
+  const FlatIndexModel flat{d.num_actions};
+  std::vector<int> out(static_cast<std::size_t>(d.num_actions));
+  std::int64_t differ = 0;
+  for_each_state(d, [&](std::span<const int> s) {
+    const int count = d.preferred_actions(s, out);
+    const std::span<const int> p =
+        policy.preferred(flat, FlatIndexModel::State{static_cast<int>(d.state_space.encode(s))});
+    ASSERT_EQ(std::vector<int>(p.begin(), p.end()),
+              std::vector<int>(out.begin(), out.begin() + count));
+    differ += count != 2;
+  });
+  EXPECT_GT(differ, 0);
+}
+
 // The first two moments of the discounted return of a policy from s for `steps` steps, by
 // enumerating the domain's true transitions (every next-state value of positive probability,
 // output by output) and the policy's action distribution: uniform over `pi(s)` when it is not

@@ -128,9 +128,23 @@ def test_root_statistics_after_act(name):
     visited = r["visits"] > 0
     assert r["values"][action] == r["values"][visited].max()  # the best visited action
     assert np.all(r["values"][~visited] == 0.0)
-    assert agents.rollout_policies() == ["uniform"]
+    assert agents.rollout_policies() == ["uniform", "preferred"]
     with pytest.raises(fbrl.InvalidArgumentError, match="does not plan"):
         agents.make("random", env, seed=1).root_statistics
+
+
+@pytest.mark.parametrize("name", ["pomcp", "fba-pomcp"])
+def test_preferred_rollout_option(name):
+    env = domains.make("rocksample", horizon=5)
+    env.reset(seed=2)
+    agent = agents.make(name, env, seed=3, particles=20, simulations=64, rollout="preferred",
+                        planning_cpu_seconds=100.0)
+    action = agent.act()
+    assert 0 <= action < env.num_actions
+    assert agent.root_statistics["simulations"] == 64
+    tiger = domains.make("tiger")
+    with pytest.raises(fbrl.InvalidArgumentError, match="rollout 'preferred'.*'tiger'"):
+        agents.make(name, tiger, seed=3, rollout="preferred")
 
 
 def test_nodes_by_name_in_the_belief_methods():
