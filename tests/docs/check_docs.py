@@ -40,6 +40,7 @@ PLACEHOLDER = {
     "--particles": "100",
     "--runs": "2",
     "--episodes": "2",
+    "--rollout": "preferred",
 }
 # Domains whose every run is too long for a test (seconds per step): always validated only.
 SLOW_DOMAINS = ("sysadmin", "rocksample")
