@@ -25,11 +25,12 @@ namespace {
 
 using domains::FactoredDomain;
 
-// Calls f(state) for every joint state of the domain (features decoded from each flat index).
+// Calls f(state) for every joint state of the domain (features decoded from each flat index),
+// up to the first failure.
 template <class F>
 void for_each_state(const FactoredDomain& d, F&& f) {
   std::vector<int> s(static_cast<std::size_t>(d.num_state_features()));
-  for (std::int64_t i = 0; i < d.state_space.size(); ++i) {
+  for (std::int64_t i = 0; i < d.state_space.size() && !::testing::Test::HasFailure(); ++i) {
     d.state_space.decode(i, s);
     f(std::span<const int>(s));
   }

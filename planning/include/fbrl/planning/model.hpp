@@ -46,7 +46,7 @@
 // # Rollout policy
 //
 // `p(m, s, rng) -> int` returns an action index for state s; `UniformRollout` (the default) picks
-// uniformly among the legal actions.
+// uniformly among the legal actions. rollout.hpp has the named policies and the leaf estimate.
 #pragma once
 
 #include <concepts>
