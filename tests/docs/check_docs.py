@@ -41,6 +41,9 @@ PLACEHOLDER = {
     "--runs": "2",
     "--episodes": "2",
     "--rollout": "preferred",
+    "--mcmc-state-sampler": "blocked",
+    "--trigger": "log-likelihood",
+    "--sa-machines": "16",
 }
 # Domains whose every run is too long for a test (seconds per step): always validated only.
 SLOW_DOMAINS = ("sysadmin", "rocksample")
