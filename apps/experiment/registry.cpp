@@ -415,10 +415,7 @@ planning::AgentOptions agent_options(const Params& p) {
                                                                 : inference::McmcVariant::exact;
   o.reinvigoration.gibbs.state_sampler = inference::parse_state_sampler(p.mcmc_state_sampler);
   o.reinvigoration.gibbs.pgas_particles = static_cast<int>(p.mcmc_pgas_particles);
-  o.reinvigoration.trigger = p.trigger == "lineages" ? inference::ReinvigorationTrigger::lineages
-                             : p.trigger == "log-likelihood-per-feature"
-                                 ? inference::ReinvigorationTrigger::log_likelihood_per_feature
-                                 : inference::ReinvigorationTrigger::log_likelihood;
+  o.reinvigoration.trigger = inference::parse_reinvigoration_trigger(p.trigger);
   o.reinvigoration.lineage_fraction = p.lineage_fraction;
   o.counts = planning::parse_fba_counts(p.counts);
   o.record_reinvigorations = true;  // the runner writes them to reinvigorations.jsonl
@@ -493,10 +490,8 @@ std::unique_ptr<planning::Agent> make_agent(const std::string& agent, const std:
   if (domain == "coin")
     throw InvalidArgument("agent '" + agent + "' does not support the test domain 'coin'");
   if (is_model_file(domain)) {
-    if (params.rollout != "uniform") {
-      throw InvalidArgument("rollout '" + params.rollout + "': the domain '" + domain +
-                            "' (a flat model file) has no preferred actions (use rollout "
-                            "'uniform')");
+    if (planning::parse_rollout_kind(params.rollout) != planning::RolloutKind::uniform) {
+      throw planning::no_preferred_actions(domain);  // a flat model file has none
     }
     if (agent == "pomcp")
       return planning::make_flat_known_model_agent(

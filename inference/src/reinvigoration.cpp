@@ -18,6 +18,15 @@
 
 namespace fbrl::inference {
 
+ReinvigorationTrigger parse_reinvigoration_trigger(std::string_view text) {
+  if (text == "log-likelihood") return ReinvigorationTrigger::log_likelihood;
+  if (text == "log-likelihood-per-feature")
+    return ReinvigorationTrigger::log_likelihood_per_feature;
+  if (text == "lineages") return ReinvigorationTrigger::lineages;
+  throw InvalidArgument("--trigger: '" + std::string(text) +
+                        "' is not one of log-likelihood, log-likelihood-per-feature, lineages");
+}
+
 // ---- reinvigorate -----------------------------------------------------------------------
 
 namespace {

@@ -23,6 +23,11 @@ RolloutKind parse_rollout_kind(std::string_view name) {
 
 std::span<const std::string_view> rollout_names() noexcept { return kRolloutNames; }
 
+InvalidArgument no_preferred_actions(const std::string& domain) {
+  return InvalidArgument("rollout 'preferred': the domain '" + domain +
+                         "' has no preferred actions (use rollout 'uniform')");
+}
+
 DomainRollout::DomainRollout(PreferredActionsFn preferred, bn::FactoredSpace state_space,
                              int num_actions)
     : preferred_(std::move(preferred)), space_(std::move(state_space)) {

@@ -870,6 +870,14 @@ TEST(Trigger, ScalesWithTheObservationFeaturesWhenAsked) {
   EXPECT_EQ(fired[1], 0);
 }
 
+TEST(Trigger, NamesParse) {
+  EXPECT_EQ(parse_reinvigoration_trigger("log-likelihood"), ReinvigorationTrigger::log_likelihood);
+  EXPECT_EQ(parse_reinvigoration_trigger("log-likelihood-per-feature"),
+            ReinvigorationTrigger::log_likelihood_per_feature);
+  EXPECT_EQ(parse_reinvigoration_trigger("lineages"), ReinvigorationTrigger::lineages);
+  EXPECT_THROW((void)parse_reinvigoration_trigger("sometimes"), InvalidArgument);
+}
+
 // The lineage trigger fires at the first update that leaves fewer than lineage_fraction * N
 // distinct ancestors: a belief that never reinvigorates, on the same engine, shows when that is
 // (the two make the same draws until the first reinvigoration).

@@ -45,6 +45,7 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include "fbrl/bn/random.hpp"
@@ -82,6 +83,10 @@ enum class ReinvigorationTrigger {
   /// It measures the degeneracy itself, not the surprise of the observations.
   lineages,
 };
+
+/// "log-likelihood", "log-likelihood-per-feature" or "lineages" (the names of `--trigger`) as a
+/// ReinvigorationTrigger; fbrl::InvalidArgument naming the option otherwise.
+[[nodiscard]] ReinvigorationTrigger parse_reinvigoration_trigger(std::string_view text);
 
 /// Options of reinvigorate(). Defaults: one chain per 25 particles is a reasonable trade-off;
 /// the figures in docs/inference.md were measured with the defaults.

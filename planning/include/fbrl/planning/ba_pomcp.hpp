@@ -225,7 +225,8 @@ class BaPomdp {
   // model's lengths are constants, so this branch is always predicted.
   static int draw(const CowRows& rows, std::int64_t r, const double* row, int length, double total,
                   bn::Rng& rng) noexcept {
-    return length > 16 ? rows.sample(r, rng) : bn::sample_cell(row, length, total, rng);
+    return length > CowRows::kShortRow ? rows.sample(r, rng)
+                                       : bn::sample_cell(row, length, total, rng);
   }
 
   int num_states_;

@@ -56,6 +56,10 @@ enum class RolloutKind {
 /// Every rollout policy's name, in the enum's order.
 [[nodiscard]] std::span<const std::string_view> rollout_names() noexcept;
 
+/// The error of the `preferred` rollout asked of a domain (named `domain`) without preferred
+/// actions: one line naming the domain and the policy to use instead.
+[[nodiscard]] InvalidArgument no_preferred_actions(const std::string& domain);
+
 /// A domain's preferred actions: writes the indices of the actions it prefers in the state
 /// whose features are `state` into `out` (room for every action) and returns how many it wrote
 /// (0: no preference there). Called once per rollout step: it must not allocate.
@@ -77,10 +81,7 @@ class DomainRollout {
   template <class Domain>
   [[nodiscard]] static DomainRollout of(RolloutKind kind, const Domain& domain) {
     if (kind == RolloutKind::uniform) return {};
-    if (!domain.preferred_actions) {
-      throw InvalidArgument("rollout 'preferred': the domain '" + domain.name +
-                            "' has no preferred actions (use rollout 'uniform')");
-    }
+    if (!domain.preferred_actions) throw no_preferred_actions(domain.name);
     return DomainRollout(domain.preferred_actions, domain.state_space, domain.num_actions);
   }
 

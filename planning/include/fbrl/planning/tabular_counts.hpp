@@ -95,6 +95,10 @@ struct CountMemory {
 /// A copy-on-write array of equally long count rows (see the header comment).
 class CowRows {
  public:
+  /// Rows of at most this many cells are drawn by scanning them whole (bn::sample_cell, without
+  /// a branch on where the hit is); longer ones start at their first non-zero bound (sample()).
+  static constexpr int kShortRow = 16;
+
   CowRows() = default;
   /// `num_rows` rows of `row_length` counts, every count `fill` (>= 0, finite). Every row is a
   /// separate allocation (rows of one table never alias). Throws InvalidArgument on bad sizes.
@@ -138,9 +142,8 @@ class CowRows {
     const double* data = p->data();
     // Short rows are scanned whole (without a branch on where the hit is, see bn::pick_cell):
     // skipping their leading zeros would cost a branch on the row.
-    constexpr int kShort = 16;
     const int first = p->first;
-    if (p->length <= kShort || first == 0 || !(p->total > 0.0)) {
+    if (p->length <= kShortRow || first == 0 || !(p->total > 0.0)) {
       return bn::sample_cell(data, p->length, p->total, rng);
     }
     const int v = bn::pick_cell(data + first, p->length - first, rng.uniform() * p->total);
