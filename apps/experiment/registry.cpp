@@ -575,10 +575,12 @@ void add_particles(MemoryEstimate& e, const Params& p, double bytes_each, double
 
 // The flat model BA-POMCP learns: its dense start distribution over every joint state, and the
 // sparse counts of the prior and of the particles' shared copy (at most the tabulation's entry
-// limit, 12 bytes an entry with its index).
-void add_flat_counts(MemoryEstimate& e, double states, double actions, double observations) {
+// limit, 12 bytes an entry with its index); on a factored domain also every joint state's
+// decoded features (`features` ints each, for the known reward and terminal functions).
+void add_flat_counts(MemoryEstimate& e, double states, double actions, double observations,
+                     double features = 0.0) {
   const double entries = std::min(states * actions * (states + observations), 50e6);
-  add_part(e, states * kCell + 2.0 * entries * 12.0,
+  add_part(e, states * (kCell + 4.0 * features) + 2.0 * entries * 12.0,
            "BA-POMCP's flat model (" +
                std::to_string(static_cast<long long>(std::min(states, 9e18))) + " joint states)");
 }
@@ -635,7 +637,7 @@ void add_factored(MemoryEstimate& e, const Params& p, const domains::FactoredDom
     for (int c : d.state_space.cardinalities()) states *= c;
     double observations = 1.0;
     for (int c : d.observation_space.cardinalities()) observations *= c;
-    add_flat_counts(e, states, d.num_actions, observations);
+    add_flat_counts(e, states, d.num_actions, observations, n);
     add_particles(e, p, 48.0);
   } else if (learns_structure(p.agent)) {
     // The counts of the learned nodes: a particle shares them until it is updated, then holds
