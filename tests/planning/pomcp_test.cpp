@@ -6,9 +6,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "exact_pomdp.hpp"
@@ -424,6 +426,57 @@ TEST(PomcpArena, CpuTimeBudgetStopsTheSearch) {
   EXPECT_THROW(Pomcp(tiger, options), InvalidArgument);  // no budget at all
   options.cpu_time_limit_seconds = std::nan("");
   EXPECT_THROW(Pomcp(tiger, options), InvalidArgument);
+}
+
+// One action, reward 1 per step, and an observation that is new at every step (62 random bits):
+// the model where POMCP's tree cannot grow below the root's action without widening.
+struct FreshObservations {
+  using State = int;
+  using Action = int;
+  using Observation = std::int64_t;
+  [[nodiscard]] int num_actions() const { return 1; }
+  [[nodiscard]] double discount() const { return 1.0; }
+  StepResult<std::int64_t> step(int&, int, bn::Rng& rng) const {
+    return {static_cast<std::int64_t>(rng.below(std::uint64_t{1} << 62)), 1.0, false};
+  }
+};
+struct ZeroBelief {
+  void sample(int& s, bn::Rng&) const { s = 0; }
+};
+
+// Observation widening keeps C <= k N^alpha children per action node. At depth 2 every node
+// below the root is a leaf, so the tree has 1 + C nodes, where C follows the documented rule:
+// simulation n (N = n visits before it) adds its (new) observation while C <= k n^alpha, and
+// otherwise goes on into an existing child. Without widening every simulation adds a child.
+// The chance that two of 300 draws of 62 bits collide is below 300^2 / 2^63, about 1e-14.
+TEST(PomcpArena, ObservationWideningBoundsTheChildrenOfAnActionNode) {
+  const FreshObservations model;
+  ZeroBelief belief;
+  PomcpOptions options;
+  options.max_depth = 2;
+  options.simulations = 300;
+  bn::Rng rng(fbrl::testing::seed(47));
+  EXPECT_EQ(Pomcp(model, options).search(belief, rng).nodes, 301u);
+  for (const auto& [k, alpha] : {std::pair{1.0, 0.5}, std::pair{2.0, 0.25}, std::pair{1e-9, 0.5}}) {
+    options.observation_widening = k;
+    options.observation_widening_exponent = alpha;
+    std::size_t children = 0;
+    for (int n = 0; n < 300; ++n) {
+      if (static_cast<double>(children) <= k * std::pow(static_cast<double>(n), alpha)) {
+        ++children;
+      }
+    }
+    Pomcp planner(model, options);
+    const auto r = planner.search(belief, rng);
+    EXPECT_EQ(r.nodes, 1 + children) << "k = " << k << ", alpha = " << alpha;
+    EXPECT_EQ(r.root_visits, 300);
+    EXPECT_DOUBLE_EQ(r.value, 2.0);  // every simulation, widened or not, takes two steps
+  }
+  options.observation_widening = -1.0;
+  EXPECT_THROW(Pomcp(model, options), InvalidArgument);
+  options.observation_widening = 1.0;
+  options.observation_widening_exponent = 1.5;
+  EXPECT_THROW(Pomcp(model, options), InvalidArgument);
 }
 
 TEST(PomcpArena, RejectsBadOptions) {

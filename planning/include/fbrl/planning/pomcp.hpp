@@ -12,7 +12,8 @@
 //      steps the model, and follows the child of (a, o) for the observation o it produced,
 //   3. when that child does not exist yet, adds it (one node per simulation) and estimates its
 //      value by a ROLLOUT: the rollout policy (uniform random by default; rollout.hpp) plays
-//      until the depth limit or a terminal step,
+//      until the depth limit or a terminal step (or, when the policy has a leaf value for the
+//      state, `policy.leaf_value(model, state)` returning a value, that value),
 //   4. backs the discounted return up the visited path: N(h) += 1, N(h,a) += 1 and
 //      Q(h,a) += (G - Q(h,a)) / N(h,a) (the running mean of the returns that followed (h, a)),
 //   5. calls `model.end_simulation(s)` when the model has that hook (Bayes-adaptive models undo
@@ -41,6 +42,20 @@
 //                 next search starts from its statistics; without it `advance` clears the tree.
 //   max_nodes     a cap on the tree size (0 = none). When reached the search goes on without
 //                 adding nodes (new leaves are evaluated by rollouts only).
+//   observation_widening, observation_widening_exponent
+//                 progressive widening of the observation children (k and alpha; k = 0, the
+//                 default, is off: every new observation gets its own child, as in POMCP). With
+//                 k > 0 an action node (h, a) with C observation children and N(h, a) visits
+//                 before this one accepts a NEW observation only while C <= k N(h, a)^alpha. Past
+//                 that bound the simulation goes on into one of the existing children, drawn with
+//                 probability proportional to N(hao) + 1 (its visits plus one, so a child that was
+//                 only rolled out can be drawn), carrying its simulated state along (POMCP-DPW,
+//                 Sunberg and Kochenderfer 2018). An observation that already has a child is
+//                 always followed. Where almost every simulated observation is new (a joint
+//                 observation of many noisy signals) this lets simulations share subtrees, so the
+//                 tree grows below the root; the price is that a subtree's states no longer all
+//                 match its observation, which biases the values towards the action node's
+//                 average (the bias POMCPOW's weighting removes).
 //
 // # Memory
 //
@@ -67,6 +82,7 @@
 #include <cstdint>
 #include <ctime>
 #include <limits>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <utility>
@@ -96,6 +112,9 @@ struct PomcpOptions {
   double cpu_time_limit_seconds = 0.0;  ///< budget in the thread's CPU time; <= 0: none
   bool reuse_tree = false;              ///< keep the subtree after the real (action, observation)
   std::size_t max_nodes = 0;            ///< cap on history nodes; 0: none
+  /// Observation widening k (>= 0; 0: off): a new observation child only while C <= k N^alpha.
+  double observation_widening = 0.0;
+  double observation_widening_exponent = 0.5;  ///< the alpha of observation widening, in [0, 1]
 };
 
 /// What a search found: the action and the root statistics.
@@ -151,6 +170,15 @@ class Pomcp {
     }
     if (std::isnan(options.time_limit_seconds) || std::isnan(options.cpu_time_limit_seconds)) {
       throw InvalidArgument("PomcpOptions: a time limit is NaN");
+    }
+    if (!(options.observation_widening >= 0.0) || !std::isfinite(options.observation_widening)) {
+      throw InvalidArgument("PomcpOptions.observation_widening must be finite and >= 0, got " +
+                            std::to_string(options.observation_widening));
+    }
+    if (!(options.observation_widening_exponent >= 0.0 &&
+          options.observation_widening_exponent <= 1.0)) {
+      throw InvalidArgument("PomcpOptions.observation_widening_exponent must be in [0, 1], got " +
+                            std::to_string(options.observation_widening_exponent));
     }
     options_ = options;
   }
@@ -465,6 +493,9 @@ class Pomcp {
   // written back at the end: the compiler can then keep them in registers instead of storing
   // them after every step. The same draws in the same order, so the same result bit for bit.
   double rollout(int depth, int max_depth, bn::Rng& rng) {
+    if constexpr (requires { rollout_.leaf_value(*model_, state_); }) {
+      if (const std::optional<double> v = rollout_.leaf_value(*model_, state_)) return *v;
+    }
     bn::Rng local = rng;
     double total = 0.0;
     if constexpr (kLocalState) {
@@ -476,6 +507,31 @@ class Pomcp {
     }
     rng = local;
     return total;
+  }
+
+  // Observation widening: may (h, a) take a new observation child? C <= k N(h, a)^alpha.
+  [[nodiscard]] bool may_widen(std::size_t entry) const {
+    const Entry& e = tree_.entries[entry];
+    return static_cast<double>(e.num_children) <=
+           options_.observation_widening *
+               std::pow(static_cast<double>(e.visits), options_.observation_widening_exponent);
+  }
+
+  // One existing child of (h, a), drawn with probability proportional to N(hao) + 1. The
+  // widening bound is never 0 children past the first visit, so the list is not empty here.
+  std::uint32_t draw_child(std::size_t entry, bn::Rng& rng) const {
+    const Entry& e = tree_.entries[entry];
+    std::uint64_t total = 0;
+    for (std::uint32_t c = e.first_child; c != kNone; c = tree_.nodes[c].next_sibling) {
+      total += tree_.nodes[c].visits + 1ULL;
+    }
+    if (total == 0) return kNone;
+    std::uint64_t u = rng.below(total);
+    for (std::uint32_t c = e.first_child;; c = tree_.nodes[c].next_sibling) {
+      const std::uint64_t w = tree_.nodes[c].visits + 1ULL;
+      if (u < w) return c;
+      u -= w;
+    }
   }
 
   void simulate(int max_depth, bn::Rng& rng) {
@@ -493,7 +549,10 @@ class Pomcp {
       const std::size_t entry = static_cast<std::size_t>(node) * actions + a;
       const Observation& observation = step.observation;  // converts if the field's type differs
       const std::uint64_t key = observation_key(*model_, observation);
-      const std::uint32_t child = tree_.find_child(entry, key, observation);
+      std::uint32_t child = tree_.find_child(entry, key, observation);
+      if (child == kNone && options_.observation_widening > 0.0 && !may_widen(entry)) {
+        child = draw_child(entry, rng);
+      }
       if (child == kNone) {
         if (tree_.nodes.size() < node_cap_) tree_.add_child(entry, key, &observation);
         leaf = rollout(depth, max_depth, rng);
