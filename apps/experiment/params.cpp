@@ -261,12 +261,20 @@ std::vector<ParamSpec> make_specs() {
       row("search_depth", "planner", "depth limit of a simulation (default: the horizon)",
           &P::search_depth, 1, big),
       text_row("rollout", "planner",
-               "rollout policy: uniform over the legal actions, or preferred (the domain's "
-               "preferred actions of the simulated state: rocksample, gridworld)",
-               &P::rollout, {"uniform", "preferred"}),
+               "rollout policy: uniform over the legal actions, preferred (the domain's "
+               "preferred actions of the simulated state: rocksample, gridworld), or value (no "
+               "rollout: the domain's value of the leaf's state: rocksample)",
+               &P::rollout, {"uniform", "preferred", "value"}),
       bool_row("tree_reuse", "planner", "keep the search subtree after the real step",
                &P::tree_reuse),
       row("max_nodes", "planner", "cap on search-tree nodes (0: none)", &P::max_nodes, 0, big),
+      row("observation_widening", "planner",
+          "observation widening k: an action node takes a new observation child only while its "
+          "children number at most k N^alpha, else the simulation follows an existing one (0: "
+          "off, every observation its own child)",
+          &P::observation_widening, 0, big),
+      row("observation_widening_exponent", "planner", "the alpha of --observation-widening",
+          &P::observation_widening_exponent, 0, 1),
       text_row("counts", "planner",
                "counts in a simulation: incremental (Algorithm 2), frozen, root-sample", &P::counts,
                {"incremental", "frozen", "root-sample"}),

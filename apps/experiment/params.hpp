@@ -104,15 +104,17 @@ struct Params {
   std::int64_t mcmc_pgas_particles = 16;    ///< particles per episode of the pgas sampler (>= 2)
 
   // --- planner ----------------------------------------------------------------------------
-  std::int64_t simulations = 1000;     ///< POMCP simulations per real step
-  double planning_seconds = 0.0;       ///< wall-clock budget per step, 0 = simulations only
-  double planning_cpu_seconds = 0.0;   ///< thread CPU-time budget per step, 0 = none
-  double exploration = 1.0;            ///< UCB constant c (default: the domain's reward range)
-  std::int64_t search_depth = 30;      ///< depth limit of a simulation (default: horizon)
-  std::string rollout = "uniform";     ///< rollout policy: uniform | preferred
-  bool tree_reuse = false;             ///< keep the subtree after the real (a, o)
-  std::int64_t max_nodes = 0;          ///< cap on search-tree nodes (0: none)
-  std::string counts = "incremental";  ///< incremental | frozen | root-sample
+  std::int64_t simulations = 1000;    ///< POMCP simulations per real step
+  double planning_seconds = 0.0;      ///< wall-clock budget per step, 0 = simulations only
+  double planning_cpu_seconds = 0.0;  ///< thread CPU-time budget per step, 0 = none
+  double exploration = 1.0;           ///< UCB constant c (default: the domain's reward range)
+  std::int64_t search_depth = 30;     ///< depth limit of a simulation (default: horizon)
+  std::string rollout = "uniform";    ///< rollout policy: uniform | preferred | value
+  bool tree_reuse = false;            ///< keep the subtree after the real (a, o)
+  std::int64_t max_nodes = 0;         ///< cap on search-tree nodes (0: none)
+  double observation_widening = 0.0;  ///< observation widening k (0: off)
+  double observation_widening_exponent = 0.5;  ///< observation widening alpha, in [0, 1]
+  std::string counts = "incremental";          ///< incremental | frozen | root-sample
 };
 
 /// The words a boolean parameter accepts, in any case: true/yes/on/1 and false/no/off/0.

@@ -380,6 +380,8 @@ planning::AgentOptions agent_options(const Params& p) {
   o.planner.cpu_time_limit_seconds = p.planning_cpu_seconds;
   o.planner.reuse_tree = p.tree_reuse;
   o.planner.max_nodes = static_cast<std::size_t>(p.max_nodes);
+  o.planner.observation_widening = p.observation_widening;
+  o.planner.observation_widening_exponent = p.observation_widening_exponent;
   o.horizon = static_cast<int>(p.horizon);
   o.filter.scheme = inference::parse_resampling_scheme(p.resampling);
   o.filter.when = p.resample_when == "ess-below" ? inference::ResampleWhen::ess_below
@@ -490,9 +492,10 @@ std::unique_ptr<planning::Agent> make_agent(const std::string& agent, const std:
   if (domain == "coin")
     throw InvalidArgument("agent '" + agent + "' does not support the test domain 'coin'");
   if (is_model_file(domain)) {
-    if (planning::parse_rollout_kind(params.rollout) != planning::RolloutKind::uniform) {
-      throw planning::no_preferred_actions(domain);  // a flat model file has none
-    }
+    // A flat model file has neither preferred actions nor a leaf value.
+    const planning::RolloutKind rollout = planning::parse_rollout_kind(params.rollout);
+    if (rollout == planning::RolloutKind::preferred) throw planning::no_preferred_actions(domain);
+    if (rollout == planning::RolloutKind::value) throw planning::no_leaf_value(domain);
     if (agent == "pomcp")
       return planning::make_flat_known_model_agent(
           std::make_shared<const domains::FlatPomdp>(read_model_file(domain, &params)),

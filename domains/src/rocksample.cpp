@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -26,6 +28,61 @@ constexpr int kGood = 1;
 constexpr int kBad = 2;
 
 double max_distance(int size) { return std::sqrt(2.0) * (size - 1); }
+
+// The largest table of fully observed values the domain builds for its leaf value: n^2 2^k
+// doubles, 32 MB.
+constexpr std::int64_t kMaxKnownValues = std::int64_t{1} << 22;
+
+// V(x, y, G): the optimal discounted return of the fully observed problem (the rocks' values
+// known) with the set G of good rocks left, at [G * n^2 + y * n + x]. Moves are deterministic, so
+// for each G (in increasing order: sampling removes a rock) V is the fixed point of
+//   V(p) = max(10 if x = n - 1 (exit east), 10 + discount V(p, G \ {i}) if p holds good rock i,
+//              discount max over the moves of V(p')),
+// which sweeps reach exactly once the values have crossed the grid (at most n^2 sweeps). Checks,
+// bad samples and moves into a wall never beat these (every value is positive).
+std::vector<double> known_values(int n, const std::vector<std::pair<int, int>>& rocks,
+                                 double discount) {
+  const int k = static_cast<int>(rocks.size());
+  const std::size_t cells = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
+  std::vector<int> rock_of(cells, -1);
+  for (int i = 0; i < k; ++i) {
+    rock_of[static_cast<std::size_t>(rocks[static_cast<std::size_t>(i)].second * n +
+                                     rocks[static_cast<std::size_t>(i)].first)] = i;
+  }
+  std::vector<double> v(cells << k, 0.0);
+  for (std::size_t g = 0; g < (std::size_t{1} << k); ++g) {
+    double* here = v.data() + g * cells;
+    for (int y = 0; y < n; ++y) {
+      for (int x = 0; x < n; ++x) {
+        const std::size_t c = static_cast<std::size_t>(y * n + x);
+        double best = x == n - 1 ? 10.0 : 0.0;
+        const int i = rock_of[c];
+        if (i >= 0 && ((g >> i) & 1U) != 0) {
+          best = std::max(best, 10.0 + discount * v[(g & ~(std::size_t{1} << i)) * cells + c]);
+        }
+        here[c] = best;
+      }
+    }
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (int y = 0; y < n; ++y) {
+        for (int x = 0; x < n; ++x) {
+          const std::size_t c = static_cast<std::size_t>(y * n + x);
+          double moved = 0.0;
+          if (y + 1 < n) moved = std::max(moved, here[c + static_cast<std::size_t>(n)]);
+          if (y > 0) moved = std::max(moved, here[c - static_cast<std::size_t>(n)]);
+          if (x + 1 < n) moved = std::max(moved, here[c + 1]);
+          if (x > 0) moved = std::max(moved, here[c - 1]);
+          if (discount * moved > here[c]) {
+            here[c] = discount * moved;
+            changed = true;
+          }
+        }
+      }
+    }
+  }
+  return v;
+}
 
 }  // namespace
 
@@ -244,6 +301,18 @@ FactoredDomain make_rocksample(const RockSampleParams& p) {
     if (count == 0) actions[static_cast<std::size_t>(count++)] = kEast;  // no good rock left: exit
     return count;
   };
+  // The leaf value of the `value` rollout: the fully observed value of the simulated state.
+  if ((static_cast<std::int64_t>(n) * n << k) <= kMaxKnownValues) {
+    auto values = std::make_shared<const std::vector<double>>(known_values(n, rocks, p.discount));
+    d.leaf_value = [values, n, k](std::span<const int> s) {
+      std::size_t g = 0;
+      for (int i = 0; i < k; ++i)
+        g |= static_cast<std::size_t>(s[static_cast<std::size_t>(2 + i)] == 1) << i;
+      return (*values)[(g * static_cast<std::size_t>(n) + static_cast<std::size_t>(s[1])) *
+                           static_cast<std::size_t>(n) +
+                       static_cast<std::size_t>(s[0])];
+    };
+  }
   d.prior_counts = prior_counts_from_model(d.prior_model, d.prior_totals);
   validate(d);
   return d;

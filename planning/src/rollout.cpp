@@ -6,7 +6,7 @@
 namespace fbrl::planning {
 
 namespace {
-constexpr std::array<std::string_view, 2> kRolloutNames{"uniform", "preferred"};
+constexpr std::array<std::string_view, 3> kRolloutNames{"uniform", "preferred", "value"};
 }  // namespace
 
 std::string_view to_string(RolloutKind kind) noexcept {
@@ -18,7 +18,7 @@ RolloutKind parse_rollout_kind(std::string_view name) {
     if (name == kRolloutNames[i]) return static_cast<RolloutKind>(i);
   }
   throw InvalidArgument("unknown rollout policy '" + std::string(name) +
-                        "' (known: uniform, preferred)");
+                        "' (known: uniform, preferred, value)");
 }
 
 std::span<const std::string_view> rollout_names() noexcept { return kRolloutNames; }
@@ -26,6 +26,17 @@ std::span<const std::string_view> rollout_names() noexcept { return kRolloutName
 InvalidArgument no_preferred_actions(const std::string& domain) {
   return InvalidArgument("rollout 'preferred': the domain '" + domain +
                          "' has no preferred actions (use rollout 'uniform')");
+}
+
+InvalidArgument no_leaf_value(const std::string& domain) {
+  return InvalidArgument("rollout 'value': the domain '" + domain +
+                         "' has no leaf value (use rollout 'uniform')");
+}
+
+DomainRollout::DomainRollout(LeafValueFn value, bn::FactoredSpace state_space)
+    : value_(std::move(value)), space_(std::move(state_space)) {
+  if (!value_) throw InvalidArgument("DomainRollout: no leaf-value function");
+  values_.resize(static_cast<std::size_t>(space_.num_variables()));
 }
 
 DomainRollout::DomainRollout(PreferredActionsFn preferred, bn::FactoredSpace state_space,

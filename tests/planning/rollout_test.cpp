@@ -17,6 +17,7 @@
 #include "fbrl/domains/tiger.hpp"
 #include "fbrl/planning/agents.hpp"
 #include "fbrl/planning/factored_model.hpp"
+#include "fbrl/planning/pomcp.hpp"
 #include "fbrl/planning/rollout.hpp"
 #include "fbrl_test.hpp"
 
@@ -294,6 +295,143 @@ TEST(RolloutPolicies, PreferredRolloutsValueRockSampleStatesHigher) {
   }
   EXPECT_GT(value[1] / 200, 10.0) << value[0] / 200;  // good rocks a few steps apart, the exit
   EXPECT_LT(value[0] / 200, 5.0) << value[1] / 200;
+}
+
+// The optimal values of the fully observed problem, V(s) = max_a sum_s' p(s' | s, a) (r + discount
+// [not terminal] V(s')), by value iteration over every joint state of the domain, the transitions
+// enumerated output by output from its true networks (as exact_moments does). 2000 sweeps: the
+// error is below discount^2000 max |r| / (1 - discount), about 1e-43 here. Also returns Q(s, a).
+struct FullyObserved {
+  std::vector<double> v;  // [flat state]
+  std::vector<double> q;  // [flat state * actions + a]
+};
+FullyObserved fully_observed_values(const FactoredDomain& d) {
+  const int n = d.num_state_features();
+  const std::int64_t states = d.state_space.size();
+  // The (probability, reward, terminal, next flat state) of every transition.
+  struct Edge {
+    double p;
+    double r;
+    bool terminal;
+    std::int64_t next;
+  };
+  std::vector<std::vector<Edge>> edges(static_cast<std::size_t>(states * d.num_actions));
+  std::vector<int> values(static_cast<std::size_t>(d.num_nodes()), 0);
+  for (std::int64_t i = 0; i < states; ++i) {
+    d.state_space.decode(i, std::span<int>(values.data(), static_cast<std::size_t>(n)));
+    for (int a = 0; a < d.num_actions; ++a) {
+      const bn::Network& net = d.true_model[static_cast<std::size_t>(a)];
+      auto next = [&](auto&& self, int j, double p) -> void {
+        if (j == n) {
+          const std::span<const int> now(values.data(), static_cast<std::size_t>(n));
+          const std::span<const int> after(values.data() + n, static_cast<std::size_t>(n));
+          edges[static_cast<std::size_t>(i * d.num_actions + a)].push_back(Edge{
+              p, d.reward(now, a, after), d.terminal(now, a, after), d.state_space.encode(after)});
+          return;
+        }
+        const int config = net.structure().parent_config(j, values);
+        for (int v = 0; v < net.table(j).cardinality(); ++v) {
+          const double q = net.table(j).expected(config, v);
+          if (q <= 0.0) continue;
+          values[static_cast<std::size_t>(n + j)] = v;
+          self(self, j + 1, p * q);
+        }
+      };
+      next(next, 0, 1.0);
+    }
+  }
+  FullyObserved out;
+  out.v.assign(static_cast<std::size_t>(states), 0.0);
+  out.q.assign(static_cast<std::size_t>(states * d.num_actions), 0.0);
+  for (int sweep = 0; sweep < 2000; ++sweep) {
+    for (std::int64_t i = 0; i < states; ++i) {
+      double best = -1e300;
+      for (int a = 0; a < d.num_actions; ++a) {
+        double q = 0.0;
+        for (const Edge& e : edges[static_cast<std::size_t>(i * d.num_actions + a)]) {
+          q += e.p *
+               (e.r + (e.terminal ? 0.0 : d.discount * out.v[static_cast<std::size_t>(e.next)]));
+        }
+        out.q[static_cast<std::size_t>(i * d.num_actions + a)] = q;
+        best = std::max(best, q);
+      }
+      out.v[static_cast<std::size_t>(i)] = best;
+    }
+  }
+  return out;
+}
+
+// RockSample's leaf value is the fully observed problem's optimal value: in every state of
+// RockSample(3, 2) and (4, 3) (rock layouts drawn from the seed) it matches value iteration on the
+// enumerated networks, through the domain's function and through the policy on the planner's
+// simulated state.
+TEST(RolloutPolicies, RockSampleLeafValueIsTheFullyObservedValue) {
+  for (const auto& [size, rocks] : {std::pair{3, 2}, std::pair{4, 3}}) {
+    domains::RockSampleParams rp;
+    rp.size = size;
+    rp.rocks = rocks;
+    const FactoredDomain rs = domains::make_rocksample(rp);
+    ASSERT_TRUE(rs.leaf_value);
+    const FullyObserved exact = fully_observed_values(rs);
+    const FactoredModel model(factored_model_spec(rs));
+    DomainRollout policy = DomainRollout::of(RolloutKind::value, rs);
+    EXPECT_EQ(policy.kind(), RolloutKind::value);
+    FactoredModel::State st;
+    st.values.assign(static_cast<std::size_t>(model.num_nodes()), 0);
+    double largest = 0.0;
+    for_each_state(rs, [&](std::span<const int> s) {
+      const double v = exact.v[static_cast<std::size_t>(rs.state_space.encode(s))];
+      largest = std::max(largest, v);
+      ASSERT_NEAR(rs.leaf_value(s), v, 1e-9) << "RockSample(" << size << ", " << rocks << ")";
+      std::copy(s.begin(), s.end(), st.values.begin());
+      ASSERT_EQ(policy.leaf_value(model, st), rs.leaf_value(s));
+    });
+    EXPECT_GT(largest, 10.0);  // some state is worth more than the exit alone
+  }
+  // The other policies have no leaf value; a domain without one refuses the policy.
+  const FactoredDomain tiger = domains::make_tiger();
+  EXPECT_THROW((void)DomainRollout::of(RolloutKind::value, tiger), InvalidArgument);
+  const FactoredDomain rs = domains::make_rocksample();
+  const FactoredModel model(factored_model_spec(rs));
+  FactoredModel::State st;
+  st.values.assign(static_cast<std::size_t>(model.num_nodes()), 0);
+  EXPECT_FALSE(DomainRollout::of(RolloutKind::preferred, rs).leaf_value(model, st).has_value());
+}
+
+// POMCP with the value policy evaluates a new leaf by the leaf value alone: from a known state of
+// RockSample(3, 2) with one simulation per action (unvisited actions first), each root action's
+// value is its fully observed Q(s, a) = r + discount V(s') (the moves are deterministic), and
+// not a rollout's return.
+TEST(RolloutPolicies, PomcpTakesTheLeafValueOfTheValuePolicy) {
+  domains::RockSampleParams rp;
+  rp.size = 3;
+  rp.rocks = 2;
+  const FactoredDomain rs = domains::make_rocksample(rp);
+  const FullyObserved exact = fully_observed_values(rs);
+  const FactoredModel model(factored_model_spec(rs));
+  struct KnownState {
+    std::vector<int> s;
+    int nodes;
+    void sample(FactoredModel::State& st, bn::Rng&) const {
+      st.values.assign(static_cast<std::size_t>(nodes), 0);
+      std::copy(s.begin(), s.end(), st.values.begin());
+    }
+  };
+  const KnownState belief{{1, 1, 1, 1, 0}, model.num_nodes()};
+  PomcpOptions options;
+  options.max_depth = 20;
+  options.simulations = rs.num_actions;
+  Pomcp<FactoredModel, DomainRollout> planner(model, options,
+                                              DomainRollout::of(RolloutKind::value, rs));
+  bn::Rng rng(fbrl::testing::seed(9));
+  const SearchResult r = planner.search(belief, rng);
+  const std::int64_t i = rs.state_space.encode(belief.s);
+  for (int a = 0; a < rs.num_actions; ++a) {
+    ASSERT_EQ(r.visits[static_cast<std::size_t>(a)], 1);
+    EXPECT_NEAR(r.values[static_cast<std::size_t>(a)],
+                exact.q[static_cast<std::size_t>(i * rs.num_actions + a)], 1e-9)
+        << "action " << a;
+  }
 }
 
 }  // namespace

@@ -128,7 +128,7 @@ def test_root_statistics_after_act(name):
     visited = r["visits"] > 0
     assert r["values"][action] == r["values"][visited].max()  # the best visited action
     assert np.all(r["values"][~visited] == 0.0)
-    assert agents.rollout_policies() == ["uniform", "preferred"]
+    assert agents.rollout_policies() == ["uniform", "preferred", "value"]
     with pytest.raises(fbrl.InvalidArgumentError, match="does not plan"):
         agents.make("random", env, seed=1).root_statistics
 

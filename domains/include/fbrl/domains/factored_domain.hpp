@@ -51,6 +51,10 @@ using TerminalFunction =
 /// every rollout step, so it must not allocate.
 using PreferredActionsFunction = std::function<int(std::span<const int> state, std::span<int> out)>;
 
+/// A domain's value estimate of a state, for the `value` rollout policy: the leaf of a search is
+/// worth this instead of a rollout's return. Called once per new leaf: it must not allocate.
+using LeafValueFunction = std::function<double(std::span<const int> state)>;
+
 /// Prior Dirichlet counts for any parent set: bn's indexed prior-count callback with the action
 /// as the index. `fn(action, output, parents, out)` fills `out` (already sized: one row per
 /// configuration of `parents` in bn's mixed radix, first parent most significant; one column per
@@ -115,6 +119,9 @@ struct FactoredDomain {
   /// Optional: the preferred actions of a state for the `preferred` rollout policy (empty: the
   /// domain has none, and that policy is refused).
   PreferredActionsFunction preferred_actions;
+  /// Optional: the value estimate of a state for the `value` rollout policy (empty: the domain
+  /// has none, and that policy is refused).
+  LeafValueFunction leaf_value;
   /// The structure of each true_model network.
   std::vector<bn::TwoSliceStructure> true_structure;
 

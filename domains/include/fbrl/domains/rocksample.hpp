@@ -26,6 +26,12 @@
 // Rock positions: for (7, 8) the layout of the classic benchmark (also the RockSample_7_8 file of
 // the APPL distribution); otherwise k distinct cells drawn uniformly from `layout_seed`.
 //
+// Leaf value (the `value` rollout policy): the optimal discounted return of the FULLY OBSERVED
+// problem from the state (the rocks' values known, the depth limit ignored): an upper bound on
+// the value of any belief concentrated on that state. A table of n^2 2^k values, computed when
+// the domain is built; only where it holds at most 2^22 values (the domain has no leaf value
+// beyond).
+//
 // Prior knowledge: the agent knows the map, the moves, sampling and the rewards; it does not know
 // the sensor. Under check-i, sensor' is learned: rock_i' is a required parent, distance' a
 // candidate with probability 1/2 (so fba-pomcp also learns whether the distance matters), and the

@@ -14,9 +14,14 @@
 //              uniform over the legal ones where the domain prefers none. A domain supplies them
 //              as `preferred_actions(state, out) -> count` over its state features; a domain
 //              without that function refuses the policy (InvalidArgument naming the domain).
+//   value      (DomainRollout with the domain's leaf value) no rollout: the new leaf is worth the
+//              domain's value estimate of its simulated state, `leaf_value(state) -> double`
+//              (RockSample: the value of the fully observed problem). POMCP asks the policy for
+//              it (`DomainRollout::leaf_value`) before playing; a domain without that function
+//              refuses the policy.
 //
-// Both play to the depth limit: neither gives a leaf value estimate of its own (see
-// docs/planning.md, "Rollout policies", for what an estimate would need).
+// uniform and preferred play to the depth limit; value replaces the play by one estimate (no
+// variance, but the estimate's bias: RockSample's is an upper bound).
 //
 // # The simulated state
 //
@@ -29,6 +34,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -47,9 +53,10 @@ namespace fbrl::planning {
 enum class RolloutKind {
   uniform,    ///< uniform over the legal actions
   preferred,  ///< uniform over the domain's preferred actions of the simulated state
+  value,      ///< no rollout: the domain's value estimate of the leaf's state
 };
 
-/// "uniform", "preferred".
+/// "uniform", "preferred", "value".
 [[nodiscard]] std::string_view to_string(RolloutKind kind) noexcept;
 /// The inverse of to_string; InvalidArgument listing the choices.
 [[nodiscard]] RolloutKind parse_rollout_kind(std::string_view name);
@@ -59,11 +66,16 @@ enum class RolloutKind {
 /// The error of the `preferred` rollout asked of a domain (named `domain`) without preferred
 /// actions: one line naming the domain and the policy to use instead.
 [[nodiscard]] InvalidArgument no_preferred_actions(const std::string& domain);
+/// The same for the `value` policy asked of a domain without a leaf value.
+[[nodiscard]] InvalidArgument no_leaf_value(const std::string& domain);
 
 /// A domain's preferred actions: writes the indices of the actions it prefers in the state
 /// whose features are `state` into `out` (room for every action) and returns how many it wrote
 /// (0: no preference there). Called once per rollout step: it must not allocate.
 using PreferredActionsFn = std::function<int(std::span<const int> state, std::span<int> out)>;
+/// A domain's value estimate of the state whose features are `state` (the `value` policy).
+/// Called once per new leaf: it must not allocate.
+using LeafValueFn = std::function<double(std::span<const int> state)>;
 
 /// The rollout of the agents: uniform (default-constructed) or the domain's preferred actions
 /// (see the file comment). Owns its buffers; copy one per planner (a planner is single-threaded).
@@ -74,20 +86,36 @@ class DomainRollout {
   /// The preferred-action policy of a domain with `state_space` and `num_actions` actions;
   /// InvalidArgument when `preferred` is empty or num_actions < 1.
   DomainRollout(PreferredActionsFn preferred, bn::FactoredSpace state_space, int num_actions);
+  /// The value policy of a domain with `state_space`; InvalidArgument when `value` is empty.
+  DomainRollout(LeafValueFn value, bn::FactoredSpace state_space);
 
   /// The policy of `kind` for `domain` (duck-typed like fbrl::domains::FactoredDomain: name,
-  /// state_space, num_actions, preferred_actions). InvalidArgument naming the domain when `kind`
-  /// is preferred and the domain has no preferred actions.
+  /// state_space, num_actions, preferred_actions, leaf_value). InvalidArgument naming the domain
+  /// when the domain lacks what `kind` needs.
   template <class Domain>
   [[nodiscard]] static DomainRollout of(RolloutKind kind, const Domain& domain) {
     if (kind == RolloutKind::uniform) return {};
+    if (kind == RolloutKind::value) {
+      if (!domain.leaf_value) throw no_leaf_value(domain.name);
+      return DomainRollout(domain.leaf_value, domain.state_space);
+    }
     if (!domain.preferred_actions) throw no_preferred_actions(domain.name);
     return DomainRollout(domain.preferred_actions, domain.state_space, domain.num_actions);
   }
 
   /// Which policy this is.
   [[nodiscard]] RolloutKind kind() const noexcept {
+    if (value_) return RolloutKind::value;
     return preferred_ ? RolloutKind::preferred : RolloutKind::uniform;
+  }
+
+  /// The value policy's estimate of state `s` of model `m`; nullopt for the other policies (the
+  /// planner then plays the rollout).
+  template <class M>
+  std::optional<double> leaf_value(const M& m, const typename M::State& s) {
+    (void)m;
+    if (!value_) return std::nullopt;
+    return value_(state_values(s));
   }
 
   /// The domain's preferred actions of state `s` of model `m` (the legal ones when the model has
@@ -133,6 +161,7 @@ class DomainRollout {
   }
 
   PreferredActionsFn preferred_;
+  LeafValueFn value_;
   bn::FactoredSpace space_;
   std::vector<int> values_;   // decoded state features
   std::vector<int> actions_;  // the preferred actions of the last call
