@@ -304,10 +304,11 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
   gp += output_line;
   gp += "set datafile missing '?'\n";
   const std::int64_t w = options.moving_average;
-  // Each panel's y-axis spans what it plots: every moving average, and the bands from the first
-  // full window on. The first w - 1 episodes average fewer episodes, so their bands are much
-  // wider (one episode's spread over runs, at episode 0); left to gnuplot's autoscale they set
-  // the axis and squeeze the curves into a fraction of the panel. They are drawn, clipped.
+  // Each panel's y-axis spans what it plots from the first full window on: every moving average
+  // and its band. The first w - 1 episodes average fewer episodes, so their curves and bands
+  // are much noisier (at episode 0, one episode's mean and its spread over runs); left to
+  // gnuplot's autoscale they set the axis and squeeze the curves into a fraction of the panel.
+  // They are drawn, clipped.
   std::map<std::string, YRange> y_range;
   for (std::size_t k = 0; k < curves.size(); ++k) {
     const auto& c = curves[k];
@@ -319,8 +320,8 @@ PlotOutcome plot_learning_curves(const PlotOptions& options) {
       const std::int64_t lo = std::max<std::int64_t>(0, e - w + 1);
       for (const auto& [index, run] : c.runs) values.push_back(run_mean(run, lo, e + 1));
       const Interval ci = t_interval(values);
-      range.add(ci.mean);
       if (e >= w - 1 || c.params.episodes < w) {
+        range.add(ci.mean);
         range.add(ci.low);
         range.add(ci.high);
       }

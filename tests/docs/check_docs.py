@@ -269,7 +269,7 @@ def check_dry_run(fbrl, scratch):
 def check_plot_range(fbrl, scratch):
     """Each panel's `set yrange` holds every moving average and every band from the first full
     window on, with at most a 5% margin each side (not gnuplot's autoscale, which also fits the
-    wide bands of the first, partial windows and rounds out to tics)."""
+    noisy curves and wide bands of the first, partial windows and rounds out to tics)."""
     if not os.access("/usr/bin/gnuplot", os.X_OK) and not os.environ.get("FBRL_GNUPLOT"):
         print("skip plot range: no gnuplot")
         return
@@ -289,8 +289,7 @@ def check_plot_range(fbrl, scratch):
     for block in re.findall(r"<< EOD\n(.*?)EOD", script, flags=re.S):
         for row in block.strip().splitlines():
             e, mean, lo, hi = row.split()
-            shown.append(float(mean))
-            (shown if int(e) >= window - 1 else early).extend([float(lo), float(hi)])
+            (shown if int(e) >= window - 1 else early).extend([float(mean), float(lo), float(hi)])
     extent = max(shown) - min(shown)
     expect(low <= min(shown) and max(shown) <= high, "a plotted value outside the y-range")
     expect(high - low <= 1.1 * extent * (1 + 1e-4), "the y-range is wider than what is plotted")
