@@ -177,10 +177,34 @@ struct Moments {
   double second = 0.0;
 };
 
+// Calls f(p, after) for every next state `after` of positive probability p from state s under
+// action a, enumerated output by output from the domain's true network (earlier next-state
+// outputs may be parents of later ones).
+template <class F>
+void for_each_transition(const FactoredDomain& d, std::span<const int> s, int a, F&& f) {
+  const int n = d.num_state_features();
+  const bn::Network& net = d.true_model[static_cast<std::size_t>(a)];
+  std::vector<int> values(static_cast<std::size_t>(d.num_nodes()), 0);
+  std::copy(s.begin(), s.end(), values.begin());
+  auto next = [&](auto&& self, int j, double p) -> void {
+    if (j == n) {
+      f(p, std::span<const int>(values.data() + n, static_cast<std::size_t>(n)));
+      return;
+    }
+    const int config = net.structure().parent_config(j, values);
+    for (int v = 0; v < net.table(j).cardinality(); ++v) {
+      const double q = net.table(j).expected(config, v);
+      if (q <= 0.0) continue;
+      values[static_cast<std::size_t>(n + j)] = v;
+      self(self, j + 1, p * q);
+    }
+  };
+  next(next, 0, 1.0);
+}
+
 template <class Pi>
 Moments exact_moments(const FactoredDomain& d, std::vector<int> s, int steps, Pi&& pi) {
   if (steps == 0) return {};
-  const int n = d.num_state_features();
   std::vector<int> actions = pi(std::span<const int>(s));
   if (actions.empty()) {
     for (int a = 0; a < d.num_actions; ++a) actions.push_back(a);
@@ -188,33 +212,16 @@ Moments exact_moments(const FactoredDomain& d, std::vector<int> s, int steps, Pi
   Moments total;
   for (int a : actions) {
     const double pa = 1.0 / static_cast<double>(actions.size());
-    const bn::Network& net = d.true_model[static_cast<std::size_t>(a)];
-    std::vector<int> values(static_cast<std::size_t>(d.num_nodes()), 0);
-    std::copy(s.begin(), s.end(), values.begin());
-    // Next-state outputs in order (earlier ones may be parents of later ones).
-    auto next = [&](auto&& self, int j, double p) -> void {
-      if (j == n) {
-        const std::span<const int> now(values.data(), static_cast<std::size_t>(n));
-        const std::span<const int> after(values.data() + n, static_cast<std::size_t>(n));
-        const double r = d.reward(now, a, after);
-        Moments rest;
-        if (!d.terminal(now, a, after)) {
-          rest = exact_moments(d, std::vector<int>(after.begin(), after.end()), steps - 1, pi);
-        }
-        const double g = d.discount;
-        total.mean += pa * p * (r + g * rest.mean);
-        total.second += pa * p * (r * r + 2.0 * r * g * rest.mean + g * g * rest.second);
-        return;
+    for_each_transition(d, s, a, [&](double p, std::span<const int> after) {
+      const double r = d.reward(s, a, after);
+      Moments rest;
+      if (!d.terminal(s, a, after)) {
+        rest = exact_moments(d, std::vector<int>(after.begin(), after.end()), steps - 1, pi);
       }
-      const int config = net.structure().parent_config(j, values);
-      for (int v = 0; v < net.table(j).cardinality(); ++v) {
-        const double q = net.table(j).expected(config, v);
-        if (q <= 0.0) continue;
-        values[static_cast<std::size_t>(n + j)] = v;
-        self(self, j + 1, p * q);
-      }
-    };
-    next(next, 0, 1.0);
+      const double g = d.discount;
+      total.mean += pa * p * (r + g * rest.mean);
+      total.second += pa * p * (r * r + 2.0 * r * g * rest.mean + g * g * rest.second);
+    });
   }
   return total;
 }
@@ -316,28 +323,14 @@ FullyObserved fully_observed_values(const FactoredDomain& d) {
     std::int64_t next;
   };
   std::vector<std::vector<Edge>> edges(static_cast<std::size_t>(states * d.num_actions));
-  std::vector<int> values(static_cast<std::size_t>(d.num_nodes()), 0);
+  std::vector<int> s(static_cast<std::size_t>(n));
   for (std::int64_t i = 0; i < states; ++i) {
-    d.state_space.decode(i, std::span<int>(values.data(), static_cast<std::size_t>(n)));
+    d.state_space.decode(i, s);
     for (int a = 0; a < d.num_actions; ++a) {
-      const bn::Network& net = d.true_model[static_cast<std::size_t>(a)];
-      auto next = [&](auto&& self, int j, double p) -> void {
-        if (j == n) {
-          const std::span<const int> now(values.data(), static_cast<std::size_t>(n));
-          const std::span<const int> after(values.data() + n, static_cast<std::size_t>(n));
-          edges[static_cast<std::size_t>(i * d.num_actions + a)].push_back(Edge{
-              p, d.reward(now, a, after), d.terminal(now, a, after), d.state_space.encode(after)});
-          return;
-        }
-        const int config = net.structure().parent_config(j, values);
-        for (int v = 0; v < net.table(j).cardinality(); ++v) {
-          const double q = net.table(j).expected(config, v);
-          if (q <= 0.0) continue;
-          values[static_cast<std::size_t>(n + j)] = v;
-          self(self, j + 1, p * q);
-        }
-      };
-      next(next, 0, 1.0);
+      for_each_transition(d, s, a, [&](double p, std::span<const int> after) {
+        edges[static_cast<std::size_t>(i * d.num_actions + a)].push_back(
+            Edge{p, d.reward(s, a, after), d.terminal(s, a, after), d.state_space.encode(after)});
+      });
     }
   }
   FullyObserved out;
