@@ -517,8 +517,8 @@ class Pomcp {
                std::pow(static_cast<double>(e.visits), options_.observation_widening_exponent);
   }
 
-  // One existing child of (h, a), drawn with probability proportional to N(hao) + 1. The
-  // widening bound is never 0 children past the first visit, so the list is not empty here.
+  // One existing child of (h, a), drawn with probability proportional to N(hao) + 1. Called
+  // only past the widening bound, so C >= 1 (C = 0 is always within it).
   std::uint32_t draw_child(std::size_t entry, bn::Rng& rng) const {
     const Entry& e = tree_.entries[entry];
     std::uint64_t total = 0;
