@@ -237,7 +237,7 @@ struct RunCommand {
         ->required();
     sub->add_flag("--resume", resume,
                   "continue the experiment in --out, skipping its finished runs (flags not given "
-                  "are taken from its config.json)");
+                  "are taken from its config.json; --runs may add runs)");
     params.add_to(sub);
     execution.add_to(sub);
     sub->callback([this] { execute(); });
@@ -270,12 +270,13 @@ struct RunCommand {
     spec.params = ex::resolve_params(domain, agent, overrides, ex::Applicability::kStrict);
     spec.out = dir;
     spec.shard = shard.value_or(ex::Shard{});
+    ex::ExecutionOptions options = execution.options();
+    options.resume = resume;
     if (dry_run) {
+      ex::check_experiments({spec}, options);
       std::printf("%s\n", ex::to_json(spec.params).dump(2).c_str());
       return;
     }
-    ex::ExecutionOptions options = execution.options();
-    options.resume = resume;
     const ex::BatchOutcome outcome = ex::run_experiments({spec}, options);
     std::printf("%s\n", outcome.experiments.front().closing_line.c_str());
     std::fflush(stdout);
@@ -474,6 +475,7 @@ struct ReproduceCommand {
     if (dry_run) {
       options.dry_run = true;
       options.shard = execution.shard_option();
+      options.execution = execution.options();
       (void)ex::reproduce(options);
       return;
     }

@@ -77,7 +77,11 @@ std::int64_t plotted_moving_average(const ReproduceOptions& options, const Figur
 ReproduceOutcome reproduce(const ReproduceOptions& options) {
   const FigurePreset& preset = find_figure_preset(options.figure, options.preset);
   std::vector<ExperimentSpec> specs = selected_specs(options, preset);
+  ExecutionOptions execution = options.execution;
+  execution.resume = true;
+  execution.command = "reproduce --figure " + options.figure + " --preset " + options.preset;
   if (options.dry_run) {
+    check_experiments(specs, execution);
     for (const auto& spec : specs)
       std::printf("%s %s\n", spec.out.string().c_str(), to_json(spec.params).dump().c_str());
     return {};
@@ -101,9 +105,6 @@ ReproduceOutcome reproduce(const ReproduceOptions& options) {
     plot.title = "";
     for (const auto& spec : specs) plot.inputs.push_back(spec.out);
   }
-  ExecutionOptions execution = options.execution;
-  execution.resume = true;
-  execution.command = "reproduce --figure " + options.figure + " --preset " + options.preset;
   ReproduceOutcome outcome;
   outcome.batch = run_experiments(std::move(specs), execution);
   if (!options.shard && !outcome.batch.interrupted && !outcome.batch.limited)

@@ -500,9 +500,70 @@ void check_memory(const Params& params, const ExecutionOptions& options, int thr
   throw InvalidArgument(text);
 }
 
-std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const ExecutionOptions& options) {
-  auto batch = std::make_unique<Batch>();
-  batch->options = options;
+namespace {
+
+// The nearest folder of `dir` that exists: where creating `dir` would start.
+fs::path nearest_existing(fs::path dir) {
+  std::error_code ec;
+  dir = fs::absolute(dir, ec);
+  while (!fs::exists(dir, ec) && dir.has_relative_path()) dir = dir.parent_path();
+  return dir;
+}
+
+// check_writable_folder() without creating anything: `dir` or the folder it would be created in
+// is a directory this process may write to.
+void check_folder_could_be_written(const fs::path& dir) {
+  const fs::path base = nearest_existing(dir);
+  std::error_code ec;
+  if (!fs::is_directory(base, ec))
+    throw InvalidArgument("cannot write to the output folder '" + dir.string() + "': '" +
+                          base.string() + "' is not a directory");
+  if (::access(base.c_str(), W_OK | X_OK) != 0)
+    throw InvalidArgument("cannot write to the output folder '" + dir.string() +
+                          "': " + std::strerror(errno));
+}
+
+// `spec.out` holds no finished run, or `resume` is set and it holds this experiment.
+void check_folder_holds(const ExperimentSpec& spec, bool resume) {
+  if (!holds_finished_run(spec.out)) return;
+  if (!resume)
+    throw InvalidArgument("the output folder '" + spec.out.string() +
+                          "' already holds an experiment: pass --resume to continue it, or "
+                          "choose another --out");
+  check_resumable(spec);
+}
+
+}  // namespace
+
+void check_resumable(const ExperimentSpec& spec) {
+  const fs::path& out = spec.out;
+  if (!fs::exists(out / "config.json")) return;
+  const StoredConfig stored = read_config(out);
+  const std::string changed =
+      changed_input(stored.json.value("inputs", nlohmann::ordered_json()), input_files(spec.params),
+                    "since the experiment started");
+  if (!changed.empty()) throw InvalidArgument("cannot resume '" + out.string() + "': " + changed);
+  // Runs are independent (run i is seeded by derive_seed(seed, i)), so a resume may add runs:
+  // the folder then holds what an experiment started with the larger count would.
+  auto here = to_json(spec.params);
+  const std::int64_t stored_runs = stored.params.runs;
+  if (spec.params.runs < stored_runs)
+    throw InvalidArgument("cannot resume '" + out.string() + "': it holds an experiment of " +
+                          std::to_string(stored_runs) + " runs, not " +
+                          std::to_string(spec.params.runs) +
+                          " (a resume may add runs, never drop them)");
+  here["runs"] = stored_runs;
+  const std::string diff =
+      first_difference(here, stored.json["experiment"], default_experiment(here));
+  if (!diff.empty())
+    throw InvalidArgument("cannot resume '" + out.string() +
+                          "': it holds a different experiment, parameter " + diff);
+  if (!(stored.shard == spec.shard))
+    throw InvalidArgument("cannot resume '" + out.string() + "': it holds shard " +
+                          stored.shard.text() + ", not " + spec.shard.text());
+}
+
+void check_experiments(const std::vector<ExperimentSpec>& specs, const ExecutionOptions& options) {
   if (options.threads < 0) throw InvalidArgument("--threads must be >= 0 (0: every core)");
   if (options.run_limit < 0) throw InvalidArgument("--run-limit must be >= 0 (0: no limit)");
   // 1. Everything that needs no file system: parameters and the registry.
@@ -531,7 +592,19 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
     auto env = make_environment(spec.params.domain, spec.params);
     auto agent = make_agent(spec.params.agent, spec.params.domain, spec.params);
   }
-  // 2. The folders: consistent with --resume, writable; what they already hold.
+  // 2. The output folders, read only: writable, and free or (with --resume) holding the same
+  // experiment.
+  for (const auto& spec : specs) {
+    check_folder_could_be_written(spec.out);
+    check_folder_holds(spec, options.resume);
+  }
+}
+
+std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const ExecutionOptions& options) {
+  check_experiments(specs, options);
+  auto batch = std::make_unique<Batch>();
+  batch->options = options;
+  // The folders, each under its lock: created, consistent with --resume; what they hold.
   for (auto& spec : specs) {
     auto job = std::make_unique<Job>();
     const fs::path& out = spec.out;
@@ -541,30 +614,13 @@ std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs, const Executio
     check_writable_folder(out);
     job->folder_lock = std::make_unique<FolderLock>(out, /*shared=*/false);
     remove_stale_temporaries(out);
-    if (holds_finished_run(out)) {
-      if (!options.resume)
-        throw InvalidArgument("the output folder '" + out.string() +
-                              "' already holds an experiment: pass --resume to continue it, or "
-                              "choose another --out");
-      if (fs::exists(out / "config.json")) {
-        const StoredConfig stored = read_config(out);
-        const std::string changed =
-            changed_input(stored.json.value("inputs", nlohmann::ordered_json()), job->inputs,
-                          "since the experiment started");
-        if (!changed.empty())
-          throw InvalidArgument("cannot resume '" + out.string() + "': " + changed);
-        const std::string diff =
-            first_difference(here, stored.json["experiment"], default_experiment(here));
-        if (!diff.empty())
-          throw InvalidArgument("cannot resume '" + out.string() +
-                                "': it holds a different experiment, parameter " + diff);
-        if (stored.json.value("git_revision", "") != git_revision())
-          warn("'" + out.string() + "' was started by fbrl " +
-               stored.json.value("git_revision", "?") + "; this is " + git_revision());
-        if (!(stored.shard == spec.shard))
-          throw InvalidArgument("cannot resume '" + out.string() + "': it holds shard " +
-                                stored.shard.text() + ", not " + spec.shard.text());
-      }
+    // Checked again under the lock: another process may have written the folder since.
+    check_folder_holds(spec, options.resume);
+    if (options.resume && holds_finished_run(out) && fs::exists(out / "config.json")) {
+      const StoredConfig stored = read_config(out);
+      if (stored.json.value("git_revision", "") != git_revision())
+        warn("'" + out.string() + "' was started by fbrl " +
+             stored.json.value("git_revision", "?") + "; this is " + git_revision());
     }
     std::error_code ec;
     fs::create_directories(runs_dir(out), ec);

@@ -100,9 +100,21 @@ struct BatchOutcome {
 
 class Batch;
 
-/// Checks every experiment (registry construction, output folder writable and consistent with
-/// --resume) and loads what a resumed folder already holds. Throws fbrl::InvalidArgument (or
-/// fbrl::Error) before any run starts; creates the output folders.
+/// Every check prepare() makes, without writing anything: the parameters and their size, the
+/// memory estimate, the registry constructing each environment and agent, each output folder
+/// writable (or creatable) and, when it holds a finished run, `options.resume` set and
+/// check_resumable(). Throws fbrl::InvalidArgument (or fbrl::Error). `--dry-run` calls it.
+void check_experiments(const std::vector<ExperimentSpec>& specs, const ExecutionOptions& options);
+
+/// May `spec` continue the experiment its output folder holds? Nothing to check without a
+/// config.json. Otherwise the pinned input files must be unchanged, every parameter but `runs`
+/// equal, `runs` at least the stored count (a resume may add runs: run i depends only on the
+/// parameters and i, so the folder ends as if started with the larger count), and the shard the
+/// same. Throws fbrl::InvalidArgument("cannot resume 'DIR': ...") naming the first difference.
+void check_resumable(const ExperimentSpec& spec);
+
+/// check_experiments(), then creates the output folders (each under a lock, checked again there)
+/// and loads what a resumed folder already holds. Throws before any run starts.
 [[nodiscard]] std::unique_ptr<Batch> prepare(std::vector<ExperimentSpec> specs,
                                              const ExecutionOptions& options);
 

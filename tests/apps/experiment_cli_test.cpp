@@ -76,8 +76,18 @@ TEST(ExperimentCli, BadInputIsOneLineAndExitTwoBeforeAnyWork) {
       {"plot", (tmp / "nothing").string(), "--out", (tmp / "x.png").string()},
       {"reproduce", "--figure", "7", "--out", out},
       {"reproduce", "--figure", "selftest", "--partition", "short", "--out", out},
+      {"run", "--domain", "coin", "--agent", "fba-pomcp", "--runs", "1", "--episodes", "1", "--out",
+       out},
+      with({"--max-total-episodes", "3"}),
   };
-  for (const auto& args : cases) {
+  // --dry-run makes the same checks: every `run` case again with it.
+  std::vector<std::vector<std::string>> all = cases;
+  for (auto args : cases)
+    if (args.front() == "run") {
+      args.push_back("--dry-run");
+      all.push_back(args);
+    }
+  for (const auto& args : all) {
     std::string shown;
     for (const auto& a : args) shown += " " + a;
     const Result r = fbrl(args, tmp.path());
@@ -102,13 +112,34 @@ TEST(ExperimentCli, ResumeFromTheCommandLine) {
   r = fbrl(tiny(tmp / "out"), tmp.path());  // without --resume: refused
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
-  r = fbrl({"run", "--resume", "--particles", "5", "--out", (tmp / "out").string()}, tmp.path());
-  EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("'particles'"), std::string::npos) << r.err;
+  std::vector<std::string> dry = tiny(tmp / "out");
+  dry.push_back("--dry-run");
+  expect_one_line_error(fbrl(dry, tmp.path()), "pass --resume", "dry run, no --resume");
+  for (const bool dry_run : {false, true}) {
+    std::vector<std::string> again = {"run", "--resume", "--particles",
+                                      "5",   "--out",    (tmp / "out").string()};
+    if (dry_run) again.push_back("--dry-run");
+    expect_one_line_error(fbrl(again, tmp.path()), "'particles'", "resume, other parameter");
+  }
   r = fbrl({"run", "--resume", "--quiet", "--out", (tmp / "out").string()}, tmp.path());
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(slurp(tmp / "ref" / "summary.csv"), slurp(tmp / "out" / "summary.csv"));
   EXPECT_EQ(without_timing(slurp(tmp / "ref" / "episodes.jsonl")),
+            without_timing(slurp(tmp / "out" / "episodes.jsonl")));
+  // A finished experiment given more runs by a resume: the files of one started with three.
+  args = tiny(tmp / "ref3");
+  args[6] = "3";
+  ASSERT_EQ(args[5], "--runs");
+  ASSERT_EQ(fbrl(args, tmp.path()).status, 0);
+  expect_one_line_error(
+      fbrl({"run", "--resume", "--runs", "1", "--out", (tmp / "out").string()}, tmp.path()),
+      "it holds an experiment of 2 runs, not 1", "resume, fewer runs");
+  r = fbrl({"run", "--resume", "--runs", "3", "--quiet", "--out", (tmp / "out").string()},
+           tmp.path());
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("over 3 runs"), std::string::npos) << r.out;
+  EXPECT_EQ(slurp(tmp / "ref3" / "summary.csv"), slurp(tmp / "out" / "summary.csv"));
+  EXPECT_EQ(without_timing(slurp(tmp / "ref3" / "episodes.jsonl")),
             without_timing(slurp(tmp / "out" / "episodes.jsonl")));
 }
 

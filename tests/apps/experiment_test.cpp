@@ -575,6 +575,33 @@ TEST(ExperimentRunner, ResumeAfterLosingTheLastRunGivesTheSameFiles) {
   EXPECT_FALSE(fs::exists(out / "runs" / "run-000003.jsonl.tmp-1-1"));
 }
 
+TEST(ExperimentRunner, ResumeMayAddRunsButNeverDropThem) {
+  TempDir tmp;
+  const Params four = coin(4, 3);
+  (void)run_experiments({spec_of(four, tmp / "ref")}, quiet(2));
+  Params two = four;
+  two.runs = 2;
+  const fs::path out = tmp / "grown";
+  (void)run_experiments({spec_of(two, out)}, quiet(2));
+  ExecutionOptions resume = quiet(2);
+  resume.resume = true;
+  Params one = four;
+  one.runs = 1;
+  expect_invalid([&] { (void)run_experiments({spec_of(one, out)}, resume); },
+                 "it holds an experiment of 2 runs, not 1");
+  Params other = four;
+  other.particles = 7;  // a second difference is still named
+  expect_invalid([&] { (void)run_experiments({spec_of(other, out)}, resume); }, "'particles'");
+  const BatchOutcome grown = run_experiments({spec_of(four, out)}, resume);
+  EXPECT_EQ(grown.experiments[0].runs_resumed, 2);
+  EXPECT_EQ(grown.experiments[0].runs_finished, 4);
+  // The same files as an experiment started with four runs.
+  EXPECT_EQ(without_timing(slurp(tmp / "ref" / "episodes.jsonl")),
+            without_timing(slurp(out / "episodes.jsonl")));
+  EXPECT_EQ(slurp(tmp / "ref" / "summary.csv"), slurp(out / "summary.csv"));
+  EXPECT_EQ(read_config(out).params.runs, 4);
+}
+
 TEST(ExperimentRunner, FolderWrittenBeforeAParameterExistedResumesAtItsDefault) {
   TempDir tmp;
   const Params p = coin(3, 2);
