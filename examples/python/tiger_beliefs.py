@@ -3,9 +3,10 @@
 
 Plays an agent on Factored Tiger from Python, step by step, and reads its particles:
   - at the end of every block of episodes: the weighted share of particles whose `hear` (under
-    listen) has the tiger among its parents, the mean number of parents of `hear`, and the
-    expected listening accuracy of the tiger-edge particles (the mean over the rows of their
-    expected hear CPT of P(hear = the tiger's side));
+    listen) has the tiger among its parents, the mean number of parents of `hear`, how many
+    distinct parent sets of `hear` the particles hold, the expected listening accuracy of the
+    tiger-edge particles (the mean over the rows of their expected hear CPT of
+    P(hear = the tiger's side)), and the block's mean return;
   - at every door it opens: the belief that the door is safe (the weighted share of particles
     whose tiger is behind the other door) and whether it was.
 The opening table groups the last 20% of the episodes by believed safety: a calibrated belief
@@ -27,18 +28,21 @@ LISTEN = 2  # Factored Tiger's actions: open-left, open-right, listen
 
 
 def listening_summary(agent, n):
-    """(tiger-edge share, mean number of parents of hear, accuracy of the tiger-edge particles)."""
+    """(tiger-edge share, mean number of parents of hear, distinct parent sets of hear,
+    accuracy of the tiger-edge particles)."""
     hear, tiger = 2 * n, n  # node ids: inputs 0..n-1, next state n..2n-1, then hear
     w = agent.weights()
     share = parents = accuracy = 0.0
+    parent_sets = set()
     for i in range(agent.num_particles):
         ps, cpt = agent.expected_cpt(i, LISTEN, hear)
         parents += w[i] * len(ps)
+        parent_sets.add(tuple(sorted(ps)))
         if tiger in ps:
             rows = np.moveaxis(np.asarray(cpt), ps.index(tiger), 0)  # (tiger, others..., hear)
             share += w[i]
             accuracy += w[i] * 0.5 * (rows[0, ..., 0].mean() + rows[1, ..., 1].mean())
-    return share, parents, (accuracy / share if share > 0 else float("nan"))
+    return share, parents, len(parent_sets), (accuracy / share if share > 0 else float("nan"))
 
 
 def play(agent_name, episodes, seed, params, blocks=5):
@@ -66,8 +70,9 @@ def play(agent_name, episodes, seed, params, blocks=5):
                 break
         agent.end_episode()
         returns.append(total)
-        if (e + 1) % max(1, episodes // blocks) == 0:
-            summaries.append((e + 1, *listening_summary(agent, n)))
+        block = max(1, episodes // blocks)
+        if (e + 1) % block == 0:
+            summaries.append((e + 1, *listening_summary(agent, n), np.mean(returns[-block:])))
     return summaries, np.array(openings, dtype=float).reshape(-1, 4), np.array(returns)
 
 
@@ -88,12 +93,14 @@ def main():
         key, value = kv.split("=", 1)
         params[key] = int(value) if value.lstrip("-").isdigit() else value
     openings, returns = [], []
-    print("| seed | episodes | tiger-edge share | parents of hear | accuracy, tiger edge |")
-    print("|---:|---:|---:|---:|---:|")
+    print("| seed | episodes | tiger-edge share | parents of hear | parent sets | "
+          "accuracy, tiger edge | block's return |")
+    print("|---:|---:|---:|---:|---:|---:|---:|")
     for seed in (int(s) for s in args.seeds.split(",")):
         summaries, o, r = play(args.agent, args.episodes, seed, params)
-        for e, share, parents, accuracy in summaries:
-            print(f"| {seed} | {e} | {share:.2f} | {parents:.2f} | {accuracy:.3f} |")
+        for e, share, parents, sets, accuracy, block_return in summaries:
+            print(f"| {seed} | {e} | {share:.2f} | {parents:.2f} | {sets} | {accuracy:.3f} | "
+                  f"{block_return:.1f} |")
         openings.append(o)
         returns.append(r)
     o = np.concatenate(openings)

@@ -144,13 +144,13 @@ def test_tiger_beliefs_example_reads_the_listening_model(source_dir):
     # n = 2: tiger' is node 2, f1' node 3. Particle 0 reads the tiger only: accuracy
     # (0.9 + 0.8) / 2. Particle 1 reads f1' and the tiger, in that order (axes f1, tiger, hear):
     # with f1 = 0 the rows say 0.7 and 0.6, with f1 = 1 0.5 and 1.0, so (0.6 + 0.8) / 2 = 0.7.
-    # Particle 2 reads f1' alone and does not count for the accuracy.
+    # Particle 2 reads f1' alone and does not count for the accuracy. Three parent sets.
     p0 = ([2], [[0.9, 0.1], [0.2, 0.8]])
     p1 = ([3, 2], [[[0.7, 0.3], [0.4, 0.6]], [[0.5, 0.5], [0.0, 1.0]]])
     p2 = ([3], [[0.5, 0.5], [0.5, 0.5]])
-    share, parents, accuracy = tb.listening_summary(
+    share, parents, sets, accuracy = tb.listening_summary(
         _Particles([0.2, 0.3, 0.5], [p0, p1, p2]), 2)
-    assert share == pytest.approx(0.5)
+    assert share == pytest.approx(0.5) and sets == 3
     assert parents == pytest.approx(0.2 * 1 + 0.3 * 2 + 0.5 * 1)
     assert accuracy == pytest.approx((0.2 * 0.85 + 0.3 * 0.7) / 0.5)
 
@@ -160,8 +160,9 @@ def test_tiger_beliefs_example_plays_an_agent(source_dir):
     # Knows structure holds the true graph: hear reads the tiger alone in every particle.
     summaries, openings, returns = tb.play("knows-structure", 4, 1, {"simulations": 30}, blocks=2)
     assert [s[0] for s in summaries] == [2, 4] and len(returns) == 4
-    for _, share, parents, accuracy in summaries:
-        assert share == pytest.approx(1.0) and parents == pytest.approx(1.0)
+    assert [s[-1] for s in summaries] == pytest.approx([returns[:2].mean(), returns[2:].mean()])
+    for _, share, parents, sets, accuracy, block_return in summaries:
+        assert share == pytest.approx(1.0) and parents == pytest.approx(1.0) and sets == 1
         assert 0.0 < accuracy < 1.0
     assert 1 <= len(openings) <= 4
     assert np.all((openings[:, 1] >= 0.0) & (openings[:, 1] <= 1.0 + 1e-12))
