@@ -50,6 +50,7 @@ def play(agent_name, episodes, seed, params, blocks=5):
     n = len(domain.state_variables)
     agent = agents.make(agent_name, domain, seed=seed, **params)
     openings, summaries, returns = [], [], []
+    block = max(1, episodes // blocks)
     for e in range(episodes):
         env.reset(seed=seed * 100003 + e)
         listens, total = 0, 0.0
@@ -70,7 +71,6 @@ def play(agent_name, episodes, seed, params, blocks=5):
                 break
         agent.end_episode()
         returns.append(total)
-        block = max(1, episodes // blocks)
         if (e + 1) % block == 0:
             summaries.append((e + 1, *listening_summary(agent, n), np.mean(returns[-block:])))
     return summaries, np.array(openings, dtype=float).reshape(-1, 4), np.array(returns)
