@@ -351,12 +351,15 @@ void check_writable_folder(const fs::path& dir) {
   if (ec || !fs::is_directory(dir))
     throw InvalidArgument("cannot write to the output folder '" + dir.string() +
                           "': " + (ec ? ec.message() : std::string("not a directory")));
-  const fs::path probe = dir / ".fbrl-write-test";
-  try {
-    write_file_atomically(probe, "");
-  } catch (const Error& e) {
-    throw InvalidArgument("cannot write to the output folder '" + dir.string() + "'");
-  }
+  // A file of this process's own, created in place: a temporary of an AtomicFile would be removed
+  // as stale by another fbrl process that holds the folder's lock (the probe runs before the lock
+  // is taken), and this process would then report the folder as unwritable.
+  const fs::path probe = dir / (".fbrl-write-test-" + std::to_string(::getpid()));
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0 && errno != EEXIST)
+    throw InvalidArgument("cannot write to the output folder '" + dir.string() +
+                          "': " + std::strerror(errno));
+  if (fd >= 0) ::close(fd);
   fs::remove(probe, ec);
 }
 
