@@ -11,7 +11,9 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <mutex>
+#include <string>
 
 #include "fbrl/bn/error.hpp"
 
@@ -219,6 +221,20 @@ bool is_atomic_temporary(const fs::path& path) {
            std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
   };
   return dash != std::string::npos && digits(rest.substr(0, dash)) && digits(rest.substr(dash + 1));
+}
+
+bool is_stale_atomic_temporary(const fs::path& path) {
+  if (!is_atomic_temporary(path)) return false;
+  const std::string name = path.filename().string();
+  const std::string rest = name.substr(name.rfind(".tmp-") + 5);
+  const std::string pid_text = rest.substr(0, rest.find('-'));
+  // More digits than any pid has: no process of this machine wrote it.
+  if (pid_text.size() > 10) return true;
+  const long long pid = std::stoll(pid_text);
+  if (pid <= 0 || pid > std::numeric_limits<pid_t>::max()) return true;
+  if (pid == ::getpid()) return false;
+  // kill(pid, 0) sends nothing: ESRCH says no such process; success or EPERM, a live one.
+  return ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH;
 }
 
 void exit_130_on_interrupt() { install_handler_once(); }

@@ -62,8 +62,14 @@ void write_file_atomically(const std::filesystem::path& path, std::string_view c
 /// the program left the default: for a command that writes to stdout and has no AtomicFile.
 void exit_130_on_interrupt();
 
-/// True for a temporary file left by an AtomicFile of a process that was killed (kill -9): a name
-/// NAME.tmp-<pid>-<counter>, nothing else.
+/// True for a name an AtomicFile gives its temporary file: NAME.tmp-<pid>-<counter>, nothing else.
 [[nodiscard]] bool is_atomic_temporary(const std::filesystem::path& path);
+
+/// True for an AtomicFile temporary whose writer is gone: no process of this machine has the pid
+/// in its name (a process killed with kill -9 leaves such a file). A temporary of this process or
+/// of any live one is never stale, whoever asks, so removing the stale ones cannot break a write
+/// in progress on this machine (a writer on another machine sharing the folder is kept out by the
+/// folder's lock instead).
+[[nodiscard]] bool is_stale_atomic_temporary(const std::filesystem::path& path);
 
 }  // namespace fbrl::apps

@@ -269,10 +269,9 @@ LoadedRuns load_runs(const fs::path& dir, const Params& params) {
   if (!fs::is_directory(rd, ec)) return out;
   for (const auto& entry : fs::directory_iterator(rd)) {
     const std::string name = entry.path().filename().string();
-    if (is_atomic_temporary(entry.path())) {  // left by a killed process
-      fs::remove(entry.path(), ec);
-      continue;
-    }
+    // A run being written, or one a killed process left: a reader skips it and never removes it
+    // (it may hold no lock, and the writer may be live; the lock holder removes the stale ones).
+    if (is_atomic_temporary(entry.path())) continue;
     long long index = -1;
     char tail[8] = {};
     if (std::sscanf(name.c_str(), "run-%lld.%7s", &index, tail) != 2 ||

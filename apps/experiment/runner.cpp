@@ -187,15 +187,16 @@ bool holds_finished_run(const fs::path& dir) {
   return false;
 }
 
-// Removes the temporary files a killed process left in `dir` and `dir/runs` (the caller holds the
-// folder's exclusive lock, so no live fbrl process is writing them).
+// Removes the temporary files a killed process left in `dir` and `dir/runs`. The caller holds the
+// folder's exclusive lock, so no other run writes there; a temporary of a live process (an
+// `fbrl plot` drawing into the folder) is kept all the same.
 void remove_stale_temporaries(const fs::path& dir) {
   std::error_code ec;
   for (const fs::path& folder : {dir, runs_dir(dir)}) {
     if (!fs::is_directory(folder, ec)) continue;
     std::vector<fs::path> stale;
     for (const auto& entry : fs::directory_iterator(folder, ec))
-      if (is_atomic_temporary(entry.path())) stale.push_back(entry.path());
+      if (is_stale_atomic_temporary(entry.path())) stale.push_back(entry.path());
     for (const auto& path : stale) fs::remove(path, ec);
   }
 }

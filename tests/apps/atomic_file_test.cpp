@@ -147,5 +147,18 @@ TEST(AtomicFileTargets, OnlyItsOwnTemporariesAreTakenForLeftovers) {
   EXPECT_FALSE(apps::is_atomic_temporary(".tmp-1-2"));
 }
 
+TEST(AtomicFileTargets, OnlyATemporaryWhoseWriterIsGoneIsStale) {
+  const std::string own = std::to_string(::getpid());
+  // This process, and init (pid 1, alive on every machine): writers that may still be writing.
+  EXPECT_FALSE(apps::is_stale_atomic_temporary("runs/run-000003.jsonl.tmp-" + own + "-4"));
+  EXPECT_FALSE(apps::is_stale_atomic_temporary("summary.csv.tmp-1-0"));
+  // No process has these pids.
+  EXPECT_TRUE(apps::is_stale_atomic_temporary(std::string("summary.csv.tmp-") + kDeadPid + "-0"));
+  EXPECT_TRUE(apps::is_stale_atomic_temporary("summary.csv.tmp-0-3"));
+  EXPECT_TRUE(apps::is_stale_atomic_temporary("summary.csv.tmp-99999999999999999999-3"));
+  // Not a temporary at all.
+  EXPECT_FALSE(apps::is_stale_atomic_temporary(std::string("notes.tmp-") + kDeadPid));
+}
+
 }  // namespace
 }  // namespace fbrl::testing

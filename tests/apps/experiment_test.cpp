@@ -23,6 +23,7 @@ namespace fbrl::apps::experiment {
 namespace {
 
 using fbrl::testing::count_lines;
+using fbrl::testing::kDeadPid;
 using fbrl::testing::slurp;
 using fbrl::testing::TempDir;
 using fbrl::testing::without_timing;
@@ -558,7 +559,12 @@ TEST(ExperimentRunner, ResumeAfterLosingTheLastRunGivesTheSameFiles) {
   // What a kill leaves: the last run unfinished, aggregates stale, a temporary file.
   fs::remove(run_file(out, 3));
   fs::remove(out / "episodes.jsonl");
-  std::ofstream(out / "runs" / "run-000003.jsonl.tmp-1-1") << "{\"run\":3,";
+  const fs::path left = out / "runs" / (std::string("run-000003.jsonl.tmp-") + kDeadPid + "-1");
+  std::ofstream(left) << "{\"run\":3,";
+  // A temporary of a live process (init's pid: alive everywhere), as an `fbrl plot` drawing into
+  // the folder has: the resume must not take it for a leftover.
+  const fs::path live = out / "figure.gp.tmp-1-0";
+  std::ofstream(live) << "set output";
   expect_invalid([&] { (void)run_experiments({spec_of(p, out)}, quiet()); }, "--resume");
   ExecutionOptions resume = quiet(2);
   resume.resume = true;
@@ -572,7 +578,25 @@ TEST(ExperimentRunner, ResumeAfterLosingTheLastRunGivesTheSameFiles) {
   EXPECT_EQ(without_timing(slurp(tmp / "ref" / "episodes.jsonl")),
             without_timing(slurp(out / "episodes.jsonl")));
   EXPECT_EQ(slurp(tmp / "ref" / "summary.csv"), slurp(out / "summary.csv"));
-  EXPECT_FALSE(fs::exists(out / "runs" / "run-000003.jsonl.tmp-1-1"));
+  EXPECT_FALSE(fs::exists(left));
+  EXPECT_TRUE(fs::exists(live));
+}
+
+TEST(ExperimentRunner, ReadingRunsRemovesNoTemporary) {
+  // A reader (`fbrl plot` on a folder a run is writing) holds no lock: the temporary file of the
+  // run being written must survive it, or the run's rename fails. Even a pid this machine does
+  // not know: the writer may be a job on another node of a shared file system.
+  TempDir tmp;
+  const Params p = coin(4, 3);
+  const fs::path out = tmp / "live";
+  (void)run_experiments({spec_of(p, out)}, quiet(2));
+  fs::remove(run_file(out, 3));
+  const fs::path writing = out / "runs" / (std::string("run-000003.jsonl.tmp-") + kDeadPid + "-0");
+  std::ofstream(writing) << "{\"run\":3,";
+  const LoadedRuns loaded = load_runs(out, p);
+  EXPECT_EQ(loaded.runs.size(), 3u);
+  EXPECT_TRUE(loaded.problems.empty());
+  EXPECT_TRUE(fs::exists(writing));
 }
 
 TEST(ExperimentRunner, ResumeMayAddRunsButNeverDropThem) {

@@ -66,4 +66,8 @@ inline std::size_t count_lines(const std::string& text) {
   return n;
 }
 
+/// A pid in the name of an AtomicFile temporary that no process has: above every pid_max (at most
+/// 2^22 on Linux), so the temporary reads as one a killed process left.
+inline constexpr const char* kDeadPid = "2147483647";
+
 }  // namespace fbrl::testing

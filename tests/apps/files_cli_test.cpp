@@ -252,8 +252,8 @@ TEST(FilesCli, AnInterruptedMergeIsRedoneAndItsTemporariesRemoved) {
   // temporary files it was writing, no config.json.
   fs::remove(out / "config.json");
   fs::remove(out / "summary.csv");
-  write(out / "runs" / "run-000003.jsonl.tmp-99999-0", "half a fi");
-  write(out / "summary.csv.tmp-99999-1", "episode,ru");
+  write(out / "runs" / (std::string("run-000003.jsonl.tmp-") + kDeadPid + "-0"), "half a fi");
+  write(out / (std::string("summary.csv.tmp-") + kDeadPid + "-1"), "episode,ru");
   Result r = fbrl(merge, d);
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_TRUE(fs::exists(out / "config.json"));
