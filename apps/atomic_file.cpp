@@ -13,6 +13,7 @@
 #include <cstring>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include "fbrl/bn/error.hpp"
@@ -208,29 +209,35 @@ void write_file_atomically(const fs::path& path, std::string_view content, bool 
   file.commit();
 }
 
-bool is_atomic_temporary(const fs::path& path) {
-  // NAME.tmp-<pid>-<counter>, exactly as the constructor makes it: a user's file that merely
-  // contains ".tmp-" is never taken for one (and never removed as one).
+namespace {
+
+// The <pid> of a name NAME.tmp-<pid>-<counter>, exactly as the constructor makes it, or nothing:
+// a user's file that merely contains ".tmp-" is never taken for a temporary (nor removed as one).
+std::optional<std::string> temporary_pid(const fs::path& path) {
   const std::string name = path.filename().string();
   const std::size_t at = name.rfind(".tmp-");
-  if (at == std::string::npos || at == 0) return false;
+  if (at == std::string::npos || at == 0) return std::nullopt;
   const std::string rest = name.substr(at + 5);
   const std::size_t dash = rest.find('-');
   auto digits = [](const std::string& s) {
     return !s.empty() &&
            std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
   };
-  return dash != std::string::npos && digits(rest.substr(0, dash)) && digits(rest.substr(dash + 1));
+  if (dash == std::string::npos || !digits(rest.substr(0, dash)) || !digits(rest.substr(dash + 1)))
+    return std::nullopt;
+  return rest.substr(0, dash);
 }
 
+}  // namespace
+
+bool is_atomic_temporary(const fs::path& path) { return temporary_pid(path).has_value(); }
+
 bool is_stale_atomic_temporary(const fs::path& path) {
-  if (!is_atomic_temporary(path)) return false;
-  const std::string name = path.filename().string();
-  const std::string rest = name.substr(name.rfind(".tmp-") + 5);
-  const std::string pid_text = rest.substr(0, rest.find('-'));
+  const std::optional<std::string> pid_text = temporary_pid(path);
+  if (!pid_text) return false;
   // More digits than any pid has: no process of this machine wrote it.
-  if (pid_text.size() > 10) return true;
-  const long long pid = std::stoll(pid_text);
+  if (pid_text->size() > 10) return true;
+  const long long pid = std::stoll(*pid_text);
   if (pid <= 0 || pid > std::numeric_limits<pid_t>::max()) return true;
   if (pid == ::getpid()) return false;
   // kill(pid, 0) sends nothing: ESRCH says no such process; success or EPERM, a live one.
